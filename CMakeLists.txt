@@ -1,0 +1,44 @@
+cmake_minimum_required(VERSION 3.25)
+project(fdp VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
+include(FdpHelpers)
+include(GoogleTest)
+enable_testing()
+
+find_package(Threads REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(Protobuf REQUIRED)
+find_package(GTest REQUIRED)
+
+# Components that need LibTorch build only when it is found, so a robot-side host
+# (simulation worker only) can build without it.
+find_package(Torch QUIET)
+
+add_subdirectory(common)
+add_subdirectory(proto)
+# Component folders in dependency order; each is a library plus (for processes) a thin main.
+set(FDP_TORCH_DIRS policy learner actor router_service)
+foreach(dir data sim_worker idl transport policy learner actor router_service deploy)
+  if(NOT EXISTS ${PROJECT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    continue()
+  endif()
+  if(dir IN_LIST FDP_TORCH_DIRS AND NOT Torch_FOUND)
+    message(STATUS "fdp: LibTorch not found, skipping ${dir}/")
+    continue()
+  endif()
+  add_subdirectory(${dir})
+endforeach()
+add_subdirectory(tests)
+if(EXISTS ${PROJECT_SOURCE_DIR}/bench/CMakeLists.txt)
+  add_subdirectory(bench)
+endif()

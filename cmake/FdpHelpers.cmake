@@ -1,0 +1,41 @@
+# Shared CMake helpers: warnings, one library per component, tests.
+
+# fdp_warnings(target): the warning set every fdp target compiles with.
+function(fdp_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-unused-parameter)
+endfunction()
+
+# fdp_library(name SOURCES ... DEPS ...): builds library fdp_<name> with alias fdp::<name>.
+# Headers are included as "<folder>/<file>.h" from the repository root.
+function(fdp_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(fdp_${name} ${ARG_SOURCES})
+  add_library(fdp::${name} ALIAS fdp_${name})
+  target_include_directories(fdp_${name} PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+  target_link_libraries(fdp_${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  fdp_warnings(fdp_${name})
+endfunction()
+
+# fdp_executable(name SOURCES ... DEPS ...): a thin main linking libraries only.
+function(fdp_executable name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+  fdp_warnings(${name})
+endfunction()
+
+# fdp_test(name SOURCES ... DEPS ... [LABELS ...] [TIMEOUT s]): a GoogleTest executable,
+# registered test by test with ctest. Runs with one OpenMP thread unless told otherwise.
+function(fdp_test name)
+  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} fdp::test_main)
+  fdp_warnings(${name})
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 300)
+  endif()
+  gtest_discover_tests(${name}
+    DISCOVERY_TIMEOUT 60
+    PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}"
+               ENVIRONMENT "OMP_NUM_THREADS=1;FDP_LOG_LEVEL=warn")
+endfunction()
