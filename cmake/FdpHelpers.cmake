@@ -5,15 +5,17 @@ function(fdp_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-unused-parameter)
 endfunction()
 
-# fdp_library(name SOURCES ... DEPS ...): builds library fdp_<name> with alias fdp::<name>.
+# fdp_library(name SOURCES ... DEPS ...): builds library fdp_<name>_lib with alias fdp::<name>
+# (the _lib suffix leaves fdp_<name> free for the executable of the same component).
 # Headers are included as "<folder>/<file>.h" from the repository root.
 function(fdp_library name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
-  add_library(fdp_${name} ${ARG_SOURCES})
-  add_library(fdp::${name} ALIAS fdp_${name})
-  target_include_directories(fdp_${name} PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
-  target_link_libraries(fdp_${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
-  fdp_warnings(fdp_${name})
+  set(target fdp_${name}_lib)
+  add_library(${target} ${ARG_SOURCES})
+  add_library(fdp::${name} ALIAS ${target})
+  target_include_directories(${target} PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+  target_link_libraries(${target} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  fdp_warnings(${target})
 endfunction()
 
 # fdp_executable(name SOURCES ... DEPS ...): a thin main linking libraries only.
