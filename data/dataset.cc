@@ -1,0 +1,532 @@
+#include "data/dataset.h"
+
+#include <hdf5.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <mutex>
+#include <numeric>
+#include <random>
+
+#include "common/error.h"
+#include "common/log.h"
+
+namespace fdp::data {
+namespace {
+
+void quiet_hdf5() {
+  static std::once_flag once;
+  std::call_once(once, [] { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); });
+}
+
+// The innermost message of the current HDF5 error stack ("" if none).
+std::string hdf5_error() {
+  std::string msg;
+  H5Ewalk2(
+      H5E_DEFAULT, H5E_WALK_DOWNWARD,
+      [](unsigned n, const H5E_error2_t* e, void* out) -> herr_t {
+        auto* s = static_cast<std::string*>(out);
+        if (e->desc && *e->desc) *s = e->desc;  // keep the last (innermost) description
+        (void)n;
+        return 0;
+      },
+      &msg);
+  H5Eclear2(H5E_DEFAULT);
+  return msg.empty() ? "unknown HDF5 error" : msg;
+}
+
+// RAII handle for any HDF5 id.
+class Hid {
+ public:
+  Hid() = default;
+  Hid(hid_t id, herr_t (*close)(hid_t)) : id_(id), close_(close) {}
+  ~Hid() { reset(); }
+  Hid(Hid&& o) noexcept : id_(o.id_), close_(o.close_) { o.id_ = -1; }
+  Hid& operator=(Hid&& o) noexcept {
+    reset();
+    id_ = o.id_, close_ = o.close_, o.id_ = -1;
+    return *this;
+  }
+  void reset() {
+    if (id_ >= 0 && close_) close_(id_);
+    id_ = -1;
+  }
+  hid_t get() const { return id_; }
+  bool ok() const { return id_ >= 0; }
+
+ private:
+  hid_t id_ = -1;
+  herr_t (*close_)(hid_t) = nullptr;
+};
+
+bool exists(hid_t loc, const std::string& path) {
+  // Check each component: H5Lexists fails on a missing intermediate group.
+  size_t pos = 0;
+  while (true) {
+    size_t next = path.find('/', pos);
+    std::string prefix = path.substr(0, next);
+    if (H5Lexists(loc, prefix.c_str(), H5P_DEFAULT) <= 0) return false;
+    if (next == std::string::npos) return true;
+    pos = next + 1;
+  }
+}
+
+Hid make_group(hid_t loc, const std::string& name) {
+  return Hid(H5Gcreate2(loc, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+}
+
+void write_string_attr(hid_t loc, const char* name, const std::string& value) {
+  Hid type(H5Tcopy(H5T_C_S1), H5Tclose);
+  H5Tset_size(type.get(), std::max<size_t>(1, value.size()));
+  H5Tset_strpad(type.get(), H5T_STR_NULLPAD);
+  Hid space(H5Screate(H5S_SCALAR), H5Sclose);
+  Hid attr(H5Acreate2(loc, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
+  if (!attr.ok() || H5Awrite(attr.get(), type.get(), value.c_str()) < 0)
+    fail("HDF5: cannot write attribute {}: {}", name, hdf5_error());
+}
+
+void write_int_attr(hid_t loc, const char* name, int64_t value) {
+  Hid space(H5Screate(H5S_SCALAR), H5Sclose);
+  Hid attr(H5Acreate2(loc, name, H5T_STD_I64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
+  if (!attr.ok() || H5Awrite(attr.get(), H5T_NATIVE_INT64, &value) < 0)
+    fail("HDF5: cannot write attribute {}: {}", name, hdf5_error());
+}
+
+void write_array(hid_t loc, const std::string& name, const Array& a, const std::string& where) {
+  std::vector<hsize_t> dims(a.shape.begin(), a.shape.end());
+  Hid space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), H5Sclose);
+  hid_t file_type = a.dtype == Array::Dtype::kUint8     ? H5T_STD_U8LE
+                    : a.dtype == Array::Dtype::kFloat32 ? H5T_IEEE_F32LE
+                                                        : H5T_IEEE_F64LE;
+  Hid dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+  if (a.dtype == Array::Dtype::kUint8 && dims.size() >= 2 && dims[0] > 0) {
+    std::vector<hsize_t> chunk = dims;
+    chunk[0] = 1;
+    H5Pset_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data());
+    H5Pset_deflate(dcpl.get(), 4);
+  }
+  Hid ds(
+      H5Dcreate2(loc, name.c_str(), file_type, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
+      H5Dclose);
+  if (!ds.ok()) fail("HDF5 {}: cannot create dataset {}/{}: {}", where, where, name, hdf5_error());
+  herr_t rc =
+      a.dtype == Array::Dtype::kUint8
+          ? H5Dwrite(ds.get(), H5T_NATIVE_UINT8, H5S_ALL, H5S_ALL, H5P_DEFAULT, a.u8.data())
+          : H5Dwrite(ds.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, a.f.data());
+  if (rc < 0) fail("HDF5 {}: cannot write dataset {}: {}", where, name, hdf5_error());
+}
+
+void write_string_list(hid_t loc, const std::string& name, const std::vector<std::string>& v) {
+  size_t len = 1;
+  for (const auto& s : v) len = std::max(len, s.size());
+  std::vector<char> buf(len * v.size(), '\0');
+  for (size_t i = 0; i < v.size(); ++i) std::memcpy(buf.data() + i * len, v[i].data(), v[i].size());
+  Hid type(H5Tcopy(H5T_C_S1), H5Tclose);
+  H5Tset_size(type.get(), len);
+  H5Tset_strpad(type.get(), H5T_STR_NULLPAD);
+  hsize_t dims[1] = {v.size()};
+  Hid space(H5Screate_simple(1, dims, nullptr), H5Sclose);
+  Hid ds(
+      H5Dcreate2(loc, name.c_str(), type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+      H5Dclose);
+  if (!ds.ok() ||
+      (!v.empty() && H5Dwrite(ds.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()) < 0))
+    fail("HDF5: cannot write string list {}: {}", name, hdf5_error());
+}
+
+// Reads a string attribute (fixed or variable length); false if absent.
+bool read_string_attr(hid_t loc, const char* name, std::string* out) {
+  if (H5Aexists(loc, name) <= 0) return false;
+  Hid attr(H5Aopen(loc, name, H5P_DEFAULT), H5Aclose);
+  Hid type(H5Aget_type(attr.get()), H5Tclose);
+  if (H5Tget_class(type.get()) != H5T_STRING) return false;
+  if (H5Tis_variable_str(type.get()) > 0) {
+    Hid mem(H5Tcopy(H5T_C_S1), H5Tclose);
+    H5Tset_size(mem.get(), H5T_VARIABLE);
+    char* s = nullptr;
+    if (H5Aread(attr.get(), mem.get(), &s) < 0) return false;
+    *out = s ? s : "";
+    H5free_memory(s);
+    return true;
+  }
+  size_t n = H5Tget_size(type.get());
+  std::vector<char> buf(n + 1, '\0');
+  if (H5Aread(attr.get(), type.get(), buf.data()) < 0) return false;
+  *out = std::string(buf.data(), strnlen(buf.data(), n));
+  return true;
+}
+
+// Reads a numeric scalar attribute; false if absent or not numeric.
+bool read_int_attr(hid_t loc, const char* name, int64_t* out) {
+  if (H5Aexists(loc, name) <= 0) return false;
+  Hid attr(H5Aopen(loc, name, H5P_DEFAULT), H5Aclose);
+  Hid type(H5Aget_type(attr.get()), H5Tclose);
+  auto cls = H5Tget_class(type.get());
+  if (cls == H5T_INTEGER) return H5Aread(attr.get(), H5T_NATIVE_INT64, out) >= 0;
+  if (cls == H5T_FLOAT) {
+    double d;
+    if (H5Aread(attr.get(), H5T_NATIVE_DOUBLE, &d) < 0) return false;
+    *out = static_cast<int64_t>(d);
+    return true;
+  }
+  return false;
+}
+
+std::vector<size_t> dataset_shape(hid_t ds) {
+  Hid space(H5Dget_space(ds), H5Sclose);
+  int rank = H5Sget_simple_extent_ndims(space.get());
+  std::vector<hsize_t> dims(std::max(rank, 0));
+  if (rank > 0) H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
+  return std::vector<size_t>(dims.begin(), dims.end());
+}
+
+int64_t demo_number(const std::string& name) {
+  auto pos = name.find_last_of('_');
+  if (pos == std::string::npos) return -1;
+  try {
+    return std::stoll(name.substr(pos + 1));
+  } catch (...) {
+    return -1;
+  }
+}
+
+std::vector<std::string> list_children(hid_t group) {
+  std::vector<std::string> names;
+  H5Literate(
+      group, H5_INDEX_NAME, H5_ITER_NATIVE, nullptr,
+      [](hid_t, const char* name, const H5L_info_t*, void* out) -> herr_t {
+        static_cast<std::vector<std::string>*>(out)->push_back(name);
+        return 0;
+      },
+      &names);
+  return names;
+}
+
+}  // namespace
+
+size_t Array::row_size() const {
+  size_t n = 1;
+  for (size_t i = 1; i < shape.size(); ++i) n *= shape[i];
+  return n;
+}
+
+Array Array::float64(std::vector<size_t> shape, std::vector<double> values) {
+  Array a;
+  a.dtype = Dtype::kFloat64;
+  a.shape = std::move(shape);
+  a.f = std::move(values);
+  return a;
+}
+
+Array Array::bytes(std::vector<size_t> shape, std::vector<uint8_t> values) {
+  Array a;
+  a.dtype = Dtype::kUint8;
+  a.shape = std::move(shape);
+  a.u8 = std::move(values);
+  return a;
+}
+
+const Array* Demo::find_obs(const std::string& key) const {
+  for (const auto& kv : obs)
+    if (kv.first == key) return &kv.second;
+  return nullptr;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Writer
+
+DatasetWriter::DatasetWriter(std::string path, std::string env_args_json)
+    : path_(std::move(path)), env_args_(std::move(env_args_json)) {
+  quiet_hdf5();
+  tmp_path_ = path_ + ".tmp-" + std::to_string(::getpid());
+  file_ = H5Fcreate(tmp_path_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  if (file_ < 0) fail("dataset {}: cannot create {}: {}", path_, tmp_path_, hdf5_error());
+  data_group_ = H5Gcreate2(file_, "data", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  if (data_group_ < 0) fail("dataset {}: cannot create group data: {}", path_, hdf5_error());
+}
+
+DatasetWriter::~DatasetWriter() {
+  if (data_group_ >= 0) H5Gclose(data_group_);
+  if (file_ >= 0) H5Fclose(file_);
+  if (!committed_) std::remove(tmp_path_.c_str());
+}
+
+void DatasetWriter::add(const Demo& demo) {
+  const std::string name = "demo_" + std::to_string(count_);
+  const std::string where = path_ + ", group data/" + name;
+  const size_t T = demo.actions.rows();
+  if (T == 0) fail("dataset {}: demo has no actions", where);
+  const auto check = [&](const std::string& key, const Array& a) {
+    if (a.rows() != T) fail("dataset {}: {} has {} rows, actions has {}", where, key, a.rows(), T);
+    size_t n = a.rows() * a.row_size();
+    size_t have = a.dtype == Array::Dtype::kUint8 ? a.u8.size() : a.f.size();
+    if (n != have) fail("dataset {}: {} has shape of {} values but holds {}", where, key, n, have);
+  };
+  check("actions", demo.actions);
+  for (const auto& kv : demo.obs) check("obs/" + kv.first, kv.second);
+  if (!demo.rewards.shape.empty()) check("rewards", demo.rewards);
+  if (!demo.dones.shape.empty()) check("dones", demo.dones);
+  if (!demo.states.shape.empty()) check("states", demo.states);
+
+  Hid g = make_group(data_group_, name);
+  if (!g.ok()) fail("dataset {}: cannot create group: {}", where, hdf5_error());
+  write_int_attr(g.get(), "num_samples", static_cast<int64_t>(T));
+  write_string_attr(g.get(), "task", demo.task);
+  write_string_attr(g.get(), "strategy", demo.strategy);
+  write_int_attr(g.get(), "seed", demo.seed);
+  write_int_attr(g.get(), "task_id", demo.task_id);
+  Hid obs = make_group(g.get(), "obs");
+  for (const auto& kv : demo.obs) write_array(obs.get(), kv.first, kv.second, where + "/obs");
+  write_array(g.get(), "actions", demo.actions, where);
+  if (!demo.rewards.shape.empty()) write_array(g.get(), "rewards", demo.rewards, where);
+  if (!demo.dones.shape.empty()) write_array(g.get(), "dones", demo.dones, where);
+  if (!demo.states.shape.empty()) write_array(g.get(), "states", demo.states, where);
+  ++count_;
+  total_ += T;
+}
+
+void DatasetWriter::commit(double valid_fraction, uint64_t split_seed) {
+  if (committed_) fail("dataset {}: commit() called twice", path_);
+  write_int_attr(data_group_, "total", static_cast<int64_t>(total_));
+  write_string_attr(data_group_, "env_args", env_args_);
+  write_string_attr(file_, "env_args", env_args_);
+  std::vector<int> order(count_);
+  std::iota(order.begin(), order.end(), 0);
+  std::mt19937_64 rng(split_seed);
+  for (int i = count_ - 1; i > 0; --i) std::swap(order[i], order[rng() % (i + 1)]);
+  int n_valid = static_cast<int>(std::lround(valid_fraction * count_));
+  if (valid_fraction > 0 && count_ >= 2) n_valid = std::max(n_valid, 1);
+  n_valid = std::min(n_valid, std::max(count_ - 1, 0));
+  std::vector<int> valid(order.begin(), order.begin() + n_valid);
+  std::vector<int> train(order.begin() + n_valid, order.end());
+  std::sort(valid.begin(), valid.end());
+  std::sort(train.begin(), train.end());
+  const auto names = [](const std::vector<int>& v) {
+    std::vector<std::string> out;
+    for (int i : v) out.push_back("demo_" + std::to_string(i));
+    return out;
+  };
+  Hid mask = make_group(file_, "mask");
+  write_string_list(mask.get(), "train", names(train));
+  write_string_list(mask.get(), "valid", names(valid));
+  mask.reset();
+  H5Gclose(data_group_);
+  data_group_ = -1;
+  if (H5Fclose(file_) < 0)
+    fail("dataset {}: closing {} failed: {}", path_, tmp_path_, hdf5_error());
+  file_ = -1;
+  std::error_code ec;
+  std::filesystem::rename(tmp_path_, path_, ec);
+  if (ec) fail("dataset {}: cannot rename {} into place: {}", path_, tmp_path_, ec.message());
+  committed_ = true;
+  fdp::log::get("data")->info("wrote {} ({} demos, {} samples, {} valid)", path_, count_, total_,
+                              n_valid);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Reader
+
+DatasetReader::DatasetReader(std::string path) : path_(std::move(path)) {
+  quiet_hdf5();
+  if (!std::filesystem::exists(path_)) fail("dataset {}: no such file", path_);
+  if (H5Fis_hdf5(path_.c_str()) <= 0) {
+    H5Eclear2(H5E_DEFAULT);
+    fail("dataset {}: not an HDF5 file (or its superblock is truncated)", path_);
+  }
+  file_ = H5Fopen(path_.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (file_ < 0) fail("dataset {}: cannot open (truncated or corrupt?): {}", path_, hdf5_error());
+  if (!exists(file_, "data"))
+    fail("dataset {}: no group 'data' (not a robomimic-layout file)", path_);
+  Hid data(H5Gopen2(file_, "data", H5P_DEFAULT), H5Gclose);
+  if (!data.ok()) fail("dataset {}, group data: cannot open: {}", path_, hdf5_error());
+  for (const auto& n : list_children(data.get())) {
+    H5O_info_t oi;
+    if (H5Oget_info_by_name(data.get(), n.c_str(), &oi, H5P_DEFAULT) < 0)
+      fail("dataset {}, group data/{}: cannot read object info (truncated file?): {}", path_, n,
+           hdf5_error());
+    if (oi.type == H5O_TYPE_GROUP) demo_names_.push_back(n);
+  }
+  std::sort(demo_names_.begin(), demo_names_.end(), [](const auto& a, const auto& b) {
+    auto na = demo_number(a), nb = demo_number(b);
+    return na != nb ? na < nb : a < b;
+  });
+  if (demo_names_.empty()) fail("dataset {}, group data: no demos", path_);
+
+  for (const auto& name : demo_names_) {
+    const std::string where = path_ + ", group data/" + name;
+    Hid g(H5Gopen2(data.get(), name.c_str(), H5P_DEFAULT), H5Gclose);
+    if (!g.ok()) fail("dataset {}: cannot open: {}", where, hdf5_error());
+    DemoInfo info;
+    info.name = name;
+    if (!exists(g.get(), "actions")) fail("dataset {}: no 'actions' dataset", where);
+    Hid act(H5Dopen2(g.get(), "actions", H5P_DEFAULT), H5Dclose);
+    if (!act.ok()) fail("dataset {}: cannot open actions: {}", where, hdf5_error());
+    info.action_shape = dataset_shape(act.get());
+    if (info.action_shape.size() != 2)
+      fail("dataset {}: actions must be 2-D [T, A], has rank {}", where, info.action_shape.size());
+    info.num_samples = info.action_shape[0];
+    int64_t ns = -1;
+    if (read_int_attr(g.get(), "num_samples", &ns) && ns != static_cast<int64_t>(info.num_samples))
+      fail("dataset {}: attribute num_samples = {} but actions has {} rows", where, ns,
+           info.num_samples);
+    for (const char* key : {"rewards", "dones", "states"}) {
+      if (!exists(g.get(), key)) continue;
+      Hid ds(H5Dopen2(g.get(), key, H5P_DEFAULT), H5Dclose);
+      if (!ds.ok()) fail("dataset {}: cannot open {}: {}", where, key, hdf5_error());
+      auto shape = dataset_shape(ds.get());
+      if (shape.empty() || shape[0] != info.num_samples)
+        fail("dataset {}: {} has {} rows, actions has {}", where, key, shape.empty() ? 0 : shape[0],
+             info.num_samples);
+    }
+    if (exists(g.get(), "obs")) {
+      Hid obs(H5Gopen2(g.get(), "obs", H5P_DEFAULT), H5Gclose);
+      if (!obs.ok()) fail("dataset {}: cannot open obs: {}", where, hdf5_error());
+      for (const auto& key : list_children(obs.get())) {
+        Hid ds(H5Dopen2(obs.get(), key.c_str(), H5P_DEFAULT), H5Dclose);
+        if (!ds.ok()) fail("dataset {}/obs: cannot open {}: {}", where, key, hdf5_error());
+        auto shape = dataset_shape(ds.get());
+        if (shape.empty() || shape[0] != info.num_samples)
+          fail("dataset {}/obs: {} has {} rows, actions has {}", where, key,
+               shape.empty() ? 0 : shape[0], info.num_samples);
+        info.obs_shapes[key] = shape;
+      }
+    }
+    infos_[name] = std::move(info);
+  }
+  for (const char* m : {"train", "valid"})
+    if (has_mask(m))
+      for (const auto& d : mask(m))
+        if (!infos_.count(d))
+          fail("dataset {}, group mask: mask/{} names demo '{}' which is not in data/", path_, m,
+               d);
+}
+
+DatasetReader::~DatasetReader() {
+  if (file_ >= 0) H5Fclose(file_);
+}
+
+const DemoInfo& DatasetReader::info(const std::string& demo) const {
+  auto it = infos_.find(demo);
+  if (it == infos_.end()) fail("dataset {}: no demo '{}' in group data", path_, demo);
+  return it->second;
+}
+
+bool DatasetReader::has_mask(const std::string& name) const {
+  return exists(file_, "mask/" + name);
+}
+
+std::vector<std::string> DatasetReader::mask(const std::string& name) const {
+  const std::string where = path_ + ", group mask";
+  if (!has_mask(name)) fail("dataset {}: no mask/{}", where, name);
+  Hid ds(H5Dopen2(file_, ("mask/" + name).c_str(), H5P_DEFAULT), H5Dclose);
+  Hid type(H5Dget_type(ds.get()), H5Tclose);
+  if (H5Tget_class(type.get()) != H5T_STRING)
+    fail("dataset {}: mask/{} is not strings", where, name);
+  auto shape = dataset_shape(ds.get());
+  size_t n = shape.empty() ? 1 : shape[0];
+  std::vector<std::string> out;
+  if (H5Tis_variable_str(type.get()) > 0) {
+    Hid mem(H5Tcopy(H5T_C_S1), H5Tclose);
+    H5Tset_size(mem.get(), H5T_VARIABLE);
+    std::vector<char*> ptrs(n, nullptr);
+    if (n && H5Dread(ds.get(), mem.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, ptrs.data()) < 0)
+      fail("dataset {}: cannot read mask/{}: {}", where, name, hdf5_error());
+    for (auto* p : ptrs) out.emplace_back(p ? p : "");
+    Hid space(H5Dget_space(ds.get()), H5Sclose);
+    if (n) H5Dvlen_reclaim(mem.get(), space.get(), H5P_DEFAULT, ptrs.data());
+  } else {
+    size_t len = H5Tget_size(type.get());
+    std::vector<char> buf(len * n);
+    if (n && H5Dread(ds.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()) < 0)
+      fail("dataset {}: cannot read mask/{}: {}", where, name, hdf5_error());
+    for (size_t i = 0; i < n; ++i)
+      out.emplace_back(buf.data() + i * len, strnlen(buf.data() + i * len, len));
+  }
+  return out;
+}
+
+std::string DatasetReader::env_args() const {
+  std::string s;
+  if (exists(file_, "data")) {
+    Hid data(H5Gopen2(file_, "data", H5P_DEFAULT), H5Gclose);
+    if (read_string_attr(data.get(), "env_args", &s)) return s;
+  }
+  if (read_string_attr(file_, "env_args", &s)) return s;
+  return "";
+}
+
+namespace {
+Array read_array(hid_t loc, const std::string& name, const std::string& where) {
+  Hid ds(H5Dopen2(loc, name.c_str(), H5P_DEFAULT), H5Dclose);
+  if (!ds.ok()) fail("dataset {}: cannot open {}: {}", where, name, hdf5_error());
+  Array a;
+  a.shape = dataset_shape(ds.get());
+  size_t n = 1;
+  for (auto d : a.shape) n *= d;
+  Hid type(H5Dget_type(ds.get()), H5Tclose);
+  const auto cls = H5Tget_class(type.get());
+  herr_t rc;
+  if (cls == H5T_INTEGER && H5Tget_size(type.get()) == 1 &&
+      H5Tget_sign(type.get()) == H5T_SGN_NONE) {
+    a.dtype = Array::Dtype::kUint8;
+    a.u8.resize(n);
+    rc = n ? H5Dread(ds.get(), H5T_NATIVE_UINT8, H5S_ALL, H5S_ALL, H5P_DEFAULT, a.u8.data()) : 0;
+  } else if (cls == H5T_INTEGER || cls == H5T_FLOAT) {
+    a.dtype = cls == H5T_FLOAT && H5Tget_size(type.get()) == 4 ? Array::Dtype::kFloat32
+                                                               : Array::Dtype::kFloat64;
+    a.f.resize(n);
+    rc = n ? H5Dread(ds.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, a.f.data()) : 0;
+  } else {
+    fail("dataset {}: {} is neither numeric nor uint8", where, name);
+  }
+  if (rc < 0)
+    fail("dataset {}: reading {} failed (truncated file?): {}", where, name, hdf5_error());
+  return a;
+}
+}  // namespace
+
+Demo DatasetReader::read(const std::string& demo, const std::vector<std::string>& obs_keys) const {
+  const DemoInfo& inf = info(demo);
+  const std::string where = path_ + ", group data/" + demo;
+  Hid g(H5Gopen2(file_, ("data/" + demo).c_str(), H5P_DEFAULT), H5Gclose);
+  if (!g.ok()) fail("dataset {}: cannot open: {}", where, hdf5_error());
+  Demo d;
+  d.name = demo;
+  read_string_attr(g.get(), "task", &d.task);
+  read_string_attr(g.get(), "strategy", &d.strategy);
+  int64_t v;
+  if (read_int_attr(g.get(), "seed", &v)) d.seed = v;
+  if (read_int_attr(g.get(), "task_id", &v)) d.task_id = static_cast<int>(v);
+  d.actions = read_array(g.get(), "actions", where);
+  for (const char* key : {"rewards", "dones", "states"}) {
+    if (!exists(g.get(), key)) continue;
+    Array a = read_array(g.get(), key, where);
+    if (std::string(key) == "rewards")
+      d.rewards = std::move(a);
+    else if (std::string(key) == "dones")
+      d.dones = std::move(a);
+    else
+      d.states = std::move(a);
+  }
+  std::vector<std::string> keys = obs_keys;
+  if (keys.empty())
+    for (const auto& kv : inf.obs_shapes) keys.push_back(kv.first);
+  if (!keys.empty()) {
+    if (!exists(g.get(), "obs")) fail("dataset {}: no obs group (wanted obs/{})", where, keys[0]);
+    Hid obs(H5Gopen2(g.get(), "obs", H5P_DEFAULT), H5Gclose);
+    for (const auto& k : keys) {
+      if (!inf.obs_shapes.count(k)) {
+        std::string known;
+        for (const auto& kv : inf.obs_shapes) known += " " + kv.first;
+        fail("dataset {}: no obs/{} (has:{})", where, k, known);
+      }
+      d.obs.emplace_back(k, read_array(obs.get(), k, where + "/obs"));
+    }
+  }
+  return d;
+}
+
+}  // namespace fdp::data

@@ -1,0 +1,108 @@
+#pragma once
+// Demonstration datasets in the robomimic / LIBERO HDF5 layout:
+//
+//   /data                      attrs: total (int), env_args (JSON string)
+//   /data/demo_<i>             attrs: num_samples, task, strategy, seed, task_id
+//   /data/demo_<i>/obs/<key>   [T, ...]  float64 low-dim keys, uint8 images [T, H, W, 3]
+//   /data/demo_<i>/actions     [T, A]    float64
+//   /data/demo_<i>/rewards     [T]       float64
+//   /data/demo_<i>/dones       [T]       uint8 (1 at the last step)
+//   /data/demo_<i>/states      [T, S]    float64 (simulator state before action t)
+//   /mask/train, /mask/valid   fixed-length strings naming demos
+//   /                          attr env_args (JSON string, same as /data's)
+//
+// DatasetWriter writes to a temporary file beside the target and renames it into place on
+// commit(), so a reader never sees a half-written file. DatasetReader reads our files and
+// robomimic/LIBERO files as they are (any float type, any demo order, missing optional parts)
+// and rejects truncated or inconsistent ones with the file, the group and the reason.
+#include <cstdint>
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace fdp::data {
+
+// A dense array; shape[0] is time. Float data is held as double whatever the file's type.
+struct Array {
+  enum class Dtype { kFloat64, kFloat32, kUint8 };
+  Dtype dtype = Dtype::kFloat64;  // storage type in the file
+  std::vector<size_t> shape;
+  std::vector<double> f;    // values when dtype is a float type
+  std::vector<uint8_t> u8;  // values when dtype is kUint8
+
+  size_t rows() const { return shape.empty() ? 0 : shape[0]; }
+  size_t row_size() const;
+  static Array float64(std::vector<size_t> shape, std::vector<double> values);
+  static Array bytes(std::vector<size_t> shape, std::vector<uint8_t> values);
+};
+
+struct Demo {
+  std::string name;  // "demo_3" (set by the reader; the writer numbers demos itself)
+  // Per-demo attributes (empty / -1 when a foreign file lacks them).
+  std::string task, strategy;
+  int64_t seed = -1;
+  int task_id = -1;
+  std::vector<std::pair<std::string, Array>> obs;  // key -> [T, ...]
+  Array actions, rewards, dones, states;
+
+  size_t num_samples() const { return actions.rows(); }
+  const Array* find_obs(const std::string& key) const;
+};
+
+class DatasetWriter {
+ public:
+  DatasetWriter(std::string path, std::string env_args_json);
+  ~DatasetWriter();  // without commit(): the temporary file is removed
+  DatasetWriter(const DatasetWriter&) = delete;
+  DatasetWriter& operator=(const DatasetWriter&) = delete;
+
+  // Appends data/demo_<count>. Throws InputError if its arrays disagree on T.
+  void add(const Demo& demo);
+  // Writes masks (a seeded shuffle puts round(valid_fraction * n) demos, at least one when
+  // n >= 2 and valid_fraction > 0, in mask/valid), closes and renames into place.
+  void commit(double valid_fraction = 0.1, uint64_t split_seed = 0);
+  int count() const { return count_; }
+
+ private:
+  std::string path_, tmp_path_, env_args_;
+  int64_t file_ = -1;
+  int64_t data_group_ = -1;
+  int count_ = 0;
+  uint64_t total_ = 0;
+  bool committed_ = false;
+};
+
+struct DemoInfo {
+  std::string name;
+  size_t num_samples = 0;
+  std::map<std::string, std::vector<size_t>> obs_shapes;
+  std::vector<size_t> action_shape;
+};
+
+class DatasetReader {
+ public:
+  // Opens and validates the structure (shapes and attributes; no bulk data read).
+  explicit DatasetReader(std::string path);
+  ~DatasetReader();
+  DatasetReader(const DatasetReader&) = delete;
+  DatasetReader& operator=(const DatasetReader&) = delete;
+
+  const std::string& path() const { return path_; }
+  // Demo names sorted by their numeric suffix (demo_2 before demo_10).
+  const std::vector<std::string>& demos() const { return demo_names_; }
+  const DemoInfo& info(const std::string& demo) const;
+  bool has_mask(const std::string& name) const;
+  std::vector<std::string> mask(const std::string& name) const;  // throws if absent
+  std::string env_args() const;                                  // "" if the file has none
+  // Reads one demo; obs_keys empty = every key.
+  Demo read(const std::string& demo, const std::vector<std::string>& obs_keys = {}) const;
+
+ private:
+  std::string path_;
+  int64_t file_ = -1;
+  std::vector<std::string> demo_names_;
+  std::map<std::string, DemoInfo> infos_;
+};
+
+}  // namespace fdp::data

@@ -1,0 +1,83 @@
+#include "data/sequence_sampler.h"
+
+#include <algorithm>
+
+#include "common/error.h"
+#include "common/log.h"
+#include "data/dataset.h"
+
+namespace fdp::data {
+
+SequenceSampler::SequenceSampler(const std::vector<std::string>& files, SamplerConfig config)
+    : cfg_(std::move(config)) {
+  if (cfg_.horizon < 1 || cfg_.n_obs_steps < 1 || cfg_.n_action_steps < 1)
+    fail("sequence sampler: horizon {}, n_obs_steps {}, n_action_steps {} must all be >= 1",
+         cfg_.horizon, cfg_.n_obs_steps, cfg_.n_action_steps);
+  if (cfg_.n_obs_steps > cfg_.horizon)
+    fail("sequence sampler: n_obs_steps {} exceeds horizon {}", cfg_.n_obs_steps, cfg_.horizon);
+  if (cfg_.obs_keys.empty()) fail("sequence sampler: no observation keys");
+  if (files.empty()) fail("sequence sampler: no dataset files");
+  for (const auto& path : files) {
+    DatasetReader r(path);
+    std::vector<std::string> demos = cfg_.split.empty() ? r.demos() : r.mask(cfg_.split);
+    for (const auto& name : demos) {
+      Demo d = r.read(name, cfg_.obs_keys);
+      const std::string where = path + ", group data/" + name;
+      Episode ep;
+      ep.length = static_cast<int>(d.num_samples());
+      ep.task_id = cfg_.task_id >= 0 ? cfg_.task_id : std::max(d.task_id, 0);
+      int od = 0;
+      for (const auto& kv : d.obs) {
+        if (kv.second.dtype == Array::Dtype::kUint8)
+          fail("sequence sampler: {}: obs/{} is an image (uint8); only low-dim keys are supported",
+               where, kv.first);
+        od += static_cast<int>(kv.second.row_size());
+      }
+      const int ad = static_cast<int>(d.actions.row_size());
+      if (obs_dim_ == 0) obs_dim_ = od, action_dim_ = ad;
+      if (od != obs_dim_ || ad != action_dim_)
+        fail("sequence sampler: {}: obs dim {} / action dim {} differ from earlier demos' {} / {}",
+             where, od, ad, obs_dim_, action_dim_);
+      ep.obs.resize(static_cast<size_t>(ep.length) * od);
+      for (int t = 0; t < ep.length; ++t) {
+        float* row = ep.obs.data() + static_cast<size_t>(t) * od;
+        for (const auto& kv : d.obs) {
+          const size_t rs = kv.second.row_size();
+          const double* src = kv.second.f.data() + t * rs;
+          for (size_t k = 0; k < rs; ++k) *row++ = static_cast<float>(src[k]);
+        }
+      }
+      ep.actions.assign(d.actions.f.begin(), d.actions.f.end());
+      const int e = static_cast<int>(episodes_.size());
+      const int min_start = -(cfg_.n_obs_steps - 1);
+      const int max_start = ep.length - cfg_.horizon + (cfg_.n_action_steps - 1);
+      for (int s = min_start; s <= max_start; ++s) index_.push_back({e, s});
+      episodes_.push_back(std::move(ep));
+    }
+  }
+  fdp::log::get("data")->info(
+      "sequence sampler: {} windows from {} episodes (obs dim {}, action dim {})", index_.size(),
+      episodes_.size(), obs_dim_, action_dim_);
+}
+
+Window SequenceSampler::get(size_t i) const {
+  if (i >= index_.size())
+    fail("sequence sampler: index {} out of range (size {})", i, index_.size());
+  const Entry& en = index_[i];
+  const Episode& ep = episodes_[en.episode];
+  Window w;
+  w.task_id = ep.task_id;
+  w.obs.resize(static_cast<size_t>(cfg_.n_obs_steps) * obs_dim_);
+  w.actions.resize(static_cast<size_t>(cfg_.horizon) * action_dim_);
+  for (int k = 0; k < cfg_.horizon; ++k) {
+    const int t = std::clamp(en.start + k, 0, ep.length - 1);
+    std::copy_n(ep.actions.data() + static_cast<size_t>(t) * action_dim_, action_dim_,
+                w.actions.data() + static_cast<size_t>(k) * action_dim_);
+    if (k < cfg_.n_obs_steps)
+      std::copy_n(ep.obs.data() + static_cast<size_t>(t) * obs_dim_, obs_dim_,
+                  w.obs.data() + static_cast<size_t>(k) * obs_dim_);
+  }
+  return w;
+}
+
+}  // namespace fdp::data

@@ -1,0 +1,19 @@
+# fdp::sim: the MuJoCo task suite, environments, scripted demonstrators, episode runner,
+# OSMesa rendering and video; fdp_sim: its CLI. No LibTorch here.
+# Debian's mujocoConfig.cmake names /usr/include/libqhull_r (libqhull-dev) among its include
+# directories, which MuJoCo's headers do not need; find the library directly instead.
+find_path(FDP_MUJOCO_INCLUDE_DIR mujoco/mujoco.h REQUIRED)
+find_library(FDP_MUJOCO_LIBRARY NAMES mujoco REQUIRED)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+find_library(FDP_OSMESA_LIBRARY NAMES OSMesa REQUIRED)
+
+fdp_library(sim
+  SOURCES task.cc env.cc scripted.cc runner.cc renderer.cc suite.cc video.cc collect.cc
+  DEPS fdp::common fdp::proto fdp::data ${FDP_MUJOCO_LIBRARY} OpenMP::OpenMP_CXX
+  PRIVATE_DEPS ${FDP_OSMESA_LIBRARY} ${OpenCV_LIBS})
+target_include_directories(fdp_sim_lib PUBLIC ${FDP_MUJOCO_INCLUDE_DIR} PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_compile_definitions(fdp_sim_lib PRIVATE
+  FDP_SOURCE_TASKS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tasks")
+
+fdp_executable(fdp_sim SOURCES main.cc DEPS fdp::sim)

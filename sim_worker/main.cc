@@ -1,0 +1,295 @@
+// fdp_sim: the MuJoCo task suite from the command line.
+//   fdp_sim tasks
+//   fdp_sim collect --task T --episodes N --out F.hdf5 [--seed S] [--strategy mixed|NAME] [--images
+//   WxH] fdp_sim replay F.hdf5 --demo i fdp_sim eval --task T --episodes N --policy scripted
+//   [--json out.json] [--video out.mp4]
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <map>
+
+#include "common/error.h"
+#include "common/log.h"
+#include "common/runtime_env.h"
+#include "data/dataset.h"
+#include "sim_worker/collect.h"
+#include "sim_worker/json.h"
+#include "sim_worker/layout.h"
+#include "sim_worker/renderer.h"
+#include "sim_worker/scripted.h"
+#include "sim_worker/suite.h"
+#include "sim_worker/video.h"
+
+namespace {
+
+using namespace fdp::sim;
+
+void parse_size(const std::string& s, int* w, int* h) {
+  if (s.empty()) return;
+  if (std::sscanf(s.c_str(), "%dx%d", w, h) != 2 || *w <= 0 || *h <= 0)
+    fdp::fail("image size must be WxH (e.g. 84x84), got '{}'", s);
+}
+
+class ProgressBar {
+ public:
+  explicit ProgressBar(std::string label) : label_(std::move(label)) {}
+  void update(int done, int total) {
+    const int width = 30;
+    const int filled = total > 0 ? done * width / total : width;
+    std::fprintf(stderr, "\r%s [%s%s] %d/%d", label_.c_str(), std::string(filled, '#').c_str(),
+                 std::string(width - filled, '.').c_str(), done, total);
+    if (done >= total) std::fprintf(stderr, "\n");
+    std::fflush(stderr);
+  }
+
+ private:
+  std::string label_;
+};
+
+int cmd_tasks(const std::string& dir) {
+  auto tasks = load_suite(dir);
+  std::printf("%d tasks in %s\n\n", static_cast<int>(tasks.size()), dir.c_str());
+  std::printf("%-4s %-22s %-6s %-40s %s\n", "id", "name", "steps", "strategies", "description");
+  for (const auto& t : tasks) {
+    std::string strategies;
+    for (const auto& s : t->strategy_names()) strategies += (strategies.empty() ? "" : ",") + s;
+    std::printf("%-4d %-22s %-6d %-40s %s\n", t->task_id(), t->name().c_str(), t->max_steps(),
+                strategies.c_str(), t->spec().description().c_str());
+  }
+  std::printf("\nobservation (%d doubles, same for every task, plus an integer task id):\n",
+              kObsDim);
+  for (const auto& f : kObsLayout)
+    std::printf("  [%2d:%2d] %-10s %s\n", f.offset, f.offset + f.size, f.name, f.doc);
+  std::printf(
+      "\naction (%d doubles; the hand target moves at most %.3f m per step; %d x %.4f s "
+      "per step):\n",
+      kActionDim, kMaxMotionPerStep, kFrameSkip, kTimestep);
+  for (int i = 0; i < kActionDim; ++i)
+    std::printf("  [%d] %-9s [%6.2f, %5.2f] %s\n", i, kActionLayout[i].name, kActionLayout[i].lo,
+                kActionLayout[i].hi, kActionLayout[i].doc);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  fdp::runtime::prepare_process(argv, {});
+  CLI::App app{"fdp_sim: MuJoCo multitask suite, scripted demonstrations, datasets, evaluation"};
+  app.require_subcommand(1);
+  std::string tasks_dir = default_tasks_dir();
+  std::string log_level;
+  app.add_option("--tasks-dir", tasks_dir, "directory of task specs (*.pbtxt)");
+  app.add_option("--log-level", log_level, "trace|debug|info|warn|error|off");
+
+  auto* tasks_cmd =
+      app.add_subcommand("tasks", "list the tasks with observation and action layouts");
+
+  auto* collect_cmd = app.add_subcommand("collect", "record scripted demonstrations into HDF5");
+  std::string task_name, out, strategy = "mixed", images, policy = "scripted", json_out, video,
+                              sheet, video_size = "256x192";
+  int episodes = 10, threads = 0, steps_after_success = 10, demo = 0;
+  uint64_t seed = 0;
+  bool keep_failures = false;
+  double valid_fraction = 0.1;
+  collect_cmd->add_option("--task", task_name, "task name or spec path")->required();
+  collect_cmd->add_option("--episodes", episodes, "successful demos to record")->required();
+  collect_cmd->add_option("--out", out, "output HDF5 file")->required();
+  collect_cmd->add_option("--seed", seed, "seed of the first episode (episode k: seed + k)");
+  collect_cmd->add_option("--strategy", strategy, "mixed (random per episode) or a strategy name");
+  collect_cmd->add_option("--images", images, "also record agentview_image, WxH (e.g. 84x84)");
+  collect_cmd->add_option("--threads", threads, "environments in parallel (OpenMP)");
+  collect_cmd->add_option("--steps-after-success", steps_after_success, "steps kept after success");
+  collect_cmd->add_option("--valid-fraction", valid_fraction, "share of demos in mask/valid");
+  collect_cmd->add_flag("--keep-failures", keep_failures, "keep failed episodes too");
+
+  auto* replay_cmd =
+      app.add_subcommand("replay", "re-simulate a stored demo and check it reproduces");
+  std::string replay_file;
+  replay_cmd->add_option("file", replay_file, "HDF5 dataset")->required();
+  replay_cmd->add_option("--demo", demo, "demo index (data/demo_<i>)");
+  replay_cmd->add_option("--video", video, "write an mp4 of the replay");
+  replay_cmd->add_option("--sheet", sheet, "write a contact-sheet PNG of the replay");
+  replay_cmd->add_option("--video-size", video_size, "WxH of --video/--sheet");
+
+  auto* eval_cmd = app.add_subcommand("eval", "evaluate a policy: success rate, mean length");
+  eval_cmd->add_option("--task", task_name, "task name, spec path, or 'all'")->required();
+  eval_cmd->add_option("--episodes", episodes, "episodes per task");
+  eval_cmd->add_option("--policy", policy, "scripted (remote and learned policies plug in later)");
+  eval_cmd->add_option("--strategy", strategy, "scripted strategy: mixed or a name");
+  eval_cmd->add_option("--seed", seed, "seed of the first episode");
+  eval_cmd->add_option("--threads", threads, "environments in parallel (OpenMP)");
+  eval_cmd->add_option("--json", json_out, "write results as JSON");
+  eval_cmd->add_option("--video", video, "write an mp4 of the first episode");
+  eval_cmd->add_option("--sheet", sheet, "write a contact-sheet PNG of the first episode");
+  eval_cmd->add_option("--video-size", video_size, "WxH of --video/--sheet");
+
+  CLI11_PARSE(app, argc, argv);
+  if (!log_level.empty()) fdp::log::set_level(spdlog::level::from_str(log_level));
+  try {
+    if (*tasks_cmd) return cmd_tasks(tasks_dir);
+
+    if (*collect_cmd) {
+      auto task = load_task(task_name, tasks_dir);
+      CollectOptions o;
+      o.episodes = episodes;
+      o.seed = seed;
+      o.strategy = strategy;
+      o.threads = threads;
+      o.steps_after_success = steps_after_success;
+      o.keep_failures = keep_failures;
+      o.valid_fraction = valid_fraction;
+      parse_size(images, &o.width, &o.height);
+      ProgressBar bar("collect " + task->name());
+      o.progress = [&bar](int d, int n) { bar.update(d, n); };
+      auto s = collect(task, out, o);
+      std::printf("%s: %d demos (%ld samples) in %.1f s, %d of %d episodes failed%s -> %s\n",
+                  task->name().c_str(), s.demos, s.samples, s.seconds, s.failures, s.attempts,
+                  keep_failures ? " (kept)" : " (dropped)", out.c_str());
+      for (const auto& kv : s.per_strategy)
+        std::printf("  strategy %-16s %d demos\n", kv.first.c_str(), kv.second);
+      return 0;
+    }
+
+    if (*replay_cmd) {
+      fdp::data::DatasetReader r(replay_file);
+      const std::string name = "demo_" + std::to_string(demo);
+      fdp::data::Demo d = r.read(name, {});
+      if (d.task.empty())
+        fdp::fail("dataset {}, group data/{}: no 'task' attribute", replay_file, name);
+      if (d.states.shape.size() != 2)
+        fdp::fail("dataset {}, group data/{}: no 2-D states to replay from", replay_file, name);
+      auto task = load_task(d.task, tasks_dir);
+      Env env(task);
+      std::vector<std::vector<double>> states;
+      std::vector<Action> actions;
+      const size_t S = d.states.row_size(), T = d.num_samples();
+      if (d.actions.row_size() != kActionDim)
+        fdp::fail("dataset {}, group data/{}: actions have {} columns, expected {}", replay_file,
+                  name, d.actions.row_size(), kActionDim);
+      for (size_t t = 0; t < T; ++t) {
+        states.emplace_back(d.states.f.begin() + t * S, d.states.f.begin() + (t + 1) * S);
+        Action a;
+        std::copy_n(d.actions.f.begin() + t * kActionDim, kActionDim, a.begin());
+        actions.push_back(a);
+      }
+      auto rep = replay_episode(env, states, actions);
+      std::printf(
+          "%s %s (task %s, strategy %s, seed %lld): %d steps, %s, max state error %.3g, "
+          "success %s\n",
+          replay_file.c_str(), name.c_str(), d.task.c_str(), d.strategy.c_str(),
+          static_cast<long long>(d.seed), rep.steps,
+          rep.bitwise_equal ? "reproduced bit for bit" : "DIFFERS", rep.max_state_error,
+          rep.success ? "yes" : "no");
+      if (!video.empty() || !sheet.empty()) {
+        int w = 0, h = 0;
+        parse_size(video_size, &w, &h);
+        Renderer renderer(task->model(), w, h);
+        std::vector<uint8_t> frames, frame;
+        env.reset(0);
+        env.set_state(states[0]);
+        renderer.render(env.data(), task->camera_id, frame);
+        frames.insert(frames.end(), frame.begin(), frame.end());
+        for (const auto& a : actions) {
+          env.step(a);
+          renderer.render(env.data(), task->camera_id, frame);
+          frames.insert(frames.end(), frame.begin(), frame.end());
+        }
+        if (!video.empty()) write_video(video, frames, w, h, 1.0 / (kTimestep * kFrameSkip) / 2);
+        if (!sheet.empty()) write_contact_sheet(sheet, frames, w, h);
+      }
+      return rep.bitwise_equal ? 0 : 2;
+    }
+
+    if (*eval_cmd) {
+      if (policy != "scripted")
+        fdp::fail(
+            "--policy {}: fdp_sim evaluates 'scripted' policies; learned policies are "
+            "evaluated by fdp_learner eval or through the router service",
+            policy);
+      std::vector<std::shared_ptr<const Task>> tasks;
+      if (task_name == "all")
+        tasks = load_suite(tasks_dir);
+      else
+        tasks.push_back(load_task(task_name, tasks_dir));
+      fdp::sim::json::Array jtasks;
+      int total_success = 0, total_episodes = 0;
+      for (const auto& task : tasks) {
+        std::vector<uint64_t> seeds;
+        for (int i = 0; i < episodes; ++i) seeds.push_back(seed + i);
+        BatchOptions bo;
+        bo.threads = threads;
+        const std::string st = strategy;
+        auto results = run_episodes(
+            task, [st] { return std::make_unique<ScriptedPolicy>(st); }, seeds, bo);
+        int succ = 0;
+        double len = 0;
+        std::map<std::string, std::pair<int, int>> per;
+        fdp::sim::json::Array jeps;
+        for (const auto& r : results) {
+          succ += r.success;
+          len += r.success ? r.first_success_step : r.length;
+          per[r.tag].first += r.success;
+          per[r.tag].second++;
+          fdp::sim::json::Object e;
+          e.add_int("seed", static_cast<long long>(r.seed));
+          e.add_string("strategy", r.tag);
+          e.add_bool("success", r.success);
+          e.add_int("length", r.success ? r.first_success_step : r.length);
+          jeps.add_raw(e.str());
+        }
+        total_success += succ;
+        total_episodes += static_cast<int>(results.size());
+        std::printf("%-22s success %3d/%-3d (%5.1f%%)  mean length %6.1f", task->name().c_str(),
+                    succ, episodes, 100.0 * succ / episodes, len / episodes);
+        for (const auto& kv : per)
+          std::printf("  %s %d/%d", kv.first.c_str(), kv.second.first, kv.second.second);
+        std::printf("\n");
+        fdp::sim::json::Object jt;
+        jt.add_string("task", task->name());
+        jt.add_int("task_id", task->task_id());
+        jt.add_int("episodes", episodes);
+        jt.add_int("successes", succ);
+        jt.add_double("success_rate", static_cast<double>(succ) / episodes);
+        jt.add_double("mean_length", len / episodes);
+        jt.add_raw("episodes_detail", jeps.str());
+        jtasks.add_raw(jt.str());
+        if (&task == &tasks.front() && (!video.empty() || !sheet.empty())) {
+          int w = 0, h = 0;
+          parse_size(video_size, &w, &h);
+          Renderer renderer(task->model(), w, h);
+          Env env(task);
+          ScriptedPolicy p(strategy);
+          EpisodeOptions eo;
+          eo.seed = seed;
+          eo.renderer = &renderer;
+          EpisodeRecord rec;
+          run_episode(env, p, eo, &rec);
+          if (!video.empty())
+            write_video(video, rec.images, w, h, 1.0 / (kTimestep * kFrameSkip) / 2);
+          if (!sheet.empty()) write_contact_sheet(sheet, rec.images, w, h);
+        }
+      }
+      if (tasks.size() > 1)
+        std::printf("%-22s success %3d/%-3d (%5.1f%%)\n", "all", total_success, total_episodes,
+                    100.0 * total_success / std::max(total_episodes, 1));
+      if (!json_out.empty()) {
+        fdp::sim::json::Object root;
+        root.add_string("policy", policy);
+        root.add_string("strategy", strategy);
+        root.add_int("seed", static_cast<long long>(seed));
+        root.add_double("success_rate",
+                        static_cast<double>(total_success) / std::max(total_episodes, 1));
+        root.add_raw("tasks", jtasks.str());
+        std::ofstream f(json_out);
+        f << root.str() << "\n";
+        if (!f) fdp::fail("cannot write {}", json_out);
+      }
+      return 0;
+    }
+  } catch (const fdp::Error& e) {
+    std::fprintf(stderr, "fdp_sim: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

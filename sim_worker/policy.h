@@ -1,0 +1,49 @@
+#pragma once
+// The Policy interface the episode runner drives. Implementations: the scripted demonstrators
+// (scripted.h) now; the remote DDS router service and the in-process LibTorch policy plug in
+// behind the same interface later (fdp_sim itself links no LibTorch).
+//
+// Contract: at episode start the runner calls reset(task, seed); then, whenever its queue of
+// actions is empty, act(history) with the last n_obs_steps() observations, oldest first (at the
+// episode start the first observation is repeated to fill the history, as Diffusion Policy
+// pads). act returns an action chunk of >= 1 actions which the runner executes in order (a
+// diffusion policy returns its n_action_steps, e.g. 8, a scripted one returns 1).
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "sim_worker/layout.h"
+
+namespace fdp::sim {
+
+class Task;
+
+using Action = std::array<double, kActionDim>;
+
+struct Observation {
+  std::array<double, kObsDim> low_dim{};  // layout in layout.h
+  int task_id = 0;
+  int step = 0;
+  // Optional RGB image, row-major top-down, height x width x 3 (empty when not rendered).
+  int width = 0, height = 0;
+  std::vector<uint8_t> rgb;
+};
+
+class Policy {
+ public:
+  virtual ~Policy() = default;
+  virtual std::string name() const = 0;
+  // Observations per act() call (Diffusion Policy: 2).
+  virtual int n_obs_steps() const { return 1; }
+  // Whether act() needs images (the runner then renders every observation).
+  virtual bool wants_images() const { return false; }
+  // A new episode of `task` begins; seed identifies the episode (policies may draw from it).
+  virtual void reset(const Task& task, uint64_t seed) = 0;
+  // history.size() == n_obs_steps(), oldest first. Returns >= 1 actions.
+  virtual std::vector<Action> act(const std::vector<const Observation*>& history) = 0;
+  // Free-form tag of the current episode recorded with it (the scripted strategy name).
+  virtual std::string episode_tag() const { return ""; }
+};
+
+}  // namespace fdp::sim

@@ -1,0 +1,58 @@
+#pragma once
+// The episode runner: drives an Env with a Policy (observation history in, action chunks out),
+// optionally rendering images and recording everything a dataset or a replay needs.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "sim_worker/env.h"
+#include "sim_worker/policy.h"
+#include "sim_worker/renderer.h"
+
+namespace fdp::sim {
+
+struct EpisodeOptions {
+  uint64_t seed = 0;
+  int max_steps = 0;             // 0: the task's max_steps
+  int steps_after_success = -1;  // stop this many steps after the first success (-1: never)
+  Renderer* renderer = nullptr;  // render every observation (images recorded / given to policy)
+};
+
+struct EpisodeResult {
+  std::string task;
+  int task_id = 0;
+  uint64_t seed = 0;
+  std::string tag;  // Policy::episode_tag() (the scripted strategy)
+  bool success = false;
+  int length = 0;               // steps executed
+  int first_success_step = -1;  // 1-based step at which the predicate first held
+  double wall_seconds = 0;
+};
+
+// Everything recorded for one episode; row t belongs to the state before action t.
+struct EpisodeRecord {
+  std::vector<std::array<double, kObsDim>> obs;
+  std::vector<Action> actions;
+  std::vector<double> rewards;
+  std::vector<uint8_t> dones;
+  std::vector<std::vector<double>> states;
+  int width = 0, height = 0;
+  std::vector<uint8_t> images;  // T x height x width x 3 (empty without renderer)
+};
+
+EpisodeResult run_episode(Env& env, Policy& policy, const EpisodeOptions& options,
+                          EpisodeRecord* record = nullptr);
+
+// Re-simulates a recorded episode: sets states[0], applies the actions and compares every
+// following state and observation with the recorded ones.
+struct ReplayReport {
+  int steps = 0;
+  bool bitwise_equal = true;
+  double max_state_error = 0;  // max |recorded - replayed| over all states
+  int first_mismatch_step = -1;
+  bool success = false;  // success predicate met during the replay
+};
+ReplayReport replay_episode(Env& env, const std::vector<std::vector<double>>& states,
+                            const std::vector<Action>& actions);
+
+}  // namespace fdp::sim

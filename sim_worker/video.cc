@@ -1,0 +1,55 @@
+#include "sim_worker/video.h"
+
+#include <algorithm>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "common/error.h"
+
+namespace fdp::sim {
+namespace {
+cv::Mat frame_bgr(const std::vector<uint8_t>& frames, int width, int height, size_t i) {
+  cv::Mat rgb(height, width, CV_8UC3,
+              const_cast<uint8_t*>(frames.data() + i * static_cast<size_t>(width) * height * 3));
+  cv::Mat bgr;
+  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  return bgr;
+}
+size_t frame_count(const std::vector<uint8_t>& frames, int width, int height) {
+  const size_t per = static_cast<size_t>(width) * height * 3;
+  if (per == 0 || frames.size() % per != 0)
+    fail("video: {} bytes is not a whole number of {}x{} RGB frames", frames.size(), width, height);
+  return frames.size() / per;
+}
+}  // namespace
+
+void write_video(const std::string& path, const std::vector<uint8_t>& frames, int width, int height,
+                 double fps) {
+  const size_t n = frame_count(frames, width, height);
+  cv::VideoWriter w(path, cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps,
+                    cv::Size(width, height));
+  if (!w.isOpened()) fail("video {}: OpenCV cannot open an mp4v writer", path);
+  for (size_t i = 0; i < n; ++i) w.write(frame_bgr(frames, width, height, i));
+}
+
+void write_contact_sheet(const std::string& path, const std::vector<uint8_t>& frames, int width,
+                         int height, int count, int columns) {
+  const size_t n = frame_count(frames, width, height);
+  if (n == 0) fail("contact sheet {}: no frames", path);
+  count = std::max(1, std::min<int>(count, static_cast<int>(n)));
+  columns = std::max(1, std::min(columns, count));
+  const int rows = (count + columns - 1) / columns;
+  cv::Mat sheet(rows * height, columns * width, CV_8UC3, cv::Scalar(255, 255, 255));
+  for (int k = 0; k < count; ++k) {
+    const size_t i = count == 1 ? 0 : k * (n - 1) / (count - 1);
+    cv::Mat f = frame_bgr(frames, width, height, i);
+    cv::putText(f, "t=" + std::to_string(i), cv::Point(3, 12 + height / 40),
+                cv::FONT_HERSHEY_SIMPLEX, std::max(0.3, height / 300.0), cv::Scalar(255, 255, 255),
+                1, cv::LINE_AA);
+    f.copyTo(sheet(cv::Rect((k % columns) * width, (k / columns) * height, width, height)));
+  }
+  if (!cv::imwrite(path, sheet)) fail("contact sheet {}: OpenCV cannot write the PNG", path);
+}
+
+}  // namespace fdp::sim

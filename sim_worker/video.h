@@ -1,0 +1,16 @@
+#pragma once
+// Videos and contact sheets of rendered episodes (OpenCV), so a person can see what happened.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace fdp::sim {
+
+// frames: n x height x width x 3 RGB, top-down rows.
+void write_video(const std::string& path, const std::vector<uint8_t>& frames, int width, int height,
+                 double fps);
+// A grid of `count` evenly spaced frames (with their step numbers) written as PNG.
+void write_contact_sheet(const std::string& path, const std::vector<uint8_t>& frames, int width,
+                         int height, int count = 8, int columns = 4);
+
+}  // namespace fdp::sim
