@@ -28,8 +28,13 @@ add_subdirectory(common)
 add_subdirectory(proto)
 # Component folders in dependency order; each is a library plus (for processes) a thin main.
 set(FDP_TORCH_DIRS policy learner actor router_service)
+# FDP_ONLY (optional, a ;-list of folders) restricts the build to those components.
+set(FDP_ONLY "" CACHE STRING "build only these component folders (empty: all)")
 foreach(dir data sim_worker idl transport policy learner actor router_service deploy)
   if(NOT EXISTS ${PROJECT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    continue()
+  endif()
+  if(FDP_ONLY AND NOT dir IN_LIST FDP_ONLY)
     continue()
   endif()
   if(dir IN_LIST FDP_TORCH_DIRS AND NOT Torch_FOUND)

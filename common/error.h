@@ -25,11 +25,12 @@ template <typename... Args>
   throw InputError(fmt::format(f, std::forward<Args>(args)...));
 }
 
-[[noreturn]] void assert_failed(const char* expr, const char* file, int line, const std::string& msg);
+[[noreturn]] void assert_failed(const char* expr, const char* file, int line,
+                                const std::string& msg);
 
 }  // namespace fdp
 
-#define FDP_ASSERT(cond, ...)                                                          \
-  do {                                                                                 \
+#define FDP_ASSERT(cond, ...)                                                               \
+  do {                                                                                      \
     if (!(cond)) ::fdp::assert_failed(#cond, __FILE__, __LINE__, fmt::format(__VA_ARGS__)); \
   } while (0)

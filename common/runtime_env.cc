@@ -6,11 +6,11 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdint>
-#include <vector>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include "common/error.h"
 #include "common/log.h"
@@ -101,8 +101,9 @@ bool core_type_forced_by_fdp() {
 }
 
 void reexec_without_forced_core_type(char** argv) {
-  log::get("runtime")->warn("OpenBLAS core type {} failed the GEMM check; using OpenBLAS's own choice",
-                            std::getenv("OPENBLAS_CORETYPE"));
+  log::get("runtime")->warn(
+      "OpenBLAS core type {} failed the GEMM check; using OpenBLAS's own choice",
+      std::getenv("OPENBLAS_CORETYPE"));
   unsetenv("OPENBLAS_CORETYPE");
   unsetenv(kForcedMarker);
   setenv(kNoForce, "1", 1);

@@ -1,0 +1,211 @@
+#include "policy/checkpoint.h"
+
+#include <fcntl.h>
+#include <google/protobuf/io/coded_stream.h>
+#include <google/protobuf/io/zero_copy_stream_impl_lite.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "common/error.h"
+#include "policy/hash.h"
+
+namespace fdp::policy::checkpoint {
+namespace {
+
+using google::protobuf::internal::WireFormatLite;
+using google::protobuf::io::CodedInputStream;
+using google::protobuf::io::CodedOutputStream;
+using google::protobuf::io::StringOutputStream;
+
+constexpr int kHeaderField = 1, kModuleField = 2;
+
+std::string read_all(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) fail("checkpoint {}: cannot open: {}", path, std::strerror(errno));
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+}  // namespace
+
+const Module& Contents::at(const std::string& name) const {
+  auto it = modules.find(name);
+  if (it == modules.end()) fail("checkpoint: module '{}' was not loaded", name);
+  return it->second;
+}
+
+void to_proto(const std::string& name, const torch::Tensor& t, pb::TensorProto* out) {
+  auto c = t.detach().to(torch::kFloat32).contiguous();
+  out->set_name(name);
+  for (auto s : c.sizes()) out->add_shape(s);
+  out->set_data(c.data_ptr(), c.numel() * sizeof(float));
+}
+
+torch::Tensor from_proto(const pb::TensorProto& proto, const std::string& where) {
+  std::vector<int64_t> shape(proto.shape().begin(), proto.shape().end());
+  int64_t n = 1;
+  for (auto s : shape) {
+    if (s < 0) fail("{}: tensor '{}' has negative dimension {}", where, proto.name(), s);
+    n *= s;
+  }
+  if (static_cast<int64_t>(proto.data().size()) != n * int64_t(sizeof(float))) {
+    fail("{}: tensor '{}' of shape {} needs {} bytes, has {}", where, proto.name(),
+         fmt::join(shape, "x"), n * sizeof(float), proto.data().size());
+  }
+  auto t = torch::empty(shape, torch::kFloat32);
+  std::memcpy(t.data_ptr(), proto.data().data(), proto.data().size());
+  return t;
+}
+
+void write_file_atomically(const std::string& path, const std::string& bytes) {
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  if (fd < 0) fail("cannot create {}: {}", tmp, std::strerror(errno));
+  size_t done = 0;
+  while (done < bytes.size()) {
+    ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      const int err = errno;
+      ::close(fd);
+      ::unlink(tmp.c_str());
+      fail("writing {}: {}", tmp, std::strerror(err));
+    }
+    done += static_cast<size_t>(n);
+  }
+  if (::fsync(fd) != 0 || ::close(fd) != 0) {
+    ::unlink(tmp.c_str());
+    fail("flushing {}: {}", tmp, std::strerror(errno));
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const int err = errno;
+    ::unlink(tmp.c_str());
+    fail("renaming {} to {}: {}", tmp, path, std::strerror(err));
+  }
+}
+
+void write(const std::string& path, pb::CheckpointHeader header,
+           const std::vector<Module>& modules) {
+  header.set_format_version(kFormatVersion);
+  header.clear_modules();
+  std::vector<std::string> blobs;
+  for (const auto& m : modules) {
+    pb::ModuleProto proto;
+    proto.set_name(m.name);
+    proto.set_arch_hash(m.arch_hash);
+    proto.set_param_version(m.param_version);
+    proto.set_frozen(m.frozen);
+    for (const auto& [name, t] : m.tensors) to_proto(name, t, proto.add_tensors());
+    std::string blob;
+    proto.SerializeToString(&blob);
+    auto* e = header.add_modules();
+    e->set_name(m.name);
+    e->set_size(blob.size());
+    e->set_content_hash(fnv1a64(blob));
+    e->set_arch_hash(m.arch_hash);
+    blobs.push_back(std::move(blob));
+  }
+  // Serialise as a Checkpoint message by hand so module bytes are the hashed ones.
+  std::string out;
+  {
+    StringOutputStream sos(&out);
+    CodedOutputStream cos(&sos);
+    std::string hb;
+    header.SerializeToString(&hb);
+    WireFormatLite::WriteBytes(kHeaderField, hb, &cos);
+    for (const auto& b : blobs) WireFormatLite::WriteBytes(kModuleField, b, &cos);
+  }
+  write_file_atomically(path, out);
+}
+
+Contents read(const std::string& path, const std::set<std::string>& only) {
+  const std::string bytes = read_all(path);
+  CodedInputStream in(reinterpret_cast<const uint8_t*>(bytes.data()),
+                      static_cast<int>(bytes.size()));
+  in.SetTotalBytesLimit(INT32_MAX);
+  Contents out;
+  bool have_header = false;
+  size_t next_module = 0;
+  while (true) {
+    const uint32_t tag = in.ReadTag();
+    if (tag == 0) break;
+    const int field = WireFormatLite::GetTagFieldNumber(tag);
+    uint32_t len = 0;
+    if (WireFormatLite::GetTagWireType(tag) != WireFormatLite::WIRETYPE_LENGTH_DELIMITED ||
+        !in.ReadVarint32(&len)) {
+      fail("checkpoint {}: not a checkpoint file (bad record at byte {})", path,
+           in.CurrentPosition());
+    }
+    const int at = in.CurrentPosition();
+    if (field == kHeaderField) {
+      std::string hb;
+      if (!in.ReadString(&hb, len) || !out.header.ParseFromString(hb)) {
+        fail(
+            "checkpoint {}: header truncated or corrupt ({} bytes declared at byte {}, file has "
+            "{})",
+            path, len, at, bytes.size());
+      }
+      if (out.header.format_version() != kFormatVersion) {
+        fail("checkpoint {}: format version {}, this build reads {}", path,
+             out.header.format_version(), kFormatVersion);
+      }
+      have_header = true;
+    } else if (field == kModuleField) {
+      if (!have_header) fail("checkpoint {}: module before header", path);
+      if (next_module >= size_t(out.header.modules_size())) {
+        fail("checkpoint {}: more modules than the header's {}", path, out.header.modules_size());
+      }
+      const auto& entry = out.header.modules(next_module++);
+      if (len != entry.size()) {
+        fail("checkpoint {}, module '{}': {} bytes, header says {}", path, entry.name(), len,
+             entry.size());
+      }
+      if (size_t(at) + len > bytes.size()) {
+        fail(
+            "checkpoint {}, module '{}': truncated ({} bytes expected at byte {}, file ends at {})",
+            path, entry.name(), len, at, bytes.size());
+      }
+      if (!only.empty() && !only.count(entry.name())) {
+        in.Skip(static_cast<int>(len));
+        continue;
+      }
+      std::string blob;
+      in.ReadString(&blob, len);
+      if (fnv1a64(blob) != entry.content_hash()) {
+        fail(
+            "checkpoint {}, module '{}': content hash {:016x} does not match header {:016x} "
+            "(corrupt)",
+            path, entry.name(), fnv1a64(blob), entry.content_hash());
+      }
+      pb::ModuleProto proto;
+      if (!proto.ParseFromString(blob))
+        fail("checkpoint {}, module '{}': cannot parse", path, entry.name());
+      Module m;
+      m.name = proto.name();
+      m.arch_hash = proto.arch_hash();
+      m.param_version = proto.param_version();
+      m.frozen = proto.frozen();
+      const std::string where = fmt::format("checkpoint {}, module '{}'", path, m.name);
+      for (const auto& t : proto.tensors()) m.tensors.emplace_back(t.name(), from_proto(t, where));
+      out.modules.emplace(m.name, std::move(m));
+    } else {
+      if (!in.Skip(static_cast<int>(len))) fail("checkpoint {}: truncated at byte {}", path, at);
+    }
+  }
+  if (!have_header) fail("checkpoint {}: no header (empty or not a checkpoint)", path);
+  if (next_module < size_t(out.header.modules_size())) {
+    fail("checkpoint {}: truncated: module '{}' missing ({} of {} modules present)", path,
+         out.header.modules(next_module).name(), next_module, out.header.modules_size());
+  }
+  for (const auto& name : only) {
+    if (!out.modules.count(name)) fail("checkpoint {}: module '{}' missing", path, name);
+  }
+  return out;
+}
+
+}  // namespace fdp::policy::checkpoint

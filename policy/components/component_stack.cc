@@ -1,0 +1,91 @@
+#include "policy/components/component_stack.h"
+
+#include "common/error.h"
+#include "policy/components/mlp_stack.h"
+#include "policy/components/unet1d_stack.h"
+#include "policy/format.h"
+#include "policy/hash.h"
+
+namespace fdp::policy {
+
+std::shared_ptr<ComponentStack> ComponentStack::select(const std::vector<int64_t>& rows) const {
+  auto out = make_component_stack(config_, shape_, static_cast<int64_t>(rows.size()));
+  torch::NoGradGuard no_grad;
+  auto index = torch::tensor(rows, torch::kInt64);
+  auto src = named_parameters(true);
+  for (auto& dst : out->named_parameters(true)) {
+    dst.value().copy_(src[dst.key()].index_select(0, index));
+  }
+  out->train(is_training());
+  return out;
+}
+
+std::vector<std::pair<std::string, torch::Tensor>> ComponentStack::row_parameters(
+    int64_t row) const {
+  FDP_ASSERT(row >= 0 && row < k_, "row {} of a stack of {}", row, k_);
+  std::vector<std::pair<std::string, torch::Tensor>> out;
+  for (const auto& p : named_parameters(true)) out.emplace_back(p.key(), p.value()[row]);
+  return out;
+}
+
+void ComponentStack::load_row(int64_t row,
+                              const std::vector<std::pair<std::string, torch::Tensor>>& params,
+                              const std::string& origin) {
+  auto mine = row_parameters(row);
+  if (mine.size() != params.size()) {
+    fail("{}: expected {} tensors for {}, got {}", origin, mine.size(), architecture_name(config_),
+         params.size());
+  }
+  torch::NoGradGuard no_grad;
+  for (size_t i = 0; i < mine.size(); ++i) {
+    const auto& [name, dst] = mine[i];
+    const auto& [src_name, src] = params[i];
+    if (name != src_name) fail("{}: tensor {} is '{}', expected '{}'", origin, i, src_name, name);
+    if (dst.sizes() != src.sizes()) {
+      fail("{}: tensor '{}' has shape {}, expected {}", origin, name, src.sizes(), dst.sizes());
+    }
+    dst.copy_(src);
+  }
+}
+
+int64_t ComponentStack::row_numel() const {
+  int64_t n = 0;
+  for (const auto& p : parameters(true)) n += p.numel() / k_;
+  return n;
+}
+
+std::shared_ptr<ComponentStack> make_component_stack(const pb::ComponentConfig& config,
+                                                     const ComponentShape& shape, int64_t k) {
+  switch (config.arch_case()) {
+    case pb::ComponentConfig::kMlp:
+      return std::make_shared<MlpStack>(config, shape, k);
+    case pb::ComponentConfig::kUnet1D:
+      return std::make_shared<Unet1dStack>(config, shape, k);
+    default:
+      fail("component config has no architecture (expected mlp {{...}} or unet1d {{...}})");
+  }
+}
+
+uint64_t architecture_hash(const pb::ComponentConfig& config, const ComponentShape& shape) {
+  std::string bytes;
+  config.SerializeToString(&bytes);
+  bytes += "|" + std::to_string(shape.horizon) + "|" + std::to_string(shape.action_dim) + "|" +
+           std::to_string(shape.cond_dim);
+  return fnv1a64(bytes);
+}
+
+std::string architecture_name(const pb::ComponentConfig& config) {
+  if (config.has_mlp()) {
+    return "mlp(w" + std::to_string(config.mlp().width()) + ",d" +
+           std::to_string(config.mlp().depth()) + ")";
+  }
+  if (config.has_unet1d()) {
+    std::string dims;
+    for (auto d : unet_down_dims(config.unet1d()))
+      dims += (dims.empty() ? "" : ",") + std::to_string(d);
+    return "unet1d(" + dims + ")";
+  }
+  return "unknown";
+}
+
+}  // namespace fdp::policy

@@ -1,0 +1,68 @@
+#pragma once
+// A ComponentStack holds K diffusion components (epsilon-predictors) of ONE architecture with
+// their weights stacked along dim 0, and evaluates them together:
+//   forward(x [B, H, A], timesteps [B], cond [B, C]) -> eps [K, B, H, A].
+// Components of different architectures live in different stacks (heterogeneous policies).
+// Because every parameter has K in dim 0, slicing one component out (checkpoints, streaming),
+// selecting a subset (top-k, masks) and freezing rows are generic here, not per architecture.
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "fdp/policy_config.pb.h"
+
+namespace fdp::policy {
+
+// Shapes every component of a policy shares.
+struct ComponentShape {
+  int64_t horizon = 16;
+  int64_t action_dim = 0;
+  int64_t cond_dim = 0;
+};
+
+class ComponentStack : public torch::nn::Module {
+ public:
+  ComponentStack(pb::ComponentConfig config, ComponentShape shape, int64_t k)
+      : config_(std::move(config)), shape_(shape), k_(k) {}
+
+  virtual torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& timesteps,
+                                const torch::Tensor& cond) = 0;
+
+  int64_t size() const { return k_; }
+  const pb::ComponentConfig& config() const { return config_; }
+  const ComponentShape& shape() const { return shape_; }
+
+  // A new stack holding copies of the given rows (in that order). Gradients do not flow back.
+  std::shared_ptr<ComponentStack> select(const std::vector<int64_t>& rows) const;
+
+  // The parameters of one row, as (name, tensor) pairs; tensors are views into the stack.
+  std::vector<std::pair<std::string, torch::Tensor>> row_parameters(int64_t row) const;
+
+  // Copies tensors (as returned by row_parameters) into one row. Names and shapes must match
+  // exactly; `origin` names the source in the error.
+  void load_row(int64_t row, const std::vector<std::pair<std::string, torch::Tensor>>& params,
+                const std::string& origin);
+
+  // Parameter count of one component.
+  int64_t row_numel() const;
+
+ protected:
+  pb::ComponentConfig config_;
+  ComponentShape shape_;
+  int64_t k_;
+};
+
+// Builds a stack of k components of the configured architecture.
+std::shared_ptr<ComponentStack> make_component_stack(const pb::ComponentConfig& config,
+                                                     const ComponentShape& shape, int64_t k);
+
+// Hash of (architecture config, shape): equal hashes mean weights are interchangeable.
+uint64_t architecture_hash(const pb::ComponentConfig& config, const ComponentShape& shape);
+
+// Short human-readable architecture name, e.g. "mlp(w256,d3)".
+std::string architecture_name(const pb::ComponentConfig& config);
+
+}  // namespace fdp::policy

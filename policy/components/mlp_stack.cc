@@ -1,0 +1,49 @@
+#include "policy/components/mlp_stack.h"
+
+#include "common/error.h"
+
+namespace fdp::policy {
+
+MlpStack::MlpStack(const pb::ComponentConfig& config, const ComponentShape& shape, int64_t k)
+    : ComponentStack(config, shape, k) {
+  const auto& c = config.mlp();
+  const int64_t w = c.width(), chunk = shape.horizon * shape.action_dim;
+  if (w <= 0 || c.depth() <= 0 || c.step_embed_dim() < 4) {
+    fail("mlp component: width {}, depth {}, step_embed_dim {} must be positive (embed >= 4)", w,
+         c.depth(), c.step_embed_dim());
+  }
+  step_dim_ = c.step_embed_dim();
+  const int64_t cond_dim = step_dim_ + shape.cond_dim;
+  step1_ = register_module("step1", nn::StackedLinear(k, step_dim_, 4 * step_dim_));
+  step2_ = register_module("step2", nn::StackedLinear(k, 4 * step_dim_, step_dim_));
+  in_ = register_module("in", nn::StackedLinear(k, chunk, w));
+  for (int i = 0; i < c.depth(); ++i) {
+    Block b;
+    const std::string p = "block" + std::to_string(i) + ".";
+    b.norm = register_module(p + "norm", nn::StackedLayerNorm(k, w));
+    b.film = register_module(p + "film", nn::StackedLinear(k, cond_dim, 2 * w));
+    b.fc1 = register_module(p + "fc1", nn::StackedLinear(k, w, w));
+    b.fc2 = register_module(p + "fc2", nn::StackedLinear(k, w, w));
+    blocks_.push_back(b);
+  }
+  out_norm_ = register_module("out_norm", nn::StackedLayerNorm(k, w));
+  out_ = register_module("out", nn::StackedLinear(k, w, chunk));
+}
+
+torch::Tensor MlpStack::forward(const torch::Tensor& x, const torch::Tensor& timesteps,
+                                const torch::Tensor& cond) {
+  const int64_t b = x.size(0);
+  auto temb = nn::sinusoidal_embedding(timesteps, step_dim_).unsqueeze(0).expand({k_, b, -1});
+  temb = step2_(nn::mish(step1_(temb)));
+  auto global = nn::mish(torch::cat({temb, cond.unsqueeze(0).expand({k_, b, -1})}, -1));
+  auto h = in_(x.reshape({1, b, -1}).expand({k_, b, -1}));
+  for (auto& blk : blocks_) {
+    auto film = blk.film(global).chunk(2, -1);
+    auto y = blk.fc1(blk.norm(h));
+    y = nn::mish(y * (1 + film[0]) + film[1]);
+    h = h + blk.fc2(y);
+  }
+  return out_(nn::mish(out_norm_(h))).view({k_, b, shape_.horizon, shape_.action_dim});
+}
+
+}  // namespace fdp::policy

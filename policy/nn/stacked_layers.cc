@@ -1,0 +1,86 @@
+#include "policy/nn/stacked_layers.h"
+
+#include <cmath>
+
+namespace fdp::policy::nn {
+namespace {
+
+// PyTorch's default Linear/Conv initialisation: U(-1/sqrt(fan_in), 1/sqrt(fan_in)).
+torch::Tensor uniform_init(at::IntArrayRef shape, int64_t fan_in) {
+  const double bound = 1.0 / std::sqrt(static_cast<double>(fan_in));
+  return torch::empty(shape).uniform_(-bound, bound);
+}
+
+}  // namespace
+
+torch::Tensor mish(const torch::Tensor& x) { return x * torch::tanh(torch::softplus(x)); }
+
+torch::Tensor sinusoidal_embedding(const torch::Tensor& timesteps, int64_t dim) {
+  const int64_t half = dim / 2;
+  const double scale = std::log(10000.0) / static_cast<double>(half - 1);
+  auto freqs = torch::exp(torch::arange(half, torch::kFloat32) * -scale);
+  auto args = timesteps.to(torch::kFloat32).unsqueeze(1) * freqs.unsqueeze(0);
+  return torch::cat({args.sin(), args.cos()}, 1);
+}
+
+StackedLinearImpl::StackedLinearImpl(int64_t k, int64_t in, int64_t out) {
+  weight = register_parameter("weight", uniform_init({k, in, out}, in));
+  bias = register_parameter("bias", uniform_init({k, 1, out}, in));
+}
+
+torch::Tensor StackedLinearImpl::forward(const torch::Tensor& x) {
+  return torch::baddbmm(bias, x, weight);
+}
+
+StackedLayerNormImpl::StackedLayerNormImpl(int64_t k, int64_t features) {
+  weight = register_parameter("weight", torch::ones({k, 1, features}));
+  bias = register_parameter("bias", torch::zeros({k, 1, features}));
+}
+
+torch::Tensor StackedLayerNormImpl::forward(const torch::Tensor& x) {
+  return torch::layer_norm(x, {x.size(-1)}) * weight + bias;
+}
+
+StackedConv1dImpl::StackedConv1dImpl(int64_t k_, int64_t in, int64_t out, int64_t kernel,
+                                     int64_t stride_, int64_t padding_)
+    : k(k_), stride(stride_), padding(padding_) {
+  weight = register_parameter("weight", uniform_init({k, out, in, kernel}, in * kernel));
+  bias = register_parameter("bias", uniform_init({k, out}, in * kernel));
+}
+
+torch::Tensor StackedConv1dImpl::forward(const torch::Tensor& x) {
+  return torch::conv1d(x, weight.flatten(0, 1), bias.flatten(), stride, padding, 1, k);
+}
+
+StackedConvTranspose1dImpl::StackedConvTranspose1dImpl(int64_t k_, int64_t in, int64_t out,
+                                                       int64_t kernel, int64_t stride_,
+                                                       int64_t padding_)
+    : k(k_), stride(stride_), padding(padding_) {
+  // PyTorch computes the transposed-conv fan-in from weight dim 1 (out/groups) * kernel.
+  weight = register_parameter("weight", uniform_init({k, in, out, kernel}, out * kernel));
+  bias = register_parameter("bias", uniform_init({k, out}, out * kernel));
+}
+
+torch::Tensor StackedConvTranspose1dImpl::forward(const torch::Tensor& x) {
+  return torch::conv_transpose1d(x, weight.flatten(0, 1), bias.flatten(), stride, padding, 0, k);
+}
+
+StackedGroupNormImpl::StackedGroupNormImpl(int64_t k_, int64_t groups_, int64_t channels)
+    : k(k_), groups(groups_) {
+  weight = register_parameter("weight", torch::ones({k, channels}));
+  bias = register_parameter("bias", torch::zeros({k, channels}));
+}
+
+torch::Tensor StackedGroupNormImpl::forward(const torch::Tensor& x) {
+  return torch::group_norm(x, k * groups, weight.flatten(), bias.flatten());
+}
+
+torch::Tensor split_components(const torch::Tensor& x, int64_t k) {
+  return x.view({x.size(0), k, x.size(1) / k, x.size(2)});
+}
+
+torch::Tensor merge_components(const torch::Tensor& x) {
+  return x.reshape({x.size(0), x.size(1) * x.size(2), x.size(3)});
+}
+
+}  // namespace fdp::policy::nn

@@ -1,0 +1,69 @@
+#pragma once
+// Layers that hold K independent copies of their weights, stacked along a leading dimension,
+// so K components of one architecture run as one batched computation (bmm, grouped conv)
+// instead of K calls. Every parameter of every stacked layer has size K in dim 0, which is
+// what lets ComponentStack slice, select and freeze components generically.
+#include <torch/torch.h>
+
+namespace fdp::policy::nn {
+
+torch::Tensor mish(const torch::Tensor& x);
+
+// Sinusoidal embedding of diffusion timesteps [B] -> [B, dim] (Diffusion Policy's).
+torch::Tensor sinusoidal_embedding(const torch::Tensor& timesteps, int64_t dim);
+
+// K linear maps: x [K, N, in] -> [K, N, out].
+class StackedLinearImpl : public torch::nn::Module {
+ public:
+  StackedLinearImpl(int64_t k, int64_t in, int64_t out);
+  torch::Tensor forward(const torch::Tensor& x);
+  torch::Tensor weight, bias;  // [K, in, out], [K, 1, out]
+};
+TORCH_MODULE(StackedLinear);
+
+// Layer norm over the last dim with per-component affine: x [K, N, F].
+class StackedLayerNormImpl : public torch::nn::Module {
+ public:
+  StackedLayerNormImpl(int64_t k, int64_t features);
+  torch::Tensor forward(const torch::Tensor& x);
+  torch::Tensor weight, bias;  // [K, 1, F]
+};
+TORCH_MODULE(StackedLayerNorm);
+
+// K Conv1d as one grouped convolution: x [B, K*in, L] -> [B, K*out, L'].
+class StackedConv1dImpl : public torch::nn::Module {
+ public:
+  StackedConv1dImpl(int64_t k, int64_t in, int64_t out, int64_t kernel, int64_t stride = 1,
+                    int64_t padding = 0);
+  torch::Tensor forward(const torch::Tensor& x);
+  torch::Tensor weight, bias;  // [K, out, in, kernel], [K, out]
+  int64_t k, stride, padding;
+};
+TORCH_MODULE(StackedConv1d);
+
+// K ConvTranspose1d as one grouped transposed convolution.
+class StackedConvTranspose1dImpl : public torch::nn::Module {
+ public:
+  StackedConvTranspose1dImpl(int64_t k, int64_t in, int64_t out, int64_t kernel, int64_t stride,
+                             int64_t padding);
+  torch::Tensor forward(const torch::Tensor& x);
+  torch::Tensor weight, bias;  // [K, in, out, kernel], [K, out]
+  int64_t k, stride, padding;
+};
+TORCH_MODULE(StackedConvTranspose1d);
+
+// GroupNorm applied per component: x [B, K*C, L], `groups` groups inside each component.
+class StackedGroupNormImpl : public torch::nn::Module {
+ public:
+  StackedGroupNormImpl(int64_t k, int64_t groups, int64_t channels);
+  torch::Tensor forward(const torch::Tensor& x);
+  torch::Tensor weight, bias;  // [K, C]
+  int64_t k, groups;
+};
+TORCH_MODULE(StackedGroupNorm);
+
+// [B, K*C, L] <-> [B, K, C, L] helpers for per-component channel operations.
+torch::Tensor split_components(const torch::Tensor& x, int64_t k);
+torch::Tensor merge_components(const torch::Tensor& x);
+
+}  // namespace fdp::policy::nn

@@ -1,0 +1,489 @@
+#include "policy/policy.h"
+
+#include <ATen/CPUGeneratorImpl.h>
+
+#include <map>
+
+#include "common/error.h"
+#include "common/log.h"
+#include "policy/checkpoint.h"
+#include "policy/config.h"
+#include "policy/format.h"
+#include "policy/model.h"
+#include "policy/train/optimizer.h"
+
+namespace fdp::policy {
+
+struct Policy::State {
+  explicit State(const pb::PolicyConfig& c)
+      : config(c),
+        schedule(c.scheduler()),
+        model(std::make_unique<PolicyModel>(c)),
+        frozen(c.components_size(), false) {
+    if (c.train().ema().enabled()) {
+      ema = std::make_unique<PolicyModel>(c);
+      ema->copy_from(*model);
+      ema->train(false);
+    }
+    gen = at::make_generator<at::CPUGeneratorImpl>(c.train().seed());
+  }
+
+  PolicyModel& inference() { return ema ? *ema : *model; }
+
+  // Trainable tensors of `m` under the current frozen flags, in a fixed order.
+  std::vector<TrainableTensor> trainable(PolicyModel& m) const {
+    std::vector<TrainableTensor> out;
+    if (!encoder_frozen) {
+      for (auto& p : m.encoder()->parameters()) out.push_back({p, {}, true});
+    }
+    if (!router_frozen) {
+      for (auto& p : m.router()->parameters()) out.push_back({p, {}, false});
+    }
+    for (const auto& g : m.groups()) {
+      std::vector<uint8_t> rows;
+      for (auto member : g.members) rows.push_back(!frozen[member]);
+      const bool all = std::all_of(rows.begin(), rows.end(), [](uint8_t r) { return r; });
+      const bool none = std::none_of(rows.begin(), rows.end(), [](uint8_t r) { return r; });
+      if (none) continue;
+      auto mask =
+          all ? torch::Tensor()
+              : torch::tensor(std::vector<int64_t>(rows.begin(), rows.end())).to(torch::kBool);
+      for (auto& p : g.stack->parameters()) out.push_back({p, mask, false});
+    }
+    return out;
+  }
+
+  void rebuild_optimizer() {
+    // Frozen parameters also stop taking gradients where a whole tensor is frozen.
+    for (auto& p : model->encoder()->parameters()) p.set_requires_grad(!encoder_frozen);
+    for (auto& p : model->router()->parameters()) p.set_requires_grad(!router_frozen);
+    for (const auto& g : model->groups()) {
+      bool any = false;
+      for (auto member : g.members) any |= !frozen[member];
+      for (auto& p : g.stack->parameters()) p.set_requires_grad(any);
+    }
+    live_tensors = trainable(*model);
+    if (ema) ema_tensors = trainable(*ema);
+    optimizer = std::make_unique<MaskedAdamW>(live_tensors, config.train().optimizer());
+  }
+
+  uint64_t module_version(const std::string& name) const {
+    auto it = versions.find(name);
+    return it == versions.end() ? 0 : it->second;
+  }
+  bool module_frozen(const std::string& name) const {
+    if (name == "encoder") return encoder_frozen;
+    if (name == "router") return router_frozen;
+    const int64_t c = component_of_module(name);
+    return c >= 0 && frozen[c];
+  }
+
+  pb::PolicyConfig config;
+  NoiseSchedule schedule;
+  std::unique_ptr<PolicyModel> model, ema;
+  std::vector<bool> frozen;
+  bool encoder_frozen = false, router_frozen = false;
+  std::unique_ptr<MaskedAdamW> optimizer;
+  std::vector<TrainableTensor> live_tensors, ema_tensors;
+  std::map<std::string, uint64_t> versions;  // step at which each module last changed
+  int64_t step = 0;
+  torch::Generator gen;
+};
+
+namespace {
+
+// Score function over a model's components; selects the requested rows of each stack once.
+class LocalScoreFunction : public ScoreFunction {
+ public:
+  explicit LocalScoreFunction(PolicyModel& model) : model_(model) {}
+
+  torch::Tensor operator()(const torch::Tensor& x, int64_t timestep, const torch::Tensor& cond,
+                           const std::vector<int64_t>& components) override {
+    if (components != prepared_) prepare(components);
+    auto t = torch::full({x.size(0)}, timestep, torch::kInt64);
+    if (parts_.size() == 1 && parts_[0].positions.size() == components.size()) {
+      return parts_[0].stack->forward(x, t, cond);
+    }
+    std::vector<torch::Tensor> out(components.size());
+    for (auto& p : parts_) {
+      auto eps = p.stack->forward(x, t, cond);
+      for (size_t r = 0; r < p.positions.size(); ++r) out[p.positions[r]] = eps[r];
+    }
+    return torch::stack(out);
+  }
+
+ private:
+  struct Part {
+    std::shared_ptr<ComponentStack> stack;
+    std::vector<size_t> positions;  // where each row goes in the output
+  };
+
+  void prepare(const std::vector<int64_t>& components) {
+    parts_.clear();
+    const auto& groups = model_.groups();
+    std::vector<std::vector<int64_t>> rows(groups.size());
+    std::vector<std::vector<size_t>> pos(groups.size());
+    for (size_t i = 0; i < components.size(); ++i) {
+      auto s = model_.slot(components[i]);
+      rows[s.group].push_back(s.row);
+      pos[s.group].push_back(i);
+    }
+    for (size_t g = 0; g < groups.size(); ++g) {
+      if (rows[g].empty()) continue;
+      const bool whole = static_cast<int64_t>(rows[g].size()) == groups[g].stack->size() &&
+                         std::is_sorted(rows[g].begin(), rows[g].end());
+      parts_.push_back({whole ? groups[g].stack : groups[g].stack->select(rows[g]), pos[g]});
+    }
+    prepared_ = components;
+  }
+
+  PolicyModel& model_;
+  std::vector<int64_t> prepared_;
+  std::vector<Part> parts_;
+};
+
+}  // namespace
+
+AdaptMode parse_adapt_mode(const std::string& name) {
+  if (name == "router") return AdaptMode::kRouter;
+  if (name == "router+encoder") return AdaptMode::kRouterEncoder;
+  if (name == "new-component") return AdaptMode::kNewComponent;
+  if (name == "full") return AdaptMode::kFull;
+  fail("unknown adaptation mode '{}' (expected router, router+encoder, new-component, full)", name);
+}
+
+std::string adapt_mode_name(AdaptMode mode) {
+  switch (mode) {
+    case AdaptMode::kRouter:
+      return "router";
+    case AdaptMode::kRouterEncoder:
+      return "router+encoder";
+    case AdaptMode::kNewComponent:
+      return "new-component";
+    case AdaptMode::kFull:
+      return "full";
+  }
+  return "?";
+}
+
+Policy::Policy(std::unique_ptr<State> state) : s_(std::move(state)) {}
+Policy::Policy(Policy&&) noexcept = default;
+Policy& Policy::operator=(Policy&&) noexcept = default;
+Policy::~Policy() = default;
+
+Policy Policy::from_config(const pb::PolicyConfig& config) {
+  validate(config);
+  if (config.train().seed() != 0) torch::manual_seed(config.train().seed());
+  return Policy(std::make_unique<State>(config));
+}
+
+const pb::PolicyConfig& Policy::config() const { return s_->config; }
+int64_t Policy::num_components() const { return s_->model->num_components(); }
+const NoiseSchedule& Policy::schedule() const { return s_->schedule; }
+PolicyModel& Policy::inference_model() { return s_->inference(); }
+PolicyModel& Policy::trained_model() { return *s_->model; }
+int64_t Policy::step() const { return s_->step; }
+
+torch::Tensor Policy::encode(const Observation& obs) {
+  torch::NoGradGuard no_grad;
+  return s_->inference().encode(obs);
+}
+
+torch::Tensor Policy::route(const torch::Tensor& cond) {
+  torch::NoGradGuard no_grad;
+  return s_->inference().router()->forward(cond);
+}
+
+std::unique_ptr<ScoreFunction> Policy::score_function() {
+  return std::make_unique<LocalScoreFunction>(s_->inference());
+}
+
+ActResult Policy::act(const Observation& obs, uint64_t seed, const ActOptions& options) {
+  torch::NoGradGuard no_grad;
+  auto& m = s_->inference();
+  m.train(false);
+  const auto& c = s_->config;
+  ActResult r;
+  auto cond = m.encode(obs);
+  r.router_weights = m.router()->forward(cond);
+  auto plan =
+      plan_components(r.router_weights, options.top_k, options.mask, m.router()->softmax_mode());
+  r.components = plan.components;
+  r.weights = torch::zeros_like(r.router_weights)
+                  .index_copy(1, torch::tensor(plan.components, torch::kInt64), plan.weights);
+  const int64_t steps = options.steps > 0 ? options.steps : c.scheduler().inference_steps();
+  const bool ddpm = options.ddpm || c.scheduler().kind() == pb::SchedulerConfig::DDPM;
+  SeededNoise noise({seed}, {obs.batch()});
+  LocalScoreFunction score(m);
+  auto x = sample(s_->schedule, ddpm ? SamplerKind::kDdpm : SamplerKind::kDdim, steps, score, cond,
+                  plan, noise, c.horizon(), c.action_dim());
+  r.actions = m.normaliser().action.unnormalise(x);
+  r.executed = r.actions.narrow(1, c.n_obs_steps() - 1, c.n_action_steps());
+  return r;
+}
+
+void Policy::fit_normaliser(const torch::Tensor& obs, const torch::Tensor& actions) {
+  const auto mode = s_->config.normaliser().mode();
+  Normaliser n{AffineNormaliser::fit(obs, mode, "observations"),
+               AffineNormaliser::fit(actions, mode, "actions")};
+  s_->model->normaliser() = n;
+  if (s_->ema)
+    s_->ema->normaliser() = {{n.obs.scale.clone(), n.obs.offset.clone()},
+                             {n.action.scale.clone(), n.action.offset.clone()}};
+}
+
+namespace {
+
+void check_batch(const TrainBatch& b, const pb::PolicyConfig& c) {
+  if (!b.actions.defined() || b.actions.dim() != 3 || b.actions.size(1) != c.horizon() ||
+      b.actions.size(2) != c.action_dim()) {
+    fail("train batch: expected actions [B, {}, {}], got {}", c.horizon(), c.action_dim(),
+         b.actions.defined() ? b.actions.sizes() : at::IntArrayRef{});
+  }
+  if (!b.obs.low_dim.defined() || b.obs.low_dim.size(0) != b.actions.size(0)) {
+    fail("train batch: observations and actions disagree on batch size");
+  }
+  if (!torch::isfinite(b.actions).all().item<bool>() ||
+      !torch::isfinite(b.obs.low_dim).all().item<bool>()) {
+    fail("train batch: non-finite values in observations or actions");
+  }
+}
+
+// Composed-noise MSE of model `m` on a batch; draws noise and timesteps from `gen`.
+torch::Tensor composed_loss(PolicyModel& m, const NoiseSchedule& schedule, const TrainBatch& batch,
+                            const pb::PolicyConfig& c, double dropout, torch::Generator& gen) {
+  auto cond = m.encode(batch.obs);
+  auto router_in = c.router().detach_input() ? cond.detach() : cond;
+  auto w = m.router()->forward(router_in);
+  const int64_t b = w.size(0), k = w.size(1);
+  if (dropout > 0 && k > 1) {
+    // Component dropout: mask each with probability p, keep at least one per sample.
+    auto keep = torch::rand({b, k}, gen) >= dropout;
+    auto none = keep.any(1).logical_not();
+    if (none.any().item<bool>()) {
+      auto pick = torch::randint(k, {b}, gen, torch::kInt64);
+      keep = keep.logical_or(torch::one_hot(pick, k).to(torch::kBool) & none.unsqueeze(1));
+    }
+    w = w * keep;
+    if (m.router()->softmax_mode()) w = w / w.sum(1, true);
+  }
+  auto a0 = m.normaliser().action.normalise(batch.actions);
+  auto noise = torch::randn(a0.sizes(), gen, torch::kFloat32);
+  auto t = torch::randint(schedule.train_steps(), {b}, gen, torch::kInt64);
+  auto noisy = schedule.add_noise(a0, noise, t);
+  auto pred = compose(m.eval_components(noisy, t, cond), w);
+  return torch::mse_loss(pred, noise);
+}
+
+}  // namespace
+
+TrainStats Policy::train_step(const TrainBatch& batch) {
+  auto& s = *s_;
+  check_batch(batch, s.config);
+  if (!s.optimizer) s.rebuild_optimizer();
+  if (s.live_tensors.empty()) fail("train_step: every parameter is frozen");
+  s.model->train(true);
+  s.optimizer->zero_grad();
+  auto loss = composed_loss(*s.model, s.schedule, batch, s.config,
+                            s.config.train().component_dropout(), s.gen);
+  if (!torch::isfinite(loss).item<bool>())
+    fail("train_step {}: loss is {}", s.step, loss.item<double>());
+  loss.backward();
+  const double lr_scale = lr_multiplier(s.config.train().optimizer(), s.step);
+  TrainStats st;
+  st.grad_norm = s.optimizer->step(lr_scale);
+  ++s.step;
+  if (s.ema) ema_update(s.ema_tensors, s.live_tensors, ema_decay(s.config.train().ema(), s.step));
+  for (const auto& name : s.model->module_names()) {
+    if (!s.module_frozen(name)) s.versions[name] = static_cast<uint64_t>(s.step);
+  }
+  st.step = s.step;
+  st.loss = loss.item<double>();
+  st.lr = s.config.train().optimizer().lr() * lr_scale;
+  return st;
+}
+
+double Policy::eval_loss(const TrainBatch& batch, uint64_t seed) {
+  check_batch(batch, s_->config);
+  torch::NoGradGuard no_grad;
+  auto& m = s_->inference();
+  m.train(false);
+  auto gen = at::make_generator<at::CPUGeneratorImpl>(seed);
+  return composed_loss(m, s_->schedule, batch, s_->config, 0.0, gen).item<double>();
+}
+
+void Policy::set_component_frozen(int64_t component, bool frozen) {
+  s_->model->slot(component);  // validates the index
+  s_->frozen[component] = frozen;
+  s_->optimizer.reset();  // rebuilt with the new masks at the next step
+}
+
+bool Policy::component_frozen(int64_t component) const {
+  s_->model->slot(component);
+  return s_->frozen[component];
+}
+
+ParameterReport Policy::parameter_report() const {
+  ParameterReport r;
+  r.total = s_->model->parameter_count();
+  for (const auto& t : s_->trainable(*s_->model)) {
+    if (!t.row_mask.defined()) {
+      r.trainable += t.param.numel();
+    } else {
+      r.trainable += t.param.numel() / t.param.size(0) * t.row_mask.sum().item<int64_t>();
+    }
+  }
+  return r;
+}
+
+ParameterReport Policy::adapt(AdaptMode mode, const AdaptOptions& options) {
+  auto& s = *s_;
+  const int64_t k = num_components();
+  if (mode == AdaptMode::kNewComponent) {
+    if (options.source < 0 || options.source >= k) {
+      fail("adapt new-component: source component {} does not exist (policy has {})",
+           options.source, k);
+    }
+    pb::PolicyConfig grown = s.config;
+    *grown.add_components() = s.config.components(options.source);
+    auto gen = at::make_generator<at::CPUGeneratorImpl>(options.seed);
+    auto build = [&](PolicyModel& old) {
+      auto m = std::make_unique<PolicyModel>(grown);
+      for (const auto& name : old.module_names()) {
+        if (name != "router") m->load_module(name, old.module_parameters(name), name);
+      }
+      m->normaliser() = old.normaliser();
+      m->set_router(Router(old.router()->grown(options.noise, gen)));
+      // Upcycled new component: mean of same-architecture components (+ noise) or a copy.
+      auto src = old.slot(options.source);
+      const auto& group = old.groups()[src.group];
+      torch::NoGradGuard no_grad;
+      auto fresh = m->module_parameters(component_module(k));
+      auto base = group.stack->row_parameters(src.row);
+      for (size_t i = 0; i < fresh.size(); ++i) {
+        torch::Tensor v;
+        if (options.copy_source) {
+          v = base[i].second.clone();
+        } else {
+          v = group.stack->named_parameters()[base[i].first].mean(0);
+          v = v + torch::rand(v.sizes(), gen) * options.noise;
+        }
+        fresh[i].second.copy_(v);
+      }
+      return m;
+    };
+    auto model = build(*s.model);
+    std::unique_ptr<PolicyModel> ema;
+    if (s.ema) {
+      // The EMA copy is reset to the new live weights: the new component has no history.
+      ema = std::make_unique<PolicyModel>(grown);
+      ema->copy_from(*model);
+    }
+    s.config = grown;
+    s.model = std::move(model);
+    s.ema = std::move(ema);
+    s.frozen.push_back(false);
+  }
+  const bool freeze_components = mode != AdaptMode::kFull;
+  for (int64_t i = 0; i < static_cast<int64_t>(s.frozen.size()); ++i) {
+    s.frozen[i] = freeze_components && !(mode == AdaptMode::kNewComponent && i == k);
+  }
+  s.encoder_frozen = mode == AdaptMode::kRouter || mode == AdaptMode::kNewComponent;
+  s.router_frozen = false;
+  s.optimizer.reset();
+  s.rebuild_optimizer();
+  auto report = parameter_report();
+  log::get("policy")->info("adapt {}: {} of {} parameters trainable ({:.2f}%)",
+                           adapt_mode_name(mode), report.trainable, report.total,
+                           100.0 * report.fraction());
+  return report;
+}
+
+void Policy::save(const std::string& path) const {
+  auto& s = *s_;
+  pb::CheckpointHeader header;
+  *header.mutable_config() = s.config;
+  header.set_param_version(static_cast<uint64_t>(s.step));
+  header.set_train_step(s.step);
+  std::vector<checkpoint::Module> modules;
+  auto& inf = s.ema ? *s.ema : *s.model;
+  auto add = [&](const std::string& name, PolicyModel& m, const std::string& stored) {
+    checkpoint::Module mod;
+    mod.name = stored;
+    const int64_t c = component_of_module(name);
+    mod.arch_hash = c >= 0 ? architecture_hash(s.config.components(c), m.shape()) : 0;
+    mod.param_version = s.module_version(name);
+    mod.frozen = s.module_frozen(name);
+    mod.tensors = m.module_parameters(name);
+    modules.push_back(std::move(mod));
+  };
+  for (const auto& name : inf.module_names()) add(name, inf, name);
+  const auto& n = inf.normaliser();
+  modules.push_back({"normaliser",
+                     0,
+                     0,
+                     true,
+                     {{"obs.scale", n.obs.scale},
+                      {"obs.offset", n.obs.offset},
+                      {"action.scale", n.action.scale},
+                      {"action.offset", n.action.offset}}});
+  // Raw (non-EMA) weights, for resuming training.
+  if (s.ema) {
+    for (const auto& name : s.model->module_names()) add(name, *s.model, "train/" + name);
+  }
+  checkpoint::write(path, header, modules);
+}
+
+Policy Policy::load(const std::string& path) {
+  auto contents = checkpoint::read(path);
+  const auto& config = contents.header.config();
+  try {
+    validate(config);
+  } catch (const InputError& e) {
+    fail("checkpoint {}: {}", path, e.what());
+  }
+  auto state = std::make_unique<State>(config);
+  auto load_into = [&](PolicyModel& m, const std::string& prefix) {
+    for (const auto& name : m.module_names()) {
+      auto it = contents.modules.find(prefix + name);
+      if (it == contents.modules.end())
+        fail("checkpoint {}: module '{}' missing", path, prefix + name);
+      const auto& mod = it->second;
+      const int64_t c = component_of_module(name);
+      if (c >= 0) {
+        const uint64_t want = architecture_hash(config.components(c), m.shape());
+        if (mod.arch_hash != want) {
+          fail(
+              "checkpoint {}, module '{}': arch hash {:016x} does not match the config's {} "
+              "({:016x})",
+              path, mod.name, mod.arch_hash, architecture_name(config.components(c)), want);
+        }
+        state->frozen[c] = mod.frozen;
+      }
+      if (name == "encoder") state->encoder_frozen = mod.frozen;
+      if (name == "router") state->router_frozen = mod.frozen;
+      state->versions[name] = mod.param_version;
+      m.load_module(name, mod.tensors, fmt::format("checkpoint {}, module '{}'", path, mod.name));
+    }
+    const auto& norm = contents.at("normaliser").tensors;
+    if (norm.size() != 4)
+      fail("checkpoint {}, module 'normaliser': expected 4 tensors, got {}", path, norm.size());
+    m.normaliser() = {{norm[0].second, norm[1].second}, {norm[2].second, norm[3].second}};
+  };
+  if (!contents.modules.count("normaliser"))
+    fail("checkpoint {}: module 'normaliser' missing", path);
+  if (state->ema) {
+    load_into(*state->ema, "");
+    if (contents.modules.count("train/router")) {
+      load_into(*state->model, "train/");
+    } else {
+      state->model->copy_from(*state->ema);
+    }
+  } else {
+    load_into(*state->model, "");
+  }
+  state->step = contents.header.train_step();
+  return Policy(std::move(state));
+}
+
+}  // namespace fdp::policy

@@ -1,0 +1,32 @@
+#pragma once
+// The router: Linear(cond_dim, hidden) -> Mish -> Linear(hidden, K) on the conditioning
+// vector, giving one weight per component. Computed once per action request.
+//   softmax: w = softmax(logits)                       (non-negative, sums to 1; default)
+//   raw:     w = logits / (softplus(T) + 0.01)         (learned scalar T, authors' code)
+#include <torch/torch.h>
+
+#include "fdp/policy_config.pb.h"
+
+namespace fdp::policy {
+
+class RouterImpl : public torch::nn::Module {
+ public:
+  RouterImpl(const pb::RouterConfig& config, int64_t cond_dim, int64_t k);
+  torch::Tensor forward(const torch::Tensor& cond);  // [B, C] -> [B, K]
+  int64_t size() const { return k_; }
+  bool softmax_mode() const { return config_.mode() == pb::RouterConfig::SOFTMAX; }
+
+  // A router with one more output. Old rows are copied; the new output row is the mean of the
+  // old rows plus uniform noise in [0, noise) (upcycling), its bias zero.
+  std::shared_ptr<RouterImpl> grown(double noise, torch::Generator& gen) const;
+
+  torch::nn::Linear fc1{nullptr}, fc2{nullptr};
+  torch::Tensor temperature;  // raw mode only
+
+ private:
+  pb::RouterConfig config_;
+  int64_t cond_dim_, k_;
+};
+TORCH_MODULE(Router);
+
+}  // namespace fdp::policy
