@@ -1,0 +1,373 @@
+// Transport tests over real DDS between real processes: this test process on one vendor, a
+// fdp_transport_probe child on the other (all four pairs). Each test has its own domain id and
+// topic prefix so that tests never hear each other.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <dirent.h>
+#include <atomic>
+#include <cstdio>
+#include <memory>
+#include <mutex>
+#include <thread>
+
+#include "tests/transport/child_process.h"
+#include "tests/transport/samples.h"
+#include "transport/participant.h"
+
+#ifndef FDP_TRANSPORT_PROBE
+#error "FDP_TRANSPORT_PROBE must name the probe executable"
+#endif
+
+namespace fdp::testing {
+namespace {
+
+using namespace std::chrono_literals;
+using tp::Vendor;
+
+struct Pair {
+  Vendor local;
+  Vendor peer;
+  int index;
+};
+
+void PrintTo(const Pair& p, std::ostream* os) {
+  *os << tp::to_string(p.local) << "<->" << tp::to_string(p.peer);
+}
+
+std::string pair_name(const ::testing::TestParamInfo<Pair>& info) {
+  auto v = [](Vendor x) { return x == Vendor::kFastDds ? std::string("fast") : "cyclone"; };
+  return v(info.param.local) + "_" + v(info.param.peer);
+}
+
+const Pair kPairs[] = {{Vendor::kFastDds, Vendor::kFastDds, 0},
+                       {Vendor::kCycloneDds, Vendor::kCycloneDds, 1},
+                       {Vendor::kFastDds, Vendor::kCycloneDds, 2},
+                       {Vendor::kCycloneDds, Vendor::kFastDds, 3}};
+
+std::string unique_prefix(const std::string& what) {
+  return fmt::format("t{}_{}_", getpid(), what);
+}
+
+std::unique_ptr<ChildProcess> start_probe(Vendor vendor, int domain, const std::string& prefix,
+                                          std::vector<std::string> extra) {
+  std::vector<std::string> argv = {
+      FDP_TRANSPORT_PROBE, "--dds", tp::to_string(vendor), "--domain", std::to_string(domain),
+      "--prefix",          prefix};
+  argv.insert(argv.end(), extra.begin(), extra.end());
+  auto child = std::make_unique<ChildProcess>(argv);
+  if (!child->expect_line("READY", 10s)) {
+    ADD_FAILURE() << "probe " << tp::to_string(vendor) << " did not get ready";
+    return nullptr;
+  }
+  return child;
+}
+
+tp::ParticipantOptions local_options(const std::string& prefix) {
+  tp::ParticipantOptions o;
+  o.name = "transport-test";
+  o.topic_prefix = prefix;
+  return o;
+}
+
+// Writes `sample` on req_<topic> until the probe's echo arrives on rep_<topic> (a volatile
+// reader may match a writer after its first sample), then compares every field.
+template <typename T>
+void expect_round_trip(tp::Participant& p, const T& sample) {
+  const std::string base = tp::MessageTraits<T>::kDefaultTopic;
+  SCOPED_TRACE(base);
+  auto w = p.create_writer<T>("req_" + base);
+  auto r = p.create_reader<T>({}, "rep_" + base);
+  ASSERT_TRUE(w.wait_for_matched(1, 10s)) << "no reader matched req_" << base;
+  ASSERT_TRUE(r.wait_for_matched(1, 10s)) << "no writer matched rep_" << base;
+  std::optional<tp::Sample<T>> got;
+  const auto deadline = std::chrono::steady_clock::now() + 10s;
+  while (!got && std::chrono::steady_clock::now() < deadline) {
+    w.write(sample);
+    got = r.take_wait(300ms);
+  }
+  ASSERT_TRUE(got) << "no echo on rep_" << base;
+  EXPECT_TRUE(got->info.valid_data);
+  EXPECT_EQ(got->info.instance_state, tp::InstanceState::kAlive);
+  expect_eq(sample, got->data);
+}
+
+class transport_pairs : public ::testing::TestWithParam<Pair> {};
+
+TEST_P(transport_pairs, round_trip_every_message) {
+  const Pair pr = GetParam();
+  const int domain = 150 + pr.index;
+  const std::string prefix = unique_prefix("rt");
+  auto probe = start_probe(pr.peer, domain, prefix, {"--mode", "echo"});
+  ASSERT_TRUE(probe);
+  auto p = tp::make_participant(pr.local, domain, local_options(prefix));
+  EXPECT_EQ(p->vendor(), pr.local);
+  EXPECT_EQ(p->domain(), domain);
+  expect_round_trip(*p, make_action_request());
+  expect_round_trip(*p, make_action_reply());
+  expect_round_trip(*p, make_score_request());
+  expect_round_trip(*p, make_score_reply());
+  expect_round_trip(*p, make_announcement());
+  expect_round_trip(*p, make_control());
+  expect_round_trip(*p, make_episode());
+  expect_round_trip(*p, make_statistics());
+  expect_round_trip(*p, make_chunk());
+  // Empty sequences and strings stay empty.
+  expect_round_trip(*p, tp::ActionRequest{});
+  probe->write_line("exit");
+  auto status = probe->wait(5s);
+  ASSERT_TRUE(status) << "probe did not exit";
+  EXPECT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0);
+}
+
+TEST_P(transport_pairs, large_sample_crosses) {
+  // A 192 KiB image: several UDP fragments.
+  const Pair pr = GetParam();
+  const int domain = 190 + pr.index;
+  const std::string prefix = unique_prefix("large");
+  auto probe = start_probe(pr.peer, domain, prefix, {"--mode", "echo"});
+  ASSERT_TRUE(probe);
+  auto p = tp::make_participant(pr.local, domain, local_options(prefix));
+  expect_round_trip(*p, make_action_request(192 * 1024));
+}
+
+// Collects announcement samples from a reader callback.
+struct AnnouncementLog {
+  std::mutex mutex;
+  std::vector<tp::Sample<tp::ComponentAnnouncement>> samples;
+  void add(const tp::ComponentAnnouncement& a, const tp::SampleInfo& i) {
+    std::lock_guard<std::mutex> lock(mutex);
+    samples.push_back({a, i});
+  }
+  // Waits for a sample matching pred.
+  template <typename Pred>
+  bool wait_for(Pred pred, std::chrono::milliseconds timeout) {
+    return tp::detail::poll_until(
+        [&] {
+          std::lock_guard<std::mutex> lock(mutex);
+          for (const auto& s : samples) {
+            if (pred(s)) return true;
+          }
+          return false;
+        },
+        timeout);
+  }
+  std::string dump() {
+    std::lock_guard<std::mutex> lock(mutex);
+    std::string out;
+    for (const auto& s : samples) {
+      out += fmt::format("[component {} version {} valid {} state {} publication {:x}] ",
+                         s.data.component_index, s.data.parameter_version, s.info.valid_data,
+                         static_cast<int>(s.info.instance_state), s.info.publication);
+    }
+    return out;
+  }
+  template <typename Pred>
+  int count(Pred pred) {
+    std::lock_guard<std::mutex> lock(mutex);
+    int n = 0;
+    for (const auto& s : samples) n += pred(s) ? 1 : 0;
+    return n;
+  }
+};
+
+TEST_P(transport_pairs, keyed_announcement_dispose_crosses) {
+  // Writer: the probe (peer vendor); reader: this process (local vendor), joining late.
+  const Pair pr = GetParam();
+  const int domain = 160 + pr.index;
+  const std::string prefix = unique_prefix("ann");
+  auto probe = start_probe(pr.peer, domain, prefix,
+                           {"--mode", "announce", "--component", "1", "--component", "2"});
+  ASSERT_TRUE(probe);
+  auto p = tp::make_participant(pr.local, domain, local_options(prefix));
+  AnnouncementLog log;
+  tp::ReaderCallbacks<tp::ComponentAnnouncement> cb;
+  cb.on_data = [&](const auto& a, const auto& i) { log.add(a, i); };
+  auto reader = p->create_reader<tp::ComponentAnnouncement>(cb);
+
+  auto alive = [](uint32_t c) {
+    return [c](const tp::Sample<tp::ComponentAnnouncement>& s) {
+      return s.info.valid_data && s.data.component_index == c &&
+             s.info.instance_state == tp::InstanceState::kAlive;
+    };
+  };
+  // Transient-local: announcements written before this reader existed arrive.
+  ASSERT_TRUE(log.wait_for(alive(1), 10s));
+  ASSERT_TRUE(log.wait_for(alive(2), 10s));
+  {
+    std::lock_guard<std::mutex> lock(log.mutex);
+    for (const auto& s : log.samples) {
+      EXPECT_EQ(s.data.pid, static_cast<uint32_t>(probe->pid()));
+      EXPECT_EQ(s.data.state, tp::ComponentState::kServing);
+      EXPECT_EQ(s.data.architecture_hash, 0xabcdef0123456789ull + s.data.component_index);
+    }
+  }
+
+  probe->write_line("dispose 1");
+  ASSERT_TRUE(probe->expect_line("OK dispose 1", 5s));
+  auto disposed = [](uint32_t c) {
+    return [c](const tp::Sample<tp::ComponentAnnouncement>& s) {
+      // Cyclone writers dispose with the whole sample (valid_data true), Fast DDS ones with
+      // the key only (valid_data false): either way the state and key must be right.
+      return s.info.instance_state == tp::InstanceState::kDisposed && s.data.component_index == c;
+    };
+  };
+  EXPECT_TRUE(log.wait_for(disposed(1), 5s)) << "dispose of component 1 not seen: " << log.dump();
+  // An update of component 2 afterwards is still alive and 2 was never disposed (a wrong key
+  // hash would dispose the wrong instance).
+  probe->write_line("announce 2 9");
+  ASSERT_TRUE(probe->expect_line("OK announce 2 9", 5s));
+  EXPECT_TRUE(log.wait_for(
+      [](const auto& s) {
+        return s.info.valid_data && s.data.component_index == 2 && s.data.parameter_version == 9;
+      },
+      5s));
+  EXPECT_EQ(log.count(disposed(2)), 0) << log.dump();
+  EXPECT_EQ(log.count(disposed(1)), 1) << log.dump();
+  // Unregistering (the writer's autodispose is on) takes component 2 out of the alive set.
+  probe->write_line("unregister 2");
+  ASSERT_TRUE(probe->expect_line("OK unregister 2", 5s));
+  EXPECT_TRUE(log.wait_for(
+      [](const auto& s) {
+        return s.data.component_index == 2 && s.info.instance_state != tp::InstanceState::kAlive;
+      },
+      5s))
+      << "unregister of component 2 not seen: " << log.dump();
+}
+
+int count_fastdds_shm_files() {
+  int n = 0;
+  if (DIR* d = opendir("/dev/shm")) {
+    while (dirent* e = readdir(d))
+      n += std::string(e->d_name).find("fastrtps") != std::string::npos;
+    closedir(d);
+  }
+  return n;
+}
+
+TEST_P(transport_pairs, kill9_seen_through_liveliness) {
+  const Pair pr = GetParam();
+  const int domain = 170 + pr.index;
+  const std::string prefix = unique_prefix("kill");
+  const int shm_before = count_fastdds_shm_files();
+  auto probe = start_probe(pr.peer, domain, prefix, {"--mode", "announce", "--component", "3"});
+  ASSERT_TRUE(probe);
+  auto p = tp::make_participant(pr.local, domain, local_options(prefix));
+  AnnouncementLog log;
+  std::atomic<int64_t> lost_at_ns{0};
+  std::atomic<int> alive{0};
+  std::atomic<uint64_t> lost_publication{0};
+  tp::ReaderCallbacks<tp::ComponentAnnouncement> cb;
+  cb.on_data = [&](const auto& a, const auto& i) { log.add(a, i); };
+  cb.on_liveliness = [&](const tp::LivelinessEvent& e) {
+    alive = e.alive_count;
+    if (e.alive_count == 0 && e.not_alive_count_change > 0 && lost_at_ns == 0) {
+      lost_publication = e.publication;
+      lost_at_ns = std::chrono::steady_clock::now().time_since_epoch().count();
+    }
+  };
+  auto reader = p->create_reader<tp::ComponentAnnouncement>(cb);
+  ASSERT_TRUE(log.wait_for([](const auto& s) { return s.info.valid_data; }, 10s));
+  ASSERT_TRUE(tp::detail::poll_until([&] { return alive.load() == 1; }, 5s))
+      << "writer never reported alive";
+  EXPECT_EQ(reader.liveliness().alive_count, 1);
+
+  const auto killed = std::chrono::steady_clock::now();
+  probe->kill(SIGKILL);
+  ASSERT_TRUE(probe->wait(5s));
+  ASSERT_TRUE(tp::detail::poll_until([&] { return lost_at_ns.load() != 0; }, 5s))
+      << "liveliness loss never reported";
+  const double seconds = (lost_at_ns.load() - killed.time_since_epoch().count()) / 1e9;
+  RecordProperty("liveliness_lost_s", std::to_string(seconds));
+  std::printf("%s -> %s: kill -9 seen through liveliness after %.3f s\n", tp::to_string(pr.peer),
+              tp::to_string(pr.local), seconds);
+  EXPECT_LT(seconds, 1.5);
+  EXPECT_EQ(reader.liveliness().alive_count, 0);
+  // The writer reported dead is the one that sent the announcement: how a router maps a
+  // liveliness loss to the component that died.
+  {
+    std::lock_guard<std::mutex> lock(log.mutex);
+    ASSERT_FALSE(log.samples.empty());
+    EXPECT_EQ(log.samples.front().info.publication, lost_publication.load()) << log.dump();
+  }
+  // UDP-only profiles: a crashed Fast DDS process leaves nothing in /dev/shm.
+  EXPECT_EQ(count_fastdds_shm_files(), shm_before);
+}
+
+TEST_P(transport_pairs, other_domain_not_heard) {
+  const Pair pr = GetParam();
+  const int domain = 180 + 2 * pr.index;
+  const std::string prefix = unique_prefix("dom");  // same prefix on both domains
+  auto elsewhere = start_probe(pr.peer, domain + 1, prefix, {"--mode", "echo"});
+  ASSERT_TRUE(elsewhere);
+  auto p = tp::make_participant(pr.local, domain, local_options(prefix));
+  auto w = p->create_writer<tp::ScoreRequest>("req_fdp_score_request");
+  auto r = p->create_reader<tp::ScoreRequest>({}, "rep_fdp_score_request");
+  const auto until = std::chrono::steady_clock::now() + 1500ms;
+  while (std::chrono::steady_clock::now() < until) {
+    w.write(make_score_request());
+    EXPECT_FALSE(r.take_wait(100ms)) << "heard a probe on domain " << domain + 1;
+  }
+  EXPECT_EQ(w.matched_count(), 0);
+  EXPECT_EQ(r.matched_count(), 0);
+  // Positive control: the same probe on this domain is heard.
+  auto here = start_probe(pr.peer, domain, prefix, {"--mode", "echo"});
+  ASSERT_TRUE(here);
+  expect_round_trip(*p, make_score_request());
+  EXPECT_EQ(w.matched_count(), 1);
+}
+
+INSTANTIATE_TEST_SUITE_P(pairs, transport_pairs, ::testing::ValuesIn(kPairs), pair_name);
+
+// Two participants of different vendors in this one process, same domain: both backends can
+// live in one process (a graph tool may host both).
+TEST(transport_in_process, both_vendors_in_one_process) {
+  const int domain = 198;
+  const std::string prefix = unique_prefix("inproc");
+  auto fast = tp::make_participant(Vendor::kFastDds, domain, local_options(prefix));
+  auto cyclone = tp::make_participant(Vendor::kCycloneDds, domain, local_options(prefix));
+  auto w = fast->create_writer<tp::ControlCommand>();
+  auto r = cyclone->create_reader<tp::ControlCommand>();
+  ASSERT_TRUE(w.wait_for_matched(1, 10s));
+  ASSERT_TRUE(r.wait_for_matched(1, 10s));
+  std::optional<tp::Sample<tp::ControlCommand>> got;
+  for (int i = 0; i < 30 && !got; ++i) {
+    w.write(make_control());
+    got = r.take_wait(200ms);
+  }
+  ASSERT_TRUE(got);
+  expect_eq(make_control(), got->data);
+}
+
+// Partitions separate graphs on one domain.
+TEST(transport_in_process, partitions_separate) {
+  const int domain = 199;
+  const std::string prefix = unique_prefix("part");
+  auto oa = local_options(prefix);
+  oa.partition = "graph_a";
+  auto ob = local_options(prefix);
+  ob.partition = "graph_b";
+  auto a = tp::make_participant(Vendor::kCycloneDds, domain, oa);
+  auto b = tp::make_participant(Vendor::kFastDds, domain, ob);
+  auto b_same = tp::make_participant(Vendor::kFastDds, domain, oa);
+  auto w = a->create_writer<tp::EpisodeResult>();
+  auto rb = b->create_reader<tp::EpisodeResult>();
+  auto ra = b_same->create_reader<tp::EpisodeResult>();
+  ASSERT_TRUE(w.wait_for_matched(1, 10s));
+  std::this_thread::sleep_for(300ms);
+  EXPECT_EQ(w.matched_count(), 1);
+  EXPECT_EQ(rb.matched_count(), 0);
+  std::optional<tp::Sample<tp::EpisodeResult>> got;
+  for (int i = 0; i < 30 && !got; ++i) {
+    w.write(make_episode());
+    got = ra.take_wait(200ms);
+  }
+  ASSERT_TRUE(got);
+  expect_eq(make_episode(), got->data);
+  EXPECT_FALSE(rb.take());
+}
+
+}  // namespace
+}  // namespace fdp::testing

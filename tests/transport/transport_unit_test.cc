@@ -1,0 +1,126 @@
+// Transport pieces that need no network: vendor selection, QoS table, profile loading, errors.
+#include <gtest/gtest.h>
+#include <stdlib.h>
+
+#include "transport/detail/backends.h"
+#include "transport/participant.h"
+
+namespace fdp::transport {
+namespace {
+
+TEST(transport_unit, parse_vendor) {
+  EXPECT_EQ(parse_vendor("fastdds"), Vendor::kFastDds);
+  EXPECT_EQ(parse_vendor("cyclonedds"), Vendor::kCycloneDds);
+  EXPECT_EQ(parse_vendor("cyclone"), Vendor::kCycloneDds);
+  EXPECT_THROW(parse_vendor("opendds"), fdp::InputError);
+  try {
+    parse_vendor("rti", "FDP_DDS");
+    FAIL();
+  } catch (const fdp::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("FDP_DDS"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("rti"), std::string::npos);
+  }
+}
+
+TEST(transport_unit, vendor_from_flag_then_env_then_fastdds) {
+  unsetenv("FDP_DDS");
+  EXPECT_EQ(default_vendor(), Vendor::kFastDds);
+  setenv("FDP_DDS", "cyclonedds", 1);
+  EXPECT_EQ(default_vendor(), Vendor::kCycloneDds);
+  char a0[] = "x", a1[] = "--dds", a2[] = "fastdds", a3[] = "--dds=fastdds";
+  char* argv1[] = {a0, a1, a2, nullptr};
+  EXPECT_EQ(vendor_from_args(3, argv1), Vendor::kFastDds);
+  char* argv2[] = {a0, a3, nullptr};
+  EXPECT_EQ(vendor_from_args(2, argv2), Vendor::kFastDds);
+  char* argv3[] = {a0, nullptr};
+  EXPECT_EQ(vendor_from_args(1, argv3), Vendor::kCycloneDds);
+  EXPECT_EQ(resolve_vendor(std::nullopt), Vendor::kCycloneDds);
+  EXPECT_EQ(resolve_vendor(std::string("fastdds")), Vendor::kFastDds);
+  setenv("FDP_DDS", "bogus", 1);
+  EXPECT_THROW(default_vendor(), fdp::InputError);
+  unsetenv("FDP_DDS");
+}
+
+TEST(transport_unit, qos_table) {
+  auto ann = qos_for(TopicKind::kAnnouncement);
+  EXPECT_EQ(ann.durability, Durability::kTransientLocal);
+  EXPECT_EQ(ann.depth, 1);
+  for (auto k : {TopicKind::kRequest, TopicKind::kReply, TopicKind::kControl, TopicKind::kEvent,
+                 TopicKind::kStatistics, TopicKind::kParameters}) {
+    auto q = qos_for(k);
+    EXPECT_EQ(q.durability, Durability::kVolatile) << to_string(k);
+    EXPECT_EQ(q.reliability, Reliability::kReliable) << to_string(k);
+    EXPECT_EQ(q.liveliness_lease, std::chrono::milliseconds(1000)) << to_string(k);
+    EXPECT_GT(q.depth, 1) << to_string(k);
+  }
+  EXPECT_TRUE(MessageTraits<ComponentAnnouncement>::kKeyed);
+  EXPECT_FALSE(MessageTraits<ScoreRequest>::kKeyed);
+  EXPECT_STREQ(type_name(MessageType::kScoreReply), "fdp::msg::ScoreReply");
+}
+
+TEST(transport_unit, loopback_profiles_say_what_design_says) {
+  ParticipantOptions o;
+  const std::string cyc = detail::load_profile(Vendor::kCycloneDds, o, "x");
+  EXPECT_NE(cyc.find("<NetworkInterface name=\"lo\"/>"), std::string::npos);
+  EXPECT_NE(cyc.find("<AllowMulticast>false</AllowMulticast>"), std::string::npos);
+  EXPECT_NE(cyc.find("<ParticipantIndex>auto</ParticipantIndex>"), std::string::npos);
+  EXPECT_NE(cyc.find("<Peer address=\"127.0.0.1\"/>"), std::string::npos);
+  EXPECT_NE(cyc.find("<GenerateKeyhash>true</GenerateKeyhash>"), std::string::npos);
+  const std::string fast = detail::load_profile(Vendor::kFastDds, o, "fdp_test_profile");
+  EXPECT_NE(fast.find("profile_name=\"fdp_test_profile\""), std::string::npos);
+  EXPECT_NE(fast.find("<useBuiltinTransports>false</useBuiltinTransports>"), std::string::npos);
+  EXPECT_NE(fast.find("<type>UDPv4</type>"), std::string::npos);
+  EXPECT_NE(fast.find("<address>127.0.0.1</address>"), std::string::npos);
+  EXPECT_EQ(fast.find("@FDP"), std::string::npos);
+}
+
+TEST(transport_unit, multi_interface_profiles_substitute_lists) {
+  ParticipantOptions o;
+  o.profile = Profile::kMultiInterface;
+  o.interfaces = {"10.1.0.5", "eth1"};
+  o.peers = {"10.1.0.6"};
+  const std::string cyc = detail::load_profile(Vendor::kCycloneDds, o, "x");
+  EXPECT_NE(cyc.find("<NetworkInterface address=\"10.1.0.5\"/>"), std::string::npos);
+  EXPECT_NE(cyc.find("<NetworkInterface name=\"eth1\"/>"), std::string::npos);
+  EXPECT_NE(cyc.find("<Peer address=\"10.1.0.6\"/>"), std::string::npos);
+  EXPECT_EQ(cyc.find("@FDP"), std::string::npos);
+  // Fast DDS whitelists take addresses only.
+  EXPECT_THROW(detail::load_profile(Vendor::kFastDds, o, "y"), fdp::InputError);
+  o.interfaces = {"10.1.0.5"};
+  const std::string fast = detail::load_profile(Vendor::kFastDds, o, "y");
+  EXPECT_NE(fast.find("<interfaceWhiteList><address>10.1.0.5</address></interfaceWhiteList>"),
+            std::string::npos);
+  EXPECT_NE(fast.find("<address>10.1.0.6</address>"), std::string::npos);
+  EXPECT_EQ(fast.find("@FDP"), std::string::npos);
+  o.peers = {"not-an-ip"};
+  EXPECT_THROW(detail::load_profile(Vendor::kCycloneDds, o, "z"), fdp::InputError);
+}
+
+TEST(transport_unit, bad_arguments_are_input_errors) {
+  EXPECT_THROW(make_participant(Vendor::kFastDds, 233), fdp::InputError);
+  EXPECT_THROW(make_participant(Vendor::kCycloneDds, -1), fdp::InputError);
+  ParticipantOptions o;
+  o.profile_dir = "/nonexistent/dds";
+  try {
+    make_participant(Vendor::kCycloneDds, 5, o);
+    FAIL();
+  } catch (const fdp::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/dds/cyclonedds_loopback.xml"),
+              std::string::npos);
+  }
+}
+
+TEST(transport_unit, middleware_errors_name_the_operation) {
+  try {
+    throw_middleware_error("cyclonedds", "dds_create_topic", "domain 3 topic 'x'", -3,
+                           "Bad parameter");
+    FAIL();
+  } catch (const TransportError& e) {
+    const std::string w = e.what();
+    EXPECT_NE(w.find("cyclonedds dds_create_topic failed"), std::string::npos);
+    EXPECT_NE(w.find("topic 'x'"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace fdp::transport

@@ -1,0 +1,460 @@
+// Cyclone DDS 0.10 backend (C API). Vendor types and return codes stay in this file.
+#include <dds/dds.h>
+
+#include <condition_variable>
+#include <deque>
+#include <map>
+#include <mutex>
+#include <type_traits>
+
+#include "common/log.h"
+#include "fdp.h"  // idlc output (fdp_msg_*)
+#include "transport/detail/backends.h"
+#include "transport/detail/fields.h"
+
+namespace fdp::transport {
+namespace detail {
+namespace {
+
+// The choke point for Cyclone return codes: negative is an error.
+dds_return_t check(dds_return_t rc, const std::string& operation, const std::string& context) {
+  if (rc >= 0) return rc;
+  throw_middleware_error("cyclonedds", operation, context, rc, dds_strretcode(rc));
+}
+
+// ---- conversions ------------------------------------------------------------------------
+// Writing borrows the plain struct's memory (dds_write serializes before returning); only
+// sequences of strings need pointer arrays, kept in Scratch for the duration of the call.
+struct Scratch {
+  std::deque<std::vector<char*>> string_arrays;
+};
+
+template <typename D, typename S>
+std::enable_if_t<std::is_arithmetic_v<D> && (std::is_arithmetic_v<S> || std::is_enum_v<S>)> cput(
+    D& d, const S& s, Scratch&) {
+  d = static_cast<D>(s);
+}
+inline void cput(char*& d, const std::string& s, Scratch&) { d = const_cast<char*>(s.c_str()); }
+template <typename Seq, typename E>
+auto cput(Seq& d, const std::vector<E>& v, Scratch&) -> decltype(d._buffer, void()) {
+  static_assert(std::is_same_v<std::remove_pointer_t<decltype(d._buffer)>, E>,
+                "IDL sequence element type differs from the plain struct's");
+  d._maximum = d._length = static_cast<uint32_t>(v.size());
+  d._buffer = const_cast<E*>(v.data());
+  d._release = false;
+}
+inline void cput(dds_sequence_string& d, const std::vector<std::string>& v, Scratch& s) {
+  auto& arr = s.string_arrays.emplace_back();
+  for (const auto& x : v) arr.push_back(const_cast<char*>(x.c_str()));
+  d._maximum = d._length = static_cast<uint32_t>(arr.size());
+  d._buffer = arr.data();
+  d._release = false;
+}
+
+template <typename D, typename S>
+std::enable_if_t<(std::is_arithmetic_v<D> || std::is_enum_v<D>)&&std::is_arithmetic_v<S>> cget(
+    D& d, const S& s) {
+  d = static_cast<D>(s);
+}
+inline void cget(std::string& d, const char* s) { d = s ? s : ""; }
+template <typename E, typename Seq>
+auto cget(std::vector<E>& d, const Seq& s) -> decltype(s._buffer, void()) {
+  static_assert(std::is_same_v<std::remove_pointer_t<decltype(s._buffer)>, E>,
+                "IDL sequence element type differs from the plain struct's");
+  if (s._length == 0 || !s._buffer) {
+    d.clear();
+  } else {
+    d.assign(s._buffer, s._buffer + s._length);
+  }
+}
+inline void cget(std::vector<std::string>& d, const dds_sequence_string& s) {
+  d.clear();
+  for (uint32_t i = 0; i < s._length; ++i) d.emplace_back(s._buffer[i] ? s._buffer[i] : "");
+}
+
+template <typename Plain>
+struct Gen;
+#define FDP_GEN(NAME)                                                                              \
+  template <>                                                                                      \
+  struct Gen<NAME> {                                                                               \
+    using Type = fdp_msg_##NAME;                                                                   \
+    static const dds_topic_descriptor_t* desc() { return &fdp_msg_##NAME##_desc; }                 \
+  };                                                                                               \
+  void to_vendor(const NAME& p, fdp_msg_##NAME& c, Scratch& scratch) { FDP_FIELDS_##NAME(FDP_TO) } \
+  void from_vendor(const fdp_msg_##NAME& c, NAME& p) { FDP_FIELDS_##NAME(FDP_FROM) }
+#define FDP_TO(f) cput(c.f, p.f, scratch);
+#define FDP_FROM(f) cget(p.f, c.f);
+FDP_FOR_EACH_MESSAGE(FDP_GEN)
+#undef FDP_GEN
+#undef FDP_TO
+#undef FDP_FROM
+
+dds_duration_t to_dds(std::chrono::nanoseconds d) {
+  return d.count() > 0 ? static_cast<dds_duration_t>(d.count()) : DDS_INFINITY;
+}
+
+// RAII for dds_qos_t / dds_listener_t.
+struct Qos {
+  dds_qos_t* q = dds_create_qos();
+  ~Qos() { dds_delete_qos(q); }
+};
+struct Listener {
+  dds_listener_t* l;
+  explicit Listener(void* arg) : l(dds_create_listener(arg)) {}
+  ~Listener() { dds_delete_listener(l); }
+};
+
+void apply_qos(dds_qos_t* q, const TopicQos& t) {
+  dds_qset_reliability(q,
+                       t.reliability == Reliability::kReliable ? DDS_RELIABILITY_RELIABLE
+                                                               : DDS_RELIABILITY_BEST_EFFORT,
+                       to_dds(t.max_blocking));
+  dds_qset_durability(q, t.durability == Durability::kTransientLocal
+                             ? DDS_DURABILITY_TRANSIENT_LOCAL
+                             : DDS_DURABILITY_VOLATILE);
+  dds_qset_history(q, DDS_HISTORY_KEEP_LAST, t.depth);
+  dds_qset_liveliness(q, DDS_LIVELINESS_AUTOMATIC, to_dds(t.liveliness_lease));
+}
+
+// Domains are created once per process with our configuration and shared by participants.
+class Domains {
+ public:
+  static Domains& get() {
+    static Domains d;
+    return d;
+  }
+  void acquire(int domain, const std::string& xml) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto& e = domains_[domain];
+    if (e.count++ > 0) {
+      if (e.xml != xml) {
+        fdp::log::get("transport")
+            ->warn(
+                "cyclonedds: domain {} already configured in this process with another profile; "
+                "keeping the first",
+                domain);
+      }
+      return;
+    }
+    e.xml = xml;
+    dds_entity_t h = dds_create_domain(static_cast<dds_domainid_t>(domain), xml.c_str());
+    if (h == DDS_RETCODE_PRECONDITION_NOT_MET) {
+      fdp::log::get("transport")
+          ->warn("cyclonedds: domain {} existed before fdp configured it", domain);
+      h = 0;
+    } else if (h < 0) {
+      domains_.erase(domain);
+      check(h, "dds_create_domain", fmt::format("domain {}", domain));
+    }
+    e.handle = h;
+  }
+  void release(int domain) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto it = domains_.find(domain);
+    if (it == domains_.end()) return;
+    if (--it->second.count == 0) {
+      if (it->second.handle > 0) dds_delete(it->second.handle);
+      domains_.erase(it);
+    }
+  }
+
+ private:
+  struct Entry {
+    dds_entity_t handle = 0;
+    int count = 0;
+    std::string xml;
+  };
+  std::mutex mutex_;
+  std::map<int, Entry> domains_;
+};
+
+class CycloneParticipant : public Participant {
+ public:
+  CycloneParticipant(int domain, const ParticipantOptions& options)
+      : domain_(domain), options_(options) {}
+  ~CycloneParticipant() override {
+    if (participant_ > 0) dds_delete(participant_);
+    if (acquired_) Domains::get().release(domain_);
+  }
+  void init() {
+    Domains::get().acquire(domain_, load_profile(Vendor::kCycloneDds, options_, "fdp"));
+    acquired_ = true;
+    Qos q;
+    dds_qset_entity_name(q.q, options_.name.c_str());
+    // Cyclone takes the participant lease from the participant's liveliness QoS.
+    dds_qset_liveliness(q.q, DDS_LIVELINESS_AUTOMATIC, to_dds(options_.participant_lease));
+    participant_ = check(dds_create_participant(static_cast<dds_domainid_t>(domain_), q.q, nullptr),
+                         "dds_create_participant", context(""));
+    Qos pq;
+    if (!options_.partition.empty()) dds_qset_partition1(pq.q, options_.partition.c_str());
+    publisher_ = check(dds_create_publisher(participant_, pq.q, nullptr), "dds_create_publisher",
+                       context(""));
+    subscriber_ = check(dds_create_subscriber(participant_, pq.q, nullptr), "dds_create_subscriber",
+                        context(""));
+  }
+
+  Vendor vendor() const override { return Vendor::kCycloneDds; }
+  int domain() const override { return domain_; }
+  const ParticipantOptions& options() const override { return options_; }
+  dds_entity_t publisher() const { return publisher_; }
+  dds_entity_t subscriber() const { return subscriber_; }
+  std::string context(const std::string& topic) const {
+    return fmt::format("domain {} participant '{}' topic '{}'", domain_, options_.name, topic);
+  }
+  dds_entity_t topic(const std::string& name, const dds_topic_descriptor_t* desc) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (auto it = topics_.find(name); it != topics_.end()) {
+      if (it->second.second != desc) {
+        fail("topic '{}' already has type {}, cannot open it as {}", name,
+             it->second.second->m_typename, desc->m_typename);
+      }
+      return it->second.first;
+    }
+    dds_entity_t t = check(dds_create_topic(participant_, desc, name.c_str(), nullptr, nullptr),
+                           "dds_create_topic", context(name));
+    topics_[name] = {t, desc};
+    return t;
+  }
+  std::shared_ptr<CycloneParticipant> self() {
+    return std::static_pointer_cast<CycloneParticipant>(shared_from_this());
+  }
+
+ protected:
+  std::shared_ptr<WriterBase> make_writer(MessageType type, const std::string& topic,
+                                          const TopicQos& qos, WriterHooks hooks) override;
+  std::shared_ptr<ReaderBase> make_reader(MessageType type, const std::string& topic,
+                                          const TopicQos& qos, ReaderHooks hooks) override;
+
+ private:
+  int domain_;
+  ParticipantOptions options_;
+  bool acquired_ = false;
+  dds_entity_t participant_ = 0;
+  dds_entity_t publisher_ = 0;
+  dds_entity_t subscriber_ = 0;
+  std::mutex mutex_;
+  std::map<std::string, std::pair<dds_entity_t, const dds_topic_descriptor_t*>> topics_;
+};
+
+// ---- writer -----------------------------------------------------------------------------
+template <typename Plain>
+class CycloneWriter : public WriterBase {
+  using C = typename Gen<Plain>::Type;
+
+ public:
+  CycloneWriter(std::shared_ptr<CycloneParticipant> p, const std::string& topic,
+                const TopicQos& qos, WriterHooks hooks)
+      : participant_(std::move(p)), topic_(topic), hooks_(std::move(hooks)) {
+    ctx_ = participant_->context(topic_);
+    dds_entity_t t = participant_->topic(topic_, Gen<Plain>::desc());
+    Qos q;
+    apply_qos(q.q, qos);
+    Listener l(this);
+    dds_lset_publication_matched_arg(l.l, &CycloneWriter::on_matched, this, true);
+    writer_ =
+        check(dds_create_writer(participant_->publisher(), t, q.q, l.l), "dds_create_writer", ctx_);
+  }
+  ~CycloneWriter() override { dds_delete(writer_); }
+
+  void write(const void* sample) override {
+    C c{};
+    Scratch s;
+    to_vendor(*static_cast<const Plain*>(sample), c, s);
+    check(dds_write(writer_, &c), "dds_write", ctx_);
+  }
+  void dispose(const void* sample) override {
+    C c{};
+    Scratch s;
+    to_vendor(*static_cast<const Plain*>(sample), c, s);
+    // writedispose sends the whole sample flagged "disposed" rather than a key-only payload:
+    // Fast DDS 2.9 takes a key-only payload of <= 16 bytes (encapsulation header included) as
+    // the instance handle and so disposed the wrong instance.
+    check(dds_writedispose(writer_, &c), "dds_writedispose", ctx_);
+  }
+  void unregister(const void* sample) override {
+    C c{};
+    Scratch s;
+    to_vendor(*static_cast<const Plain*>(sample), c, s);
+    check(dds_unregister_instance(writer_, &c), "dds_unregister_instance", ctx_);
+  }
+  MatchEvent matched() const override {
+    dds_publication_matched_status_t st;
+    check(dds_get_publication_matched_status(writer_, &st), "dds_get_publication_matched_status",
+          ctx_);
+    return {static_cast<int>(st.current_count), st.current_count_change};
+  }
+  const std::string& topic() const override { return topic_; }
+
+ private:
+  static void on_matched(dds_entity_t, const dds_publication_matched_status_t st, void* arg) {
+    auto* self = static_cast<CycloneWriter*>(arg);
+    if (self->hooks_.on_matched) {
+      self->hooks_.on_matched({static_cast<int>(st.current_count), st.current_count_change});
+    }
+  }
+
+  std::shared_ptr<CycloneParticipant> participant_;
+  std::string topic_;
+  std::string ctx_;
+  WriterHooks hooks_;
+  dds_entity_t writer_ = 0;
+};
+
+// ---- reader -----------------------------------------------------------------------------
+InstanceState to_state(dds_instance_state_t s) {
+  if (s == DDS_IST_NOT_ALIVE_DISPOSED) return InstanceState::kDisposed;
+  if (s == DDS_IST_NOT_ALIVE_NO_WRITERS) return InstanceState::kNoWriters;
+  return InstanceState::kAlive;
+}
+
+template <typename Plain>
+class CycloneReader : public ReaderBase {
+  using C = typename Gen<Plain>::Type;
+
+ public:
+  CycloneReader(std::shared_ptr<CycloneParticipant> p, const std::string& topic,
+                const TopicQos& qos, ReaderHooks hooks)
+      : participant_(std::move(p)), topic_(topic), hooks_(std::move(hooks)) {
+    ctx_ = participant_->context(topic_);
+    dds_entity_t t = participant_->topic(topic_, Gen<Plain>::desc());
+    Qos q;
+    apply_qos(q.q, qos);
+    Listener l(this);
+    dds_lset_data_available_arg(l.l, &CycloneReader::on_data, this, true);
+    dds_lset_subscription_matched_arg(l.l, &CycloneReader::on_matched, this, true);
+    dds_lset_liveliness_changed_arg(l.l, &CycloneReader::on_liveliness, this, true);
+    reader_ = check(dds_create_reader(participant_->subscriber(), t, q.q, l.l), "dds_create_reader",
+                    ctx_);
+  }
+  ~CycloneReader() override { dds_delete(reader_); }
+
+  bool take(void* sample, SampleInfo* info) override { return take_one(reader_, sample, info); }
+  MatchEvent matched() const override {
+    dds_subscription_matched_status_t st;
+    check(dds_get_subscription_matched_status(reader_, &st), "dds_get_subscription_matched_status",
+          ctx_);
+    return {static_cast<int>(st.current_count), st.current_count_change};
+  }
+  LivelinessEvent liveliness() const override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return liveliness_;
+  }
+  const std::string& topic() const override { return topic_; }
+  bool wait_for_data(std::chrono::nanoseconds timeout) override {
+    std::unique_lock<std::mutex> lock(mutex_);
+    bool woken = cv_.wait_for(lock, timeout, [&] { return pending_; });
+    pending_ = false;
+    return woken;
+  }
+
+ private:
+  bool take_one(dds_entity_t reader, void* sample, SampleInfo* info) {
+    void* buf[1] = {nullptr};
+    dds_sample_info_t si;
+    dds_return_t n = dds_take(reader, buf, &si, 1, 1);
+    // A reader being deleted under a listener reports "already deleted": no data.
+    if (n == DDS_RETCODE_BAD_PARAMETER || n == DDS_RETCODE_ALREADY_DELETED) return false;
+    check(n, "dds_take", ctx_);
+    if (n == 0) return false;
+    auto& p = *static_cast<Plain*>(sample);
+    if (si.valid_data) {
+      from_vendor(*static_cast<const C*>(buf[0]), p);
+    } else {
+      p = Plain{};
+      from_vendor(*static_cast<const C*>(buf[0]), p);  // key fields are set in invalid samples
+    }
+    dds_return_loan(reader, buf, n);
+    info->valid_data = si.valid_data;
+    info->instance_state = to_state(si.instance_state);
+    info->publication = si.publication_handle;
+    info->source_timestamp_ns = si.source_timestamp;
+    return true;
+  }
+
+  static void on_data(dds_entity_t reader, void* arg) {
+    auto* self = static_cast<CycloneReader*>(arg);
+    if (self->hooks_.on_data) {
+      Plain p;
+      SampleInfo info;
+      while (self->take_one(reader, &p, &info)) self->hooks_.on_data(&p, info);
+      return;
+    }
+    {
+      std::lock_guard<std::mutex> lock(self->mutex_);
+      self->pending_ = true;
+    }
+    self->cv_.notify_all();
+  }
+  static void on_matched(dds_entity_t, const dds_subscription_matched_status_t st, void* arg) {
+    auto* self = static_cast<CycloneReader*>(arg);
+    if (self->hooks_.on_matched) {
+      self->hooks_.on_matched({static_cast<int>(st.current_count), st.current_count_change});
+    }
+  }
+  static void on_liveliness(dds_entity_t, const dds_liveliness_changed_status_t st, void* arg) {
+    auto* self = static_cast<CycloneReader*>(arg);
+    LivelinessEvent ev{static_cast<int>(st.alive_count), static_cast<int>(st.not_alive_count),
+                       st.alive_count_change, st.not_alive_count_change,
+                       st.last_publication_handle};
+    {
+      std::lock_guard<std::mutex> lock(self->mutex_);
+      self->liveliness_ = ev;
+    }
+    if (self->hooks_.on_liveliness) self->hooks_.on_liveliness(ev);
+  }
+
+  std::shared_ptr<CycloneParticipant> participant_;
+  std::string topic_;
+  std::string ctx_;
+  ReaderHooks hooks_;
+  dds_entity_t reader_ = 0;
+  mutable std::mutex mutex_;
+  std::condition_variable cv_;
+  bool pending_ = false;
+  LivelinessEvent liveliness_;
+};
+
+std::shared_ptr<WriterBase> CycloneParticipant::make_writer(MessageType type,
+                                                            const std::string& topic,
+                                                            const TopicQos& qos,
+                                                            WriterHooks hooks) {
+  const std::string name = options_.topic_prefix + topic;
+  switch (type) {
+#define FDP_CASE(NAME)       \
+  case MessageType::k##NAME: \
+    return std::make_shared<CycloneWriter<NAME>>(self(), name, qos, std::move(hooks));
+    FDP_FOR_EACH_MESSAGE(FDP_CASE)
+#undef FDP_CASE
+    case MessageType::kCount:
+      break;
+  }
+  fail("unknown message type {}", static_cast<int>(type));
+}
+
+std::shared_ptr<ReaderBase> CycloneParticipant::make_reader(MessageType type,
+                                                            const std::string& topic,
+                                                            const TopicQos& qos,
+                                                            ReaderHooks hooks) {
+  const std::string name = options_.topic_prefix + topic;
+  switch (type) {
+#define FDP_CASE(NAME)       \
+  case MessageType::k##NAME: \
+    return std::make_shared<CycloneReader<NAME>>(self(), name, qos, std::move(hooks));
+    FDP_FOR_EACH_MESSAGE(FDP_CASE)
+#undef FDP_CASE
+    case MessageType::kCount:
+      break;
+  }
+  fail("unknown message type {}", static_cast<int>(type));
+}
+
+}  // namespace
+
+std::shared_ptr<Participant> make_cyclonedds_participant(int domain, const ParticipantOptions& o) {
+  auto p = std::make_shared<CycloneParticipant>(domain, o);
+  p->init();
+  return p;
+}
+
+}  // namespace detail
+}  // namespace fdp::transport

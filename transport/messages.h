@@ -1,0 +1,145 @@
+#pragma once
+// The fdp messages as plain C++ structs: what application code reads and writes, whatever the
+// DDS vendor. One struct per type in idl/fdp.idl (same fields, same order); the backends convert
+// to and from the generated vendor types inside transport/. Shapes ("*_dims") are row-major;
+// an empty shape means the tensor is absent.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace fdp::transport {
+
+// Status of a reply (ActionReply::status, ScoreReply::status). Carried as int32 on the wire.
+enum class Status : int32_t {
+  kOk = 0,
+  kBadRequest = 1,        // malformed request: wrong length, unknown step, bad dims
+  kUnknownComponent = 2,  // a target component this process does not serve
+  kUnavailable = 3,       // no live component / not ready
+  kDeadlineExceeded = 4,
+  kInternal = 5,
+};
+
+// Life cycle of an actor (ComponentAnnouncement::state).
+enum class ComponentState : int32_t {
+  kStarting = 0,
+  kServing = 1,
+  kDraining = 2,
+  kStopped = 3,
+};
+
+// ControlCommand::command.
+enum class Command : int32_t {
+  kStatus = 0,  // publish statistics / announcement now
+  kFreeze = 1,  // stop accepting parameter updates for component_index
+  kUnfreeze = 2,
+  kShutdown = 3,  // drain and exit
+  kReload = 4,    // reload parameters (argument: checkpoint path)
+  kCustom = 100,  // argument carries the meaning (tests, tools)
+};
+
+struct ActionRequest {
+  std::string client_id;
+  uint64_t request_id = 0;
+  uint32_t task_id = 0;
+  std::vector<float> observation;
+  std::vector<uint32_t> observation_dims;
+  std::vector<uint8_t> image;
+  std::vector<uint32_t> image_dims;
+  uint64_t seed = 0;
+  uint32_t top_k = 0;
+  uint32_t deadline_us = 0;
+  int64_t sent_time_ns = 0;
+};
+
+struct ActionReply {
+  std::string client_id;
+  uint64_t request_id = 0;
+  std::vector<float> actions;
+  std::vector<uint32_t> action_dims;
+  std::vector<float> weights;
+  std::vector<uint32_t> components_used;
+  std::vector<uint64_t> parameter_versions;
+  bool degraded = false;
+  Status status = Status::kOk;
+  std::string error;
+  int64_t sent_time_ns = 0;
+};
+
+struct ScoreRequest {
+  std::string router_id;
+  uint64_t request_id = 0;
+  uint32_t step_index = 0;
+  uint32_t timestep = 0;
+  std::vector<float> noisy_actions;
+  std::vector<uint32_t> action_dims;
+  std::vector<float> conditioning;
+  std::vector<uint32_t> conditioning_dims;
+  std::vector<uint32_t> target_components;
+};
+
+struct ScoreReply {
+  std::string router_id;
+  uint64_t request_id = 0;
+  uint32_t step_index = 0;
+  uint32_t component_index = 0;
+  uint64_t parameter_version = 0;
+  std::vector<float> eps;
+  std::vector<uint32_t> eps_dims;
+  Status status = Status::kOk;
+  std::string error;
+  uint32_t compute_us = 0;
+};
+
+// Keyed by component_index.
+struct ComponentAnnouncement {
+  uint32_t component_index = 0;
+  uint64_t architecture_hash = 0;
+  uint64_t parameter_version = 0;
+  bool frozen = false;
+  std::string host;
+  uint32_t pid = 0;
+  ComponentState state = ComponentState::kStarting;
+  std::string actor_id;
+};
+
+struct ControlCommand {
+  uint64_t command_id = 0;
+  std::string sender_id;
+  std::string target_id;
+  Command command = Command::kStatus;
+  int32_t component_index = -1;
+  std::string argument;
+};
+
+struct EpisodeResult {
+  std::string worker_id;
+  uint64_t episode_index = 0;
+  uint32_t task_id = 0;
+  std::string task_name;
+  uint64_t seed = 0;
+  bool success = false;
+  uint32_t steps = 0;
+  float total_reward = 0;
+  float duration_s = 0;
+  std::string policy;
+};
+
+struct Statistics {
+  std::string source_id;
+  int64_t time_ns = 0;
+  std::vector<std::string> names;
+  std::vector<double> values;
+};
+
+struct ParameterChunk {
+  std::string module_name;
+  int32_t component_index = -1;
+  uint64_t version = 0;
+  uint32_t chunk_index = 0;
+  uint32_t chunk_count = 0;
+  uint64_t total_bytes = 0;
+  std::vector<uint8_t> data;
+  std::string hash;
+};
+
+}  // namespace fdp::transport
