@@ -123,6 +123,8 @@ int main(int argc, char** argv) {
   eval_cmd->add_option("--video", video, "write an mp4 of the first episode");
   eval_cmd->add_option("--sheet", sheet, "write a contact-sheet PNG of the first episode");
   eval_cmd->add_option("--video-size", video_size, "WxH of --video/--sheet");
+  int trace_every = 0;
+  eval_cmd->add_option("--trace", trace_every, "print every k-th observation of the first episode");
 
   CLI11_PARSE(app, argc, argv);
   if (!log_level.empty()) fdp::log::set_level(spdlog::level::from_str(log_level));
@@ -254,6 +256,23 @@ int main(int argc, char** argv) {
         jt.add_double("mean_length", len / episodes);
         jt.add_raw("episodes_detail", jeps.str());
         jtasks.add_raw(jt.str());
+        if (&task == &tasks.front() && trace_every > 0) {
+          Env env(task);
+          ScriptedPolicy p(strategy);
+          EpisodeOptions eo;
+          eo.seed = seed;
+          EpisodeRecord rec;
+          run_episode(env, p, eo, &rec);
+          for (size_t t = 0; t < rec.obs.size(); t += trace_every) {
+            const auto& o = rec.obs[t];
+            const auto& a = rec.actions[t];
+            std::printf(
+                "t=%3zu hand %6.3f %6.3f %6.3f grip %.3f obj0 %6.3f %6.3f %6.3f goal %6.3f "
+                "%6.3f %6.3f act %6.3f %6.3f %6.3f %5.2f r %.0f\n",
+                t, o[0], o[1], o[2], o[3], o[4], o[5], o[6], o[18], o[19], o[20], a[0], a[1], a[2],
+                a[3], rec.rewards[t]);
+          }
+        }
         if (&task == &tasks.front() && (!video.empty() || !sheet.empty())) {
           int w = 0, h = 0;
           parse_size(video_size, &w, &h);

@@ -15,6 +15,11 @@
     <default class="visual">
       <geom contype="0" conaffinity="0" group="1"/>
     </default>
+    <!-- Fixtures (cabinet, door, window, button panel, walls): touched by the hand and by free
+         objects, never by one another. -->
+    <default class="fixture">
+      <geom contype="1" conaffinity="0" material="wood"/>
+    </default>
     <default class="finger">
       <geom friction="2 0.01 0.001" condim="4" rgba="0.25 0.25 0.3 1"/>
     </default>
