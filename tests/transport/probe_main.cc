@@ -10,6 +10,7 @@
 //       each answered "OK <command>".
 //   --mode echo --echo-id I: ScoreRequest echoes become ScoreReply with component_index I on
 //       P+"fdp_score_reply" (benchmark fan-out), read from P+"fdp_score_request".
+//   --fastdds-shm: add Fast DDS's shared-memory transport (benchmark).
 #include <unistd.h>
 
 #include <cstdio>
@@ -35,6 +36,7 @@ struct Args {
   std::string mode = "echo";
   std::vector<uint32_t> components;
   int echo_id = -1;
+  bool shm = false;
 };
 
 Args parse(int argc, char** argv) {
@@ -56,6 +58,8 @@ Args parse(int argc, char** argv) {
       a.mode = value();
     } else if (k == "--component") {
       a.components.push_back(static_cast<uint32_t>(std::stoul(value())));
+    } else if (k == "--fastdds-shm") {
+      a.shm = true;
     } else if (k == "--echo-id") {
       a.echo_id = std::stoi(value());
     } else {
@@ -107,6 +111,7 @@ int run(const Args& a) {
   tp::ParticipantOptions o;
   o.name = "probe-" + a.mode;
   o.topic_prefix = a.prefix;
+  o.fastdds_shared_memory = a.shm;
   auto p = tp::make_participant(a.vendor, a.domain, o);
   EchoSet echoes;
   tp::Writer<tp::ComponentAnnouncement> ann;

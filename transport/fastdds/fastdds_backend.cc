@@ -94,7 +94,13 @@ class SpdlogConsumer : public dds::LogConsumer {
         log->error("fastdds [{}] {}", cat, e.message);
         break;
       case dds::Log::Warning:
-        log->warn("fastdds [{}] {}", cat, e.message);
+        // Cyclone writers of keyless topics send a key-only unregister when deleted; Fast DDS
+        // ignores it (it drops the writer on unmatch anyway): expected, not worth a warning.
+        if (e.message.find("too large key-only data") != std::string::npos) {
+          log->debug("fastdds [{}] {}", cat, e.message);
+        } else {
+          log->warn("fastdds [{}] {}", cat, e.message);
+        }
         break;
       default:
         log->debug("fastdds [{}] {}", cat, e.message);
