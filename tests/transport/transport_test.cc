@@ -292,6 +292,13 @@ TEST_P(transport_pairs, kill9_seen_through_liveliness) {
     ASSERT_FALSE(log.samples.empty());
     EXPECT_EQ(log.samples.front().info.publication, lost_publication.load()) << log.dump();
   }
+  // The dead participant's lease (2 s, ParticipantOptions::participant_lease) then unmatches it.
+  EXPECT_TRUE(tp::detail::poll_until([&] { return reader.matched_count() == 0; }, 4s))
+      << "dead writer still matched 4 s after kill -9";
+  const double unmatched_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - killed).count();
+  std::printf("%s -> %s: unmatched after %.3f s\n", tp::to_string(pr.peer),
+              tp::to_string(pr.local), unmatched_s);
   // UDP-only profiles: a crashed Fast DDS process leaves nothing in /dev/shm.
   EXPECT_EQ(count_fastdds_shm_files(), shm_before);
 }
@@ -317,6 +324,38 @@ TEST_P(transport_pairs, other_domain_not_heard) {
   ASSERT_TRUE(here);
   expect_round_trip(*p, make_score_request());
   EXPECT_EQ(w.matched_count(), 1);
+}
+
+TEST_P(transport_pairs, matched_callbacks_and_clean_exit) {
+  const Pair pr = GetParam();
+  const int domain = 200 + pr.index;
+  const std::string prefix = unique_prefix("match");
+  auto probe = start_probe(pr.peer, domain, prefix, {"--mode", "echo"});
+  ASSERT_TRUE(probe);
+  auto p = tp::make_participant(pr.local, domain, local_options(prefix));
+  std::atomic<int> writer_count{-1}, reader_count{-1}, writer_events{0};
+  auto w = p->create_writer<tp::Statistics>("req_fdp_statistics",
+                                            tp::qos_for(tp::TopicKind::kStatistics),
+                                            [&](const tp::MatchEvent& e) {
+                                              writer_count = e.current_count;
+                                              ++writer_events;
+                                            });
+  tp::ReaderCallbacks<tp::Statistics> cb;
+  cb.on_matched = [&](const tp::MatchEvent& e) { reader_count = e.current_count; };
+  auto r = p->create_reader<tp::Statistics>(cb, "rep_fdp_statistics");
+  ASSERT_TRUE(tp::detail::poll_until([&] { return writer_count == 1 && reader_count == 1; }, 10s));
+  EXPECT_EQ(w.matched_count(), 1);
+  EXPECT_EQ(r.matched_count(), 1);
+  // A peer that exits cleanly is unmatched at once (no lease wait).
+  const auto t0 = std::chrono::steady_clock::now();
+  probe->write_line("exit");
+  ASSERT_TRUE(probe->wait(5s));
+  ASSERT_TRUE(tp::detail::poll_until([&] { return writer_count == 0 && reader_count == 0; }, 5s));
+  const double s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_LT(s, 1.5) << "clean exit took " << s << " s to unmatch";
+  EXPECT_GE(writer_events.load(), 2);
+  EXPECT_EQ(w.matched_count(), 0);
 }
 
 INSTANTIATE_TEST_SUITE_P(pairs, transport_pairs, ::testing::ValuesIn(kPairs), pair_name);
