@@ -186,6 +186,9 @@ void Env::set_state(const std::vector<double>& s) {
   std::copy(p, p + m->nu, data_->ctrl);
   apply_gravity_compensation();
   mj_forward(m, data_);
+  // mj_forward's constraint solve overwrites qacc_warmstart; put the saved one back so the next
+  // mj_step starts from exactly the warm start the recorded episode had.
+  std::copy(s.data() + 1 + m->nq + m->nv, s.data() + 1 + m->nq + 2 * m->nv, data_->qacc_warmstart);
   steps_ = static_cast<int>(std::lround(data_->time / (kTimestep * kFrameSkip)));
 }
 

@@ -1,0 +1,127 @@
+// Episode runner and the Policy contract; parallel runs; collection into a dataset.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+
+#include "data/dataset.h"
+#include "sim_worker/collect.h"
+#include "sim_worker/scripted.h"
+#include "sim_worker/suite.h"
+
+namespace fdp::sim {
+namespace {
+
+// Returns chunks of 8 copies of "stay where you are", recording what it was shown.
+class ChunkPolicy : public Policy {
+ public:
+  std::string name() const override { return "chunk"; }
+  int n_obs_steps() const override { return 2; }
+  void reset(const Task&, uint64_t seed) override { seeds.push_back(seed); }
+  std::vector<Action> act(const std::vector<const Observation*>& h) override {
+    histories.push_back({h[0]->step, h[1]->step});
+    first_equal.push_back(h[0]->low_dim == h[1]->low_dim);
+    const auto& o = *h.back();
+    return std::vector<Action>(8, Action{o.low_dim[0], o.low_dim[1], o.low_dim[2], -1});
+  }
+  std::vector<uint64_t> seeds;
+  std::vector<std::pair<int, int>> histories;
+  std::vector<bool> first_equal;
+};
+
+TEST(sim_runner, ExecutesChunksAndPadsTheFirstHistory) {
+  auto task = load_task("reach");
+  Env env(task);
+  ChunkPolicy p;
+  EpisodeOptions eo;
+  eo.seed = 9;
+  eo.max_steps = 40;
+  EpisodeRecord rec;
+  auto r = run_episode(env, p, eo, &rec);
+  EXPECT_EQ(r.length, 40);
+  EXPECT_EQ(rec.actions.size(), 40u);
+  EXPECT_EQ(rec.dones.back(), 1);
+  EXPECT_EQ(rec.dones.front(), 0);
+  ASSERT_EQ(p.histories.size(), 5u);                // 40 steps / 8 actions per chunk
+  EXPECT_EQ(p.histories[0], std::make_pair(0, 0));  // first observation repeated
+  EXPECT_TRUE(p.first_equal[0]);
+  EXPECT_EQ(p.histories[1], std::make_pair(7, 8));
+  EXPECT_EQ(p.histories[4], std::make_pair(31, 32));
+  EXPECT_EQ(p.seeds, std::vector<uint64_t>{9});
+}
+
+TEST(sim_runner, ParallelResultsEqualSerialOnes) {
+  auto task = load_task("push");
+  std::vector<uint64_t> seeds = {0, 1, 2, 3, 4, 5};
+  BatchOptions one, two;
+  one.threads = 1;
+  two.threads = 2;
+  one.record = two.record = true;
+  std::vector<EpisodeRecord> r1, r2;
+  auto f = [] { return std::make_unique<ScriptedPolicy>("mixed"); };
+  auto a = run_episodes(task, f, seeds, one, &r1);
+  auto b = run_episodes(task, f, seeds, two, &r2);
+  for (size_t i = 0; i < seeds.size(); ++i) {
+    EXPECT_EQ(a[i].seed, seeds[i]);
+    EXPECT_EQ(a[i].tag, b[i].tag);
+    EXPECT_EQ(a[i].length, b[i].length);
+    EXPECT_EQ(r1[i].states, r2[i].states) << "seed " << seeds[i];
+  }
+}
+
+TEST(sim_collect, WritesAReplayableMultimodalDataset) {
+  auto task = load_task("drawer-close");
+  const auto path = (std::filesystem::temp_directory_path() /
+                     ("fdp_collect_" + std::to_string(::getpid()) + ".hdf5"))
+                        .string();
+  CollectOptions o;
+  o.episodes = 6;
+  o.seed = 100;
+  o.threads = 2;
+  o.width = o.height = 24;
+  int calls = 0;
+  o.progress = [&](int done, int wanted) {
+    EXPECT_EQ(wanted, 6);
+    EXPECT_EQ(done, ++calls);
+  };
+  auto sum = collect(task, path, o);
+  EXPECT_EQ(sum.demos, 6);
+  EXPECT_EQ(calls, 6);
+  EXPECT_GE(sum.per_strategy.size(), 2u) << "6 mixed demos should use several strategies";
+  data::DatasetReader r(path);
+  ASSERT_EQ(r.demos().size(), 6u);
+  auto train = r.mask("train"), valid = r.mask("valid");
+  EXPECT_EQ(train.size() + valid.size(), 6u);
+  EXPECT_EQ(valid.size(), 1u);
+  EXPECT_NE(r.env_args().find("drawer-close"), std::string::npos);
+  for (const auto& name : r.demos()) {
+    data::Demo d = r.read(name);
+    EXPECT_EQ(d.task, "drawer-close");
+    EXPECT_EQ(d.task_id, task->task_id());
+    EXPECT_GE(d.seed, 100);
+    ASSERT_NE(d.find_obs("agentview_image"), nullptr);
+    EXPECT_EQ(d.find_obs("agentview_image")->shape,
+              (std::vector<size_t>{d.num_samples(), 24, 24, 3}));
+    EXPECT_EQ(d.find_obs("hand_pos")->shape, (std::vector<size_t>{d.num_samples(), 3}));
+    EXPECT_EQ(d.rewards.f.back(), 1.0);
+    EXPECT_EQ(d.dones.u8.back(), 1);
+    // Re-simulate from the stored states and actions: reproduces bit for bit.
+    const size_t S = d.states.row_size(), T = d.num_samples();
+    std::vector<std::vector<double>> states;
+    std::vector<Action> actions;
+    for (size_t t = 0; t < T; ++t) {
+      states.emplace_back(d.states.f.begin() + t * S, d.states.f.begin() + (t + 1) * S);
+      Action a;
+      std::copy_n(d.actions.f.begin() + t * kActionDim, kActionDim, a.begin());
+      actions.push_back(a);
+    }
+    Env env(task);
+    auto rep = replay_episode(env, states, actions);
+    EXPECT_TRUE(rep.bitwise_equal) << name;
+    EXPECT_TRUE(rep.success) << name;
+  }
+  std::filesystem::remove(path);
+}
+
+}  // namespace
+}  // namespace fdp::sim
