@@ -7,9 +7,11 @@
 
 #include <algorithm>
 #include <chrono>
+#include <condition_variable>
 #include <cstdio>
 #include <fstream>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -114,13 +116,28 @@ Stats measure(tp::Writer<tp::ScoreRequest>& w, tp::Reader<tp::ScoreReply>& r, in
 }
 
 struct Connected {
+  Connected() = default;
+  Connected(Connected&&) = default;
+  // Peers exit cleanly (a SIGKILL would leave Fast DDS shared-memory segments behind).
+  ~Connected() {
+    for (auto& p : peers) {
+      if (!p) continue;
+      try {
+        p->write_line("exit");
+        p->wait(3s);
+      } catch (const std::exception&) {
+        // already gone; the ChildProcess destructor reaps it
+      }
+    }
+  }
   std::vector<std::unique_ptr<fdp::testing::ChildProcess>> peers;
   std::shared_ptr<tp::Participant> participant;
   tp::Writer<tp::ScoreRequest> writer;
   tp::Reader<tp::ScoreReply> reader;
 };
 
-Connected connect(const Setup& s, int domain, int n_peers) {
+Connected connect(const Setup& s, int domain, int n_peers,
+                  tp::ReaderCallbacks<tp::ScoreReply> callbacks = {}) {
   Connected c;
   const std::string prefix = fmt::format("b{}_", getpid());
   for (int i = 0; i < n_peers; ++i) c.peers.push_back(start_echo(s, domain, prefix, i));
@@ -130,12 +147,80 @@ Connected connect(const Setup& s, int domain, int n_peers) {
   po.fastdds_shared_memory = s.shm;
   c.participant = tp::make_participant(s.local, domain, po);
   c.writer = c.participant->create_writer<tp::ScoreRequest>();
-  c.reader = c.participant->create_reader<tp::ScoreReply>();
+  c.reader = c.participant->create_reader<tp::ScoreReply>(std::move(callbacks));
   if (!c.writer.wait_for_matched(n_peers, 10s) || !c.reader.wait_for_matched(n_peers, 10s)) {
     fdp::fail("{}: peers did not match", s.name());
   }
   std::this_thread::sleep_for(300ms);  // let the peers' side of discovery settle too
   return c;
+}
+
+// Event-driven variant: the reply callback (middleware thread) sends the next request as soon
+// as the last of `peers` replies is in, as an event-driven router would.
+struct CallbackLoop {
+  std::mutex mutex;
+  std::condition_variable done_cv;
+  tp::Writer<tp::ScoreRequest>* writer = nullptr;
+  tp::ScoreRequest req;
+  int peers = 0, got = 0, remaining = 0, warmup = 0;
+  bool done = false;
+  Clock::time_point t0;
+  std::vector<double> us;
+
+  void send_locked() {
+    ++req.request_id;
+    got = 0;
+    t0 = Clock::now();
+    writer->write(req);
+  }
+  void on_reply(const tp::ScoreReply& r) {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (done || r.request_id != req.request_id || ++got < peers) return;
+    const double dt = std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
+    if (warmup > 0) {
+      --warmup;
+    } else {
+      us.push_back(dt);
+      --remaining;
+    }
+    if (remaining == 0) {
+      done = true;
+      done_cv.notify_all();
+      return;
+    }
+    send_locked();
+  }
+};
+
+Stats measure_callback(const Setup& s, int domain, int peers, const Options& o) {
+  auto loop = std::make_shared<CallbackLoop>();
+  tp::ReaderCallbacks<tp::ScoreReply> cb;
+  cb.on_data = [loop](const tp::ScoreReply& r, const tp::SampleInfo& i) {
+    if (i.valid_data) loop->on_reply(r);
+  };
+  auto c = connect(s, domain, peers, cb);
+  std::unique_lock<std::mutex> lock(loop->mutex);
+  loop->writer = &c.writer;
+  loop->peers = peers;
+  loop->remaining = o.iterations;
+  loop->warmup = o.warmup;
+  loop->req.router_id = "bench";
+  loop->req.request_id = 1000000;
+  loop->req.noisy_actions.assign(64, 0.5f);
+  loop->req.action_dims = {1, 16, 4};
+  loop->send_locked();
+  // A lost reply would stall the loop: re-send after 1 s and count it.
+  int lost = 0;
+  while (!loop->done) {
+    if (!loop->done_cv.wait_for(lock, 1s, [&] { return loop->done; })) {
+      ++lost;
+      loop->send_locked();
+    }
+  }
+  auto us = std::move(loop->us);
+  loop->writer = nullptr;
+  lock.unlock();
+  return summarize(std::move(us), lost);
 }
 
 std::string load_average() {
@@ -197,6 +282,16 @@ int run(const Options& o) {
   for (const auto& s : setups) {
     auto c = connect(s, domain++, 4);
     auto st = measure(c.writer, c.reader, 4, 256, o, id);
+    std::printf("| %s | %.0f | %.0f | %.0f |%s\n", s.name().c_str(), st.median_us, st.p90_us,
+                st.p99_us, st.lost ? fmt::format(" {} lost", st.lost).c_str() : "");
+    std::fflush(stdout);
+  }
+  std::printf(
+      "\n## Fan-out, event driven (the reply callback sends the next step's request), "
+      "µs\n\n");
+  std::printf("| router -> actors | median | p90 | p99 |\n|---|---|---|---|\n");
+  for (const auto& s : setups) {
+    auto st = measure_callback(s, domain++, 4, o);
     std::printf("| %s | %.0f | %.0f | %.0f |%s\n", s.name().c_str(), st.median_us, st.p90_us,
                 st.p99_us, st.lost ? fmt::format(" {} lost", st.lost).c_str() : "");
     std::fflush(stdout);

@@ -297,8 +297,8 @@ TEST_P(transport_pairs, kill9_seen_through_liveliness) {
       << "dead writer still matched 4 s after kill -9";
   const double unmatched_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - killed).count();
-  std::printf("%s -> %s: unmatched after %.3f s\n", tp::to_string(pr.peer),
-              tp::to_string(pr.local), unmatched_s);
+  std::printf("%s -> %s: unmatched after %.3f s\n", tp::to_string(pr.peer), tp::to_string(pr.local),
+              unmatched_s);
   // UDP-only profiles: a crashed Fast DDS process leaves nothing in /dev/shm.
   EXPECT_EQ(count_fastdds_shm_files(), shm_before);
 }
@@ -334,12 +334,11 @@ TEST_P(transport_pairs, matched_callbacks_and_clean_exit) {
   ASSERT_TRUE(probe);
   auto p = tp::make_participant(pr.local, domain, local_options(prefix));
   std::atomic<int> writer_count{-1}, reader_count{-1}, writer_events{0};
-  auto w = p->create_writer<tp::Statistics>("req_fdp_statistics",
-                                            tp::qos_for(tp::TopicKind::kStatistics),
-                                            [&](const tp::MatchEvent& e) {
-                                              writer_count = e.current_count;
-                                              ++writer_events;
-                                            });
+  auto w = p->create_writer<tp::Statistics>(
+      "req_fdp_statistics", tp::qos_for(tp::TopicKind::kStatistics), [&](const tp::MatchEvent& e) {
+        writer_count = e.current_count;
+        ++writer_events;
+      });
   tp::ReaderCallbacks<tp::Statistics> cb;
   cb.on_matched = [&](const tp::MatchEvent& e) { reader_count = e.current_count; };
   auto r = p->create_reader<tp::Statistics>(cb, "rep_fdp_statistics");
@@ -351,8 +350,7 @@ TEST_P(transport_pairs, matched_callbacks_and_clean_exit) {
   probe->write_line("exit");
   ASSERT_TRUE(probe->wait(5s));
   ASSERT_TRUE(tp::detail::poll_until([&] { return writer_count == 0 && reader_count == 0; }, 5s));
-  const double s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_LT(s, 1.5) << "clean exit took " << s << " s to unmatch";
   EXPECT_GE(writer_events.load(), 2);
   EXPECT_EQ(w.matched_count(), 0);

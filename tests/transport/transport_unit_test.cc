@@ -2,7 +2,15 @@
 #include <gtest/gtest.h>
 #include <stdlib.h>
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
 #include "transport/detail/backends.h"
+#include "transport/fastdds_shm.h"
 #include "transport/participant.h"
 
 namespace fdp::transport {
@@ -120,6 +128,37 @@ TEST(transport_unit, middleware_errors_name_the_operation) {
     EXPECT_NE(w.find("cyclonedds dds_create_topic failed"), std::string::npos);
     EXPECT_NE(w.find("topic 'x'"), std::string::npos);
   }
+}
+
+TEST(transport_unit, stale_fastdds_shared_memory_is_removed_live_is_kept) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / fmt::format("fdp_shm_test_{}", getpid());
+  fs::create_directories(dir);
+  auto touch = [&](const std::string& name) { std::ofstream(dir / name) << "x"; };
+  // A dead process's segment and port (nobody holds their locks).
+  touch("fastrtps_0123456789abcdef");
+  touch("fastrtps_0123456789abcdef_el");
+  touch("fastrtps_port7411");
+  touch("fastrtps_port7411_el");
+  touch("sem.fastrtps_port7411_mutex");
+  // A live one: its lock is held.
+  touch("fastrtps_fedcba9876543210");
+  touch("fastrtps_fedcba9876543210_el");
+  int fd = ::open((dir / "fastrtps_fedcba9876543210_el").c_str(), O_RDWR);
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(::flock(fd, LOCK_SH), 0);
+  touch("unrelated_file");
+
+  EXPECT_EQ(clean_fastdds_shared_memory(dir.string()), 5);
+  EXPECT_FALSE(fs::exists(dir / "fastrtps_0123456789abcdef"));
+  EXPECT_FALSE(fs::exists(dir / "fastrtps_port7411"));
+  EXPECT_FALSE(fs::exists(dir / "sem.fastrtps_port7411_mutex"));
+  EXPECT_TRUE(fs::exists(dir / "fastrtps_fedcba9876543210"));
+  EXPECT_TRUE(fs::exists(dir / "fastrtps_fedcba9876543210_el"));
+  EXPECT_TRUE(fs::exists(dir / "unrelated_file"));
+  ::close(fd);
+  EXPECT_EQ(clean_fastdds_shared_memory(dir.string()), 2);  // lock released: now stale
+  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -344,7 +344,8 @@ class FastWriter : public WriterBase, public dds::DataWriterListener {
     if (qos.liveliness_lease.count() > 0) {
       wq.liveliness().announcement_period = to_duration(qos.liveliness_lease / 4);
     }
-    // Fragmented samples (> 64 KB) need asynchronous publication.
+    // Synchronous: the sample is on the wire when write() returns (lowest latency); Fast DDS
+    // 2.9 fragments large samples in this mode too (tested with 192 KiB).
     wq.publish_mode().kind = dds::SYNCHRONOUS_PUBLISH_MODE;
     writer_ = check_ptr(participant_->publisher()->create_datawriter(
                             t, wq, this, dds::StatusMask::publication_matched()),
