@@ -146,6 +146,7 @@ bool read_string_attr(hid_t loc, const char* name, std::string* out) {
   if (H5Tis_variable_str(type.get()) > 0) {
     Hid mem(H5Tcopy(H5T_C_S1), H5Tclose);
     H5Tset_size(mem.get(), H5T_VARIABLE);
+    H5Tset_cset(mem.get(), H5Tget_cset(type.get()));  // h5py writes UTF-8
     char* s = nullptr;
     if (H5Aread(attr.get(), mem.get(), &s) < 0) return false;
     *out = s ? s : "";
@@ -431,6 +432,7 @@ std::vector<std::string> DatasetReader::mask(const std::string& name) const {
   if (H5Tis_variable_str(type.get()) > 0) {
     Hid mem(H5Tcopy(H5T_C_S1), H5Tclose);
     H5Tset_size(mem.get(), H5T_VARIABLE);
+    H5Tset_cset(mem.get(), H5Tget_cset(type.get()));  // h5py writes UTF-8
     std::vector<char*> ptrs(n, nullptr);
     if (n && H5Dread(ds.get(), mem.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, ptrs.data()) < 0)
       fail("dataset {}: cannot read mask/{}: {}", where, name, hdf5_error());

@@ -1,0 +1,229 @@
+// HDF5 datasets: our writer round-trips, writes atomically, rejects inconsistent demos; the
+// reader reads files written by an independent h5py script as they are and rejects truncated
+// or inconsistent files with the file, the group and the reason.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include "common/error.h"
+#include "data/dataset.h"
+
+namespace fdp::data {
+namespace {
+namespace fs = std::filesystem;
+
+class TempDir {
+ public:
+  TempDir()
+      : path_(fs::temp_directory_path() /
+              ("fdp_data_" + std::to_string(::getpid()) + "_" + std::to_string(counter_++))) {
+    fs::remove_all(path_);
+    fs::create_directories(path_);
+  }
+  ~TempDir() { fs::remove_all(path_); }
+  std::string file(const std::string& name) const { return (path_ / name).string(); }
+  size_t entries() const {
+    return std::distance(fs::directory_iterator(path_), fs::directory_iterator());
+  }
+
+ private:
+  static inline int counter_ = 0;
+  fs::path path_;
+};
+
+Demo make_demo(int T, int salt) {
+  Demo d;
+  d.task = "push";
+  d.strategy = salt % 2 ? "around-left" : "around-right";
+  d.seed = 1000 + salt;
+  d.task_id = 1;
+  std::vector<double> pos, act, st;
+  std::vector<uint8_t> img;
+  for (int t = 0; t < T; ++t) {
+    for (int j = 0; j < 3; ++j) pos.push_back(salt + t * 0.1 + j * 1e-7 + 1.0 / 3.0);
+    for (int j = 0; j < 4; ++j) act.push_back(-salt - t - j * 0.25);
+    for (int j = 0; j < 5; ++j) st.push_back(t * 5 + j + salt * 1e-9);
+    for (int j = 0; j < 4 * 2 * 3; ++j) img.push_back(static_cast<uint8_t>(t * 7 + j + salt));
+  }
+  d.obs.emplace_back("hand_pos", Array::float64({size_t(T), 3}, pos));
+  d.obs.emplace_back("agentview_image", Array::bytes({size_t(T), 4, 2, 3}, img));
+  d.actions = Array::float64({size_t(T), 4}, act);
+  std::vector<double> rew(T, 0.0);
+  rew.back() = 1;
+  std::vector<uint8_t> dones(T, 0);
+  dones.back() = 1;
+  d.rewards = Array::float64({size_t(T)}, rew);
+  d.dones = Array::bytes({size_t(T)}, dones);
+  d.states = Array::float64({size_t(T), 5}, st);
+  return d;
+}
+
+void expect_error(const std::function<void()>& f, const std::vector<std::string>& fragments) {
+  try {
+    f();
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    for (const auto& s : fragments)
+      EXPECT_NE(std::string(e.what()).find(s), std::string::npos)
+          << e.what() << "\n  missing: " << s;
+  }
+}
+
+void run_python(const std::string& kind, const std::string& out) {
+  const std::string cmd =
+      std::string(FDP_PYTHON3) + " " + FDP_ROBOMIMIC_WRITER + " " + kind + " " + out;
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd << " (needs Debian's python3-h5py)";
+}
+
+TEST(data_writer, RoundTripsExactlyWithAttributesAndMasks) {
+  TempDir dir;
+  const auto path = dir.file("d.hdf5");
+  {
+    DatasetWriter w(path, "{\"env_name\": \"push\"}");
+    for (int i = 0; i < 10; ++i) w.add(make_demo(3 + i, i));
+    EXPECT_FALSE(fs::exists(path)) << "nothing at the target path before commit";
+    w.commit(0.2, 5);
+  }
+  EXPECT_EQ(dir.entries(), 1u) << "temporary file renamed, not left behind";
+  DatasetReader r(path);
+  ASSERT_EQ(r.demos().size(), 10u);
+  EXPECT_EQ(r.demos()[2], "demo_2");
+  EXPECT_EQ(r.demos()[9], "demo_9");
+  EXPECT_EQ(r.env_args(), "{\"env_name\": \"push\"}");
+  auto train = r.mask("train"), valid = r.mask("valid");
+  EXPECT_EQ(valid.size(), 2u);
+  EXPECT_EQ(train.size(), 8u);
+  std::set<std::string> all(train.begin(), train.end());
+  all.insert(valid.begin(), valid.end());
+  EXPECT_EQ(all.size(), 10u) << "train and valid are disjoint and cover every demo";
+  for (int i = 0; i < 10; ++i) {
+    const Demo want = make_demo(3 + i, i);
+    const Demo got = r.read("demo_" + std::to_string(i));
+    EXPECT_EQ(got.num_samples(), size_t(3 + i));
+    EXPECT_EQ(r.info(got.name).num_samples, size_t(3 + i));
+    EXPECT_EQ(got.task, "push");
+    EXPECT_EQ(got.strategy, want.strategy);
+    EXPECT_EQ(got.seed, 1000 + i);
+    EXPECT_EQ(got.task_id, 1);
+    EXPECT_EQ(got.actions.f, want.actions.f);
+    EXPECT_EQ(got.states.f, want.states.f);
+    EXPECT_EQ(got.rewards.f, want.rewards.f);
+    EXPECT_EQ(got.dones.u8, want.dones.u8);
+    ASSERT_NE(got.find_obs("hand_pos"), nullptr);
+    EXPECT_EQ(got.find_obs("hand_pos")->f, want.obs[0].second.f) << "float64 bit for bit";
+    ASSERT_NE(got.find_obs("agentview_image"), nullptr);
+    EXPECT_EQ(got.find_obs("agentview_image")->dtype, Array::Dtype::kUint8);
+    EXPECT_EQ(got.find_obs("agentview_image")->shape,
+              (std::vector<size_t>{size_t(3 + i), 4, 2, 3}));
+    EXPECT_EQ(got.find_obs("agentview_image")->u8, want.obs[1].second.u8);
+  }
+  // Selected keys only; unknown key names the demo and the keys it has.
+  EXPECT_EQ(r.read("demo_1", {"hand_pos"}).obs.size(), 1u);
+  expect_error([&] { r.read("demo_1", {"eef"}); }, {path, "data/demo_1", "no obs/eef", "hand_pos"});
+  expect_error([&] { r.info("demo_99"); }, {path, "demo_99"});
+}
+
+TEST(data_writer, AbandonedWriterLeavesNoFile) {
+  TempDir dir;
+  const auto path = dir.file("d.hdf5");
+  {
+    DatasetWriter w(path, "{}");
+    w.add(make_demo(4, 0));
+  }
+  EXPECT_FALSE(fs::exists(path));
+  EXPECT_EQ(dir.entries(), 0u);
+}
+
+TEST(data_writer, InconsistentDemoIsRejectedWithTheGroup) {
+  TempDir dir;
+  DatasetWriter w(dir.file("d.hdf5"), "{}");
+  w.add(make_demo(4, 0));
+  Demo bad = make_demo(4, 1);
+  bad.obs[0].second.shape[0] = 3;
+  bad.obs[0].second.f.resize(9);
+  expect_error([&] { w.add(bad); }, {"data/demo_1", "obs/hand_pos has 3 rows, actions has 4"});
+  Demo empty;
+  expect_error([&] { w.add(empty); }, {"no actions"});
+}
+
+TEST(data_reader, ReadsAnIndependentRobomimicFileAsItIs) {
+  TempDir dir;
+  const auto path = dir.file("robomimic.hdf5");
+  run_python("good", path);
+  DatasetReader r(path);
+  EXPECT_EQ(r.demos(), (std::vector<std::string>{"demo_1", "demo_2", "demo_10"}))
+      << "numeric order, whatever the creation order";
+  EXPECT_EQ(r.mask("train"), (std::vector<std::string>{"demo_1", "demo_10"}));
+  EXPECT_EQ(r.mask("valid"), (std::vector<std::string>{"demo_2"}));
+  EXPECT_NE(r.env_args().find("Lift"), std::string::npos);
+  const std::map<int, int> lengths = {{10, 7}, {2, 5}, {1, 9}};
+  for (const auto& [i, n] : lengths) {
+    Demo d = r.read("demo_" + std::to_string(i));
+    ASSERT_EQ(d.num_samples(), size_t(n));
+    EXPECT_EQ(d.task, "");
+    EXPECT_EQ(d.task_id, -1);
+    EXPECT_EQ(d.states.shape.size(), 0u) << "no states in this file";
+    const Array* eef = d.find_obs("robot0_eef_pos");
+    const Array* obj = d.find_obs("object");
+    ASSERT_TRUE(eef && obj);
+    EXPECT_EQ(eef->dtype, Array::Dtype::kFloat64);
+    EXPECT_EQ(obj->shape, (std::vector<size_t>{size_t(n), 10}));
+    EXPECT_EQ(d.actions.dtype, Array::Dtype::kFloat32);
+    for (int t = 0; t < n; ++t) {
+      for (int j = 0; j < 3; ++j) EXPECT_EQ(eef->f[t * 3 + j], 100.0 * i + t + j / 10.0);
+      for (int j = 0; j < 10; ++j) EXPECT_EQ(obj->f[t * 10 + j], -(i + t * 0.5 + j));
+      for (int j = 0; j < 7; ++j)
+        EXPECT_EQ(d.actions.f[t * 7 + j], double(float(i + t / 100.0 + j / 1000.0)));
+    }
+    EXPECT_EQ(d.dones.f.back(), 1.0) << "int64 dones read as numbers";
+  }
+}
+
+TEST(data_reader, InconsistentFilesFailWithFileGroupAndReason) {
+  TempDir dir;
+  const auto rows = dir.file("rows.hdf5"), attr = dir.file("attr.hdf5"),
+             mask = dir.file("mask.hdf5");
+  run_python("bad_rows", rows);
+  run_python("bad_attr", attr);
+  run_python("bad_mask", mask);
+  expect_error([&] { DatasetReader r(rows); },
+               {rows, "data/demo_1/obs", "robot0_eef_pos has 8 rows, actions has 9"});
+  expect_error([&] { DatasetReader r(attr); },
+               {attr, "data/demo_2", "num_samples = 6 but actions has 5 rows"});
+  expect_error([&] { DatasetReader r(mask); }, {mask, "group mask", "mask/valid", "demo_7"});
+}
+
+TEST(data_reader, TruncatedAndForeignFilesFail) {
+  TempDir dir;
+  const auto path = dir.file("d.hdf5");
+  {
+    DatasetWriter w(path, "{}");
+    for (int i = 0; i < 4; ++i) w.add(make_demo(50, i));
+    w.commit();
+  }
+  const auto size = fs::file_size(path);
+  const auto cut = dir.file("cut.hdf5");
+  fs::copy_file(path, cut);
+  fs::resize_file(cut, size / 2);
+  expect_error(
+      [&] {
+        DatasetReader r(cut);
+        for (const auto& d : r.demos()) r.read(d);
+      },
+      {cut});
+  const auto tiny = dir.file("tiny.hdf5");
+  fs::copy_file(path, tiny);
+  fs::resize_file(tiny, 100);
+  expect_error([&] { DatasetReader r(tiny); }, {tiny, "truncated"});
+  const auto text = dir.file("text.hdf5");
+  std::ofstream(text) << "not hdf5 at all";
+  expect_error([&] { DatasetReader r(text); }, {text, "not an HDF5 file"});
+  expect_error([&] { DatasetReader r(dir.file("missing.hdf5")); },
+               {"missing.hdf5", "no such file"});
+}
+
+}  // namespace
+}  // namespace fdp::data

@@ -1,0 +1,51 @@
+"""Writes robomimic / LIBERO-style HDF5 files with h5py, independently of fdp's writer.
+
+    write_robomimic.py good OUT      demos demo_10, demo_2, demo_1 created in that order; float64
+                                     low-dim obs, float32 actions, variable-length string masks,
+                                     int64 dones, no states, no per-demo task attributes
+    write_robomimic.py bad_rows OUT  obs/robot0_eef_pos of demo_1 one row short
+    write_robomimic.py bad_attr OUT  num_samples attribute disagrees with actions
+    write_robomimic.py bad_mask OUT  mask/valid names a demo that does not exist
+
+Values: obs/robot0_eef_pos[t, j] = 100 * i + t + j / 10, obs/object[t, j] = -(i + t * 0.5 + j),
+actions[t, j] = i + t / 100 + j / 1000 for demo_<i>.
+"""
+import json
+import sys
+
+import h5py
+import numpy as np
+
+LENGTHS = {10: 7, 2: 5, 1: 9}
+
+
+def write(path, kind):
+    with h5py.File(path, "w") as f:
+        data = f.create_group("data")
+        data.attrs["env_args"] = json.dumps({"env_name": "Lift", "type": 1, "env_kwargs": {}})
+        total = 0
+        for i, n in LENGTHS.items():  # deliberately not in numeric order
+            g = data.create_group("demo_%d" % i)
+            t = np.arange(n, dtype=np.float64)[:, None]
+            eef = 100.0 * i + t + np.arange(3)[None, :] / 10.0
+            obj = -(i + t * 0.5 + np.arange(10)[None, :])
+            act = (i + t / 100.0 + np.arange(7)[None, :] / 1000.0).astype(np.float32)
+            if kind == "bad_rows" and i == 1:
+                eef = eef[:-1]
+            g.create_dataset("obs/robot0_eef_pos", data=eef)
+            g.create_dataset("obs/object", data=obj)
+            g.create_dataset("next_obs/robot0_eef_pos", data=eef)
+            g.create_dataset("actions", data=act)
+            g.create_dataset("rewards", data=np.zeros(n))
+            g.create_dataset("dones", data=np.eye(1, n, n - 1, dtype=np.int64)[0])
+            g.attrs["num_samples"] = n + (1 if kind == "bad_attr" and i == 2 else 0)
+            total += n
+        data.attrs["total"] = total
+        strings = h5py.special_dtype(vlen=str)
+        valid = ["demo_2"] + (["demo_7"] if kind == "bad_mask" else [])
+        f.create_dataset("mask/train", data=np.array(["demo_1", "demo_10"], dtype=object), dtype=strings)
+        f.create_dataset("mask/valid", data=np.array(valid, dtype=object), dtype=strings)
+
+
+if __name__ == "__main__":
+    write(sys.argv[2], sys.argv[1])
