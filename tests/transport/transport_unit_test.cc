@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "transport/cli.h"
 #include "transport/detail/backends.h"
 #include "transport/fastdds_shm.h"
 #include "transport/participant.h"
@@ -127,6 +128,52 @@ TEST(transport_unit, middleware_errors_name_the_operation) {
     const std::string w = e.what();
     EXPECT_NE(w.find("cyclonedds dds_create_topic failed"), std::string::npos);
     EXPECT_NE(w.find("topic 'x'"), std::string::npos);
+  }
+}
+
+TEST(transport_unit, cli_flags) {
+  unsetenv("FDP_DDS");
+  unsetenv("FDP_DDS_DOMAIN");
+  {
+    CLI::App app{"t"};
+    TransportFlags f;
+    add_transport_flags(app, f);
+    const char* argv[] = {"t",   "--dds",       "cyclonedds", "--domain", "17", "--topic-prefix",
+                          "g1_", "--partition", "lab"};
+    app.parse(9, argv);
+    EXPECT_EQ(f.vendor(), Vendor::kCycloneDds);
+    EXPECT_EQ(f.domain_id(), 17);
+    auto o = f.options("actor-1");
+    EXPECT_EQ(o.name, "actor-1");
+    EXPECT_EQ(o.topic_prefix, "g1_");
+    EXPECT_EQ(o.partition, "lab");
+    EXPECT_EQ(o.profile, Profile::kLoopback);
+  }
+  {
+    CLI::App app{"t"};
+    TransportFlags f;
+    add_transport_flags(app, f);
+    const char* argv[] = {"t"};
+    app.parse(1, argv);
+    setenv("FDP_DDS_DOMAIN", "9", 1);
+    EXPECT_EQ(f.domain_id(), 9);
+    EXPECT_EQ(f.vendor(), Vendor::kFastDds);
+    unsetenv("FDP_DDS_DOMAIN");
+    EXPECT_EQ(f.domain_id(), 0);
+  }
+  {
+    CLI::App app{"t"};
+    TransportFlags f;
+    add_transport_flags(app, f);
+    const char* bad_vendor[] = {"t", "--dds", "rti"};
+    EXPECT_THROW(app.parse(3, bad_vendor), CLI::ValidationError);
+  }
+  {
+    CLI::App app{"t"};
+    TransportFlags f;
+    add_transport_flags(app, f);
+    const char* bad_domain[] = {"t", "--domain", "300"};
+    EXPECT_THROW(app.parse(3, bad_domain), CLI::ValidationError);
   }
 }
 

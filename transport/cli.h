@@ -1,0 +1,80 @@
+#pragma once
+// Command-line flags shared by every DDS process (header-only; needs CLI11):
+//   --dds fastdds|cyclonedds   (default: env FDP_DDS, else fastdds)
+//   --domain D                 (default: env FDP_DDS_DOMAIN, else 0)
+//   --topic-prefix P, --partition NAME, --dds-profile loopback|multi-interface,
+//   --dds-interface ADDR (repeatable), --dds-peer ADDR (repeatable)
+//
+//   CLI::App app{"fdp_actor"};
+//   fdp::transport::TransportFlags dds;
+//   fdp::transport::add_transport_flags(app, dds);
+//   CLI11_PARSE(app, argc, argv);
+//   auto participant = dds.make_participant("actor-3");
+#include <CLI/CLI.hpp>
+
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "common/error.h"
+#include "transport/participant.h"
+
+namespace fdp::transport {
+
+struct TransportFlags {
+  std::string dds;  // empty: default_vendor()
+  int domain = -1;  // -1: FDP_DDS_DOMAIN, else 0
+  std::string topic_prefix;
+  std::string partition;
+  std::string profile = "loopback";
+  std::vector<std::string> interfaces;
+  std::vector<std::string> peers;
+
+  Vendor vendor() const { return resolve_vendor(dds); }
+  int domain_id() const {
+    if (domain >= 0) return domain;
+    if (const char* env = std::getenv("FDP_DDS_DOMAIN"); env && *env) {
+      try {
+        return std::stoi(env);
+      } catch (const std::exception&) {
+        fail("FDP_DDS_DOMAIN: expected a domain id 0..232, got '{}'", env);
+      }
+    }
+    return 0;
+  }
+  ParticipantOptions options(const std::string& name) const {
+    ParticipantOptions o;
+    o.name = name;
+    o.topic_prefix = topic_prefix;
+    o.partition = partition;
+    if (profile == "loopback") {
+      o.profile = Profile::kLoopback;
+    } else if (profile == "multi-interface") {
+      o.profile = Profile::kMultiInterface;
+    } else {
+      fail("--dds-profile: expected loopback or multi-interface, got '{}'", profile);
+    }
+    o.interfaces = interfaces;
+    o.peers = peers;
+    return o;
+  }
+  std::shared_ptr<Participant> make_participant(const std::string& name) const {
+    return fdp::transport::make_participant(vendor(), domain_id(), options(name));
+  }
+};
+
+inline void add_transport_flags(CLI::App& app, TransportFlags& f) {
+  app.add_option("--dds", f.dds,
+                 "DDS vendor: fastdds or cyclonedds (default: FDP_DDS, else fastdds)")
+      ->check(CLI::IsMember({"fastdds", "cyclonedds"}));
+  app.add_option("--domain", f.domain, "DDS domain id 0..232 (default: FDP_DDS_DOMAIN, else 0)")
+      ->check(CLI::Range(0, 232));
+  app.add_option("--topic-prefix", f.topic_prefix, "prefix of every topic name");
+  app.add_option("--partition", f.partition, "DDS partition of every publisher and subscriber");
+  app.add_option("--dds-profile", f.profile, "deploy/dds profile: loopback or multi-interface")
+      ->check(CLI::IsMember({"loopback", "multi-interface"}));
+  app.add_option("--dds-interface", f.interfaces, "interface for the multi-interface profile");
+  app.add_option("--dds-peer", f.peers, "unicast discovery peer for the multi-interface profile");
+}
+
+}  // namespace fdp::transport
