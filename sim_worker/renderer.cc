@@ -2,6 +2,7 @@
 
 #include <GL/osmesa.h>
 
+#include <algorithm>
 #include <cstring>
 
 #include "common/error.h"
@@ -12,7 +13,8 @@ namespace fdp::sim {
 struct Renderer::Impl {
   OSMesaContext ctx = nullptr;
   std::vector<unsigned char> buffer;  // OSMesa colour buffer (RGBA)
-  const mjModel* model = nullptr;
+  const mjModel* model = nullptr;     // the caller's model (data layout)
+  mjModel* render_model = nullptr;    // copy with this renderer's visual settings
   mjvScene scene;
   mjvCamera camera;
   mjvOption option;
@@ -20,59 +22,60 @@ struct Renderer::Impl {
   std::vector<unsigned char> pixels;  // bottom-up RGB from mjr_readPixels
 };
 
-Renderer::Renderer(const mjModel* model, int width, int height)
+Renderer::Renderer(const mjModel* model, int width, int height, RenderOptions options)
     : impl_(std::make_unique<Impl>()), width_(width), height_(height) {
-  if (width <= 0 || height <= 0)
-    fail("renderer: image size must be positive, got {}x{}", width, height);
-  if (width > model->vis.global.offwidth || height > model->vis.global.offheight)
-    fail(
-        "renderer: image {}x{} exceeds the model's offscreen buffer {}x{} (visual/global "
-        "offwidth/offheight)",
-        width, height, model->vis.global.offwidth, model->vis.global.offheight);
+  if (width <= 0 || height <= 0 || width > 4096 || height > 4096)
+    fail("renderer: image size must be within 1..4096, got {}x{}", width, height);
   auto& I = *impl_;
   I.model = model;
+  I.render_model = mj_copyModel(nullptr, model);
+  if (!I.render_model) fail("renderer: mj_copyModel failed");
+  I.render_model->vis.global.offwidth = width;
+  I.render_model->vis.global.offheight = height;
+  I.render_model->vis.quality.shadowsize =
+      options.shadow_size > 0 ? options.shadow_size
+                              : std::min(2048, std::max(256, 4 * std::max(width, height)));
   I.ctx = OSMesaCreateContextExt(OSMESA_RGBA, 24, 8, 8, nullptr);
   if (!I.ctx) fail("renderer: OSMesaCreateContextExt failed");
-  I.buffer.resize(static_cast<size_t>(model->vis.global.offwidth) * model->vis.global.offheight *
-                  4);
-  if (!OSMesaMakeCurrent(I.ctx, I.buffer.data(), GL_UNSIGNED_BYTE, model->vis.global.offwidth,
-                         model->vis.global.offheight))
+  I.buffer.resize(static_cast<size_t>(width) * height * 4);
+  if (!OSMesaMakeCurrent(I.ctx, I.buffer.data(), GL_UNSIGNED_BYTE, width, height))
     fail("renderer: OSMesaMakeCurrent failed");
   mjv_defaultScene(&I.scene);
   mjv_defaultCamera(&I.camera);
   mjv_defaultOption(&I.option);
   mjr_defaultContext(&I.context);
-  mjv_makeScene(model, &I.scene, 2000);
-  mjr_makeContext(model, &I.context, mjFONTSCALE_100);
+  mjv_makeScene(I.render_model, &I.scene, 2000);
+  I.scene.flags[mjRND_SHADOW] = options.shadows ? 1 : 0;
+  mjr_makeContext(I.render_model, &I.context, mjFONTSCALE_100);
   mjr_setBuffer(mjFB_OFFSCREEN, &I.context);
   if (I.context.currentBuffer != mjFB_OFFSCREEN)
     fail("renderer: offscreen framebuffer not supported by this GL context");
   I.pixels.resize(static_cast<size_t>(width) * height * 3);
-  fdp::log::get("sim")->debug("renderer {}x{} ready (OSMesa)", width, height);
+  fdp::log::get("sim")->debug("renderer {}x{} ready (OSMesa, shadows {})", width, height,
+                              options.shadows);
 }
 
 Renderer::~Renderer() {
   auto& I = *impl_;
   if (I.ctx) {
-    OSMesaMakeCurrent(I.ctx, I.buffer.data(), GL_UNSIGNED_BYTE, I.model->vis.global.offwidth,
-                      I.model->vis.global.offheight);
+    OSMesaMakeCurrent(I.ctx, I.buffer.data(), GL_UNSIGNED_BYTE, width_, height_);
     mjr_freeContext(&I.context);
     mjv_freeScene(&I.scene);
     OSMesaDestroyContext(I.ctx);
   }
+  if (I.render_model) mj_deleteModel(I.render_model);
 }
 
 void Renderer::render(const mjData* d, int camera_id, std::vector<uint8_t>& rgb) {
   auto& I = *impl_;
-  OSMesaMakeCurrent(I.ctx, I.buffer.data(), GL_UNSIGNED_BYTE, I.model->vis.global.offwidth,
-                    I.model->vis.global.offheight);
+  OSMesaMakeCurrent(I.ctx, I.buffer.data(), GL_UNSIGNED_BYTE, width_, height_);
   if (camera_id >= 0) {
     I.camera.type = mjCAMERA_FIXED;
     I.camera.fixedcamid = camera_id;
   } else {
     I.camera.type = mjCAMERA_FREE;
   }
-  mjv_updateScene(I.model, const_cast<mjData*>(d), &I.option, nullptr, &I.camera, mjCAT_ALL,
+  mjv_updateScene(I.render_model, const_cast<mjData*>(d), &I.option, nullptr, &I.camera, mjCAT_ALL,
                   &I.scene);
   mjrRect viewport = {0, 0, width_, height_};
   mjr_render(viewport, &I.scene, &I.context);

@@ -10,10 +10,18 @@
 
 namespace fdp::sim {
 
+struct RenderOptions {
+  bool shadows = true;
+  // Shadow map resolution; 0: 4 x the larger image side, clamped to [256, 2048].
+  int shadow_size = 0;
+};
+
 class Renderer {
  public:
-  // width x height must fit the model's offscreen buffer (visual/global offwidth, offheight).
-  Renderer(const mjModel* model, int width, int height);
+  // Renders `model` (which must outlive the renderer) at width x height (at most 4096 x 4096).
+  // The renderer keeps its own copy of the model's visual settings: offscreen buffer of exactly
+  // the image size, shadow map sized for it.
+  Renderer(const mjModel* model, int width, int height, RenderOptions options = {});
   ~Renderer();
   Renderer(const Renderer&) = delete;
   Renderer& operator=(const Renderer&) = delete;

@@ -60,7 +60,8 @@ TEST(sim_renderer, SizesAndTwoRenderersCoexist) {
   a.render(env.data(), task->camera_id, ia);
   EXPECT_EQ(ia.size(), 128u * 128u * 3u);
   EXPECT_EQ(ib.size(), 64u * 48u * 3u);
-  EXPECT_THROW(Renderer(task->model(), 4000, 10), InputError);
+  EXPECT_THROW(Renderer(task->model(), 5000, 10), InputError);
+  EXPECT_THROW(Renderer(task->model(), 0, 10), InputError);
 }
 
 TEST(sim_video, WritesMp4AndContactSheet) {
