@@ -119,8 +119,9 @@ CollectSummary collect(const std::shared_ptr<const Task>& task, const std::strin
   const std::string strategy = o.strategy;
   const PolicyFactory factory = [strategy] { return std::make_unique<ScriptedPolicy>(strategy); };
   while (sum.demos < o.episodes && sum.attempts < max_attempts) {
+    // Batches of >= 16 episodes: each batch creates one Env (and renderer) per thread.
     const int batch =
-        std::min({std::max(threads * 2, 4), o.episodes - sum.demos, max_attempts - sum.attempts});
+        std::min({std::max(threads * 8, 16), o.episodes - sum.demos, max_attempts - sum.attempts});
     std::vector<uint64_t> seeds;
     for (int i = 0; i < batch; ++i) seeds.push_back(next_seed++);
     std::vector<EpisodeRecord> records;

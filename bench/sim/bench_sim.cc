@@ -127,23 +127,28 @@ int main(int argc, char** argv) {
   std::printf("## Offscreen rendering (OSMesa, camera \"front\", pick-place scene)\n\n");
   const double step_ms = 1000.0 / per_task[2];
   std::printf("baseline: one env step of pick-place = %.3f ms\n\n", step_ms);
-  std::printf("| size | ms/frame | vs one env step |\n|---|---:|---:|\n");
+  std::printf("| size | shadows | ms/frame | vs one env step |\n|---|---|---:|---:|\n");
   {
     Env env(pick);
     env.reset(0);
     for (auto size : {std::pair{84, 84}, std::pair{128, 128}, std::pair{256, 192}}) {
-      const int w = size.first, h = size.second;
-      Renderer r(pick->model(), w, h);
-      std::vector<uint8_t> img;
-      r.render(env.data(), pick->camera_id, img);  // warm-up
-      const double ms = med([&](int) {
-        const int n = 40;
-        return 1000.0 * seconds([&] {
-                 for (int i = 0; i < n; ++i) r.render(env.data(), pick->camera_id, img);
-               }) /
-               n;
-      });
-      std::printf("| %dx%d | %.2f | %.1fx |\n", w, h, ms, ms / step_ms);
+      for (bool shadows : {true, false}) {
+        const int w = size.first, h = size.second;
+        RenderOptions ro;
+        ro.shadows = shadows;
+        Renderer r(pick->model(), w, h, ro);
+        std::vector<uint8_t> img;
+        r.render(env.data(), pick->camera_id, img);  // warm-up
+        const double ms = med([&](int) {
+          const int n = 40;
+          return 1000.0 * seconds([&] {
+                   for (int i = 0; i < n; ++i) r.render(env.data(), pick->camera_id, img);
+                 }) /
+                 n;
+        });
+        std::printf("| %dx%d | %s | %.2f | %.1fx |\n", w, h, shadows ? "on (default)" : "off", ms,
+                    ms / step_ms);
+      }
     }
   }
   std::printf("\n");
