@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <map>
+#include <random>
 #include <set>
 
 #include "common/error.h"
@@ -38,6 +39,30 @@ TEST_P(StrategyTest, EachStrategySucceedsOnSampledSeeds) {
         << task->name() << " strategy " << name;
   }
   EXPECT_EQ(mujoco_warning_count(), 0);
+}
+
+// Holding still never solves a task (the predicate is not met at reset or by itself), and random
+// actions keep the simulation finite and warning-free.
+TEST_P(StrategyTest, HoldingStillFailsAndRandomActionsStayFinite) {
+  auto task = load_task(GetParam());
+  Env env(task);
+  for (uint64_t seed = 0; seed < 3; ++seed) {
+    Observation o = env.reset(seed);
+    const Action hold = {o.low_dim[0], o.low_dim[1], o.low_dim[2], -1};
+    while (!env.done()) env.step(hold);
+    EXPECT_FALSE(env.succeeded()) << task->name() << " seed " << seed;
+  }
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(0, 1);
+  env.reset(99);
+  for (int i = 0; i < 150; ++i) {
+    Action a;
+    for (int k = 0; k < kActionDim; ++k)
+      a[k] = kActionLayout[k].lo + (kActionLayout[k].hi - kActionLayout[k].lo) * u(rng);
+    const auto r = env.step(a);
+    for (double v : r.obs.low_dim) ASSERT_TRUE(std::isfinite(v)) << task->name() << " step " << i;
+  }
+  EXPECT_EQ(mujoco_warning_count(), 0) << task->name();
 }
 
 INSTANTIATE_TEST_SUITE_P(sim_all_tasks, StrategyTest,
