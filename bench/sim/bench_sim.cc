@@ -20,6 +20,7 @@
 #include "sim_worker/renderer.h"
 #include "sim_worker/scripted.h"
 #include "sim_worker/suite.h"
+#include "sim_worker/vec_env.h"
 
 using namespace fdp::sim;
 using Clock = std::chrono::steady_clock;
@@ -100,25 +101,34 @@ int main(int argc, char** argv) {
   // All environments of one process.
   auto push = load_task("push");
   auto pick = load_task("pick-place");
-  std::printf("## All environments of one process (OpenMP, one Env/mjData each)\n\n");
+  std::printf("## All environments of one process (VecEnv: lockstep, OpenMP, one mjData each)\n\n");
   std::printf(
-      "| task | threads | envs | total env steps/s | per env | vs 1 thread |\n"
+      "| task | threads | envs | total env steps/s | per env | vs 1 thread 1 env |\n"
       "|---|---:|---:|---:|---:|---:|\n");
   for (const auto& t : {push, pick}) {
     double base = 0;
-    for (int th : {1, threads, 2 * threads}) {
-      const int envs = th;
+    for (auto cfg : {std::pair{1, 1}, std::pair{1, 4}, std::pair{threads, threads},
+                     std::pair{threads, 4 * threads}}) {
+      const int th = cfg.first, envs = cfg.second;
       const double total = med([&](int rep) {
-        const int steps = 2000;
+        VecEnv venv(t, envs, th);
+        std::vector<ScriptedPolicy> pol(envs, ScriptedPolicy("mixed"));
+        auto obs = venv.reset(1000 * rep);
+        for (int i = 0; i < envs; ++i) pol[i].reset(*t, 1000 * rep + i);
+        const int steps = 1500 / envs + 100;
+        std::vector<Action> acts(envs);
         const double s = seconds([&] {
-#pragma omp parallel for num_threads(std::min(th, threads)) schedule(static, 1)
-          for (int e = 0; e < envs; ++e) env_steps_per_second(t, steps, 1000 * rep + e);
+          for (int k = 0; k < steps; ++k) {
+            for (int i = 0; i < envs; ++i) acts[i] = pol[i].act({&obs[i]})[0];
+            auto res = venv.step(acts);
+            for (int i = 0; i < envs; ++i) obs[i] = std::move(res[i].obs);
+          }
         });
         return envs * steps / s;
       });
-      if (th == 1) base = total;
-      std::printf("| %s | %d | %d | %.0f | %.0f | %.2fx |\n", t->name().c_str(),
-                  std::min(th, threads), envs, total, total / envs, total / base);
+      if (th == 1 && envs == 1) base = total;
+      std::printf("| %s | %d | %d | %.0f | %.0f | %.2fx |\n", t->name().c_str(), th, envs, total,
+                  total / envs, total / base);
     }
   }
   std::printf("\n");

@@ -4,10 +4,12 @@
 
 #include <filesystem>
 
+#include "common/error.h"
 #include "data/dataset.h"
 #include "sim_worker/collect.h"
 #include "sim_worker/scripted.h"
 #include "sim_worker/suite.h"
+#include "sim_worker/vec_env.h"
 
 namespace fdp::sim {
 namespace {
@@ -121,6 +123,44 @@ TEST(sim_collect, WritesAReplayableMultimodalDataset) {
     EXPECT_TRUE(rep.success) << name;
   }
   std::filesystem::remove(path);
+}
+
+}  // namespace
+}  // namespace fdp::sim
+
+namespace fdp::sim {
+namespace {
+
+TEST(sim_vec_env, LockstepEqualsSeparateEnvironments) {
+  auto task = load_task("pick-place");
+  VecEnv envs(task, 3, 2);
+  auto obs = envs.reset(40);
+  std::vector<ScriptedPolicy> policies(3, ScriptedPolicy("mixed"));
+  for (int i = 0; i < 3; ++i) policies[i].reset(*task, 40 + i);
+  std::vector<std::vector<std::array<double, kObsDim>>> traj(3);
+  while (!envs.all_done()) {
+    std::vector<Action> acts;
+    for (int i = 0; i < 3; ++i) acts.push_back(policies[i].act({&obs[i]})[0]);
+    auto res = envs.step(acts);
+    for (int i = 0; i < 3; ++i) {
+      obs[i] = res[i].obs;
+      traj[i].push_back(obs[i].low_dim);
+    }
+  }
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_TRUE(envs.env(i).succeeded());
+    // The same episode run alone.
+    Env alone(task);
+    ScriptedPolicy p("mixed");
+    EpisodeOptions eo;
+    eo.seed = 40 + i;
+    EpisodeRecord rec;
+    run_episode(alone, p, eo, &rec);
+    ASSERT_EQ(rec.obs.size(), traj[i].size());
+    for (size_t t = 1; t < rec.obs.size(); ++t)
+      ASSERT_EQ(rec.obs[t], traj[i][t - 1]) << i << " " << t;
+  }
+  EXPECT_THROW(envs.step({}), InputError);
 }
 
 }  // namespace
