@@ -121,7 +121,14 @@ int main(int argc, char** argv) {
           for (int k = 0; k < steps; ++k) {
             for (int i = 0; i < envs; ++i) acts[i] = pol[i].act({&obs[i]})[0];
             auto res = venv.step(acts);
-            for (int i = 0; i < envs; ++i) obs[i] = std::move(res[i].obs);
+            for (int i = 0; i < envs; ++i) {
+              obs[i] = std::move(res[i].obs);
+              if (res[i].done) {  // restart finished episodes (serially: rare)
+                const uint64_t seed = 1000 * rep + envs * (k + 1) + i;
+                obs[i] = venv.env(i).reset(seed);
+                pol[i].reset(*t, seed);
+              }
+            }
           }
         });
         return envs * steps / s;
