@@ -254,6 +254,14 @@ int main(int argc, char** argv) {
         jt.add_int("successes", succ);
         jt.add_double("success_rate", static_cast<double>(succ) / episodes);
         jt.add_double("mean_length", len / episodes);
+        fdp::sim::json::Object jper;
+        for (const auto& kv : per) {
+          fdp::sim::json::Object js;
+          js.add_int("episodes", kv.second.second);
+          js.add_int("successes", kv.second.first);
+          jper.add_raw(kv.first, js.str());
+        }
+        jt.add_raw("per_strategy", jper.str());
         jt.add_raw("episodes_detail", jeps.str());
         jtasks.add_raw(jt.str());
         if (&task == &tasks.front() && trace_every > 0) {
