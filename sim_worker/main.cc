@@ -16,6 +16,7 @@
 #include "sim_worker/collect.h"
 #include "sim_worker/json.h"
 #include "sim_worker/layout.h"
+#include "sim_worker/omp_env.h"
 #include "sim_worker/renderer.h"
 #include "sim_worker/scripted.h"
 #include "sim_worker/suite.h"
@@ -75,6 +76,7 @@ int cmd_tasks(const std::string& dir) {
 
 int main(int argc, char** argv) {
   fdp::runtime::prepare_process(argv, {});
+  fdp::sim::prefer_passive_openmp_wait(argv);
   CLI::App app{"fdp_sim: MuJoCo multitask suite, scripted demonstrations, datasets, evaluation"};
   app.require_subcommand(1);
   std::string tasks_dir = default_tasks_dir();

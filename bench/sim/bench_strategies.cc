@@ -6,6 +6,7 @@
 
 #include "common/runtime_env.h"
 #include "sim_worker/collect.h"
+#include "sim_worker/omp_env.h"
 #include "sim_worker/scripted.h"
 #include "sim_worker/suite.h"
 
@@ -13,6 +14,7 @@ using namespace fdp::sim;
 
 int main(int argc, char** argv) {
   fdp::runtime::prepare_process(argv, {});
+  fdp::sim::prefer_passive_openmp_wait(argv);
   const int seeds_n = argc > 1 ? std::atoi(argv[1]) : 50;
   auto suite = load_suite();
   std::vector<uint64_t> seeds;
