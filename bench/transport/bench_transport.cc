@@ -2,7 +2,8 @@
 // (one ScoreRequest -> 4 echo actors -> 4 ScoreReplies), between real processes over loopback.
 // The peers are fdp_transport_probe children (echo mode). Prints markdown tables.
 //
-//   fdp_bench_transport [--iterations N] [--warmup N] [--domain D]
+//   fdp_bench_transport [--iterations N] [--warmup N] [--domain D] [--peers N]
+//                       [--sections rt,fanout,events] [--only "Cyclone -> Cyclone"]
 #include <unistd.h>
 
 #include <algorithm>
@@ -36,6 +37,9 @@ struct Options {
   int iterations = 3000;
   int warmup = 300;
   int domain = 120;
+  std::string sections = "rt,fanout,events";  // which tables to print
+  int peers = 4;                              // fan-out width
+  std::string only;                           // run only the setup whose name contains this
 };
 
 struct Setup {
@@ -209,13 +213,23 @@ Stats measure_callback(const Setup& s, int domain, int peers, const Options& o) 
   loop->req.noisy_actions.assign(64, 0.5f);
   loop->req.action_dims = {1, 16, 4};
   loop->send_locked();
-  // A lost reply would stall the loop: re-send after 1 s and count it.
+  // A lost reply would stall the loop: if no step completes for 1 s, re-send and count it.
   int lost = 0;
+  size_t completed = 0;
+  int warm = loop->warmup;
   while (!loop->done) {
-    if (!loop->done_cv.wait_for(lock, 1s, [&] { return loop->done; })) {
-      ++lost;
-      loop->send_locked();
+    loop->done_cv.wait_for(lock, 1s, [&] { return loop->done; });
+    const size_t now_completed = loop->us.size();
+    if (loop->done || now_completed != completed || loop->warmup != warm) {
+      completed = now_completed;
+      warm = loop->warmup;
+      continue;
     }
+    fdp::log::get("transport")
+        ->warn("{}: step {} had {} of {} replies after 1 s; re-sending", s.name(),
+               loop->req.request_id, loop->got, peers);
+    ++lost;
+    loop->send_locked();
   }
   auto us = std::move(loop->us);
   loop->writer = nullptr;
@@ -255,46 +269,58 @@ int run(const Options& o) {
       cpu_model().c_str(), sysconf(_SC_NPROCESSORS_ONLN), load_average().c_str(), o.iterations,
       o.warmup);
 
-  std::printf("## Round trip (ScoreRequest -> 1 echo peer -> ScoreReply), median / p90 µs\n\n");
-  std::printf("| pair (this -> peer) |");
-  for (size_t b : sizes) std::printf(" %zu B |", b);
-  std::printf("\n|---|");
-  for (size_t i = 0; i < sizes.size(); ++i) std::printf("---|");
-  std::printf("\n");
+  auto want = [&](const char* sec) { return o.sections.find(sec) != std::string::npos; };
+  std::vector<Setup> chosen;
+  for (const auto& s : setups) {
+    if (o.only.empty() || s.name().find(o.only) != std::string::npos) chosen.push_back(s);
+  }
   int domain = o.domain;
   uint64_t id = 0;
-  for (const auto& s : setups) {
-    auto c = connect(s, domain++, 1);
-    std::printf("| %s |", s.name().c_str());
-    for (size_t b : sizes) {
-      auto st = measure(c.writer, c.reader, 1, b, o, id);
-      std::printf(" %.0f / %.0f%s |", st.median_us, st.p90_us,
-                  st.lost ? fmt::format(" ({} lost)", st.lost).c_str() : "");
-      std::fflush(stdout);
-    }
+  if (want("rt")) {
+    std::printf("## Round trip (ScoreRequest -> 1 echo peer -> ScoreReply), median / p90 µs\n\n");
+    std::printf("| pair (this -> peer) |");
+    for (size_t b : sizes) std::printf(" %zu B |", b);
+    std::printf("\n|---|");
+    for (size_t i = 0; i < sizes.size(); ++i) std::printf("---|");
     std::printf("\n");
+    for (const auto& s : chosen) {
+      auto c = connect(s, domain++, 1);
+      std::printf("| %s |", s.name().c_str());
+      for (size_t b : sizes) {
+        auto st = measure(c.writer, c.reader, 1, b, o, id);
+        std::printf(" %.0f / %.0f%s |", st.median_us, st.p90_us,
+                    st.lost ? fmt::format(" ({} lost)", st.lost).c_str() : "");
+        std::fflush(stdout);
+      }
+      std::printf("\n");
+    }
   }
 
-  std::printf(
-      "\n## Fan-out per denoising step (1 ScoreRequest -> 4 echo actors -> 4 ScoreReplies; "
-      "batch 1 x 16 x 4 floats = 256 B), µs\n\n");
-  std::printf("| router -> actors | median | p90 | p99 |\n|---|---|---|---|\n");
-  for (const auto& s : setups) {
-    auto c = connect(s, domain++, 4);
-    auto st = measure(c.writer, c.reader, 4, 256, o, id);
-    std::printf("| %s | %.0f | %.0f | %.0f |%s\n", s.name().c_str(), st.median_us, st.p90_us,
-                st.p99_us, st.lost ? fmt::format(" {} lost", st.lost).c_str() : "");
-    std::fflush(stdout);
+  if (want("fanout")) {
+    std::printf(
+        "\n## Fan-out per denoising step (1 ScoreRequest -> %d echo actors -> %d ScoreReplies; "
+        "batch 1 x 16 x 4 floats = 256 B), µs\n\n",
+        o.peers, o.peers);
+    std::printf("| router -> actors | median | p90 | p99 |\n|---|---|---|---|\n");
+    for (const auto& s : chosen) {
+      auto c = connect(s, domain++, o.peers);
+      auto st = measure(c.writer, c.reader, o.peers, 256, o, id);
+      std::printf("| %s | %.0f | %.0f | %.0f |%s\n", s.name().c_str(), st.median_us, st.p90_us,
+                  st.p99_us, st.lost ? fmt::format(" {} lost", st.lost).c_str() : "");
+      std::fflush(stdout);
+    }
   }
-  std::printf(
-      "\n## Fan-out, event driven (the reply callback sends the next step's request), "
-      "µs\n\n");
-  std::printf("| router -> actors | median | p90 | p99 |\n|---|---|---|---|\n");
-  for (const auto& s : setups) {
-    auto st = measure_callback(s, domain++, 4, o);
-    std::printf("| %s | %.0f | %.0f | %.0f |%s\n", s.name().c_str(), st.median_us, st.p90_us,
-                st.p99_us, st.lost ? fmt::format(" {} lost", st.lost).c_str() : "");
-    std::fflush(stdout);
+  if (want("events")) {
+    std::printf(
+        "\n## Fan-out, event driven (the reply callback sends the next step's request), "
+        "µs\n\n");
+    std::printf("| router -> actors | median | p90 | p99 |\n|---|---|---|---|\n");
+    for (const auto& s : chosen) {
+      auto st = measure_callback(s, domain++, o.peers, o);
+      std::printf("| %s | %.0f | %.0f | %.0f |%s\n", s.name().c_str(), st.median_us, st.p90_us,
+                  st.p99_us, st.lost ? fmt::format(" {} lost", st.lost).c_str() : "");
+      std::fflush(stdout);
+    }
   }
   std::printf("\nLoad average at end: %s\n", load_average().c_str());
   return 0;
@@ -313,6 +339,12 @@ int main(int argc, char** argv) {
       o.warmup = std::stoi(argv[i + 1]);
     } else if (k == "--domain") {
       o.domain = std::stoi(argv[i + 1]);
+    } else if (k == "--sections") {
+      o.sections = argv[i + 1];
+    } else if (k == "--peers") {
+      o.peers = std::stoi(argv[i + 1]);
+    } else if (k == "--only") {
+      o.only = argv[i + 1];
     } else {
       fdp::log::get("transport")->error("unknown argument {}", k);
       return 2;

@@ -344,6 +344,9 @@ class FastWriter : public WriterBase, public dds::DataWriterListener {
     if (qos.liveliness_lease.count() > 0) {
       wq.liveliness().announcement_period = to_duration(qos.liveliness_lease / 4);
     }
+    // Fast DDS's default heartbeat period is 3 s: a lost packet then stays lost for up to 3 s,
+    // far past any per-step deadline. Heartbeats are only sent while samples are unacked.
+    wq.reliable_writer_qos().times.heartbeatPeriod = to_duration(qos.heartbeat_period);
     // Synchronous: the sample is on the wire when write() returns (lowest latency); Fast DDS
     // 2.9 fragments large samples in this mode too (tested with 192 KiB).
     wq.publish_mode().kind = dds::SYNCHRONOUS_PUBLISH_MODE;
