@@ -14,6 +14,7 @@
 #include "common/runtime_env.h"
 #include "data/dataset.h"
 #include "sim_worker/collect.h"
+#include "sim_worker/env.h"
 #include "sim_worker/json.h"
 #include "sim_worker/layout.h"
 #include "sim_worker/omp_env.h"
@@ -48,8 +49,23 @@ class ProgressBar {
   std::string label_;
 };
 
-int cmd_tasks(const std::string& dir) {
+int cmd_tasks(const std::string& dir, const std::string& sheet) {
   auto tasks = load_suite(dir);
+  if (!sheet.empty()) {
+    // The initial state of every task (seed 0) from its own camera, one tile each.
+    const int w = 224, h = 168;
+    std::vector<uint8_t> frames, frame;
+    std::vector<std::string> labels;
+    for (const auto& t : tasks) {
+      Env env(t);
+      env.reset(0);
+      Renderer r(t->model(), w, h);
+      r.render(env.data(), t->camera_id, frame);
+      frames.insert(frames.end(), frame.begin(), frame.end());
+      labels.push_back(std::to_string(t->task_id()) + " " + t->name());
+    }
+    write_labelled_sheet(sheet, frames, w, h, labels, 5);
+  }
   std::printf("%d tasks in %s\n\n", static_cast<int>(tasks.size()), dir.c_str());
   std::printf("%-4s %-22s %-6s %-40s %s\n", "id", "name", "steps", "strategies", "description");
   for (const auto& t : tasks) {
@@ -86,6 +102,8 @@ int main(int argc, char** argv) {
 
   auto* tasks_cmd =
       app.add_subcommand("tasks", "list the tasks with observation and action layouts");
+  std::string tasks_sheet;
+  tasks_cmd->add_option("--sheet", tasks_sheet, "also write a PNG of every task's initial scene");
 
   auto* collect_cmd = app.add_subcommand("collect", "record scripted demonstrations into HDF5");
   std::string task_name, out, strategy = "mixed", images, policy = "scripted", json_out, video,
@@ -131,7 +149,7 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   if (!log_level.empty()) fdp::log::set_level(spdlog::level::from_str(log_level));
   try {
-    if (*tasks_cmd) return cmd_tasks(tasks_dir);
+    if (*tasks_cmd) return cmd_tasks(tasks_dir, tasks_sheet);
 
     if (*collect_cmd) {
       auto task = load_task(task_name, tasks_dir);

@@ -52,4 +52,21 @@ void write_contact_sheet(const std::string& path, const std::vector<uint8_t>& fr
   if (!cv::imwrite(path, sheet)) fail("contact sheet {}: OpenCV cannot write the PNG", path);
 }
 
+void write_labelled_sheet(const std::string& path, const std::vector<uint8_t>& frames, int width,
+                          int height, const std::vector<std::string>& labels, int columns) {
+  const size_t n = frame_count(frames, width, height);
+  if (n == 0 || labels.size() != n)
+    fail("sheet {}: {} frames but {} labels", path, n, labels.size());
+  columns = std::max(1, std::min<int>(columns, static_cast<int>(n)));
+  const int rows = (static_cast<int>(n) + columns - 1) / columns;
+  cv::Mat sheet(rows * height, columns * width, CV_8UC3, cv::Scalar(255, 255, 255));
+  for (size_t i = 0; i < n; ++i) {
+    cv::Mat f = frame_bgr(frames, width, height, i);
+    cv::putText(f, labels[i], cv::Point(4, 14 + height / 40), cv::FONT_HERSHEY_SIMPLEX,
+                std::max(0.35, height / 320.0), cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+    f.copyTo(sheet(cv::Rect((i % columns) * width, (i / columns) * height, width, height)));
+  }
+  if (!cv::imwrite(path, sheet)) fail("sheet {}: OpenCV cannot write the PNG", path);
+}
+
 }  // namespace fdp::sim

@@ -12,5 +12,8 @@ void write_video(const std::string& path, const std::vector<uint8_t>& frames, in
 // A grid of `count` evenly spaced frames (with their step numbers) written as PNG.
 void write_contact_sheet(const std::string& path, const std::vector<uint8_t>& frames, int width,
                          int height, int count = 8, int columns = 4);
+// Every frame in a grid, each captioned with its label (labels.size() == number of frames).
+void write_labelled_sheet(const std::string& path, const std::vector<uint8_t>& frames, int width,
+                          int height, const std::vector<std::string>& labels, int columns);
 
 }  // namespace fdp::sim

@@ -27,5 +27,10 @@ add_test(NAME sim_cli_eval_json COMMAND sh -c
 set_tests_properties(sim_cli_eval_json PROPERTIES
   PASS_REGULAR_EXPRESSION "\"task\": \"button-press\".*\"success_rate\": 1"
   ENVIRONMENT "OMP_NUM_THREADS=1" TIMEOUT 120)
+add_test(NAME sim_cli_tasks_sheet COMMAND sh -c
+  "mkdir -p ${cli_dir} && rm -f ${cli_dir}/suite.png && \
+   $<TARGET_FILE:fdp_sim> tasks --sheet ${cli_dir}/suite.png > /dev/null && \
+   test -s ${cli_dir}/suite.png && echo sheet-ok")
+set_tests_properties(sim_cli_tasks_sheet PROPERTIES PASS_REGULAR_EXPRESSION "sheet-ok" TIMEOUT 120)
 add_test(NAME sim_cli_bad_task COMMAND fdp_sim eval --task no-such-task --episodes 1)
 set_tests_properties(sim_cli_bad_task PROPERTIES WILL_FAIL TRUE)
