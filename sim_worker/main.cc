@@ -5,6 +5,7 @@
 //   [--json out.json] [--video out.mp4]
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -112,7 +113,9 @@ int main(int argc, char** argv) {
   uint64_t seed = 0;
   bool keep_failures = false;
   double valid_fraction = 0.1;
-  collect_cmd->add_option("--task", task_name, "task name or spec path")->required();
+  collect_cmd
+      ->add_option("--task", task_name, "task name, spec path, or all (then --out is a directory)")
+      ->required();
   collect_cmd->add_option("--episodes", episodes, "successful demos to record")->required();
   collect_cmd->add_option("--out", out, "output HDF5 file")->required();
   collect_cmd->add_option("--seed", seed, "seed of the first episode (episode k: seed + k)");
@@ -152,24 +155,34 @@ int main(int argc, char** argv) {
     if (*tasks_cmd) return cmd_tasks(tasks_dir, tasks_sheet);
 
     if (*collect_cmd) {
-      auto task = load_task(task_name, tasks_dir);
-      CollectOptions o;
-      o.episodes = episodes;
-      o.seed = seed;
-      o.strategy = strategy;
-      o.threads = threads;
-      o.steps_after_success = steps_after_success;
-      o.keep_failures = keep_failures;
-      o.valid_fraction = valid_fraction;
-      parse_size(images, &o.width, &o.height);
-      ProgressBar bar("collect " + task->name());
-      o.progress = [&bar](int d, int n) { bar.update(d, n); };
-      auto s = collect(task, out, o);
-      std::printf("%s: %d demos (%ld samples) in %.1f s, %d of %d episodes failed%s -> %s\n",
-                  task->name().c_str(), s.demos, s.samples, s.seconds, s.failures, s.attempts,
-                  keep_failures ? " (kept)" : " (dropped)", out.c_str());
-      for (const auto& kv : s.per_strategy)
-        std::printf("  strategy %-16s %d demos\n", kv.first.c_str(), kv.second);
+      // --task all: one file per task, <out>/<task>.hdf5 (out is a directory).
+      std::vector<std::shared_ptr<const Task>> tasks;
+      if (task_name == "all") {
+        tasks = load_suite(tasks_dir);
+        std::filesystem::create_directories(out);
+      } else {
+        tasks.push_back(load_task(task_name, tasks_dir));
+      }
+      for (const auto& task : tasks) {
+        const std::string path = task_name == "all" ? out + "/" + task->name() + ".hdf5" : out;
+        CollectOptions o;
+        o.episodes = episodes;
+        o.seed = seed;
+        o.strategy = strategy;
+        o.threads = threads;
+        o.steps_after_success = steps_after_success;
+        o.keep_failures = keep_failures;
+        o.valid_fraction = valid_fraction;
+        parse_size(images, &o.width, &o.height);
+        ProgressBar bar("collect " + task->name());
+        o.progress = [&bar](int d, int n) { bar.update(d, n); };
+        auto s = collect(task, path, o);
+        std::printf("%s: %d demos (%ld samples) in %.1f s, %d of %d episodes failed%s -> %s\n",
+                    task->name().c_str(), s.demos, s.samples, s.seconds, s.failures, s.attempts,
+                    keep_failures ? " (kept)" : " (dropped)", path.c_str());
+        for (const auto& kv : s.per_strategy)
+          std::printf("  strategy %-16s %d demos\n", kv.first.c_str(), kv.second);
+      }
       return 0;
     }
 

@@ -3,9 +3,11 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <set>
 
 #include "common/error.h"
 #include "data/dataset.h"
+#include "data/sequence_sampler.h"
 #include "sim_worker/collect.h"
 #include "sim_worker/scripted.h"
 #include "sim_worker/suite.h"
@@ -161,6 +163,48 @@ TEST(sim_vec_env, LockstepEqualsSeparateEnvironments) {
       ASSERT_EQ(rec.obs[t], traj[i][t - 1]) << i << " " << t;
   }
   EXPECT_THROW(envs.step({}), InputError);
+}
+
+}  // namespace
+}  // namespace fdp::sim
+
+namespace fdp::sim {
+namespace {
+
+// The learner's path: collected files of two tasks -> one sequence sampler.
+TEST(sim_collect, CollectedFilesFeedTheSequenceSampler) {
+  std::vector<std::string> files;
+  std::set<int> ids;
+  for (const char* name : {"reach", "window-open"}) {
+    auto task = load_task(name);
+    ids.insert(task->task_id());
+    files.push_back((std::filesystem::temp_directory_path() /
+                     (std::string("fdp_sampler_") + name + std::to_string(::getpid()) + ".hdf5"))
+                        .string());
+    CollectOptions o;
+    o.episodes = 3;
+    o.valid_fraction = 0;
+    collect(task, files.back(), o);
+  }
+  data::SequenceSampler s(files, {});
+  EXPECT_EQ(s.obs_dim(), kObsDim);
+  EXPECT_EQ(s.action_dim(), kActionDim);
+  EXPECT_EQ(s.num_episodes(), 6);
+  std::set<int> seen;
+  for (size_t i = 0; i < s.size(); ++i) seen.insert(s.get(i).task_id);
+  EXPECT_EQ(seen, ids);
+  // The first window of the first demo: two copies of its first observation, whose hand position
+  // is the scene's start pose, and actions that are absolute targets near the hand.
+  data::Window w = s.get(0);
+  ASSERT_EQ(w.obs.size(), 2u * kObsDim);
+  EXPECT_FLOAT_EQ(w.obs[0], 0.0f);
+  EXPECT_FLOAT_EQ(w.obs[1], 0.4f);
+  EXPECT_FLOAT_EQ(w.obs[2], 0.25f);
+  EXPECT_EQ(std::vector<float>(w.obs.begin(), w.obs.begin() + kObsDim),
+            std::vector<float>(w.obs.begin() + kObsDim, w.obs.end()));
+  ASSERT_EQ(w.actions.size(), 16u * kActionDim);
+  EXPECT_NEAR(w.actions[1], 0.4, 0.05);
+  for (const auto& f : files) std::filesystem::remove(f);
 }
 
 }  // namespace
