@@ -27,8 +27,9 @@ struct TopicQos {
   // process dies is reported not alive after about this long. Fast DDS writers assert it every
   // lease/4 (its default announcement period is infinite).
   std::chrono::milliseconds liveliness_lease{1000};
-  // Reliable writers repeat a heartbeat this often while samples are unacknowledged, which
-  // bounds how long a lost packet stays lost (Fast DDS default 3 s; Cyclone ~0.1 s adaptive).
+  // Fast DDS reliable writers repeat a heartbeat this often while samples are unacknowledged,
+  // which bounds how long a lost packet stays lost (Fast DDS's default is 3 s). Cyclone DDS
+  // writers use their own adaptive heartbeat (about 0.1 s), not this value.
   std::chrono::milliseconds heartbeat_period{50};
   // How long a reliable write may block when the history is full of unacknowledged samples.
   std::chrono::milliseconds max_blocking{100};

@@ -105,6 +105,31 @@ TEST(transport_unit, multi_interface_profiles_substitute_lists) {
   EXPECT_THROW(detail::load_profile(Vendor::kCycloneDds, o, "z"), fdp::InputError);
 }
 
+// The middleware itself accepts every shipped profile (a typo in a file that tests never use for
+// traffic would otherwise go unnoticed). Restricted to 127.0.0.1 / lo: no traffic leaves the host.
+TEST(transport_unit, middleware_accepts_every_profile) {
+  ParticipantOptions loopback;
+  EXPECT_NO_THROW(detail::validate_fastdds_profile(loopback));
+  EXPECT_NO_THROW(detail::validate_cyclonedds_profile(loopback, 231));
+  ParticipantOptions multi;
+  multi.profile = Profile::kMultiInterface;
+  multi.interfaces = {"127.0.0.1"};
+  multi.peers = {"127.0.0.1"};
+  EXPECT_NO_THROW(detail::validate_fastdds_profile(multi));
+  EXPECT_NO_THROW(detail::validate_cyclonedds_profile(multi, 231));
+  // And refuses a broken one, naming the problem.
+  const std::string dir = fmt::format("/tmp/fdp_bad_profiles_{}", getpid());
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir + "/cyclonedds_loopback.xml")
+      << "<CycloneDDS><Domain><Bogus/></Domain></CycloneDDS>";
+  std::ofstream(dir + "/fastdds_loopback.xml") << "<dds><profiles><participant>";
+  ParticipantOptions bad;
+  bad.profile_dir = dir;
+  EXPECT_THROW(detail::validate_cyclonedds_profile(bad, 231), TransportError);
+  EXPECT_THROW(detail::validate_fastdds_profile(bad), TransportError);
+  std::filesystem::remove_all(dir);
+}
+
 TEST(transport_unit, bad_arguments_are_input_errors) {
   EXPECT_THROW(make_participant(Vendor::kFastDds, 233), fdp::InputError);
   EXPECT_THROW(make_participant(Vendor::kCycloneDds, -1), fdp::InputError);

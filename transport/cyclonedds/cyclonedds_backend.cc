@@ -1,6 +1,7 @@
 // Cyclone DDS 0.10 backend (C API). Vendor types and return codes stay in this file.
 #include <dds/dds.h>
 
+#include <algorithm>
 #include <condition_variable>
 #include <deque>
 #include <map>
@@ -20,6 +21,25 @@ namespace {
 dds_return_t check(dds_return_t rc, const std::string& operation, const std::string& context) {
   if (rc >= 0) return rc;
   throw_middleware_error("cyclonedds", operation, context, rc, dds_strretcode(rc));
+}
+
+// Routes Cyclone's own log (stderr by default) to the "transport" spdlog logger.
+void cyclone_log_sink(void*, const dds_log_data_t* d) {
+  std::string msg(d->message, d->size);
+  while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
+  auto log = fdp::log::get("transport");
+  if (d->priority & (DDS_LC_FATAL | DDS_LC_ERROR)) {
+    log->error("cyclonedds {}", msg);
+  } else if (d->priority & DDS_LC_WARNING) {
+    log->warn("cyclonedds {}", msg);
+  } else {
+    log->debug("cyclonedds {}", msg);
+  }
+}
+
+void route_cyclone_log_once() {
+  static std::once_flag once;
+  std::call_once(once, [] { dds_set_log_sink(&cyclone_log_sink, nullptr); });
 }
 
 // ---- conversions ------------------------------------------------------------------------
@@ -124,6 +144,7 @@ class Domains {
     return d;
   }
   void acquire(int domain, const std::string& xml) {
+    route_cyclone_log_once();
     std::lock_guard<std::mutex> lock(mutex_);
     auto& e = domains_[domain];
     if (e.count++ > 0) {
@@ -449,6 +470,14 @@ std::shared_ptr<ReaderBase> CycloneParticipant::make_reader(MessageType type,
 }
 
 }  // namespace
+
+void validate_cyclonedds_profile(const ParticipantOptions& options, int scratch_domain) {
+  route_cyclone_log_once();
+  const std::string xml = load_profile(Vendor::kCycloneDds, options, "fdp");
+  dds_entity_t d = dds_create_domain(static_cast<dds_domainid_t>(scratch_domain), xml.c_str());
+  check(d, "dds_create_domain", fmt::format("profile check on domain {}", scratch_domain));
+  dds_delete(d);
+}
 
 std::shared_ptr<Participant> make_cyclonedds_participant(int domain, const ParticipantOptions& o) {
   auto p = std::make_shared<CycloneParticipant>(domain, o);

@@ -16,6 +16,12 @@ std::shared_ptr<Participant> make_cyclonedds_participant(int domain, const Parti
 std::string load_profile(Vendor vendor, const ParticipantOptions& options,
                          const std::string& profile_name);
 
+// Loads the vendor's profile for `options` into the middleware without creating a participant
+// (Fast DDS: parse the XML and read the participant QoS from it; Cyclone DDS: create and delete
+// domain `scratch_domain` with it). Throws TransportError / fdp::InputError if it is refused.
+void validate_fastdds_profile(const ParticipantOptions& options);
+void validate_cyclonedds_profile(const ParticipantOptions& options, int scratch_domain);
+
 // Folder the profiles are read from (options.profile_dir, FDP_DDS_PROFILE_DIR, source tree).
 std::string profile_dir(const ParticipantOptions& options);
 

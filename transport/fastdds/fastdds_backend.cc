@@ -208,6 +208,29 @@ void apply_common_qos(Q& q, const TopicQos& t) {
   q.data_sharing().off();
 }
 
+// The participant QoS of the profile for these options. The XML is loaded before any default
+// QoS is read (DESIGN.md §4); one profile name per distinct profile text.
+dds::DomainParticipantQos participant_qos_from_profile(const ParticipantOptions& options) {
+  route_fastdds_log_once();
+  auto* factory = dds::DomainParticipantFactory::get_instance();
+  static std::mutex load_mutex;
+  static std::set<std::string> loaded;
+  std::string key = fmt::format("{}|{}|{}|{}", int(options.profile), profile_dir(options),
+                                fmt::join(options.interfaces, ","), fmt::join(options.peers, ","));
+  const std::string profile = fmt::format("fdp_{:016x}", std::hash<std::string>{}(key));
+  dds::DomainParticipantQos pqos;
+  std::lock_guard<std::mutex> lock(load_mutex);
+  if (!loaded.count(profile)) {
+    const std::string xml = load_profile(Vendor::kFastDds, options, profile);
+    check(factory->load_XML_profiles_string(xml.c_str(), xml.size()), "load_XML_profiles_string",
+          profile_dir(options));
+    loaded.insert(profile);
+  }
+  check(factory->get_participant_qos_from_profile(profile, pqos),
+        "get_participant_qos_from_profile", profile);
+  return pqos;
+}
+
 class FastParticipant : public Participant {
  public:
   FastParticipant(int domain, const ParticipantOptions& options)
@@ -250,26 +273,7 @@ class FastParticipant : public Participant {
 void FastParticipant::init() {
   route_fastdds_log_once();
   auto* factory = dds::DomainParticipantFactory::get_instance();
-  // The XML profile is loaded before any default QoS is read (DESIGN.md §4); one profile name
-  // per distinct profile text.
-  static std::mutex load_mutex;
-  static std::set<std::string> loaded;
-  std::string key =
-      fmt::format("{}|{}|{}|{}", int(options_.profile), profile_dir(options_),
-                  fmt::join(options_.interfaces, ","), fmt::join(options_.peers, ","));
-  const std::string profile = fmt::format("fdp_{:016x}", std::hash<std::string>{}(key));
-  dds::DomainParticipantQos pqos;
-  {
-    std::lock_guard<std::mutex> lock(load_mutex);
-    if (!loaded.count(profile)) {
-      const std::string xml = load_profile(Vendor::kFastDds, options_, profile);
-      check(factory->load_XML_profiles_string(xml.c_str(), xml.size()), "load_XML_profiles_string",
-            profile_dir(options_));
-      loaded.insert(profile);
-    }
-    check(factory->get_participant_qos_from_profile(profile, pqos),
-          "get_participant_qos_from_profile", profile);
-  }
+  dds::DomainParticipantQos pqos = participant_qos_from_profile(options_);
   pqos.name(options_.name);
   auto& disc = pqos.wire_protocol().builtin.discovery_config;
   disc.leaseDuration = to_duration(options_.participant_lease);
@@ -548,6 +552,13 @@ bool ends_with(const std::string& s, const char* suffix) {
 }
 
 }  // namespace
+
+void validate_fastdds_profile(const ParticipantOptions& options) {
+  auto qos = participant_qos_from_profile(options);
+  if (qos.transport().user_transports.empty()) {
+    fail("Fast DDS profile for {} defines no transport", profile_dir(options));
+  }
+}
 
 std::shared_ptr<Participant> make_fastdds_participant(int domain, const ParticipantOptions& o) {
   auto p = std::make_shared<FastParticipant>(domain, o);
