@@ -22,6 +22,7 @@ std::vector<EpisodeResult> run_episodes(const std::shared_ptr<const Task>& task,
   std::vector<EpisodeResult> results(n);
   if (records) records->assign(n, EpisodeRecord());
   const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
+  const int camera_id = task->camera(options.camera);
   std::mutex mu;
   std::exception_ptr error;
 #pragma omp parallel num_threads(threads)
@@ -45,6 +46,7 @@ std::vector<EpisodeResult> run_episodes(const std::shared_ptr<const Task>& task,
           eo.seed = seeds[i];
           eo.steps_after_success = options.steps_after_success;
           eo.renderer = renderer.get();
+          eo.camera_id = camera_id;
           results[i] =
               run_episode(env, *policy, eo, options.record && records ? &(*records)[i] : nullptr);
           if (options.on_episode_done) {
@@ -114,6 +116,7 @@ CollectSummary collect(const std::shared_ptr<const Task>& task, const std::strin
   bo.threads = threads;
   bo.width = o.width;
   bo.height = o.height;
+  bo.camera = o.camera;
   bo.steps_after_success = o.steps_after_success;
   bo.record = true;
   const std::string strategy = o.strategy;

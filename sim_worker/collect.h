@@ -17,6 +17,7 @@ using PolicyFactory = std::function<std::unique_ptr<Policy>()>;
 struct BatchOptions {
   int threads = 0;               // 0: the OpenMP default (OMP_NUM_THREADS)
   int width = 0, height = 0;     // > 0: render RGB observations
+  std::string camera;            // "" = the task's camera
   int steps_after_success = -1;  // see EpisodeOptions
   bool record = false;
   std::function<void()> on_episode_done;  // called (serialised) after each episode
@@ -36,6 +37,7 @@ struct CollectOptions {
   uint64_t seed = 0;  // episode k of the collection uses seed + k
   std::string strategy = "mixed";
   int width = 0, height = 0;  // images (agentview_image) when > 0
+  std::string camera;         // "" = the task's camera (TaskSpec.camera)
   int threads = 0;
   int steps_after_success = 10;  // a demo ends this many steps after its first success
   bool keep_failures = false;    // false: failed episodes are dropped and more seeds are tried

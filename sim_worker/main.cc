@@ -121,6 +121,8 @@ int main(int argc, char** argv) {
   collect_cmd->add_option("--seed", seed, "seed of the first episode (episode k: seed + k)");
   collect_cmd->add_option("--strategy", strategy, "mixed (random per episode) or a strategy name");
   collect_cmd->add_option("--images", images, "also record agentview_image, WxH (e.g. 84x84)");
+  std::string camera;
+  collect_cmd->add_option("--camera", camera, "camera for --images (default: the task's)");
   collect_cmd->add_option("--threads", threads, "environments in parallel (OpenMP)");
   collect_cmd->add_option("--steps-after-success", steps_after_success, "steps kept after success");
   collect_cmd->add_option("--valid-fraction", valid_fraction, "share of demos in mask/valid");
@@ -134,6 +136,7 @@ int main(int argc, char** argv) {
   replay_cmd->add_option("--video", video, "write an mp4 of the replay");
   replay_cmd->add_option("--sheet", sheet, "write a contact-sheet PNG of the replay");
   replay_cmd->add_option("--video-size", video_size, "WxH of --video/--sheet");
+  replay_cmd->add_option("--camera", camera, "camera for --video/--sheet (default: the task's)");
 
   auto* eval_cmd = app.add_subcommand("eval", "evaluate a policy: success rate, mean length");
   eval_cmd->add_option("--task", task_name, "task name, spec path, or 'all'")->required();
@@ -146,6 +149,7 @@ int main(int argc, char** argv) {
   eval_cmd->add_option("--video", video, "write an mp4 of the first episode");
   eval_cmd->add_option("--sheet", sheet, "write a contact-sheet PNG of the first episode");
   eval_cmd->add_option("--video-size", video_size, "WxH of --video/--sheet");
+  eval_cmd->add_option("--camera", camera, "camera for --video/--sheet (default: the task's)");
   int trace_every = 0;
   eval_cmd->add_option("--trace", trace_every, "print every k-th observation of the first episode");
 
@@ -173,6 +177,7 @@ int main(int argc, char** argv) {
         o.steps_after_success = steps_after_success;
         o.keep_failures = keep_failures;
         o.valid_fraction = valid_fraction;
+        o.camera = camera;
         parse_size(images, &o.width, &o.height);
         ProgressBar bar("collect " + task->name());
         o.progress = [&bar](int d, int n) { bar.update(d, n); };
@@ -223,11 +228,11 @@ int main(int argc, char** argv) {
         std::vector<uint8_t> frames, frame;
         env.reset(0);
         env.set_state(states[0]);
-        renderer.render(env.data(), task->camera_id, frame);
+        renderer.render(env.data(), task->camera(camera), frame);
         frames.insert(frames.end(), frame.begin(), frame.end());
         for (const auto& a : actions) {
           env.step(a);
-          renderer.render(env.data(), task->camera_id, frame);
+          renderer.render(env.data(), task->camera(camera), frame);
           frames.insert(frames.end(), frame.begin(), frame.end());
         }
         if (!video.empty()) write_video(video, frames, w, h, 1.0 / (kTimestep * kFrameSkip) / 2);
@@ -323,6 +328,7 @@ int main(int argc, char** argv) {
           EpisodeOptions eo;
           eo.seed = seed;
           eo.renderer = &renderer;
+          eo.camera_id = task->camera(camera);
           EpisodeRecord rec;
           run_episode(env, p, eo, &rec);
           if (!video.empty())

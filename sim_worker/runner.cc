@@ -23,7 +23,8 @@ EpisodeResult run_episode(Env& env, Policy& policy, const EpisodeOptions& option
          task.name());
   const auto render = [&](Observation& o) {
     if (!renderer) return;
-    renderer->render(env.data(), task.camera_id, o.rgb);
+    renderer->render(env.data(), options.camera_id >= 0 ? options.camera_id : task.camera_id,
+                     o.rgb);
     o.width = renderer->width();
     o.height = renderer->height();
   };

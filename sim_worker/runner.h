@@ -16,6 +16,7 @@ struct EpisodeOptions {
   int max_steps = 0;             // 0: the task's max_steps
   int steps_after_success = -1;  // stop this many steps after the first success (-1: never)
   Renderer* renderer = nullptr;  // render every observation (images recorded / given to policy)
+  int camera_id = -1;            // camera to render (-1: the task's camera)
 };
 
 struct EpisodeResult {

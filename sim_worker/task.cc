@@ -320,6 +320,16 @@ std::shared_ptr<const Task> Task::load(const std::string& spec_path) {
   return t;
 }
 
+int Task::camera(const std::string& name) const {
+  if (name.empty()) return camera_id;
+  const int id = mj_name2id(model_, mjOBJ_CAMERA, name.c_str());
+  if (id >= 0) return id;
+  std::string known;
+  for (int i = 0; i < model_->ncam; ++i)
+    known += std::string(known.empty() ? "" : ", ") + mj_id2name(model_, mjOBJ_CAMERA, i);
+  fail("task {}: no camera '{}' (cameras: {})", spec_.name(), name, known);
+}
+
 int Task::strategy_index(const std::string& name) const {
   for (int i = 0; i < spec_.strategy_size(); ++i)
     if (spec_.strategy(i).name() == name) return i;

@@ -54,6 +54,9 @@ class Task {
   // robomimic-style env_args JSON: env_name, type, env_kwargs (spec text, layouts, timing).
   std::string env_args_json() const;
 
+  // Id of the named camera ("" = the spec's camera); throws InputError listing the cameras.
+  int camera(const std::string& name) const;
+
   // Index of the strategy with this name; throws InputError listing the known names.
   int strategy_index(const std::string& name) const;
   std::vector<std::string> strategy_names() const;
