@@ -32,7 +32,9 @@ TEST_P(StrategyTest, EachStrategySucceedsOnSampledSeeds) {
     for (const auto& r : results) {
       ok += r.success;
       EXPECT_EQ(r.tag, name);
-      if (r.success) EXPECT_LE(r.first_success_step, task->max_steps());
+      if (r.success) {
+        EXPECT_LE(r.first_success_step, task->max_steps());
+      }
     }
     // >= 90% of the sample (all of 4).
     EXPECT_GE(ok, static_cast<int>(std::ceil(0.9 * kSampleSeeds)))
