@@ -9,7 +9,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 find_library(FDP_OSMESA_LIBRARY NAMES OSMesa REQUIRED)
 
 fdp_library(sim
-  SOURCES task.cc env.cc vec_env.cc omp_env.cc scripted.cc runner.cc renderer.cc suite.cc video.cc collect.cc
+  SOURCES task.cc env.cc vec_env.cc omp_env.cc evaluate.cc scripted.cc runner.cc renderer.cc suite.cc video.cc collect.cc
   DEPS fdp::common fdp::proto fdp::data ${FDP_MUJOCO_LIBRARY} OpenMP::OpenMP_CXX
   PRIVATE_DEPS ${FDP_OSMESA_LIBRARY} ${OpenCV_LIBS})
 target_include_directories(fdp_sim_lib PUBLIC ${FDP_MUJOCO_INCLUDE_DIR} PRIVATE ${OpenCV_INCLUDE_DIRS})

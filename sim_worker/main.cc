@@ -16,6 +16,7 @@
 #include "data/dataset.h"
 #include "sim_worker/collect.h"
 #include "sim_worker/env.h"
+#include "sim_worker/evaluate.h"
 #include "sim_worker/json.h"
 #include "sim_worker/layout.h"
 #include "sim_worker/omp_env.h"
@@ -252,56 +253,18 @@ int main(int argc, char** argv) {
         tasks = load_suite(tasks_dir);
       else
         tasks.push_back(load_task(task_name, tasks_dir));
-      fdp::sim::json::Array jtasks;
-      int total_success = 0, total_episodes = 0;
+      EvalOptions eo_all;
+      eo_all.episodes = episodes;
+      eo_all.seed = seed;
+      eo_all.threads = threads;
+      eo_all.policy_name = policy;
+      eo_all.policy_detail = "strategy " + strategy;
+      const std::string st = strategy;
+      auto report = evaluate(
+          tasks, [st] { return std::make_unique<ScriptedPolicy>(st); }, eo_all);
+      print_report(stdout, report);
+      if (!json_out.empty()) write_report_json(json_out, report);
       for (const auto& task : tasks) {
-        std::vector<uint64_t> seeds;
-        for (int i = 0; i < episodes; ++i) seeds.push_back(seed + i);
-        BatchOptions bo;
-        bo.threads = threads;
-        const std::string st = strategy;
-        auto results = run_episodes(
-            task, [st] { return std::make_unique<ScriptedPolicy>(st); }, seeds, bo);
-        int succ = 0;
-        double len = 0;
-        std::map<std::string, std::pair<int, int>> per;
-        fdp::sim::json::Array jeps;
-        for (const auto& r : results) {
-          succ += r.success;
-          len += r.success ? r.first_success_step : r.length;
-          per[r.tag].first += r.success;
-          per[r.tag].second++;
-          fdp::sim::json::Object e;
-          e.add_int("seed", static_cast<long long>(r.seed));
-          e.add_string("strategy", r.tag);
-          e.add_bool("success", r.success);
-          e.add_int("length", r.success ? r.first_success_step : r.length);
-          jeps.add_raw(e.str());
-        }
-        total_success += succ;
-        total_episodes += static_cast<int>(results.size());
-        std::printf("%-22s success %3d/%-3d (%5.1f%%)  mean length %6.1f", task->name().c_str(),
-                    succ, episodes, 100.0 * succ / episodes, len / episodes);
-        for (const auto& kv : per)
-          std::printf("  %s %d/%d", kv.first.c_str(), kv.second.first, kv.second.second);
-        std::printf("\n");
-        fdp::sim::json::Object jt;
-        jt.add_string("task", task->name());
-        jt.add_int("task_id", task->task_id());
-        jt.add_int("episodes", episodes);
-        jt.add_int("successes", succ);
-        jt.add_double("success_rate", static_cast<double>(succ) / episodes);
-        jt.add_double("mean_length", len / episodes);
-        fdp::sim::json::Object jper;
-        for (const auto& kv : per) {
-          fdp::sim::json::Object js;
-          js.add_int("episodes", kv.second.second);
-          js.add_int("successes", kv.second.first);
-          jper.add_raw(kv.first, js.str());
-        }
-        jt.add_raw("per_strategy", jper.str());
-        jt.add_raw("episodes_detail", jeps.str());
-        jtasks.add_raw(jt.str());
         if (&task == &tasks.front() && trace_every > 0) {
           Env env(task);
           ScriptedPolicy p(strategy);
@@ -335,21 +298,6 @@ int main(int argc, char** argv) {
             write_video(video, rec.images, w, h, 1.0 / (kTimestep * kFrameSkip) / 2);
           if (!sheet.empty()) write_contact_sheet(sheet, rec.images, w, h);
         }
-      }
-      if (tasks.size() > 1)
-        std::printf("%-22s success %3d/%-3d (%5.1f%%)\n", "all", total_success, total_episodes,
-                    100.0 * total_success / std::max(total_episodes, 1));
-      if (!json_out.empty()) {
-        fdp::sim::json::Object root;
-        root.add_string("policy", policy);
-        root.add_string("strategy", strategy);
-        root.add_int("seed", static_cast<long long>(seed));
-        root.add_double("success_rate",
-                        static_cast<double>(total_success) / std::max(total_episodes, 1));
-        root.add_raw("tasks", jtasks.str());
-        std::ofstream f(json_out);
-        f << root.str() << "\n";
-        if (!f) fdp::fail("cannot write {}", json_out);
       }
       return 0;
     }

@@ -9,6 +9,7 @@
 #include "data/dataset.h"
 #include "data/sequence_sampler.h"
 #include "sim_worker/collect.h"
+#include "sim_worker/evaluate.h"
 #include "sim_worker/scripted.h"
 #include "sim_worker/suite.h"
 #include "sim_worker/vec_env.h"
@@ -205,6 +206,46 @@ TEST(sim_collect, CollectedFilesFeedTheSequenceSampler) {
   ASSERT_EQ(w.actions.size(), 16u * kActionDim);
   EXPECT_NEAR(w.actions[1], 0.4, 0.05);
   for (const auto& f : files) std::filesystem::remove(f);
+}
+
+}  // namespace
+}  // namespace fdp::sim
+
+namespace fdp::sim {
+namespace {
+
+class HoldPolicy : public Policy {
+ public:
+  std::string name() const override { return "hold"; }
+  void reset(const Task&, uint64_t) override {}
+  std::vector<Action> act(const std::vector<const Observation*>& h) override {
+    const auto& o = h.back()->low_dim;
+    return {Action{o[0], o[1], o[2], -1}};
+  }
+};
+
+TEST(sim_evaluate, ReportsSuccessLengthsAndJson) {
+  std::vector<std::shared_ptr<const Task>> tasks = {load_task("reach"), load_task("button-press")};
+  EvalOptions eo;
+  eo.episodes = 3;
+  eo.seed = 20;
+  auto scripted = evaluate(
+      tasks, [] { return std::make_unique<ScriptedPolicy>("mixed"); }, eo);
+  ASSERT_EQ(scripted.tasks.size(), 2u);
+  EXPECT_EQ(scripted.successes(), 6);
+  EXPECT_EQ(scripted.episodes(), 6);
+  EXPECT_EQ(scripted.tasks[0].episodes[2].seed, 22u);
+  EXPECT_GT(scripted.tasks[1].mean_length(), 10);
+  EXPECT_LT(scripted.tasks[1].mean_length(), tasks[1]->max_steps());
+  eo.policy_name = "hold";
+  auto hold = evaluate(
+      tasks, [] { return std::make_unique<HoldPolicy>(); }, eo);
+  EXPECT_EQ(hold.successes(), 0);
+  EXPECT_DOUBLE_EQ(hold.tasks[0].mean_length(), tasks[0]->max_steps());
+  const std::string js = report_json(hold);
+  EXPECT_NE(js.find("\"policy\": \"hold\""), std::string::npos) << js.substr(0, 200);
+  EXPECT_NE(js.find("\"task\": \"button-press\""), std::string::npos);
+  EXPECT_NE(js.find("\"success_rate\": 0"), std::string::npos);
 }
 
 }  // namespace

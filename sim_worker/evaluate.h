@@ -1,0 +1,51 @@
+#pragma once
+// Closed-loop evaluation over tasks with any Policy, and its report: the text table and JSON
+// that `fdp_sim eval` prints. `fdp_learner eval` (in-process checkpoint) and the router-backed
+// evaluation call the same functions, so every evaluator reports alike.
+//
+//   auto report = fdp::sim::evaluate(tasks, make_policy, {.episodes = 50});
+//   fdp::sim::print_report(stdout, report);
+//   fdp::sim::write_report_json("eval.json", report);
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "sim_worker/collect.h"
+
+namespace fdp::sim {
+
+struct EvalOptions {
+  int episodes = 10;  // per task; episode k uses seed + k
+  uint64_t seed = 0;
+  int threads = 0;                       // OpenMP threads (0: OMP_NUM_THREADS)
+  std::string policy_name = "scripted";  // recorded in the report
+  std::string policy_detail;             // e.g. the scripted strategy, a checkpoint path
+};
+
+struct TaskReport {
+  std::string task;
+  int task_id = 0;
+  std::vector<EpisodeResult> episodes;
+  int successes() const;
+  double success_rate() const;
+  // Mean episode length, counting a successful episode up to its first success.
+  double mean_length() const;
+};
+
+struct EvalReport {
+  EvalOptions options;
+  std::vector<TaskReport> tasks;
+  int successes() const;
+  int episodes() const;
+};
+
+EvalReport evaluate(const std::vector<std::shared_ptr<const Task>>& tasks,
+                    const PolicyFactory& make_policy, const EvalOptions& options);
+
+// One line per task (success, mean length, per-tag counts), then the total if several tasks.
+void print_report(std::FILE* out, const EvalReport& report);
+std::string report_json(const EvalReport& report);
+void write_report_json(const std::string& path, const EvalReport& report);
+
+}  // namespace fdp::sim
