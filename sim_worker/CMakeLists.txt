@@ -6,12 +6,13 @@ find_path(FDP_MUJOCO_INCLUDE_DIR mujoco/mujoco.h REQUIRED)
 find_library(FDP_MUJOCO_LIBRARY NAMES mujoco REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
-find_library(FDP_OSMESA_LIBRARY NAMES OSMesa REQUIRED)
+# OSMesa is dlopen()ed by the renderer on first use (its header is needed at build time).
+find_path(FDP_OSMESA_INCLUDE_DIR GL/osmesa.h REQUIRED)
 
 fdp_library(sim
   SOURCES task.cc env.cc vec_env.cc omp_env.cc evaluate.cc scripted.cc runner.cc renderer.cc suite.cc video.cc collect.cc
   DEPS fdp::common fdp::proto fdp::data ${FDP_MUJOCO_LIBRARY} OpenMP::OpenMP_CXX
-  PRIVATE_DEPS ${FDP_OSMESA_LIBRARY} ${OpenCV_LIBS})
+  PRIVATE_DEPS ${CMAKE_DL_LIBS} ${OpenCV_LIBS})
 target_include_directories(fdp_sim_lib PUBLIC ${FDP_MUJOCO_INCLUDE_DIR} PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(fdp_sim_lib PRIVATE
   FDP_SOURCE_TASKS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tasks")

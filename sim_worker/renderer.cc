@@ -1,6 +1,7 @@
 #include "sim_worker/renderer.h"
 
 #include <GL/osmesa.h>
+#include <dlfcn.h>
 
 #include <algorithm>
 #include <cstring>
@@ -9,6 +10,41 @@
 #include "common/log.h"
 
 namespace fdp::sim {
+namespace {
+
+// libOSMesa (and the LLVM it pulls in, ~45 MB resident) is loaded on first use, so a process
+// that never renders does not carry it. RTLD_GLOBAL: MuJoCo's GL loader finds the gl* entry
+// points among the global symbols.
+struct OsMesaApi {
+  decltype(&OSMesaCreateContextExt) create_context_ext;
+  decltype(&OSMesaMakeCurrent) make_current;
+  decltype(&OSMesaDestroyContext) destroy_context;
+};
+
+const OsMesaApi& osmesa() {
+  static const OsMesaApi api = [] {
+    void* lib = nullptr;
+    std::string errors;
+    for (const char* name : {"libOSMesa.so.8", "libOSMesa.so.6", "libOSMesa.so"}) {
+      lib = dlopen(name, RTLD_NOW | RTLD_GLOBAL);
+      if (lib) break;
+      errors += std::string(" ") + dlerror();
+    }
+    if (!lib) fail("renderer: cannot load OSMesa (Debian package libosmesa6):{}", errors);
+    OsMesaApi a;
+    a.create_context_ext =
+        reinterpret_cast<decltype(a.create_context_ext)>(dlsym(lib, "OSMesaCreateContextExt"));
+    a.make_current = reinterpret_cast<decltype(a.make_current)>(dlsym(lib, "OSMesaMakeCurrent"));
+    a.destroy_context =
+        reinterpret_cast<decltype(a.destroy_context)>(dlsym(lib, "OSMesaDestroyContext"));
+    if (!a.create_context_ext || !a.make_current || !a.destroy_context)
+      fail("renderer: libOSMesa lacks OSMesaCreateContextExt/MakeCurrent/DestroyContext");
+    return a;
+  }();
+  return api;
+}
+
+}  // namespace
 
 struct Renderer::Impl {
   OSMesaContext ctx = nullptr;
@@ -35,10 +71,10 @@ Renderer::Renderer(const mjModel* model, int width, int height, RenderOptions op
   I.render_model->vis.quality.shadowsize =
       options.shadow_size > 0 ? options.shadow_size
                               : std::min(2048, std::max(256, 4 * std::max(width, height)));
-  I.ctx = OSMesaCreateContextExt(OSMESA_RGBA, 24, 8, 8, nullptr);
+  I.ctx = osmesa().create_context_ext(OSMESA_RGBA, 24, 8, 8, nullptr);
   if (!I.ctx) fail("renderer: OSMesaCreateContextExt failed");
   I.buffer.resize(static_cast<size_t>(width) * height * 4);
-  if (!OSMesaMakeCurrent(I.ctx, I.buffer.data(), GL_UNSIGNED_BYTE, width, height))
+  if (!osmesa().make_current(I.ctx, I.buffer.data(), GL_UNSIGNED_BYTE, width, height))
     fail("renderer: OSMesaMakeCurrent failed");
   mjv_defaultScene(&I.scene);
   mjv_defaultCamera(&I.camera);
@@ -58,17 +94,17 @@ Renderer::Renderer(const mjModel* model, int width, int height, RenderOptions op
 Renderer::~Renderer() {
   auto& I = *impl_;
   if (I.ctx) {
-    OSMesaMakeCurrent(I.ctx, I.buffer.data(), GL_UNSIGNED_BYTE, width_, height_);
+    osmesa().make_current(I.ctx, I.buffer.data(), GL_UNSIGNED_BYTE, width_, height_);
     mjr_freeContext(&I.context);
     mjv_freeScene(&I.scene);
-    OSMesaDestroyContext(I.ctx);
+    osmesa().destroy_context(I.ctx);
   }
   if (I.render_model) mj_deleteModel(I.render_model);
 }
 
 void Renderer::render(const mjData* d, int camera_id, std::vector<uint8_t>& rgb) {
   auto& I = *impl_;
-  OSMesaMakeCurrent(I.ctx, I.buffer.data(), GL_UNSIGNED_BYTE, width_, height_);
+  osmesa().make_current(I.ctx, I.buffer.data(), GL_UNSIGNED_BYTE, width_, height_);
   if (camera_id >= 0) {
     I.camera.type = mjCAMERA_FIXED;
     I.camera.fixedcamid = camera_id;

@@ -4,7 +4,10 @@
   <compiler angle="radian" coordinate="local" inertiafromgeom="true"/>
   <option timestep="0.0025" solver="Newton" cone="elliptic" iterations="50" tolerance="1e-10"
           gravity="0 0 -9.81"/>
-  <size njmax="1500" nconmax="300"/>
+  <!-- Measured peaks over every strategy and random actions: 16 contacts, 68 constraint rows,
+       1.3e3 stack mjtNums. MuJoCo 2.2 sizes the default stack from njmax (11 M mjtNums = 91 MB
+       per mjData here), so it is set explicitly. Overflows are MuJoCo warnings (tests fail). -->
+  <size njmax="500" nconmax="100" nstack="200000"/>
   <visual>
     <global offwidth="640" offheight="480"/>
     <quality shadowsize="1024"/>
