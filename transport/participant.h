@@ -2,10 +2,16 @@
 // fdp's DDS transport: one interface, two backends (Fast DDS C++ API, Cyclone DDS C API) chosen
 // at run time. Application code sees only the plain structs of transport/messages.h.
 //
-//   auto p = fdp::transport::make_participant(Vendor::kCycloneDds, /*domain=*/7, {.name =
-//   "router"}); auto w = p->create_writer<ScoreRequest>();                 // default topic and QoS
-//   auto r = p->create_reader<ScoreReply>({.on_data = [](const ScoreReply& m, const SampleInfo&)
-//   {}}); w.wait_for_matched(1, 2s); w.write(req);
+//   namespace tp = fdp::transport;
+//   tp::ParticipantOptions o;
+//   o.name = "router";
+//   auto p = tp::make_participant(tp::vendor_from_args(argc, argv), /*domain=*/7, o);
+//   auto w = p->create_writer<tp::ScoreRequest>();        // default topic and QoS
+//   tp::ReaderCallbacks<tp::ScoreReply> cb;
+//   cb.on_data = [](const tp::ScoreReply& m, const tp::SampleInfo& info) { ... };
+//   auto r = p->create_reader<tp::ScoreReply>(cb);
+//   w.wait_for_matched(1, std::chrono::seconds(2));
+//   w.write(request);
 //
 // Threading: writers and readers are thread-safe. Callbacks run on a middleware thread, must
 // be short, may write through writers, and must not destroy the endpoint that called them.
