@@ -1,11 +1,16 @@
 # Benchmarks: one folder per component; each prints its figures as ratios against a baseline
-# measured in the same run. Latest outputs are committed under docs/.
-set(FDP_BENCH_TORCH_DIRS policy learner graph)
+# measured in the same run. Latest outputs are committed under docs/. A folder is built when
+# the component it measures is (see FDP_ONLY and the LibTorch check).
+set(fdp_bench_needs_policy policy)
+set(fdp_bench_needs_sim sim)
+set(fdp_bench_needs_transport transport)
+set(fdp_bench_needs_learner learner)
+set(fdp_bench_needs_graph router_service)
 foreach(dir policy sim transport learner graph)
   if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     continue()
   endif()
-  if(dir IN_LIST FDP_BENCH_TORCH_DIRS AND NOT Torch_FOUND)
+  if(NOT TARGET fdp::${fdp_bench_needs_${dir}})
     continue()
   endif()
   add_subdirectory(${dir})

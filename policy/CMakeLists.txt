@@ -1,12 +1,14 @@
 # The Factorized Diffusion Policy in process: networks, router, schedulers, composition,
 # training, adaptation, checkpoints. No DDS. Public API: policy/policy.h.
+find_package(Eigen3 REQUIRED NO_MODULE)
 fdp_library(policy
   SOURCES
-    nn/stacked_layers.cc
+    nn/stacked_layers.cc nn/gemv_generic.cc nn/gemv_avx2.cc
     components/component_stack.cc components/mlp_stack.cc components/unet1d_stack.cc
     encoder/observation_encoder.cc
     router/router.cc
     diffusion/noise_schedule.cc diffusion/sampler.cc
     train/optimizer.cc
     normaliser.cc model.cc checkpoint.cc config.cc policy.cc toy_task.cc
-  DEPS fdp::common fdp::proto ${TORCH_LIBRARIES})
+  DEPS fdp::common fdp::proto ${TORCH_LIBRARIES} Eigen3::Eigen)
+set_source_files_properties(nn/gemv_avx2.cc PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")

@@ -92,21 +92,27 @@ struct Policy::State {
 
 namespace {
 
-// Score function over a model's components; selects the requested rows of each stack once.
+// Score function over a model's components: selects the requested rows of each stack once
+// per component set, and prepares each stack's per-request cache once per request.
 class LocalScoreFunction : public ScoreFunction {
  public:
   explicit LocalScoreFunction(PolicyModel& model) : model_(model) {}
 
+  void prepare(const torch::Tensor& cond, const std::vector<int64_t>& components) override {
+    if (components != prepared_ || weights_changed()) select(components);
+    for (auto& p : parts_) p.cache = p.stack->prepare(cond);
+    cond_ = cond;
+  }
+
   torch::Tensor operator()(const torch::Tensor& x, int64_t timestep, const torch::Tensor& cond,
                            const std::vector<int64_t>& components) override {
-    if (components != prepared_) prepare(components);
-    auto t = torch::full({x.size(0)}, timestep, torch::kInt64);
+    if (components != prepared_ || !cond_.is_same(cond)) prepare(cond, components);
     if (parts_.size() == 1 && parts_[0].positions.size() == components.size()) {
-      return parts_[0].stack->forward(x, t, cond);
+      return parts_[0].stack->forward_prepared(x, timestep, cond, parts_[0].cache.get());
     }
     std::vector<torch::Tensor> out(components.size());
     for (auto& p : parts_) {
-      auto eps = p.stack->forward(x, t, cond);
+      auto eps = p.stack->forward_prepared(x, timestep, cond, p.cache.get());
       for (size_t r = 0; r < p.positions.size(); ++r) out[p.positions[r]] = eps[r];
     }
     return torch::stack(out);
@@ -116,9 +122,21 @@ class LocalScoreFunction : public ScoreFunction {
   struct Part {
     std::shared_ptr<ComponentStack> stack;
     std::vector<size_t> positions;  // where each row goes in the output
+    std::unique_ptr<RequestCache> cache;
+    const ComponentStack* source;  // the model's stack the part was selected from
+    int64_t source_version;
   };
 
-  void prepare(const std::vector<int64_t>& components) {
+  // A selected copy is stale once the model's weights moved (training, streaming).
+  bool weights_changed() const {
+    for (const auto& p : parts_) {
+      if (p.stack.get() != p.source && p.source->parameter_version() != p.source_version)
+        return true;
+    }
+    return false;
+  }
+
+  void select(const std::vector<int64_t>& components) {
     parts_.clear();
     const auto& groups = model_.groups();
     std::vector<std::vector<int64_t>> rows(groups.size());
@@ -132,7 +150,9 @@ class LocalScoreFunction : public ScoreFunction {
       if (rows[g].empty()) continue;
       const bool whole = static_cast<int64_t>(rows[g].size()) == groups[g].stack->size() &&
                          std::is_sorted(rows[g].begin(), rows[g].end());
-      parts_.push_back({whole ? groups[g].stack : groups[g].stack->select(rows[g]), pos[g]});
+      const auto& src = groups[g].stack;
+      parts_.push_back({whole ? src : src->select(rows[g]), pos[g], nullptr, src.get(),
+                        src->parameter_version()});
     }
     prepared_ = components;
   }
@@ -140,6 +160,7 @@ class LocalScoreFunction : public ScoreFunction {
   PolicyModel& model_;
   std::vector<int64_t> prepared_;
   std::vector<Part> parts_;
+  torch::Tensor cond_;
 };
 
 }  // namespace

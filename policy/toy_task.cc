@@ -57,8 +57,8 @@ torch::Tensor assign_modes(const torch::Tensor& actions) {
   return d.argmin(1);
 }
 
-ModeFit evaluate(Policy& policy, double o, int64_t n, uint64_t seed) {
-  auto r = policy.act(observation(o, n, policy.config()), seed);
+ModeFit evaluate(Policy& policy, double o, int64_t n, uint64_t seed, const ActOptions& options) {
+  auto r = policy.act(observation(o, n, policy.config()), seed, options);
   auto counts = torch::bincount(assign_modes(r.actions), {}, kModes).to(torch::kFloat64) / n;
   auto expected = mode_probabilities(torch::tensor({o}, torch::kFloat32))[0].to(torch::kFloat64);
   ModeFit fit;

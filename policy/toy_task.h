@@ -35,6 +35,7 @@ struct ModeFit {
   std::vector<double> empirical, expected;
   double total_variation = 0;
 };
-ModeFit evaluate(Policy& policy, double o, int64_t n, uint64_t seed);
+ModeFit evaluate(Policy& policy, double o, int64_t n, uint64_t seed,
+                 const ActOptions& options = {});
 
 }  // namespace fdp::policy::toy

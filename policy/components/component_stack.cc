@@ -8,6 +8,11 @@
 
 namespace fdp::policy {
 
+torch::Tensor ComponentStack::forward_prepared(const torch::Tensor& x, int64_t timestep,
+                                               const torch::Tensor& cond, RequestCache*) {
+  return forward(x, torch::full({x.size(0)}, timestep, torch::kInt64), cond);
+}
+
 std::shared_ptr<ComponentStack> ComponentStack::select(const std::vector<int64_t>& rows) const {
   auto out = make_component_stack(config_, shape_, static_cast<int64_t>(rows.size()));
   torch::NoGradGuard no_grad;
@@ -46,6 +51,12 @@ void ComponentStack::load_row(int64_t row,
     }
     dst.copy_(src);
   }
+}
+
+int64_t ComponentStack::parameter_version() const {
+  int64_t v = 0;
+  for (const auto& p : parameters(true)) v += static_cast<int64_t>(p._version());
+  return v;
 }
 
 int64_t ComponentStack::row_numel() const {

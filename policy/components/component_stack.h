@@ -23,6 +23,12 @@ struct ComponentShape {
   int64_t cond_dim = 0;
 };
 
+// Per-request scratch of a stack: whatever depends on c alone, computed once per request
+// and reused at every denoising step (c is fixed for the whole request).
+struct RequestCache {
+  virtual ~RequestCache() = default;
+};
+
 class ComponentStack : public torch::nn::Module {
  public:
   ComponentStack(pb::ComponentConfig config, ComponentShape shape, int64_t k)
@@ -30,6 +36,12 @@ class ComponentStack : public torch::nn::Module {
 
   virtual torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& timesteps,
                                 const torch::Tensor& cond) = 0;
+
+  // Inference: prepare once per request, then evaluate each denoising step. The default
+  // caches nothing and calls forward().
+  virtual std::unique_ptr<RequestCache> prepare(const torch::Tensor& cond) { return nullptr; }
+  virtual torch::Tensor forward_prepared(const torch::Tensor& x, int64_t timestep,
+                                         const torch::Tensor& cond, RequestCache* cache);
 
   int64_t size() const { return k_; }
   const pb::ComponentConfig& config() const { return config_; }
@@ -45,6 +57,10 @@ class ComponentStack : public torch::nn::Module {
   // exactly; `origin` names the source in the error.
   void load_row(int64_t row, const std::vector<std::pair<std::string, torch::Tensor>>& params,
                 const std::string& origin);
+
+  // Increases whenever any parameter is modified in place (training, loading, streaming):
+  // caches derived from the weights compare it.
+  int64_t parameter_version() const;
 
   // Parameter count of one component.
   int64_t row_numel() const;

@@ -19,7 +19,7 @@ MlpStack::MlpStack(const pb::ComponentConfig& config, const ComponentShape& shap
   in_ = register_module("in", nn::StackedLinear(k, chunk, w));
   for (int i = 0; i < c.depth(); ++i) {
     Block b;
-    const std::string p = "block" + std::to_string(i) + ".";
+    const std::string p = "block" + std::to_string(i) + "_";
     b.norm = register_module(p + "norm", nn::StackedLayerNorm(k, w));
     b.film = register_module(p + "film", nn::StackedLinear(k, cond_dim, 2 * w));
     b.fc1 = register_module(p + "fc1", nn::StackedLinear(k, w, w));
@@ -30,20 +30,68 @@ MlpStack::MlpStack(const pb::ComponentConfig& config, const ComponentShape& shap
   out_ = register_module("out", nn::StackedLinear(k, w, chunk));
 }
 
-torch::Tensor MlpStack::forward(const torch::Tensor& x, const torch::Tensor& timesteps,
-                                const torch::Tensor& cond) {
-  const int64_t b = x.size(0);
+std::vector<torch::Tensor> MlpStack::step_terms(const torch::Tensor& timesteps) {
+  const int64_t b = timesteps.size(0);
   auto temb = nn::sinusoidal_embedding(timesteps, step_dim_).unsqueeze(0).expand({k_, b, -1});
-  temb = step2_(nn::mish(step1_(temb)));
-  auto global = nn::mish(torch::cat({temb, cond.unsqueeze(0).expand({k_, b, -1})}, -1));
+  temb = nn::mish(step2_(nn::mish(step1_(temb))));
+  std::vector<torch::Tensor> out;
+  for (auto& blk : blocks_) out.push_back(blk.film->forward_rows(temb, 0, step_dim_, true));
+  return out;
+}
+
+std::vector<torch::Tensor> MlpStack::cond_terms(const torch::Tensor& cond) {
+  auto c = nn::mish(cond).unsqueeze(0).expand({k_, cond.size(0), -1});
+  std::vector<torch::Tensor> out;
+  for (auto& blk : blocks_)
+    out.push_back(blk.film->forward_rows(c, step_dim_, shape_.cond_dim, false));
+  return out;
+}
+
+torch::Tensor MlpStack::trunk(const torch::Tensor& x, const std::vector<torch::Tensor>& step,
+                              const std::vector<torch::Tensor>& cond) {
+  const int64_t b = x.size(0);
   auto h = in_(x.reshape({1, b, -1}).expand({k_, b, -1}));
-  for (auto& blk : blocks_) {
-    auto film = blk.film(global).chunk(2, -1);
+  for (size_t i = 0; i < blocks_.size(); ++i) {
+    auto& blk = blocks_[i];
+    auto film = (step[i] + cond[i]).chunk(2, -1);
     auto y = blk.fc1(blk.norm(h));
     y = nn::mish(y * (1 + film[0]) + film[1]);
     h = h + blk.fc2(y);
   }
   return out_(nn::mish(out_norm_(h))).view({k_, b, shape_.horizon, shape_.action_dim});
+}
+
+torch::Tensor MlpStack::forward(const torch::Tensor& x, const torch::Tensor& timesteps,
+                                const torch::Tensor& cond) {
+  return trunk(x, step_terms(timesteps), cond_terms(cond));
+}
+
+namespace {
+struct MlpRequestCache : RequestCache {
+  std::vector<torch::Tensor> cond;
+};
+}  // namespace
+
+std::unique_ptr<RequestCache> MlpStack::prepare(const torch::Tensor& cond) {
+  auto cache = std::make_unique<MlpRequestCache>();
+  cache->cond = cond_terms(cond);
+  return cache;
+}
+
+torch::Tensor MlpStack::forward_prepared(const torch::Tensor& x, int64_t timestep,
+                                         const torch::Tensor& cond, RequestCache* cache) {
+  auto* c = dynamic_cast<MlpRequestCache*>(cache);
+  if (!c) return ComponentStack::forward_prepared(x, timestep, cond, cache);
+  const int64_t version = parameter_version();
+  if (version != step_cache_version_) {
+    step_cache_.clear();
+    step_cache_version_ = version;
+  }
+  auto it = step_cache_.find(timestep);
+  if (it == step_cache_.end()) {
+    it = step_cache_.emplace(timestep, step_terms(torch::full({1}, timestep, torch::kInt64))).first;
+  }
+  return trunk(x, it->second, c->cond);
 }
 
 }  // namespace fdp::policy

@@ -4,6 +4,8 @@
 #include "policy/components/component_stack.h"
 #include "policy/nn/stacked_layers.h"
 
+#include <map>
+
 namespace fdp::policy {
 
 class MlpStack : public ComponentStack {
@@ -11,8 +13,21 @@ class MlpStack : public ComponentStack {
   MlpStack(const pb::ComponentConfig& config, const ComponentShape& shape, int64_t k);
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& timesteps,
                         const torch::Tensor& cond) override;
+  std::unique_ptr<RequestCache> prepare(const torch::Tensor& cond) override;
+  torch::Tensor forward_prepared(const torch::Tensor& x, int64_t timestep,
+                                 const torch::Tensor& cond, RequestCache* cache) override;
 
  private:
+  // FiLM input is mish(cat(step embedding, c)), so each block's FiLM is a step term plus a
+  // c term: the c term is computed once per request, the step term once per timestep.
+  std::vector<torch::Tensor> step_terms(const torch::Tensor& timesteps);  // [K, B|1, 2W] each
+  std::vector<torch::Tensor> cond_terms(const torch::Tensor& cond);       // [K, B, 2W] each
+  torch::Tensor trunk(const torch::Tensor& x, const std::vector<torch::Tensor>& step,
+                      const std::vector<torch::Tensor>& cond);
+  // Step terms by timestep, valid while the parameters' version counters are unchanged.
+  std::map<int64_t, std::vector<torch::Tensor>> step_cache_;
+  int64_t step_cache_version_ = -1;
+
   struct Block {
     nn::StackedLayerNorm norm{nullptr};
     nn::StackedLinear film{nullptr}, fc1{nullptr}, fc2{nullptr};

@@ -32,7 +32,7 @@ Unet1dStack::Unet1dStack(const pb::ComponentConfig& config, const ComponentShape
   std::vector<int64_t> all = {shape.action_dim};
   all.insert(all.end(), dims.begin(), dims.end());
   for (int64_t i = 0; i < levels; ++i) {
-    const std::string p = "down" + std::to_string(i) + ".";
+    const std::string p = "down" + std::to_string(i) + "_";
     down_.emplace_back(make_res(p + "res0", all[i], all[i + 1]),
                        make_res(p + "res1", all[i + 1], all[i + 1]));
     downsample_.push_back(
@@ -46,7 +46,7 @@ Unet1dStack::Unet1dStack(const pb::ComponentConfig& config, const ComponentShape
   // Up path over reversed (dim_in, dim_out) pairs of levels 1.., as in ConditionalUnet1D.
   for (int64_t i = levels - 1, j = 0; i >= 1; --i, ++j) {
     const int64_t dim_in = all[i], dim_out = all[i + 1];
-    const std::string p = "up" + std::to_string(j) + ".";
+    const std::string p = "up" + std::to_string(j) + "_";
     up_.emplace_back(make_res(p + "res0", dim_out * 2, dim_in),
                      make_res(p + "res1", dim_in, dim_in));
     // ConditionalUnet1D upsamples after every up level (its is_last test never fires).
@@ -60,19 +60,19 @@ Unet1dStack::Unet1dStack(const pb::ComponentConfig& config, const ComponentShape
 
 Unet1dStack::ConvBlock Unet1dStack::make_conv(const std::string& name, int64_t in, int64_t out) {
   ConvBlock b;
-  b.conv = register_module(name + ".conv", nn::StackedConv1d(k_, in, out, kernel_, 1, kernel_ / 2));
-  b.norm = register_module(name + ".norm", nn::StackedGroupNorm(k_, groups_, out));
+  b.conv = register_module(name + "_conv", nn::StackedConv1d(k_, in, out, kernel_, 1, kernel_ / 2));
+  b.norm = register_module(name + "_norm", nn::StackedGroupNorm(k_, groups_, out));
   return b;
 }
 
 Unet1dStack::ResBlock Unet1dStack::make_res(const std::string& name, int64_t in, int64_t out) {
   ResBlock r;
-  r.block0 = make_conv(name + ".block0", in, out);
-  r.block1 = make_conv(name + ".block1", out, out);
+  r.block0 = make_conv(name + "_block0", in, out);
+  r.block1 = make_conv(name + "_block1", out, out);
   r.film =
-      register_module(name + ".film", nn::StackedLinear(k_, step_dim_ + shape_.cond_dim, 2 * out));
+      register_module(name + "_film", nn::StackedLinear(k_, step_dim_ + shape_.cond_dim, 2 * out));
   if (in != out)
-    r.residual = register_module(name + ".residual", nn::StackedConv1d(k_, in, out, 1));
+    r.residual = register_module(name + "_residual", nn::StackedConv1d(k_, in, out, 1));
   r.out_channels = out;
   return r;
 }

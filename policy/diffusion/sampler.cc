@@ -64,6 +64,7 @@ torch::Tensor sample(const NoiseSchedule& schedule, SamplerKind kind, int64_t st
   auto x = noise.draw(horizon, action_dim);
   const auto ts = schedule.timesteps(steps);
   const int64_t ratio = schedule.train_steps() / steps;
+  score.prepare(cond, plan.components);
   for (size_t i = 0; i < ts.size(); ++i) {
     const int64_t t = ts[i], prev = t - ratio;
     auto eps = compose(score(x, t, cond, plan.components), plan.weights);

@@ -17,6 +17,9 @@ namespace fdp::policy {
 class ScoreFunction {
  public:
   virtual ~ScoreFunction() = default;
+  // Called once per request before the first step: c and the components are fixed for the
+  // whole request, so implementations may precompute what depends on them alone.
+  virtual void prepare(const torch::Tensor& cond, const std::vector<int64_t>& components) {}
   virtual torch::Tensor operator()(const torch::Tensor& x, int64_t timestep,
                                    const torch::Tensor& cond,
                                    const std::vector<int64_t>& components) = 0;

@@ -12,11 +12,15 @@ torch::Tensor mish(const torch::Tensor& x);
 // Sinusoidal embedding of diffusion timesteps [B] -> [B, dim] (Diffusion Policy's).
 torch::Tensor sinusoidal_embedding(const torch::Tensor& timesteps, int64_t dim);
 
-// K linear maps: x [K, N, in] -> [K, N, out].
+// K linear maps: x [K, N, in] -> [K, N, out]. At inference with a few rows (batch 1 is the
+// common case) it runs as K matrix-vector products instead of K packed GEMMs: OpenBLAS packs
+// the whole weight matrix on every sgemm call, which costs ~5x a GEMV at one row.
 class StackedLinearImpl : public torch::nn::Module {
  public:
   StackedLinearImpl(int64_t k, int64_t in, int64_t out);
   torch::Tensor forward(const torch::Tensor& x);
+  // x [K, N, in] times rows [begin, begin + len) of each weight, no bias.
+  torch::Tensor forward_rows(const torch::Tensor& x, int64_t begin, int64_t len, bool with_bias);
   torch::Tensor weight, bias;  // [K, in, out], [K, 1, out]
 };
 TORCH_MODULE(StackedLinear);

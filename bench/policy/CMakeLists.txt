@@ -1,0 +1,1 @@
+fdp_executable(bench_policy SOURCES bench_policy.cc DEPS fdp::policy)

@@ -1,0 +1,141 @@
+// Policy benchmarks: act() latency (batch 1 and 8, K = 1 and 4, 10 DDIM steps, default
+// low-dim component) with components evaluated as one stacked computation vs one after
+// another; training-step time K = 1 vs K = 4 at batch 64 and 256. Medians of repeated runs.
+#include <ATen/CPUGeneratorImpl.h>
+#include <torch/torch.h>
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <functional>
+
+#include "common/runtime_env.h"
+#include "policy/config.h"
+#include "policy/model.h"
+#include "policy/policy.h"
+
+using namespace fdp::policy;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double median_ms(int reps, const std::function<void()>& f) {
+  f();  // warm-up
+  std::vector<double> t;
+  for (int i = 0; i < reps; ++i) {
+    auto s = Clock::now();
+    f();
+    t.push_back(std::chrono::duration<double, std::milli>(Clock::now() - s).count());
+  }
+  std::nth_element(t.begin(), t.begin() + t.size() / 2, t.end());
+  return t[t.size() / 2];
+}
+
+// The baseline: each component is its own network, evaluated one after another.
+class LoopScore : public ScoreFunction {
+ public:
+  explicit LoopScore(PolicyModel& m) {
+    for (int64_t i = 0; i < m.num_components(); ++i) {
+      auto s = m.slot(i);
+      singles_.push_back(m.groups()[s.group].stack->select({s.row}));
+    }
+  }
+  // Same per-request and per-timestep caching as the stacked path, one component at a time.
+  void prepare(const torch::Tensor& cond, const std::vector<int64_t>& components) override {
+    caches_.clear();
+    for (auto& s : singles_) caches_.push_back(s->prepare(cond));
+  }
+  torch::Tensor operator()(const torch::Tensor& x, int64_t timestep, const torch::Tensor& cond,
+                           const std::vector<int64_t>& components) override {
+    std::vector<torch::Tensor> out;
+    for (auto c : components)
+      out.push_back(singles_[c]->forward_prepared(x, timestep, cond, caches_[c].get())[0]);
+    return torch::stack(out);
+  }
+
+ private:
+  std::vector<std::shared_ptr<ComponentStack>> singles_;
+  std::vector<std::unique_ptr<RequestCache>> caches_;
+};
+
+// act() with a given score function: encode, route once, sample.
+torch::Tensor act_with(Policy& p, ScoreFunction& score, const Observation& obs, uint64_t seed) {
+  torch::NoGradGuard ng;
+  auto cond = p.encode(obs);
+  auto plan = plan_components(p.route(cond), 0, {}, true);
+  SeededNoise noise({seed}, {obs.batch()});
+  return sample(p.schedule(), SamplerKind::kDdim, 10, score, cond, plan, noise,
+                p.config().horizon(), p.config().action_dim());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"policy benchmarks"};
+  int reps = 30, threads = 0, train_reps = 8;
+  int64_t obs_dim = 39, action_dim = 4, width = 256, depth = 3;
+  app.add_option("--reps", reps);
+  app.add_option("--width", width, "residual-MLP width of each component");
+  app.add_option("--depth", depth, "residual blocks of each component");
+  app.add_option("--train-reps", train_reps);
+  app.add_option("--threads", threads);
+  CLI11_PARSE(app, argc, argv);
+  fdp::runtime::prepare_process(argv, {threads});
+  torch::set_num_threads(fdp::runtime::thread_count());
+  std::printf("threads %d, OPENBLAS_CORETYPE=%s\n\n", torch::get_num_threads(),
+              std::getenv("OPENBLAS_CORETYPE") ? std::getenv("OPENBLAS_CORETYPE") : "(unset)");
+
+  auto make_config = [&](int64_t k) {
+    auto c = default_low_dim_config(obs_dim, action_dim, k);
+    for (auto& comp : *c.mutable_components()) {
+      comp.mutable_mlp()->set_width(width);
+      comp.mutable_mlp()->set_depth(depth);
+    }
+    return c;
+  };
+  std::printf("act() latency, 10 DDIM steps, component mlp(w%ld,d%ld), obs %ld, action %ld, H 16\n",
+              long(width), long(depth), long(obs_dim), long(action_dim));
+  std::printf("%-6s %-3s %12s %12s %14s %14s\n", "batch", "K", "stacked ms", "loop ms",
+              "stacked/K=1", "loop/K=1");
+  for (int64_t batch : {1, 8}) {
+    double base = 0;
+    for (int64_t k : {1, 4}) {
+      auto p = Policy::from_config(make_config(k));
+      Observation obs;
+      obs.low_dim = torch::randn({batch, 2, obs_dim});
+      auto stacked = p.score_function();
+      LoopScore loop(p.inference_model());
+      double ts = 0, tl = 0;
+      // Interleave the two so machine noise hits both alike.
+      std::vector<double> vs, vl;
+      for (int r = 0; r < 3; ++r) {
+        vs.push_back(median_ms(reps / 3, [&] { act_with(p, *stacked, obs, 1); }));
+        vl.push_back(median_ms(reps / 3, [&] { act_with(p, loop, obs, 1); }));
+      }
+      std::sort(vs.begin(), vs.end());
+      std::sort(vl.begin(), vl.end());
+      ts = vs[1];
+      tl = vl[1];
+      if (k == 1) base = ts;
+      std::printf("%-6ld %-3ld %12.2f %12.2f %14.2f %14.2f\n", long(batch), long(k), ts, tl,
+                  ts / base, tl / base);
+    }
+  }
+
+  std::printf("\ntraining step (forward, backward, AdamW, EMA), same component\n");
+  std::printf("%-6s %-3s %10s %14s\n", "batch", "K", "ms/step", "K=4 / K=1");
+  for (int64_t batch : {64, 256}) {
+    double base = 0;
+    for (int64_t k : {1, 4}) {
+      auto p = Policy::from_config(make_config(k));
+      TrainBatch b;
+      b.obs.low_dim = torch::randn({batch, 2, obs_dim});
+      b.actions = torch::rand({batch, 16, action_dim}) * 2 - 1;
+      const double t = median_ms(train_reps, [&] { p.train_step(b); });
+      if (k == 1) base = t;
+      std::printf("%-6ld %-3ld %10.1f %14.2f\n", long(batch), long(k), t, t / base);
+    }
+  }
+  return 0;
+}

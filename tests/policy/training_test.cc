@@ -1,0 +1,185 @@
+// Training steps, freezing and adaptation: what moves and what stays bitwise equal.
+#include <gtest/gtest.h>
+
+#include <ATen/CPUGeneratorImpl.h>
+
+#include "policy/model.h"
+#include "policy/policy.h"
+#include "policy/toy_task.h"
+#include "policy/train/optimizer.h"
+
+namespace fdp::policy {
+namespace {
+
+using Snapshot = std::map<std::string, torch::Tensor>;
+
+Snapshot snapshot(PolicyModel& m) {
+  Snapshot s;
+  for (const auto& module : m.module_names()) {
+    for (const auto& [name, t] : m.module_parameters(module))
+      s[module + "/" + name] = t.detach().clone();
+  }
+  return s;
+}
+
+pb::PolicyConfig small_config(int64_t k) {
+  auto c = toy::config(k, 32);
+  c.mutable_encoder()->mutable_low_dim()->add_hidden(8);  // give the encoder parameters
+  c.mutable_train()->mutable_optimizer()->set_warmup_steps(0);
+  c.mutable_train()->mutable_optimizer()->set_weight_decay(0.1);  // would move frozen ones
+  return c;
+}
+
+class Training : public ::testing::Test {
+ protected:
+  Policy train(Policy policy, int steps) {
+    for (int i = 0; i < steps; ++i) policy.train_step(toy::sample_batch(policy.config(), 32, gen_));
+    return policy;
+  }
+  torch::Generator gen_ = at::make_generator<at::CPUGeneratorImpl>(9);
+};
+
+TEST_F(Training, OneStepMovesEveryTrainableTensor) {
+  auto policy = Policy::from_config(small_config(4));
+  auto before = snapshot(policy.trained_model());
+  policy = train(std::move(policy), 1);
+  auto after = snapshot(policy.trained_model());
+  for (const auto& [name, t] : before) {
+    // Every tensor of every component, the router and the encoder changes. (Router input is
+    // detached, so the encoder learns only through the components.)
+    EXPECT_FALSE(torch::equal(t, after[name])) << name << " did not move";
+  }
+}
+
+TEST_F(Training, FrozenComponentIsBitwiseUnchangedAfter50Steps) {
+  auto policy = Policy::from_config(small_config(3));
+  policy.set_component_frozen(1, true);
+  auto live0 = snapshot(policy.trained_model());
+  auto ema0 = snapshot(policy.inference_model());
+  policy = train(std::move(policy), 50);
+  auto live = snapshot(policy.trained_model());
+  auto ema = snapshot(policy.inference_model());
+  for (const auto& [name, t] : live0) {
+    if (name.rfind("component.1/", 0) == 0) {
+      EXPECT_TRUE(torch::equal(t, live[name])) << name << " moved while frozen";
+      EXPECT_TRUE(torch::equal(ema0[name], ema[name]))
+          << "EMA of " << name << " moved while frozen";
+    } else {
+      EXPECT_FALSE(torch::equal(t, live[name])) << name;
+    }
+  }
+}
+
+TEST_F(Training, AdaptationModesTrainExactlyTheirParameters) {
+  auto base = train(Policy::from_config(small_config(4)), 2);
+  base.save(testing::TempDir() + "/adapt_base.pb");
+  struct Case {
+    AdaptMode mode;
+    std::vector<std::string> moving;  // module prefixes that must move
+  };
+  const std::vector<Case> cases = {
+      {AdaptMode::kRouter, {"router/"}},
+      {AdaptMode::kRouterEncoder, {"router/", "encoder/"}},
+      {AdaptMode::kNewComponent, {"router/", "component.4/"}},
+      {AdaptMode::kFull, {"router/", "encoder/", "component."}},
+  };
+  std::map<AdaptMode, double> fractions;
+  for (const auto& c : cases) {
+    auto policy = Policy::load(testing::TempDir() + "/adapt_base.pb");
+    auto report = policy.adapt(c.mode);
+    fractions[c.mode] = report.fraction();
+    auto before = snapshot(policy.trained_model());
+    policy = train(std::move(policy), 20);
+    auto after = snapshot(policy.trained_model());
+    int64_t moved = 0;
+    for (const auto& [name, t] : before) {
+      bool should = false;
+      for (const auto& p : c.moving) should |= name.rfind(p, 0) == 0;
+      if (should) {
+        EXPECT_FALSE(torch::equal(t, after[name])) << adapt_mode_name(c.mode) << ": " << name;
+        moved += t.numel();
+      } else {
+        EXPECT_TRUE(torch::equal(t, after[name]))
+            << adapt_mode_name(c.mode) << ": " << name << " moved";
+      }
+    }
+    EXPECT_EQ(moved, report.trainable) << adapt_mode_name(c.mode);
+  }
+  // The paper's ordering: router < router+encoder, new-component < full = 1.
+  EXPECT_LT(fractions[AdaptMode::kRouter], fractions[AdaptMode::kRouterEncoder]);
+  EXPECT_LT(fractions[AdaptMode::kNewComponent], 0.5);
+  EXPECT_GT(fractions[AdaptMode::kNewComponent], fractions[AdaptMode::kRouterEncoder]);
+  EXPECT_DOUBLE_EQ(fractions[AdaptMode::kFull], 1.0);
+}
+
+TEST_F(Training, UpcycledComponentIsTheMeanWithinTheNoiseBound) {
+  auto policy = train(Policy::from_config(small_config(3)), 3);
+  std::vector<std::vector<std::pair<std::string, torch::Tensor>>> old;
+  for (int i = 0; i < 3; ++i)
+    old.push_back(policy.trained_model().module_parameters(component_module(i)));
+  auto router_w = policy.trained_model().router()->fc2->weight.detach().clone();
+  policy.adapt(AdaptMode::kNewComponent, {.noise = 0.01});
+  ASSERT_EQ(policy.num_components(), 4);
+  auto fresh = policy.trained_model().module_parameters(component_module(3));
+  for (size_t t = 0; t < fresh.size(); ++t) {
+    auto mean = (old[0][t].second + old[1][t].second + old[2][t].second) / 3;
+    auto diff = fresh[t].second - mean;
+    EXPECT_GE(diff.min().item<float>(), -1e-6) << fresh[t].first;
+    EXPECT_LT(diff.max().item<float>(), 0.01 + 1e-6) << fresh[t].first;
+  }
+  // Old components are copied exactly; the router grew one row (mean + noise), bias zero.
+  for (int i = 0; i < 3; ++i) {
+    auto now = policy.trained_model().module_parameters(component_module(i));
+    for (size_t t = 0; t < now.size(); ++t)
+      EXPECT_TRUE(torch::equal(now[t].second, old[i][t].second));
+  }
+  auto& r = policy.trained_model().router();
+  EXPECT_TRUE(torch::equal(r->fc2->weight.narrow(0, 0, 3), router_w));
+  auto new_row = r->fc2->weight[3] - router_w.mean(0);
+  EXPECT_GE(new_row.min().item<float>(), -1e-6);
+  EXPECT_LT(new_row.max().item<float>(), 0.01 + 1e-6);
+  EXPECT_EQ(r->fc2->bias[3].item<float>(), 0.0f);
+  EXPECT_TRUE(policy.component_frozen(0));
+  EXPECT_FALSE(policy.component_frozen(3));
+}
+
+TEST_F(Training, ContinualAdaptationGrowsToTwelveComponents) {
+  auto policy = Policy::from_config(small_config(4));
+  for (int k = 4; k < 12; ++k) {
+    policy.adapt(AdaptMode::kNewComponent, {.source = 0, .seed = uint64_t(k)});
+    policy = train(std::move(policy), 2);
+  }
+  EXPECT_EQ(policy.num_components(), 12);
+  auto r = policy.act(toy::observation(0.5, 4, policy.config()), 3);
+  EXPECT_TRUE(torch::isfinite(r.actions).all().item<bool>());
+  EXPECT_NEAR(r.weights.sum(1).mean().item<float>(), 1.0, 1e-5);
+}
+
+TEST(Schedules, WarmupCosineAndEmaDecay) {
+  pb::OptimizerConfig o;
+  o.set_warmup_steps(10);
+  o.set_total_steps(110);
+  EXPECT_DOUBLE_EQ(lr_multiplier(o, 0), 0.1);
+  EXPECT_DOUBLE_EQ(lr_multiplier(o, 9), 1.0);
+  EXPECT_NEAR(lr_multiplier(o, 60), 0.5, 1e-12);
+  EXPECT_NEAR(lr_multiplier(o, 110), 0.0, 1e-12);
+  pb::EmaConfig e;
+  EXPECT_EQ(ema_decay(e, 1), 0.0);
+  EXPECT_NEAR(ema_decay(e, 11), 1 - std::pow(11.0, -0.75), 1e-12);
+  EXPECT_DOUBLE_EQ(ema_decay(e, 100000000), 0.9999);
+}
+
+TEST(TrainBatchChecks, NonFiniteBatchIsRejectedWithoutUpdating) {
+  auto policy = Policy::from_config(small_config(2));
+  auto gen = at::make_generator<at::CPUGeneratorImpl>(1);
+  auto batch = toy::sample_batch(policy.config(), 8, gen);
+  batch.actions[3][0][1] = std::numeric_limits<float>::quiet_NaN();
+  auto before = snapshot(policy.trained_model());
+  EXPECT_THROW(policy.train_step(batch), std::exception);
+  auto after = snapshot(policy.trained_model());
+  for (const auto& [name, t] : before) EXPECT_TRUE(torch::equal(t, after[name])) << name;
+  EXPECT_EQ(policy.step(), 0);
+}
+
+}  // namespace
+}  // namespace fdp::policy
