@@ -356,6 +356,40 @@ TEST_P(transport_pairs, matched_callbacks_and_clean_exit) {
   EXPECT_EQ(w.matched_count(), 0);
 }
 
+TEST_P(transport_pairs, burst_within_depth_arrives_complete_and_in_order) {
+  // 48 requests back to back (request topic depth 64): every echo arrives, in order.
+  const Pair pr = GetParam();
+  const int domain = 210 + pr.index;
+  const std::string prefix = unique_prefix("burst");
+  auto probe = start_probe(pr.peer, domain, prefix, {"--mode", "echo"});
+  ASSERT_TRUE(probe);
+  auto p = tp::make_participant(pr.local, domain, local_options(prefix));
+  // Prime the path first (a volatile reader may match after the first sample).
+  expect_round_trip(*p, make_score_request());
+  auto w = p->create_writer<tp::ScoreRequest>("req_fdp_score_request");
+  auto r = p->create_reader<tp::ScoreRequest>({}, "rep_fdp_score_request");
+  ASSERT_TRUE(w.wait_for_matched(1, 10s));
+  ASSERT_TRUE(r.wait_for_matched(1, 10s));
+  std::this_thread::sleep_for(200ms);
+  auto req = make_score_request();
+  constexpr int kBurst = 48;
+  for (int i = 0; i < kBurst; ++i) {
+    req.request_id = 1000 + i;
+    w.write(req);
+  }
+  std::vector<uint64_t> ids;
+  const auto deadline = std::chrono::steady_clock::now() + 10s;
+  while (ids.size() < kBurst && std::chrono::steady_clock::now() < deadline) {
+    auto s = r.take_wait(500ms);
+    // A late duplicate echo of the priming request is not part of the burst.
+    if (s && s->data.request_id != make_score_request().request_id) {
+      ids.push_back(s->data.request_id);
+    }
+  }
+  ASSERT_EQ(ids.size(), static_cast<size_t>(kBurst));
+  for (int i = 0; i < kBurst; ++i) EXPECT_EQ(ids[i], 1000u + i) << "at " << i;
+}
+
 INSTANTIATE_TEST_SUITE_P(pairs, transport_pairs, ::testing::ValuesIn(kPairs), pair_name);
 
 // Two participants of different vendors in this one process, same domain: both backends can
