@@ -1,6 +1,8 @@
 // Transport tests over real DDS between real processes: this test process on one vendor, a
 // fdp_transport_probe child on the other (all four pairs). Each test has its own domain id and
-// topic prefix so that tests never hear each other.
+// topic prefix so that tests never hear each other. Domains used here: 150-153, 160-163,
+// 170-173, 180-187, 190-193, 198, 199, 200-203, 210-213 (the unit tests use 231 for a profile
+// check without participants; bench/transport uses 120-134).
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
