@@ -2,6 +2,10 @@
 # time. Each backend is its own library so it sees only its vendor's generated "fdp.h".
 find_package(fastrtps REQUIRED)
 find_package(CycloneDDS REQUIRED)
+# The generated message types (idl/), also when FDP_ONLY names transport but not idl.
+if(NOT TARGET fdp::idl_fastdds)
+  add_subdirectory(${PROJECT_SOURCE_DIR}/idl ${PROJECT_BINARY_DIR}/idl)
+endif()
 
 fdp_library(transport_fastdds
   SOURCES fastdds/fastdds_backend.cc
