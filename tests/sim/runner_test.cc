@@ -250,3 +250,44 @@ TEST(sim_evaluate, ReportsSuccessLengthsAndJson) {
 
 }  // namespace
 }  // namespace fdp::sim
+
+namespace fdp::sim {
+namespace {
+
+// An image policy: sees rendered observations of the configured size.
+class ImagePolicy : public Policy {
+ public:
+  std::string name() const override { return "image"; }
+  bool wants_images() const override { return true; }
+  void reset(const Task&, uint64_t) override {}
+  std::vector<Action> act(const std::vector<const Observation*>& h) override {
+    sizes.push_back(h.back()->rgb.size());
+    widths.push_back(h.back()->width);
+    const auto& o = h.back()->low_dim;
+    return std::vector<Action>(4, Action{o[0], o[1], o[2], -1});
+  }
+  std::vector<size_t> sizes;
+  std::vector<int> widths;
+};
+
+TEST(sim_runner, ImagePoliciesGetRenderedObservations) {
+  auto task = load_task("reach");
+  Env env(task);
+  ImagePolicy p;
+  EpisodeOptions eo;
+  eo.max_steps = 12;
+  EXPECT_THROW(run_episode(env, p, eo), InputError) << "no renderer for an image policy";
+  Renderer r(task->model(), 40, 30);
+  eo.renderer = &r;
+  eo.camera_id = task->camera("top");
+  EpisodeRecord rec;
+  run_episode(env, p, eo, &rec);
+  ASSERT_EQ(p.sizes.size(), 3u);  // 12 steps / chunks of 4
+  for (size_t s : p.sizes) EXPECT_EQ(s, 40u * 30u * 3u);
+  EXPECT_EQ(p.widths[0], 40);
+  EXPECT_EQ(rec.images.size(), 12u * 40u * 30u * 3u);
+  EXPECT_THROW(task->camera("nope"), InputError);
+}
+
+}  // namespace
+}  // namespace fdp::sim
