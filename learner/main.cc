@@ -25,7 +25,8 @@ int main(int argc, char** argv) {
   toy_cmd->add_option("--samples", toy.samples, "samples per evaluated observation");
   toy_cmd->add_option("--out", toy.out, "write the FDP checkpoint here");
   toy_cmd->add_option("--eval-steps", toy.eval_steps, "denoising steps when sampling (0: config)");
-  toy_cmd->add_flag("--ddpm", toy.ddpm, "sample with DDPM instead of DDIM");
+  std::string sampler = "ddpm";
+  toy_cmd->add_option("--sampler", sampler, "sampler for evaluation")->check(CLI::IsMember({"ddpm", "ddim"}));
   bool no_baseline = false;
   toy_cmd->add_flag("--no-baseline", no_baseline, "skip the DP baseline");
 
@@ -35,6 +36,7 @@ int main(int argc, char** argv) {
   try {
     if (*toy_cmd) {
       toy.baseline = !no_baseline;
+      toy.ddpm = sampler == "ddpm";
       std::fputs(fdp::learner::format_report(fdp::learner::run_toy_job(toy)).c_str(), stdout);
     }
   } catch (const std::exception& e) {

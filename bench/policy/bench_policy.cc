@@ -74,7 +74,7 @@ torch::Tensor act_with(Policy& p, ScoreFunction& score, const Observation& obs, 
 int main(int argc, char** argv) {
   CLI::App app{"policy benchmarks"};
   int reps = 30, threads = 0, train_reps = 8;
-  int64_t obs_dim = 39, action_dim = 4, width = 256, depth = 3;
+  int64_t obs_dim = 39, action_dim = 4, width = 128, depth = 3;
   app.add_option("--reps", reps);
   app.add_option("--width", width, "residual-MLP width of each component");
   app.add_option("--depth", depth, "residual blocks of each component");
@@ -136,6 +136,23 @@ int main(int argc, char** argv) {
       if (k == 1) base = t;
       std::printf("%-6ld %-3ld %10.1f %14.2f\n", long(batch), long(k), t, t / base);
     }
+  }
+
+  std::printf("\nadaptation: trainable-parameter fraction (K=4 + 1 new for new-component)\n");
+  std::printf("%-16s %14s %22s\n", "mode", "identity enc.", "encoder MLP [256,256]");
+  for (auto mode : {AdaptMode::kRouter, AdaptMode::kRouterEncoder, AdaptMode::kNewComponent,
+                    AdaptMode::kFull}) {
+    double f[2];
+    for (int e = 0; e < 2; ++e) {
+      auto c = make_config(4);
+      if (e == 1) {
+        c.mutable_encoder()->mutable_low_dim()->add_hidden(256);
+        c.mutable_encoder()->mutable_low_dim()->add_hidden(256);
+      }
+      auto p = Policy::from_config(c);
+      f[e] = p.adapt(mode).fraction();
+    }
+    std::printf("%-16s %13.2f%% %21.2f%%\n", adapt_mode_name(mode).c_str(), 100 * f[0], 100 * f[1]);
   }
   return 0;
 }

@@ -9,11 +9,11 @@ export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
 {
   echo "# Policy benchmarks"
   echo
-  echo "Machine: $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(nproc) cores; $(date -u +%F)."
+  echo "Machine: $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(nproc --all) cores; $(date -u +%F)."
   echo "OMP_NUM_THREADS=$OMP_NUM_THREADS. Every figure is the median of repeated runs (the machine is shared)."
   echo "Produced by \`bench/policy/run.sh\`."
   echo
-  for w in 256 128; do
+  for w in 128 256; do
     echo '```'
     "$build/bench/policy/bench_policy" --width "$w" --reps 60 --train-reps 10
     echo '```'

@@ -14,10 +14,12 @@ namespace fdp::policy {
 namespace {
 
 constexpr int kSteps = 1500;
-constexpr int kSamples = 500;
-// Total-variation tolerance: sampling noise alone (500 samples, 4 modes) has a TV of about
-// 0.03 on average; 0.12 allows for model error while rejecting a collapsed or wrong mixture
-// (a policy that ignores o would be at 0.27 at o = 0.1 and 0.9; one mode lost costs >= 0.1).
+constexpr int kSamples = 1000;
+// Total-variation tolerance: sampling noise alone (1000 samples, 4 modes) has a TV of about
+// 0.02 on average; 0.12 allows for model error while rejecting a collapsed or wrong mixture
+// (a policy that ignores o would be at 0.27 at o = 0.1 and 0.9; one mode lost costs >= 0.07).
+// Sampled with DDPM over all 100 training steps: 10-step DDIM flattens the mixture
+// noticeably on this task (TV 0.08 vs 0.05 for the same weights; see docs/policy.md).
 constexpr double kTolerance = 0.12;
 
 struct Result {
@@ -37,8 +39,9 @@ Result train_and_measure(int64_t k, int64_t width) {
   for (int i = 0; i < kSteps; ++i) policy.train_step(toy::sample_batch(config, 256, gen));
   Result r;
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  auto lo = toy::evaluate(policy, 0.1, kSamples, 1);
-  auto hi = toy::evaluate(policy, 0.9, kSamples, 2);
+  const ActOptions ddpm{.steps = 100, .ddpm = true};
+  auto lo = toy::evaluate(policy, 0.1, kSamples, 1, ddpm);
+  auto hi = toy::evaluate(policy, 0.9, kSamples, 2, ddpm);
   r.tv_lo = lo.total_variation;
   r.tv_hi = hi.total_variation;
   r.lo = lo.empirical;
