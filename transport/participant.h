@@ -13,8 +13,9 @@
 //   w.wait_for_matched(1, std::chrono::seconds(2));
 //   w.write(request);
 //
-// Threading: writers and readers are thread-safe. Callbacks run on a middleware thread, must
-// be short, may write through writers, and must not destroy the endpoint that called them.
+// Threading: writers and readers are thread-safe. Callbacks run on middleware threads (on_data
+// possibly on two at once: data, and instance-state samples for a lost writer), must be short,
+// may write through writers, and must not destroy the endpoint that called them.
 // Without on_data, samples queue (keep-last depth) for take()/take_wait().
 // Errors: middleware failures throw TransportError; bad arguments throw fdp::InputError.
 #include <chrono>
@@ -93,8 +94,10 @@ struct Sample {
 
 template <typename T>
 struct ReaderCallbacks {
-  // Every sample, including instance-state changes (info.valid_data false: only the key fields
-  // of `data` are meaningful). Set: samples are delivered here, not queued for take().
+  // Every sample, including instance-state changes (info.instance_state != kAlive; with
+  // info.valid_data false only the key fields of `data` are meaningful). Keyed topics: when a
+  // writer is lost (liveliness, or unmatched) its orphaned instances arrive as kNoWriters, on
+  // both vendors. Set: samples are delivered here, not queued for take().
   std::function<void(const T&, const SampleInfo&)> on_data;
   std::function<void(const MatchEvent&)> on_matched;
   std::function<void(const LivelinessEvent&)> on_liveliness;

@@ -1,8 +1,8 @@
 // Transport tests over real DDS between real processes: this test process on one vendor, a
 // fdp_transport_probe child on the other (all four pairs). Each test has its own domain id and
 // topic prefix so that tests never hear each other. Domains used here: 150-153, 160-163,
-// 170-173, 180-187, 190-193, 198, 199, 200-203, 210-213 (the unit tests use 231 for a profile
-// check without participants; bench/transport uses 120-134).
+// 170-173, 180-187, 190-193, 198, 199, 200-203, 210-213, 220-223 (the unit tests use 231 for a
+// profile check without participants; bench/transport uses 120-134).
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -239,6 +239,33 @@ TEST_P(transport_pairs, keyed_announcement_dispose_crosses) {
       << "unregister of component 2 not seen: " << log.dump();
 }
 
+TEST_P(transport_pairs, clean_exit_takes_announcements_out) {
+  // An actor that exits cleanly (participant deleted) must not stay announced.
+  const Pair pr = GetParam();
+  const int domain = 220 + pr.index;
+  const std::string prefix = unique_prefix("exitann");
+  auto probe = start_probe(pr.peer, domain, prefix, {"--mode", "announce", "--component", "4"});
+  ASSERT_TRUE(probe);
+  auto p = tp::make_participant(pr.local, domain, local_options(prefix));
+  AnnouncementLog log;
+  tp::ReaderCallbacks<tp::ComponentAnnouncement> cb;
+  cb.on_data = [&](const auto& a, const auto& i) { log.add(a, i); };
+  auto reader = p->create_reader<tp::ComponentAnnouncement>(cb);
+  ASSERT_TRUE(log.wait_for([](const auto& s) { return s.info.valid_data; }, 10s));
+  const auto t0 = std::chrono::steady_clock::now();
+  probe->write_line("exit");
+  ASSERT_TRUE(probe->wait(5s));
+  EXPECT_TRUE(log.wait_for(
+      [](const auto& s) {
+        return s.data.component_index == 4 && s.info.instance_state != tp::InstanceState::kAlive;
+      },
+      3s))
+      << "announcement still alive after a clean exit: " << log.dump();
+  std::printf("%s -> %s: clean exit took the announcement out after %.3f s\n",
+              tp::to_string(pr.peer), tp::to_string(pr.local),
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+}
+
 int count_fastdds_shm_files() {
   int n = 0;
   if (DIR* d = opendir("/dev/shm")) {
@@ -287,6 +314,20 @@ TEST_P(transport_pairs, kill9_seen_through_liveliness) {
               tp::to_string(pr.local), seconds);
   EXPECT_LT(seconds, 1.5);
   EXPECT_EQ(reader.liveliness().alive_count, 0);
+  // The dead writer's instance is reported not alive right after the liveliness loss, once, on
+  // every pair: NOT_ALIVE_NO_WRITERS synthesized by transport/ where the vendor reports nothing
+  // (Cyclone<->Cyclone reports it disposed itself).
+  EXPECT_TRUE(log.wait_for(
+      [](const auto& s) {
+        return s.data.component_index == 3 && !s.info.valid_data &&
+               s.info.instance_state != tp::InstanceState::kAlive;
+      },
+      500ms))
+      << log.dump();
+  EXPECT_EQ(
+      log.count([](const auto& s) { return s.info.instance_state != tp::InstanceState::kAlive; }),
+      1)
+      << "reported more than once: " << log.dump();
   // The writer reported dead is the one that sent the announcement: how a router maps a
   // liveliness loss to the component that died.
   {

@@ -2,6 +2,7 @@
 #include <dds/dds.h>
 
 #include <algorithm>
+#include <atomic>
 #include <condition_variable>
 #include <deque>
 #include <map>
@@ -12,6 +13,7 @@
 #include "fdp.h"  // idlc output (fdp_msg_*)
 #include "transport/detail/backends.h"
 #include "transport/detail/fields.h"
+#include "transport/detail/reader_core.h"
 
 namespace fdp::transport {
 namespace detail {
@@ -329,13 +331,13 @@ InstanceState to_state(dds_instance_state_t s) {
 }
 
 template <typename Plain>
-class CycloneReader : public ReaderBase {
+class CycloneReader : public ReaderCore<Plain> {
   using C = typename Gen<Plain>::Type;
 
  public:
   CycloneReader(std::shared_ptr<CycloneParticipant> p, const std::string& topic,
                 const TopicQos& qos, ReaderHooks hooks)
-      : participant_(std::move(p)), topic_(topic), hooks_(std::move(hooks)) {
+      : ReaderCore<Plain>(std::move(hooks)), participant_(std::move(p)), topic_(topic) {
     ctx_ = participant_->context(topic_);
     dds_entity_t t = participant_->topic(topic_, Gen<Plain>::desc());
     Qos q;
@@ -344,32 +346,25 @@ class CycloneReader : public ReaderBase {
     dds_lset_data_available_arg(l.l, &CycloneReader::on_data, this, true);
     dds_lset_subscription_matched_arg(l.l, &CycloneReader::on_matched, this, true);
     dds_lset_liveliness_changed_arg(l.l, &CycloneReader::on_liveliness, this, true);
-    reader_ = check(dds_create_reader(participant_->subscriber(), t, q.q, l.l), "dds_create_reader",
-                    ctx_);
+    // Listener calls may come before dds_create_reader returns: they pass the reader in.
+    dds_entity_t r = check(dds_create_reader(participant_->subscriber(), t, q.q, l.l),
+                           "dds_create_reader", ctx_);
+    reader_.store(r);
   }
-  ~CycloneReader() override { dds_delete(reader_); }
+  ~CycloneReader() override { dds_delete(reader_.load()); }
 
-  bool take(void* sample, SampleInfo* info) override { return take_one(reader_, sample, info); }
   MatchEvent matched() const override {
     dds_subscription_matched_status_t st;
-    check(dds_get_subscription_matched_status(reader_, &st), "dds_get_subscription_matched_status",
-          ctx_);
+    check(dds_get_subscription_matched_status(reader_.load(), &st),
+          "dds_get_subscription_matched_status", ctx_);
     return {static_cast<int>(st.current_count), st.current_count_change};
   }
-  LivelinessEvent liveliness() const override {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return liveliness_;
-  }
   const std::string& topic() const override { return topic_; }
-  bool wait_for_data(std::chrono::nanoseconds timeout) override {
-    std::unique_lock<std::mutex> lock(mutex_);
-    bool woken = cv_.wait_for(lock, timeout, [&] { return pending_; });
-    pending_ = false;
-    return woken;
-  }
 
- private:
-  bool take_one(dds_entity_t reader, void* sample, SampleInfo* info) {
+ protected:
+  bool vendor_take(Plain& p, SampleInfo& info) override {
+    const dds_entity_t reader = reader_.load();
+    if (reader == 0) return false;
     void* buf[1] = {nullptr};
     dds_sample_info_t si;
     dds_return_t n = dds_take(reader, buf, &si, 1, 1);
@@ -377,62 +372,45 @@ class CycloneReader : public ReaderBase {
     if (n == DDS_RETCODE_BAD_PARAMETER || n == DDS_RETCODE_ALREADY_DELETED) return false;
     check(n, "dds_take", ctx_);
     if (n == 0) return false;
-    auto& p = *static_cast<Plain*>(sample);
-    if (si.valid_data) {
-      from_vendor(*static_cast<const C*>(buf[0]), p);
-    } else {
-      p = Plain{};
-      from_vendor(*static_cast<const C*>(buf[0]), p);  // key fields are set in invalid samples
-    }
+    p = Plain{};
+    // Invalid samples (instance-state changes) carry the key fields.
+    from_vendor(*static_cast<const C*>(buf[0]), p);
     dds_return_loan(reader, buf, n);
-    info->valid_data = si.valid_data;
-    info->instance_state = to_state(si.instance_state);
-    info->publication = si.publication_handle;
-    info->source_timestamp_ns = si.source_timestamp;
+    info.valid_data = si.valid_data;
+    info.instance_state = to_state(si.instance_state);
+    info.publication = si.publication_handle;
+    info.source_timestamp_ns = si.source_timestamp;
     return true;
   }
 
+ private:
+  void adopt(dds_entity_t reader) {
+    dds_entity_t expected = 0;
+    reader_.compare_exchange_strong(expected, reader);
+  }
   static void on_data(dds_entity_t reader, void* arg) {
     auto* self = static_cast<CycloneReader*>(arg);
-    if (self->hooks_.on_data) {
-      Plain p;
-      SampleInfo info;
-      while (self->take_one(reader, &p, &info)) self->hooks_.on_data(&p, info);
-      return;
-    }
-    {
-      std::lock_guard<std::mutex> lock(self->mutex_);
-      self->pending_ = true;
-    }
-    self->cv_.notify_all();
+    self->adopt(reader);
+    self->data_available();
   }
-  static void on_matched(dds_entity_t, const dds_subscription_matched_status_t st, void* arg) {
+  static void on_matched(dds_entity_t reader, const dds_subscription_matched_status_t st,
+                         void* arg) {
     auto* self = static_cast<CycloneReader*>(arg);
-    if (self->hooks_.on_matched) {
-      self->hooks_.on_matched({static_cast<int>(st.current_count), st.current_count_change});
-    }
+    self->adopt(reader);
+    self->matched_changed({static_cast<int>(st.current_count), st.current_count_change},
+                          st.last_publication_handle);
   }
   static void on_liveliness(dds_entity_t, const dds_liveliness_changed_status_t st, void* arg) {
     auto* self = static_cast<CycloneReader*>(arg);
-    LivelinessEvent ev{static_cast<int>(st.alive_count), static_cast<int>(st.not_alive_count),
-                       st.alive_count_change, st.not_alive_count_change,
-                       st.last_publication_handle};
-    {
-      std::lock_guard<std::mutex> lock(self->mutex_);
-      self->liveliness_ = ev;
-    }
-    if (self->hooks_.on_liveliness) self->hooks_.on_liveliness(ev);
+    self->liveliness_changed({static_cast<int>(st.alive_count),
+                              static_cast<int>(st.not_alive_count), st.alive_count_change,
+                              st.not_alive_count_change, st.last_publication_handle});
   }
 
   std::shared_ptr<CycloneParticipant> participant_;
   std::string topic_;
   std::string ctx_;
-  ReaderHooks hooks_;
-  dds_entity_t reader_ = 0;
-  mutable std::mutex mutex_;
-  std::condition_variable cv_;
-  bool pending_ = false;
-  LivelinessEvent liveliness_;
+  std::atomic<dds_entity_t> reader_{0};
 };
 
 std::shared_ptr<WriterBase> CycloneParticipant::make_writer(MessageType type,

@@ -29,6 +29,7 @@
 #include "fdpPubSubTypes.h"
 #include "transport/detail/backends.h"
 #include "transport/detail/fields.h"
+#include "transport/detail/reader_core.h"
 #include "transport/fastdds_shm.h"
 
 namespace fdp::transport {
@@ -407,13 +408,13 @@ InstanceState to_state(dds::InstanceStateKind k) {
 }
 
 template <typename Plain>
-class FastReader : public ReaderBase, public dds::DataReaderListener {
+class FastReader : public ReaderCore<Plain>, public dds::DataReaderListener {
   using G = typename Gen<Plain>::Type;
 
  public:
   FastReader(std::shared_ptr<FastParticipant> p, const std::string& topic, const TopicQos& qos,
              ReaderHooks hooks)
-      : participant_(std::move(p)), topic_(topic), hooks_(std::move(hooks)) {
+      : ReaderCore<Plain>(std::move(hooks)), participant_(std::move(p)), topic_(topic) {
     ctx_ = participant_->context(topic_);
     auto* t = participant_->topic(topic_, MessageTraits<Plain>::kTypeName, [] {
       return dds::TypeSupport(new typename Gen<Plain>::PubSub());
@@ -422,90 +423,69 @@ class FastReader : public ReaderBase, public dds::DataReaderListener {
     apply_common_qos(rq, qos);
     auto mask = dds::StatusMask::data_available()
                 << dds::StatusMask::subscription_matched() << dds::StatusMask::liveliness_changed();
-    reader_ = check_ptr(participant_->subscriber()->create_datareader(t, rq, this, mask),
-                        "create_datareader", ctx_);
+    // Listener calls may come before create_datareader returns: they pass the reader in.
+    dds::DataReader* r = check_ptr(participant_->subscriber()->create_datareader(t, rq, this, mask),
+                                   "create_datareader", ctx_);
+    reader_.store(r);
   }
   ~FastReader() override {
-    reader_->set_listener(nullptr);
-    participant_->subscriber()->delete_datareader(reader_);
+    dds::DataReader* r = reader_.load();
+    r->set_listener(nullptr);
+    participant_->subscriber()->delete_datareader(r);
   }
-
-  bool take(void* sample, SampleInfo* info) override { return take_one(reader_, sample, info); }
 
   MatchEvent matched() const override {
     dds::SubscriptionMatchedStatus st;
-    check(reader_->get_subscription_matched_status(st), "get_subscription_matched_status", ctx_);
+    check(reader_.load()->get_subscription_matched_status(st), "get_subscription_matched_status",
+          ctx_);
     return {st.current_count, st.current_count_change};
   }
-  LivelinessEvent liveliness() const override {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return liveliness_;
-  }
   const std::string& topic() const override { return topic_; }
-  bool wait_for_data(std::chrono::nanoseconds timeout) override {
-    std::unique_lock<std::mutex> lock(mutex_);
-    bool woken = cv_.wait_for(lock, timeout, [&] { return pending_; });
-    pending_ = false;
-    return woken;
-  }
 
   void on_data_available(dds::DataReader* reader) override {
-    if (hooks_.on_data) {
-      Plain p;
-      SampleInfo info;
-      while (take_one(reader, &p, &info)) hooks_.on_data(&p, info);
-      return;
-    }
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      pending_ = true;
-    }
-    cv_.notify_all();
+    dds::DataReader* expected = nullptr;
+    reader_.compare_exchange_strong(expected, reader);
+    this->data_available();
   }
-  void on_subscription_matched(dds::DataReader*,
+  void on_subscription_matched(dds::DataReader* reader,
                                const dds::SubscriptionMatchedStatus& st) override {
-    if (hooks_.on_matched) hooks_.on_matched({st.current_count, st.current_count_change});
+    dds::DataReader* expected = nullptr;
+    reader_.compare_exchange_strong(expected, reader);
+    this->matched_changed({st.current_count, st.current_count_change},
+                          handle_id(st.last_publication_handle));
   }
   void on_liveliness_changed(dds::DataReader*, const dds::LivelinessChangedStatus& st) override {
-    LivelinessEvent ev{st.alive_count, st.not_alive_count, st.alive_count_change,
-                       st.not_alive_count_change, handle_id(st.last_publication_handle)};
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      liveliness_ = ev;
-    }
-    if (hooks_.on_liveliness) hooks_.on_liveliness(ev);
+    this->liveliness_changed({st.alive_count, st.not_alive_count, st.alive_count_change,
+                              st.not_alive_count_change, handle_id(st.last_publication_handle)});
   }
 
- private:
-  bool take_one(dds::DataReader* reader, void* sample, SampleInfo* info) {
+ protected:
+  bool vendor_take(Plain& p, SampleInfo& info) override {
+    dds::DataReader* reader = reader_.load();
+    if (!reader) return false;
     G g;
     dds::SampleInfo si;
     auto rc = reader->take_next_sample(&g, &si);
     if (rc == ReturnCode_t::RETCODE_NO_DATA) return false;
     check(rc, "take_next_sample", ctx_);
-    auto& p = *static_cast<Plain*>(sample);
     if (si.valid_data) {
       from_vendor(g, p);
     } else {
       p = Plain{};
       key_from_handle(si.instance_handle, p);
     }
-    info->valid_data = si.valid_data;
-    info->instance_state = to_state(si.instance_state);
-    info->publication = handle_id(si.publication_handle);
-    info->source_timestamp_ns = si.source_timestamp.to_ns();
+    info.valid_data = si.valid_data;
+    info.instance_state = to_state(si.instance_state);
+    info.publication = handle_id(si.publication_handle);
+    info.source_timestamp_ns = si.source_timestamp.to_ns();
     return true;
   }
 
+ private:
   std::shared_ptr<FastParticipant> participant_;
   std::string topic_;
   std::string ctx_;
-  ReaderHooks hooks_;
-  dds::DataReader* reader_ = nullptr;
-  mutable std::mutex mutex_;
-  std::condition_variable cv_;
-  bool pending_ = false;
-  LivelinessEvent liveliness_;
+  std::atomic<dds::DataReader*> reader_{nullptr};
 };
 
 std::shared_ptr<WriterBase> FastParticipant::make_writer(MessageType type, const std::string& topic,
