@@ -80,7 +80,7 @@ class ReaderCore : public ReaderBase {
         return;
       }
       {
-        std::lock_guard<std::mutex> lock(mutex_);
+        std::lock_guard<std::mutex> lock(synth_mutex_);
         for (auto& x : lost) synthesized_.push_back(std::move(x));
       }
       signal();
@@ -88,8 +88,8 @@ class ReaderCore : public ReaderBase {
   }
 
   bool next(Plain& p, SampleInfo& info) {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
+    if constexpr (MessageTraits<Plain>::kKeyed) {
+      std::lock_guard<std::mutex> lock(synth_mutex_);
       if (!synthesized_.empty()) {
         p = std::move(synthesized_.front().first);
         info = synthesized_.front().second;
@@ -111,6 +111,7 @@ class ReaderCore : public ReaderBase {
   std::condition_variable cv_;
   bool pending_ = false;
   LivelinessEvent liveliness_;
+  std::mutex synth_mutex_;  // keyed topics only
   std::deque<std::pair<Plain, SampleInfo>> synthesized_;
   InstanceTracker<Plain> tracker_;
 };
