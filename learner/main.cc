@@ -1,4 +1,4 @@
-// fdp_learner: trains Factorized Diffusion Policies.
+// fdp_learner: trains and evaluates Factorized Diffusion Policies.
 #include <torch/torch.h>
 #include <CLI/CLI.hpp>
 
@@ -6,10 +6,16 @@
 
 #include "common/log.h"
 #include "common/runtime_env.h"
+#include "learner/dataset_batches.h"
+#include "learner/sim_policy.h"
 #include "learner/toy_job.h"
+#include "learner/train_job.h"
+#include "sim_worker/evaluate.h"
+#include "sim_worker/omp_env.h"
+#include "sim_worker/suite.h"
 
 int main(int argc, char** argv) {
-  CLI::App app{"fdp_learner: train Factorized Diffusion Policies"};
+  CLI::App app{"fdp_learner: train and evaluate Factorized Diffusion Policies"};
   app.require_subcommand(1);
   int threads = 0;
   app.add_option("--threads", threads, "LibTorch/OpenMP threads (default: OMP_NUM_THREADS or 1)");
@@ -26,21 +32,85 @@ int main(int argc, char** argv) {
   toy_cmd->add_option("--out", toy.out, "write the FDP checkpoint here");
   toy_cmd->add_option("--eval-steps", toy.eval_steps, "denoising steps when sampling (0: config)");
   std::string sampler = "ddpm";
-  toy_cmd->add_option("--sampler", sampler, "sampler for evaluation")->check(CLI::IsMember({"ddpm", "ddim"}));
+  toy_cmd->add_option("--sampler", sampler, "sampler for evaluation")
+      ->check(CLI::IsMember({"ddpm", "ddim"}));
   bool no_baseline = false;
   toy_cmd->add_flag("--no-baseline", no_baseline, "skip the DP baseline");
 
+  fdp::learner::TrainOptions train;
+  std::string data;
+  auto* train_cmd = app.add_subcommand("train", "train a policy on demonstration datasets");
+  train_cmd->add_option("--data", data, "HDF5 datasets, comma-separated")->required();
+  train_cmd->add_option("--config", train.config,
+                        "PolicyConfig (text format); default FDP K=4 low-dim");
+  train_cmd->add_option("--out", train.out, "checkpoint path")->required();
+  train_cmd->add_option("--steps", train.steps, "total training steps")->check(CLI::PositiveNumber);
+  train_cmd->add_option("--batch", train.batch, "batch size (default: the config's)");
+  train_cmd->add_option("--val-every", train.val_every, "validation every N steps")
+      ->check(CLI::PositiveNumber);
+  train_cmd->add_option("--checkpoint-every", train.checkpoint_every, "checkpoint every N steps")
+      ->check(CLI::PositiveNumber);
+  train_cmd->add_option("--metrics", train.metrics, "append metrics as JSON lines here");
+  train_cmd->add_flag("--resume", train.resume, "continue from --out if it exists");
+  train_cmd->add_option("--seed", train.seed, "batch-sampling seed");
+
+  std::string ckpt;
+  int64_t windows = 1024;
+  auto* offline_cmd =
+      app.add_subcommand("eval-offline", "action MSE against held-out demonstrations");
+  offline_cmd->add_option("--checkpoint", ckpt, "checkpoint")->required();
+  offline_cmd->add_option("--data", data, "HDF5 datasets, comma-separated")->required();
+  offline_cmd->add_option("--windows", windows, "windows to evaluate");
+
+  std::string task = "all", json;
+  fdp::sim::EvalOptions eval;
+  fdp::policy::ActOptions act;
+  auto* eval_cmd =
+      app.add_subcommand("eval", "closed-loop evaluation in the task suite, in process");
+  eval_cmd->add_option("--checkpoint", ckpt, "checkpoint")->required();
+  eval_cmd->add_option("--task", task, "task name, spec path or 'all'");
+  eval_cmd->add_option("--episodes", eval.episodes, "episodes per task")
+      ->check(CLI::PositiveNumber);
+  eval_cmd->add_option("--seed", eval.seed, "first episode seed");
+  eval_cmd->add_option("--top-k", act.top_k, "evaluate only each request's k largest weights");
+  eval_cmd->add_option("--json", json, "write the report as JSON here");
+
   CLI11_PARSE(app, argc, argv);
+  if (*eval_cmd) fdp::sim::prefer_passive_openmp_wait(argv);
   fdp::runtime::prepare_process(argv, {threads});
   torch::set_num_threads(fdp::runtime::thread_count());
+  auto log = fdp::log::get("learner");
   try {
     if (*toy_cmd) {
       toy.baseline = !no_baseline;
       toy.ddpm = sampler == "ddpm";
       std::fputs(fdp::learner::format_report(fdp::learner::run_toy_job(toy)).c_str(), stdout);
+    } else if (*train_cmd) {
+      train.data = fdp::learner::split_files(data);
+      auto s = fdp::learner::run_training(train);
+      std::printf(
+          "trained steps %ld..%ld in %.1f s, loss %.4f, validation MSE %.4f -> %.4f, checkpoint "
+          "%s\n",
+          long(s.first_step), long(s.steps), s.seconds, s.final_loss, s.first_val_mse,
+          s.last_val_mse, train.out.c_str());
+    } else if (*offline_cmd) {
+      auto r = fdp::learner::evaluate_offline(ckpt, fdp::learner::split_files(data), windows, 0);
+      std::printf("%zu windows: action MSE %.5f over the chunk, %.5f over the executed steps\n",
+                  r.windows, r.mse_chunk, r.mse_executed);
+    } else if (*eval_cmd) {
+      auto tasks = task == "all" ? fdp::sim::load_suite() : std::vector{fdp::sim::load_task(task)};
+      eval.policy_name = "checkpoint";
+      eval.policy_detail = ckpt;
+      eval.threads = 1;  // LibTorch has its own threads
+      auto shared = std::make_shared<fdp::policy::Policy>(fdp::policy::Policy::load(ckpt));
+      auto report = fdp::sim::evaluate(
+          tasks, [&] { return std::make_unique<fdp::learner::InProcessPolicy>(shared, ckpt, act); },
+          eval);
+      fdp::sim::print_report(stdout, report);
+      if (!json.empty()) fdp::sim::write_report_json(json, report);
     }
   } catch (const std::exception& e) {
-    fdp::log::get("learner")->error("{}", e.what());
+    log->error("{}", e.what());
     return 1;
   }
   return 0;

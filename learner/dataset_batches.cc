@@ -1,0 +1,84 @@
+#include "learner/dataset_batches.h"
+
+#include <sstream>
+
+#include "common/error.h"
+
+namespace fdp::learner {
+
+data::SamplerConfig sampler_config(const pb::PolicyConfig& config, const std::string& split) {
+  data::SamplerConfig s;
+  s.horizon = config.horizon();
+  s.n_obs_steps = config.n_obs_steps();
+  s.n_action_steps = config.n_action_steps();
+  s.split = split;
+  return s;
+}
+
+std::vector<std::string> split_files(const std::string& list) {
+  std::vector<std::string> out;
+  std::stringstream ss(list);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    if (!item.empty()) out.push_back(item);
+  }
+  if (out.empty()) fail("no dataset files in '{}'", list);
+  return out;
+}
+
+DatasetBatches::DatasetBatches(const std::vector<std::string>& files,
+                               const pb::PolicyConfig& config, const std::string& split)
+    : sampler_(std::make_unique<data::SequenceSampler>(files, sampler_config(config, split))) {
+  if (sampler_->size() == 0) fail("datasets {} have no '{}' windows", fmt::join(files, ","), split);
+  if (config.obs_dim() != sampler_->obs_dim() || config.action_dim() != sampler_->action_dim()) {
+    fail("datasets {}: obs dim {} / action dim {}, but the policy config expects {} / {}",
+         fmt::join(files, ","), sampler_->obs_dim(), sampler_->action_dim(), config.obs_dim(),
+         config.action_dim());
+  }
+  task_ids_ = config.encoder().low_dim().num_tasks() > 0;
+  for (size_t i = 0; i < sampler_->size(); i += std::max<size_t>(1, sampler_->size() / 4096)) {
+    max_task_id_ = std::max(max_task_id_, sampler_->get(i).task_id);
+  }
+}
+
+policy::TrainBatch DatasetBatches::gather(const std::vector<size_t>& indices) const {
+  const int64_t n = static_cast<int64_t>(indices.size());
+  const int64_t to = sampler_->config().n_obs_steps, h = sampler_->config().horizon;
+  auto obs = torch::empty({n, to, obs_dim()});
+  auto act = torch::empty({n, h, action_dim()});
+  auto task = torch::empty({n}, torch::kInt64);
+  for (int64_t i = 0; i < n; ++i) {
+    auto w = sampler_->get(indices[i]);
+    std::copy(w.obs.begin(), w.obs.end(), obs[i].data_ptr<float>());
+    std::copy(w.actions.begin(), w.actions.end(), act[i].data_ptr<float>());
+    task[i] = w.task_id;
+  }
+  policy::TrainBatch b;
+  b.obs.low_dim = obs;
+  if (task_ids_) b.obs.task_id = task;
+  b.actions = act;
+  return b;
+}
+
+policy::TrainBatch DatasetBatches::sample(int64_t n, torch::Generator& gen) const {
+  auto idx = torch::randint(static_cast<int64_t>(size()), {n}, gen, torch::kInt64);
+  std::vector<size_t> indices(idx.data_ptr<int64_t>(), idx.data_ptr<int64_t>() + n);
+  return gather(indices);
+}
+
+policy::TrainBatch DatasetBatches::range(size_t begin, size_t n) const {
+  std::vector<size_t> indices;
+  for (size_t i = begin; i < std::min(size(), begin + n); ++i) indices.push_back(i);
+  return gather(indices);
+}
+
+std::pair<torch::Tensor, torch::Tensor> DatasetBatches::normaliser_samples(
+    size_t max_windows) const {
+  const size_t stride = std::max<size_t>(1, size() / max_windows);
+  std::vector<size_t> indices;
+  for (size_t i = 0; i < size(); i += stride) indices.push_back(i);
+  auto b = gather(indices);
+  return {b.obs.low_dim.flatten(0, 1), b.actions.flatten(0, 1)};
+}
+
+}  // namespace fdp::learner

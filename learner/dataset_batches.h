@@ -1,0 +1,47 @@
+#pragma once
+// Demonstration windows (data::SequenceSampler) as policy training batches.
+#include <torch/torch.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "data/sequence_sampler.h"
+#include "fdp/policy_config.pb.h"
+#include "policy/policy.h"
+
+namespace fdp::learner {
+
+class DatasetBatches {
+ public:
+  // split: "train", "valid" or "" (every demo).
+  DatasetBatches(const std::vector<std::string>& files, const pb::PolicyConfig& config,
+                 const std::string& split);
+
+  size_t size() const { return sampler_->size(); }
+  int obs_dim() const { return sampler_->obs_dim(); }
+  int action_dim() const { return sampler_->action_dim(); }
+  int max_task_id() const { return max_task_id_; }
+
+  // `n` windows drawn uniformly with replacement.
+  policy::TrainBatch sample(int64_t n, torch::Generator& gen) const;
+  // Windows [begin, begin + n) in order (validation).
+  policy::TrainBatch range(size_t begin, size_t n) const;
+  // The given windows, in that order.
+  policy::TrainBatch gather(const std::vector<size_t>& indices) const;
+  // Every observation frame and action of up to `max_windows` windows, for the normaliser.
+  std::pair<torch::Tensor, torch::Tensor> normaliser_samples(size_t max_windows) const;
+
+ private:
+  std::unique_ptr<data::SequenceSampler> sampler_;
+  int max_task_id_ = 0;
+  bool task_ids_ = false;
+};
+
+// The sampler's shapes from a policy config.
+data::SamplerConfig sampler_config(const pb::PolicyConfig& config, const std::string& split);
+
+// Splits "a.hdf5,b.hdf5".
+std::vector<std::string> split_files(const std::string& list);
+
+}  // namespace fdp::learner

@@ -1,0 +1,27 @@
+#pragma once
+// A checkpoint as an fdp::sim::Policy, in process (no DDS): `fdp_learner eval`.
+#include <memory>
+#include <string>
+
+#include "policy/policy.h"
+#include "sim_worker/policy.h"
+
+namespace fdp::learner {
+
+class InProcessPolicy : public sim::Policy {
+ public:
+  InProcessPolicy(std::shared_ptr<policy::Policy> policy, std::string name,
+                  policy::ActOptions options);
+  std::string name() const override { return name_; }
+  int n_obs_steps() const override { return policy_->config().n_obs_steps(); }
+  void reset(const sim::Task& task, uint64_t seed) override;
+  std::vector<sim::Action> act(const std::vector<const sim::Observation*>& history) override;
+
+ private:
+  std::shared_ptr<policy::Policy> policy_;
+  std::string name_;
+  policy::ActOptions options_;
+  uint64_t seed_ = 0, calls_ = 0;
+};
+
+}  // namespace fdp::learner

@@ -1,0 +1,151 @@
+#include "learner/train_job.h"
+
+#include <ATen/CPUGeneratorImpl.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "common/error.h"
+#include "common/log.h"
+#include "learner/dataset_batches.h"
+#include "policy/config.h"
+#include "policy/policy.h"
+
+namespace fdp::learner {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Mean composed-noise MSE over up to 1024 validation windows, fixed noise.
+double validation_mse(policy::Policy& p, const DatasetBatches& valid) {
+  double sum = 0;
+  size_t n = 0;
+  for (size_t begin = 0; begin < std::min<size_t>(valid.size(), 1024); begin += 256) {
+    auto b = valid.range(begin, 256);
+    const auto m = static_cast<size_t>(b.actions.size(0));
+    sum += p.eval_loss(b, 1234 + begin) * m;
+    n += m;
+  }
+  return sum / n;
+}
+
+void progress(int64_t step, int64_t total, double loss, double rate, double eta) {
+  if (!isatty(STDERR_FILENO)) return;
+  const int width = 30, done = static_cast<int>(width * step / std::max<int64_t>(1, total));
+  std::fprintf(stderr, "\r[%.*s%*s] %ld/%ld loss %.4f %.1f steps/s ETA %.0fs ", done,
+               "##############################", width - done, "", long(step), long(total), loss,
+               rate, eta);
+  if (step == total) std::fputc('\n', stderr);
+}
+
+}  // namespace
+
+pb::PolicyConfig training_config(const TrainOptions& o) {
+  if (!o.config.empty()) return policy::load_config(o.config);
+  auto probe = policy::default_low_dim_config(1, 1, 4);
+  data::SequenceSampler sampler(o.data, sampler_config(probe, ""));
+  auto c = policy::default_low_dim_config(sampler.obs_dim(), sampler.action_dim(), 4);
+  int max_task = 0;
+  for (size_t i = 0; i < sampler.size(); i += std::max<size_t>(1, sampler.size() / 4096)) {
+    max_task = std::max(max_task, sampler.get(i).task_id);
+  }
+  if (o.data.size() > 1 || max_task > 0)
+    c.mutable_encoder()->mutable_low_dim()->set_num_tasks(max_task + 1);
+  c.mutable_train()->set_batch_size(64);  // CPU-sized
+  c.mutable_train()->mutable_optimizer()->set_total_steps(o.steps);
+  return c;
+}
+
+TrainSummary run_training(const TrainOptions& o) {
+  auto log = log::get("learner");
+  if (o.out.empty()) fail("train: --out is required");
+  const bool resuming = o.resume && std::filesystem::exists(o.out);
+  auto policy =
+      resuming ? policy::Policy::load(o.out) : policy::Policy::from_config(training_config(o));
+  const auto& config = policy.config();
+  DatasetBatches train(o.data, config, "train");
+  std::unique_ptr<DatasetBatches> valid;
+  try {
+    valid = std::make_unique<DatasetBatches>(o.data, config, "valid");
+  } catch (const InputError& e) {
+    log->warn("no validation windows ({}); validation skipped", e.what());
+  }
+  if (!resuming) {
+    auto [obs, act] = train.normaliser_samples(20000);
+    policy.fit_normaliser(obs, act);
+  }
+  const int64_t batch = o.batch > 0 ? o.batch : config.train().batch_size();
+  TrainSummary s;
+  s.first_step = policy.step();
+  log->info("train: {} windows ({} valid), K={}, batch {}, steps {} -> {}{}", train.size(),
+            valid ? valid->size() : 0, policy.num_components(), batch, s.first_step, o.steps,
+            resuming ? " (resumed from " + o.out + ")" : "");
+  std::ofstream metrics;
+  if (!o.metrics.empty()) metrics.open(o.metrics, std::ios::app);
+  const auto start = Clock::now();
+  double loss = 0;
+  auto gen = at::make_generator<at::CPUGeneratorImpl>(o.seed * 1000003 + s.first_step);
+  for (int64_t step = s.first_step; step < o.steps; ++step) {
+    auto st = policy.train_step(train.sample(batch, gen));
+    loss = step == s.first_step ? st.loss : 0.95 * loss + 0.05 * st.loss;
+    const int64_t done = step + 1;
+    const double secs = std::chrono::duration<double>(Clock::now() - start).count();
+    const double rate = (done - s.first_step) / std::max(secs, 1e-9);
+    progress(done, o.steps, loss, rate, (o.steps - done) / rate);
+    double val = -1;
+    if (valid && (done % o.val_every == 0 || done == o.steps)) {
+      val = validation_mse(policy, *valid);
+      if (s.first_val_mse < 0) s.first_val_mse = val;
+      s.last_val_mse = val;
+      log->info("step {}: loss {:.4f}, validation MSE {:.4f}, {:.1f} steps/s", done, loss, val,
+                rate);
+    }
+    if (metrics.is_open() && (val >= 0 || done % 50 == 0)) {
+      metrics << fmt::format(
+                     "{{\"step\": {}, \"loss\": {:.6f}, \"lr\": {:.3g}, \"grad_norm\": {:.4f}",
+                     done, st.loss, st.lr, st.grad_norm)
+              << (val >= 0 ? fmt::format(", \"val_mse\": {:.6f}", val) : "") << "}\n";
+      metrics.flush();
+    }
+    if (done % o.checkpoint_every == 0 || done == o.steps) policy.save(o.out);
+  }
+  s.steps = policy.step();
+  s.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  s.final_loss = loss;
+  return s;
+}
+
+OfflineEval evaluate_offline(const std::string& checkpoint, const std::vector<std::string>& data,
+                             int64_t max_windows, uint64_t seed) {
+  auto policy = policy::Policy::load(checkpoint);
+  std::unique_ptr<DatasetBatches> windows;
+  try {
+    windows = std::make_unique<DatasetBatches>(data, policy.config(), "valid");
+  } catch (const InputError&) {
+    windows = std::make_unique<DatasetBatches>(data, policy.config(), "");
+  }
+  OfflineEval r;
+  const auto& c = policy.config();
+  double sum_chunk = 0, sum_exec = 0;
+  const size_t n = std::min(windows->size(), static_cast<size_t>(max_windows));
+  std::vector<size_t> all;
+  for (size_t i = 0; i < n; ++i) all.push_back(i * windows->size() / n);  // evenly spread
+  for (size_t begin = 0; begin < all.size(); begin += 64) {
+    std::vector<size_t> idx(all.begin() + begin, all.begin() + std::min(all.size(), begin + 64));
+    auto b = windows->gather(idx);
+    auto pred = policy.act(b.obs, seed + begin).actions;
+    auto err = (pred - b.actions).pow(2);
+    sum_chunk += err.mean().item<double>() * idx.size();
+    sum_exec +=
+        err.narrow(1, c.n_obs_steps() - 1, c.n_action_steps()).mean().item<double>() * idx.size();
+    r.windows += idx.size();
+  }
+  r.mse_chunk = sum_chunk / r.windows;
+  r.mse_executed = sum_exec / r.windows;
+  return r;
+}
+
+}  // namespace fdp::learner

@@ -1,0 +1,44 @@
+#pragma once
+// fdp_learner train / eval-offline: multitask training from demonstration datasets, with
+// validation, periodic atomic checkpoints, a metrics log and resume after a kill.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "fdp/policy_config.pb.h"
+
+namespace fdp::learner {
+
+struct TrainOptions {
+  std::vector<std::string> data;
+  std::string config;    // text-format PolicyConfig; '' = FDP K=4 low-dim default
+  std::string out;       // checkpoint path (also what --resume continues from)
+  int64_t steps = 2000;  // total optimisation steps (a resumed run counts its old ones)
+  int64_t batch = 0;     // 0: the config's train.batch_size
+  int64_t val_every = 250;
+  int64_t checkpoint_every = 500;
+  std::string metrics;  // JSON lines, one per logged step ('' = none)
+  bool resume = false;
+  uint64_t seed = 0;
+};
+
+struct TrainSummary {
+  int64_t first_step = 0, steps = 0;
+  double seconds = 0, final_loss = 0;
+  double first_val_mse = -1, last_val_mse = -1;  // -1: no validation split
+};
+
+// The config the job trains: from the file, or the default for the datasets' dimensions (a
+// task embedding when the files hold several task ids).
+pb::PolicyConfig training_config(const TrainOptions& options);
+TrainSummary run_training(const TrainOptions& options);
+
+struct OfflineEval {
+  size_t windows = 0;
+  double mse_chunk = 0, mse_executed = 0;  // per action element, environment units
+};
+// Action MSE of the checkpoint's act() against held-out windows ("valid" split, else all).
+OfflineEval evaluate_offline(const std::string& checkpoint, const std::vector<std::string>& data,
+                             int64_t max_windows, uint64_t seed);
+
+}  // namespace fdp::learner

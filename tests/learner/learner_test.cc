@@ -1,0 +1,158 @@
+// The learner on datasets collected from the task suite: training lowers validation MSE,
+// offline and closed-loop evaluation run, and a run killed with SIGKILL resumes.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "learner/train_job.h"
+#include "policy/checkpoint.h"
+#include "sim_worker/collect.h"
+#include "sim_worker/suite.h"
+
+namespace fdp::learner {
+namespace {
+
+namespace fs = std::filesystem;
+
+class LearnerTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = fs::path(testing::TempDir()) / "learner_test";
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    for (const char* task : {"reach", "button-press"}) {
+      sim::CollectOptions o;
+      o.episodes = 12;
+      o.seed = 5;
+      o.threads = 1;
+      o.valid_fraction = 0.25;
+      sim::collect(sim::load_task(task), (dir_ / (std::string(task) + ".hdf5")).string(), o);
+    }
+  }
+  static std::vector<std::string> files() {
+    return {(dir_ / "reach.hdf5").string(), (dir_ / "button-press.hdf5").string()};
+  }
+  static fs::path dir_;
+};
+fs::path LearnerTest::dir_;
+
+TEST_F(LearnerTest, TrainingLowersValidationMseAndEvaluates) {
+  TrainOptions o;
+  o.data = files();
+  o.out = (dir_ / "trained.pb").string();
+  o.steps = 1200;
+  o.val_every = 200;
+  o.metrics = (dir_ / "metrics.jsonl").string();
+  // The built-in default (DP's long-run optimiser settings) for these datasets...
+  auto config = training_config(o);
+  EXPECT_EQ(config.components_size(), 4);
+  EXPECT_EQ(config.obs_dim(), 22);
+  EXPECT_GE(config.encoder().low_dim().num_tasks(), 2);  // two tasks: task embedding on
+  // ...but the CI-sized shipped config for a run of a few hundred steps.
+  o.config = std::string(FDP_SOURCE_DIR) + "/learner/configs/fdp_k4_ci.pbtxt";
+  auto s = run_training(o);
+  EXPECT_EQ(s.steps, 1200);
+  // Noise-prediction MSE starts near 1 (an untrained predictor) and must at least halve.
+  EXPECT_GT(s.first_val_mse, 0);
+  EXPECT_LT(s.last_val_mse, 0.5 * s.first_val_mse) << s.first_val_mse << " -> " << s.last_val_mse;
+  std::ifstream metrics(o.metrics);
+  int lines = 0;
+  for (std::string line; std::getline(metrics, line);)
+    lines += line.find("\"step\"") != std::string::npos;
+  EXPECT_GE(lines, 6);
+
+  // Action MSE on held-out windows against the same config after one step.
+  auto off = evaluate_offline(o.out, files(), 128, 0);
+  TrainOptions untrained = o;
+  untrained.out = (dir_ / "untrained.pb").string();
+  untrained.steps = 1;
+  untrained.metrics.clear();
+  run_training(untrained);
+  auto base = evaluate_offline(untrained.out, files(), 128, 0);
+  EXPECT_EQ(off.windows, 128u);
+  EXPECT_TRUE(std::isfinite(off.mse_chunk));
+  EXPECT_LT(off.mse_executed, 0.5 * base.mse_executed)
+      << off.mse_executed << " vs untrained " << base.mse_executed;
+
+  const std::string cmd = std::string(FDP_LEARNER_BIN) + " eval --checkpoint " + o.out +
+                          " --task reach --episodes 2 --json " + (dir_ / "eval.json").string() +
+                          " > " + (dir_ / "eval.txt").string() + " 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  std::ifstream json(dir_ / "eval.json");
+  std::string text((std::istreambuf_iterator<char>(json)), {});
+  EXPECT_NE(text.find("\"reach\""), std::string::npos) << text;
+}
+
+TEST_F(LearnerTest, DimensionMismatchNamesBothSides) {
+  TrainOptions o;
+  o.data = files();
+  o.out = (dir_ / "bad.pb").string();
+  const std::string cfg = (dir_ / "bad.pbtxt").string();
+  std::ofstream(cfg) << "obs_dim: 21 action_dim: 4 components { mlp {} }\n";
+  o.config = cfg;
+  try {
+    run_training(o);
+    FAIL() << "no error";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("obs dim 22"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("21"), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(LearnerTest, ResumesAfterSigkillLosingAtMostOneCheckpointInterval) {
+  const std::string out = (dir_ / "resume.pb").string();
+  const std::string data = files()[0] + "," + files()[1];
+  const std::string args = " train --data " + data + " --out " + out + " --config " +
+                           FDP_SOURCE_DIR + "/learner/configs/fdp_k4_ci.pbtxt" +
+                           " --steps 400 --checkpoint-every 50 --val-every 1000 --seed 3";
+  pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    execl("/bin/sh", "sh", "-c",
+          (std::string("exec ") + FDP_LEARNER_BIN + args + " > /dev/null 2>&1").c_str(), nullptr);
+    _exit(127);
+  }
+  // Kill it once a checkpoint past step 100 exists.
+  int64_t killed_after = -1;
+  for (int i = 0; i < 1200 && killed_after < 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    if (fs::exists(out)) {
+      try {
+        auto step = policy::checkpoint::read(out, {"router"}).header.train_step();
+        if (step >= 100) killed_after = step;
+      } catch (const std::exception&) {
+      }
+    }
+  }
+  ASSERT_GE(killed_after, 100) << "no checkpoint appeared";
+  kill(pid, SIGKILL);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status));
+  // The file on disk is a complete checkpoint (atomic writes), at most one interval behind.
+  const auto on_disk = policy::checkpoint::read(out).header.train_step();
+  EXPECT_GE(on_disk, killed_after);
+  EXPECT_EQ(on_disk % 50, 0);
+
+  TrainOptions o;
+  o.data = files();
+  o.out = out;
+  o.steps = 400;
+  o.checkpoint_every = 50;
+  o.val_every = 1000;
+  o.resume = true;
+  o.config = std::string(FDP_SOURCE_DIR) + "/learner/configs/fdp_k4_ci.pbtxt";
+  auto s = run_training(o);
+  EXPECT_EQ(s.first_step, on_disk);
+  EXPECT_EQ(s.steps, 400);
+  EXPECT_EQ(policy::checkpoint::read(out).header.train_step(), 400);
+}
+
+}  // namespace
+}  // namespace fdp::learner
