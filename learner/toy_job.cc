@@ -1,6 +1,5 @@
 #include "learner/toy_job.h"
 
-#include <ATen/CPUGeneratorImpl.h>
 #include <fmt/format.h>
 
 #include <chrono>
@@ -14,15 +13,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// Same parameter budget for the K=1 baseline: the width whose single component holds about
-// as many parameters as all K components.
-int64_t matched_width(int64_t k, int64_t width) {
-  const auto target = policy::PolicyModel(policy::toy::config(k, width)).parameter_count();
-  int64_t w = width;
-  while (policy::PolicyModel(policy::toy::config(1, w + 8)).parameter_count() <= target) w += 8;
-  return w;
-}
-
 ToyJobRow train_one(const std::string& name, int64_t k, int64_t width, const ToyJobOptions& o,
                     const std::vector<double>& obs, const std::string& out) {
   auto log = log::get("learner");
@@ -31,22 +21,19 @@ ToyJobRow train_one(const std::string& name, int64_t k, int64_t width, const Toy
   config.mutable_train()->set_batch_size(o.batch);
   config.mutable_train()->set_seed(17);
   auto p = policy::Policy::from_config(config);
-  auto gen = at::make_generator<at::CPUGeneratorImpl>(123);
-  auto fit = policy::toy::sample_batch(config, 4096, gen);
-  p.fit_normaliser(fit.obs.low_dim.flatten(0, 1), fit.actions.flatten(0, 1));
   ToyJobRow row{name, k, p.trained_model().parameter_count(), 0, 0, 0, {}};
   log->info("{}: K={} width={} ({} parameters), {} steps at batch {}", name, k, width,
             row.parameters, o.steps, o.batch);
   const auto start = Clock::now();
   double loss = 0;
-  for (int64_t i = 0; i < o.steps; ++i) {
-    loss = 0.98 * loss + 0.02 * p.train_step(policy::toy::sample_batch(config, o.batch, gen)).loss;
-    if ((i + 1) % 250 == 0 || i + 1 == o.steps) {
+  policy::toy::train(p, o.steps, o.batch, 123, [&](int64_t step, double l) {
+    loss = 0.98 * loss + 0.02 * l;
+    if (step % 250 == 0 || step == o.steps) {
       const double s = std::chrono::duration<double>(Clock::now() - start).count();
-      log->info("{}: step {}/{} loss {:.4f} ({:.0f} steps/s, ETA {:.0f} s)", name, i + 1, o.steps,
-                loss, (i + 1) / s, (o.steps - i - 1) * s / (i + 1));
+      log->info("{}: step {}/{} loss {:.4f} ({:.0f} steps/s, ETA {:.0f} s)", name, step, o.steps,
+                loss, step / s, (o.steps - step) * s / step);
     }
-  }
+  });
   row.train_seconds = std::chrono::duration<double>(Clock::now() - start).count();
   const auto t0 = Clock::now();
   for (int i = 0; i < 20; ++i) p.act(policy::toy::observation(0.5, 1, config), i);
@@ -78,8 +65,8 @@ ToyJobReport run_toy_job(const ToyJobOptions& o) {
   }
   r.rows.push_back(train_one("FDP", o.components, o.width, o, r.observations, o.out));
   if (o.baseline) {
-    r.rows.push_back(
-        train_one("DP", 1, matched_width(o.components, o.width), o, r.observations, ""));
+    r.rows.push_back(train_one("DP", 1, policy::toy::matched_width(o.components, o.width), o,
+                               r.observations, ""));
   }
   return r;
 }

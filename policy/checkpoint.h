@@ -12,12 +12,13 @@
 #include <vector>
 
 #include "fdp/checkpoint.pb.h"
+#include "policy/named_tensors.h"
 
 namespace fdp::policy::checkpoint {
 
 inline constexpr uint32_t kFormatVersion = 1;
 
-using NamedTensors = std::vector<std::pair<std::string, torch::Tensor>>;
+using policy::NamedTensors;
 
 struct Module {
   std::string name;

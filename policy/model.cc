@@ -1,33 +1,14 @@
 #include "policy/model.h"
 
 #include "common/error.h"
-#include "policy/format.h"
 
 namespace fdp::policy {
 namespace {
 
-std::vector<std::pair<std::string, torch::Tensor>> named(const torch::nn::Module& m) {
-  std::vector<std::pair<std::string, torch::Tensor>> out;
+NamedTensors named(const torch::nn::Module& m) {
+  NamedTensors out;
   for (const auto& p : m.named_parameters(true)) out.emplace_back(p.key(), p.value());
   return out;
-}
-
-void load_named(const std::vector<std::pair<std::string, torch::Tensor>>& dst,
-                const std::vector<std::pair<std::string, torch::Tensor>>& src,
-                const std::string& origin) {
-  if (dst.size() != src.size())
-    fail("{}: expected {} tensors, got {}", origin, dst.size(), src.size());
-  torch::NoGradGuard no_grad;
-  for (size_t i = 0; i < dst.size(); ++i) {
-    if (dst[i].first != src[i].first) {
-      fail("{}: tensor {} is '{}', expected '{}'", origin, i, src[i].first, dst[i].first);
-    }
-    if (dst[i].second.sizes() != src[i].second.sizes()) {
-      fail("{}: tensor '{}' has shape {}, expected {}", origin, dst[i].first, src[i].second.sizes(),
-           dst[i].second.sizes());
-    }
-    dst[i].second.copy_(src[i].second);
-  }
 }
 
 }  // namespace
@@ -108,8 +89,7 @@ std::vector<std::string> PolicyModel::module_names() const {
   return out;
 }
 
-std::vector<std::pair<std::string, torch::Tensor>> PolicyModel::module_parameters(
-    const std::string& name) const {
+NamedTensors PolicyModel::module_parameters(const std::string& name) const {
   if (name == "encoder") return named(*encoder_);
   if (name == "router") return named(*router_);
   const int64_t c = component_of_module(name);
@@ -118,8 +98,7 @@ std::vector<std::pair<std::string, torch::Tensor>> PolicyModel::module_parameter
   return groups_[s.group].stack->row_parameters(s.row);
 }
 
-void PolicyModel::load_module(const std::string& name,
-                              const std::vector<std::pair<std::string, torch::Tensor>>& params,
+void PolicyModel::load_module(const std::string& name, const NamedTensors& params,
                               const std::string& origin) {
   const int64_t c = component_of_module(name);
   if (c >= 0) {
@@ -127,7 +106,7 @@ void PolicyModel::load_module(const std::string& name,
     groups_[s.group].stack->load_row(s.row, params, origin);
     return;
   }
-  load_named(module_parameters(name), params, origin);
+  copy_named(module_parameters(name), params, origin);
 }
 
 void PolicyModel::copy_from(const PolicyModel& other) {

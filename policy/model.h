@@ -12,6 +12,7 @@
 #include "fdp/policy_config.pb.h"
 #include "policy/components/component_stack.h"
 #include "policy/encoder/observation_encoder.h"
+#include "policy/named_tensors.h"
 #include "policy/normaliser.h"
 #include "policy/router/router.h"
 
@@ -52,9 +53,7 @@ class PolicyModel {
   std::vector<std::string> module_names() const;
   std::vector<std::pair<std::string, torch::Tensor>> module_parameters(
       const std::string& name) const;
-  void load_module(const std::string& name,
-                   const std::vector<std::pair<std::string, torch::Tensor>>& params,
-                   const std::string& origin);
+  void load_module(const std::string& name, const NamedTensors& params, const std::string& origin);
 
   // Copies every parameter and the normaliser of `other` (same config).
   void copy_from(const PolicyModel& other);

@@ -1,6 +1,9 @@
 #include "policy/toy_task.h"
 
+#include <ATen/CPUGeneratorImpl.h>
+
 #include "policy/config.h"
+#include "policy/model.h"
 
 namespace fdp::policy::toy {
 
@@ -43,6 +46,24 @@ TrainBatch sample_batch(const pb::PolicyConfig& config, int64_t n, torch::Genera
   b.obs.low_dim = o.view({n, 1, 1}).expand({n, config.n_obs_steps(), 1}).contiguous();
   b.actions = actions.contiguous();
   return b;
+}
+
+int64_t matched_width(int64_t k, int64_t width) {
+  const auto target = PolicyModel(config(k, width)).parameter_count();
+  int64_t w = width;
+  while (PolicyModel(config(1, w + 8)).parameter_count() <= target) w += 8;
+  return w;
+}
+
+void train(Policy& policy, int64_t steps, int64_t batch, uint64_t seed,
+           const std::function<void(int64_t, double)>& on_step) {
+  auto gen = at::make_generator<at::CPUGeneratorImpl>(seed);
+  auto fit = sample_batch(policy.config(), 4096, gen);
+  policy.fit_normaliser(fit.obs.low_dim.flatten(0, 1), fit.actions.flatten(0, 1));
+  for (int64_t i = 0; i < steps; ++i) {
+    const double loss = policy.train_step(sample_batch(policy.config(), batch, gen)).loss;
+    if (on_step) on_step(i + 1, loss);
+  }
 }
 
 Observation observation(double o, int64_t n, const pb::PolicyConfig& config) {

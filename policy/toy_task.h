@@ -7,6 +7,8 @@
 // mixed with 0.1 of the uniform distribution, so every mode keeps some mass.
 #include <torch/torch.h>
 
+#include <functional>
+
 #include "fdp/policy_config.pb.h"
 #include "policy/policy.h"
 
@@ -19,6 +21,15 @@ torch::Tensor mode_probabilities(const torch::Tensor& o);  // [N] -> [N, 4]
 
 // A small FDP config for the task: K residual-MLP components of the given width.
 pb::PolicyConfig config(int64_t k, int64_t width, int64_t depth = 2);
+
+// Same parameter budget for a K=1 baseline: the width (multiple of 8) whose single component
+// holds about as many parameters as k components of `width`.
+int64_t matched_width(int64_t k, int64_t width);
+
+// Fits the normaliser on 4096 windows, then trains `steps` steps at `batch`, drawing from a
+// generator seeded with `seed`; `on_step(step, loss)` after each step.
+void train(Policy& policy, int64_t steps, int64_t batch, uint64_t seed,
+           const std::function<void(int64_t, double)>& on_step = {});
 
 // n demonstration windows; o uniform in [0, 1].
 TrainBatch sample_batch(const pb::PolicyConfig& config, int64_t n, torch::Generator& gen);

@@ -25,32 +25,15 @@ std::shared_ptr<ComponentStack> ComponentStack::select(const std::vector<int64_t
   return out;
 }
 
-std::vector<std::pair<std::string, torch::Tensor>> ComponentStack::row_parameters(
-    int64_t row) const {
+NamedTensors ComponentStack::row_parameters(int64_t row) const {
   FDP_ASSERT(row >= 0 && row < k_, "row {} of a stack of {}", row, k_);
-  std::vector<std::pair<std::string, torch::Tensor>> out;
+  NamedTensors out;
   for (const auto& p : named_parameters(true)) out.emplace_back(p.key(), p.value()[row]);
   return out;
 }
 
-void ComponentStack::load_row(int64_t row,
-                              const std::vector<std::pair<std::string, torch::Tensor>>& params,
-                              const std::string& origin) {
-  auto mine = row_parameters(row);
-  if (mine.size() != params.size()) {
-    fail("{}: expected {} tensors for {}, got {}", origin, mine.size(), architecture_name(config_),
-         params.size());
-  }
-  torch::NoGradGuard no_grad;
-  for (size_t i = 0; i < mine.size(); ++i) {
-    const auto& [name, dst] = mine[i];
-    const auto& [src_name, src] = params[i];
-    if (name != src_name) fail("{}: tensor {} is '{}', expected '{}'", origin, i, src_name, name);
-    if (dst.sizes() != src.sizes()) {
-      fail("{}: tensor '{}' has shape {}, expected {}", origin, name, src.sizes(), dst.sizes());
-    }
-    dst.copy_(src);
-  }
+void ComponentStack::load_row(int64_t row, const NamedTensors& params, const std::string& origin) {
+  copy_named(row_parameters(row), params, origin + " (" + architecture_name(config_) + ")");
 }
 
 int64_t ComponentStack::parameter_version() const {

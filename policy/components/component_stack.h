@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "fdp/policy_config.pb.h"
+#include "policy/named_tensors.h"
 
 namespace fdp::policy {
 
@@ -51,12 +52,11 @@ class ComponentStack : public torch::nn::Module {
   std::shared_ptr<ComponentStack> select(const std::vector<int64_t>& rows) const;
 
   // The parameters of one row, as (name, tensor) pairs; tensors are views into the stack.
-  std::vector<std::pair<std::string, torch::Tensor>> row_parameters(int64_t row) const;
+  NamedTensors row_parameters(int64_t row) const;
 
   // Copies tensors (as returned by row_parameters) into one row. Names and shapes must match
   // exactly; `origin` names the source in the error.
-  void load_row(int64_t row, const std::vector<std::pair<std::string, torch::Tensor>>& params,
-                const std::string& origin);
+  void load_row(int64_t row, const NamedTensors& params, const std::string& origin);
 
   // Increases whenever any parameter is modified in place (training, loading, streaming):
   // caches derived from the weights compare it.

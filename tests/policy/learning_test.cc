@@ -4,8 +4,6 @@
 // with about the same parameter budget).
 #include <gtest/gtest.h>
 
-#include <ATen/CPUGeneratorImpl.h>
-
 #include "common/log.h"
 #include "policy/policy.h"
 #include "policy/toy_task.h"
@@ -32,11 +30,8 @@ Result train_and_measure(int64_t k, int64_t width) {
   config.mutable_train()->mutable_optimizer()->set_total_steps(kSteps);
   config.mutable_train()->set_seed(17);
   auto policy = Policy::from_config(config);
-  auto gen = at::make_generator<at::CPUGeneratorImpl>(123);
-  auto fit = toy::sample_batch(config, 4096, gen);
-  policy.fit_normaliser(fit.obs.low_dim.flatten(0, 1), fit.actions.flatten(0, 1));
   const auto start = std::chrono::steady_clock::now();
-  for (int i = 0; i < kSteps; ++i) policy.train_step(toy::sample_batch(config, 256, gen));
+  toy::train(policy, kSteps, 256, 123);
   Result r;
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const ActOptions ddpm{.steps = 100, .ddpm = true};
@@ -63,9 +58,9 @@ TEST(Learning, FdpSamplesAllModesInTheRightProportions) {
     EXPECT_GT(fdp.lo[j], 0.0) << "mode " << j << " never sampled at o = 0.1";
     EXPECT_GT(fdp.hi[j], 0.0) << "mode " << j << " never sampled at o = 0.9";
   }
-  // DP baseline with the same parameter budget (one width-160 component holds about as many
-  // parameters as four of width 64: ~137k vs ~140k). Reported, not asserted: the comparison.
-  auto dp = train_and_measure(1, 160);
+  // DP baseline with the same parameter budget (K = 1, width 160: 137k vs 141k parameters).
+  // Reported, not asserted: it is the comparison.
+  auto dp = train_and_measure(1, toy::matched_width(4, 64));
   RecordProperty("fdp_tv", std::to_string((fdp.tv_lo + fdp.tv_hi) / 2));
   RecordProperty("dp_tv", std::to_string((dp.tv_lo + dp.tv_hi) / 2));
 }

@@ -1,0 +1,24 @@
+#include "policy/named_tensors.h"
+
+#include "common/error.h"
+#include "policy/format.h"
+
+namespace fdp::policy {
+
+void copy_named(const NamedTensors& dst, const NamedTensors& src, const std::string& origin) {
+  if (dst.size() != src.size())
+    fail("{}: expected {} tensors, got {}", origin, dst.size(), src.size());
+  torch::NoGradGuard no_grad;
+  for (size_t i = 0; i < dst.size(); ++i) {
+    if (dst[i].first != src[i].first) {
+      fail("{}: tensor {} is '{}', expected '{}'", origin, i, src[i].first, dst[i].first);
+    }
+    if (dst[i].second.sizes() != src[i].second.sizes()) {
+      fail("{}: tensor '{}' has shape {}, expected {}", origin, dst[i].first, src[i].second.sizes(),
+           dst[i].second.sizes());
+    }
+    dst[i].second.copy_(src[i].second);
+  }
+}
+
+}  // namespace fdp::policy
