@@ -54,6 +54,25 @@ int main(int argc, char** argv) {
   train_cmd->add_flag("--resume", train.resume, "continue from --out if it exists");
   train_cmd->add_option("--seed", train.seed, "batch-sampling seed");
 
+  fdp::learner::AdaptJobOptions adapt;
+  std::string adapt_data;
+  auto* adapt_cmd = app.add_subcommand("adapt", "adapt a trained policy to new demonstrations");
+  adapt_cmd->add_option("--from", adapt.from, "base checkpoint")->required();
+  adapt_cmd->add_option("--mode", adapt.mode, "router | router+encoder | new-component | full")
+      ->required()
+      ->check(CLI::IsMember({"router", "router+encoder", "new-component", "full"}));
+  adapt_cmd->add_option("--data", adapt_data, "HDF5 datasets of the new task(s), comma-separated")
+      ->required();
+  adapt_cmd->add_option("--out", adapt.train.out, "adapted checkpoint")->required();
+  adapt_cmd->add_option("--steps", adapt.train.steps, "adaptation steps")
+      ->check(CLI::PositiveNumber);
+  adapt_cmd->add_option("--batch", adapt.train.batch, "batch size (default: the base config's)");
+  adapt_cmd->add_option("--source", adapt.source,
+                        "new-component: component to take the architecture from");
+  adapt_cmd->add_flag("--copy-source", adapt.copy_source,
+                      "new-component: copy --source instead of the mean");
+  adapt_cmd->add_option("--metrics", adapt.train.metrics, "append metrics as JSON lines here");
+
   std::string ckpt;
   int64_t windows = 1024;
   auto* offline_cmd =
@@ -93,6 +112,15 @@ int main(int argc, char** argv) {
           "%s\n",
           long(s.first_step), long(s.steps), s.seconds, s.final_loss, s.first_val_mse,
           s.last_val_mse, train.out.c_str());
+    } else if (*adapt_cmd) {
+      adapt.train.data = fdp::learner::split_files(adapt_data);
+      auto s = fdp::learner::run_adaptation(adapt);
+      std::printf(
+          "adapt %s: K=%ld, %ld of %ld parameters trainable (%.2f%%); steps %ld..%ld, "
+          "validation MSE %.4f -> %.4f, checkpoint %s\n",
+          adapt.mode.c_str(), long(s.components), long(s.trainable), long(s.total),
+          100.0 * s.trainable / s.total, long(s.train.first_step), long(s.train.steps),
+          s.train.first_val_mse, s.train.last_val_mse, adapt.train.out.c_str());
     } else if (*offline_cmd) {
       auto r = fdp::learner::evaluate_offline(ckpt, fdp::learner::split_files(data), windows, 0);
       std::printf("%zu windows: action MSE %.5f over the chunk, %.5f over the executed steps\n",

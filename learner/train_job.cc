@@ -59,12 +59,11 @@ pb::PolicyConfig training_config(const TrainOptions& o) {
   return c;
 }
 
-TrainSummary run_training(const TrainOptions& o) {
+namespace {
+
+// The loop shared by training and adaptation: `policy` is ready (normaliser fitted or kept).
+TrainSummary train_loop(policy::Policy& policy, const TrainOptions& o, const std::string& what) {
   auto log = log::get("learner");
-  if (o.out.empty()) fail("train: --out is required");
-  const bool resuming = o.resume && std::filesystem::exists(o.out);
-  auto policy =
-      resuming ? policy::Policy::load(o.out) : policy::Policy::from_config(training_config(o));
   const auto& config = policy.config();
   DatasetBatches train(o.data, config, "train");
   std::unique_ptr<DatasetBatches> valid;
@@ -73,16 +72,11 @@ TrainSummary run_training(const TrainOptions& o) {
   } catch (const InputError& e) {
     log->warn("no validation windows ({}); validation skipped", e.what());
   }
-  if (!resuming) {
-    auto [obs, act] = train.normaliser_samples(20000);
-    policy.fit_normaliser(obs, act);
-  }
   const int64_t batch = o.batch > 0 ? o.batch : config.train().batch_size();
   TrainSummary s;
   s.first_step = policy.step();
-  log->info("train: {} windows ({} valid), K={}, batch {}, steps {} -> {}{}", train.size(),
-            valid ? valid->size() : 0, policy.num_components(), batch, s.first_step, o.steps,
-            resuming ? " (resumed from " + o.out + ")" : "");
+  log->info("{}: {} windows ({} valid), K={}, batch {}, steps {} -> {}", what, train.size(),
+            valid ? valid->size() : 0, policy.num_components(), batch, s.first_step, o.steps);
   std::ofstream metrics;
   if (!o.metrics.empty()) metrics.open(o.metrics, std::ios::app);
   const auto start = Clock::now();
@@ -115,6 +109,40 @@ TrainSummary run_training(const TrainOptions& o) {
   s.steps = policy.step();
   s.seconds = std::chrono::duration<double>(Clock::now() - start).count();
   s.final_loss = loss;
+  return s;
+}
+
+}  // namespace
+
+TrainSummary run_training(const TrainOptions& o) {
+  if (o.out.empty()) fail("train: --out is required");
+  const bool resuming = o.resume && std::filesystem::exists(o.out);
+  auto policy =
+      resuming ? policy::Policy::load(o.out) : policy::Policy::from_config(training_config(o));
+  if (resuming) {
+    log::get("learner")->info("resuming from {} at step {}", o.out, policy.step());
+  } else {
+    auto [obs, act] = DatasetBatches(o.data, policy.config(), "train").normaliser_samples(20000);
+    policy.fit_normaliser(obs, act);
+  }
+  return train_loop(policy, o, "train");
+}
+
+AdaptSummary run_adaptation(const AdaptJobOptions& o) {
+  if (o.train.out.empty()) fail("adapt: --out is required");
+  auto policy = policy::Policy::load(o.from);
+  policy::AdaptOptions a;
+  a.source = o.source;
+  a.copy_source = o.copy_source;
+  a.seed = o.train.seed;
+  const auto report = policy.adapt(policy::parse_adapt_mode(o.mode), a);
+  AdaptSummary s;
+  s.trainable = report.trainable;
+  s.total = report.total;
+  s.components = policy.num_components();
+  TrainOptions t = o.train;
+  t.steps = policy.step() + o.train.steps;  // --steps counts the adaptation's own steps
+  s.train = train_loop(policy, t, "adapt " + o.mode);
   return s;
 }
 

@@ -33,6 +33,21 @@ struct TrainSummary {
 pb::PolicyConfig training_config(const TrainOptions& options);
 TrainSummary run_training(const TrainOptions& options);
 
+struct AdaptJobOptions {
+  std::string from;          // base checkpoint
+  std::string mode;          // router | router+encoder | new-component | full
+  TrainOptions train;        // data, out, steps (counted from the base's step), ...
+  int64_t source = 0;        // new-component: architecture / upcycling source
+  bool copy_source = false;  // new-component: copy `source` instead of the mean
+};
+struct AdaptSummary {
+  TrainSummary train;
+  int64_t trainable = 0, total = 0, components = 0;
+};
+// Loads the base, restructures and freezes by mode (policy::Policy::adapt), keeps the base's
+// normaliser (frozen components were trained on it) and trains on the new data.
+AdaptSummary run_adaptation(const AdaptJobOptions& options);
+
 struct OfflineEval {
   size_t windows = 0;
   double mse_chunk = 0, mse_executed = 0;  // per action element, environment units

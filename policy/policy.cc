@@ -367,8 +367,10 @@ ParameterReport Policy::adapt(AdaptMode mode, const AdaptOptions& options) {
     }
     pb::PolicyConfig grown = s.config;
     *grown.add_components() = s.config.components(options.source);
-    auto gen = at::make_generator<at::CPUGeneratorImpl>(options.seed);
+    // Built once from the trained weights and once from the EMA weights, with the same noise,
+    // so the old components keep both their trained and their inference weights exactly.
     auto build = [&](PolicyModel& old) {
+      auto gen = at::make_generator<at::CPUGeneratorImpl>(options.seed);
       auto m = std::make_unique<PolicyModel>(grown);
       for (const auto& name : old.module_names()) {
         if (name != "router") m->load_module(name, old.module_parameters(name), name);
@@ -396,9 +398,8 @@ ParameterReport Policy::adapt(AdaptMode mode, const AdaptOptions& options) {
     auto model = build(*s.model);
     std::unique_ptr<PolicyModel> ema;
     if (s.ema) {
-      // The EMA copy is reset to the new live weights: the new component has no history.
-      ema = std::make_unique<PolicyModel>(grown);
-      ema->copy_from(*model);
+      ema = build(*s.ema);
+      ema->train(false);
     }
     s.config = grown;
     s.model = std::move(model);

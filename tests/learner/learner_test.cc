@@ -89,6 +89,46 @@ TEST_F(LearnerTest, TrainingLowersValidationMseAndEvaluates) {
   EXPECT_NE(text.find("\"reach\""), std::string::npos) << text;
 }
 
+TEST_F(LearnerTest, NewComponentAdaptationKeepsOldComponentsBitwise) {
+  TrainOptions base;
+  base.data = {files()[0]};
+  base.out = (dir_ / "base.pb").string();
+  base.config = std::string(FDP_SOURCE_DIR) + "/learner/configs/fdp_k4_ci.pbtxt";
+  base.steps = 60;
+  base.val_every = 1000;
+  run_training(base);
+
+  AdaptJobOptions a;
+  a.from = base.out;
+  a.mode = "new-component";
+  a.train.data = {files()[1]};
+  a.train.out = (dir_ / "adapted.pb").string();
+  a.train.steps = 40;
+  a.train.val_every = 1000;
+  auto s = run_adaptation(a);
+  EXPECT_EQ(s.components, 5);
+  EXPECT_GT(s.trainable, 0);
+  EXPECT_LT(double(s.trainable) / s.total, 0.5);
+  EXPECT_EQ(s.train.steps, 100);
+
+  auto before = policy::checkpoint::read(base.out);
+  auto after = policy::checkpoint::read(a.train.out);
+  EXPECT_EQ(after.header.config().components_size(), 5);
+  for (const char* m :
+       {"component.0", "component.3", "train/component.1", "encoder", "normaliser"}) {
+    const auto& x = before.at(m).tensors;
+    const auto& y = after.at(m).tensors;
+    ASSERT_EQ(x.size(), y.size()) << m;
+    for (size_t i = 0; i < x.size(); ++i)
+      EXPECT_TRUE(torch::equal(x[i].second, y[i].second)) << m << " " << x[i].first;
+  }
+  EXPECT_TRUE(after.at("component.2").frozen);
+  EXPECT_FALSE(after.at("component.4").frozen);
+  EXPECT_EQ(after.at("component.1").param_version, before.at("component.1").param_version);
+  EXPECT_FALSE(torch::equal(before.at("router").tensors[2].second,
+                            after.at("router").tensors[2].second.narrow(0, 0, 4)));
+}
+
 TEST_F(LearnerTest, DimensionMismatchNamesBothSides) {
   TrainOptions o;
   o.data = files();
