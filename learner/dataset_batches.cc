@@ -15,6 +15,14 @@ data::SamplerConfig sampler_config(const pb::PolicyConfig& config, const std::st
   return s;
 }
 
+int max_task_id(const data::SequenceSampler& sampler) {
+  int out = 0;
+  for (size_t i = 0; i < sampler.size(); i += std::max<size_t>(1, sampler.size() / 4096)) {
+    out = std::max(out, sampler.get(i).task_id);
+  }
+  return out;
+}
+
 std::vector<std::string> split_files(const std::string& list) {
   std::vector<std::string> out;
   std::stringstream ss(list);
@@ -36,9 +44,6 @@ DatasetBatches::DatasetBatches(const std::vector<std::string>& files,
          config.action_dim());
   }
   task_ids_ = config.encoder().low_dim().num_tasks() > 0;
-  for (size_t i = 0; i < sampler_->size(); i += std::max<size_t>(1, sampler_->size() / 4096)) {
-    max_task_id_ = std::max(max_task_id_, sampler_->get(i).task_id);
-  }
 }
 
 policy::TrainBatch DatasetBatches::gather(const std::vector<size_t>& indices) const {

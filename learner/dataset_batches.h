@@ -21,7 +21,6 @@ class DatasetBatches {
   size_t size() const { return sampler_->size(); }
   int obs_dim() const { return sampler_->obs_dim(); }
   int action_dim() const { return sampler_->action_dim(); }
-  int max_task_id() const { return max_task_id_; }
 
   // `n` windows drawn uniformly with replacement.
   policy::TrainBatch sample(int64_t n, torch::Generator& gen) const;
@@ -34,9 +33,11 @@ class DatasetBatches {
 
  private:
   std::unique_ptr<data::SequenceSampler> sampler_;
-  int max_task_id_ = 0;
   bool task_ids_ = false;
 };
+
+// Largest task id among (up to 4096 evenly spread) windows of the sampler.
+int max_task_id(const data::SequenceSampler& sampler);
 
 // The sampler's shapes from a policy config.
 data::SamplerConfig sampler_config(const pb::PolicyConfig& config, const std::string& split);

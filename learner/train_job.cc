@@ -48,10 +48,7 @@ pb::PolicyConfig training_config(const TrainOptions& o) {
   auto probe = policy::default_low_dim_config(1, 1, 4);
   data::SequenceSampler sampler(o.data, sampler_config(probe, ""));
   auto c = policy::default_low_dim_config(sampler.obs_dim(), sampler.action_dim(), 4);
-  int max_task = 0;
-  for (size_t i = 0; i < sampler.size(); i += std::max<size_t>(1, sampler.size() / 4096)) {
-    max_task = std::max(max_task, sampler.get(i).task_id);
-  }
+  const int max_task = max_task_id(sampler);
   if (o.data.size() > 1 || max_task > 0)
     c.mutable_encoder()->mutable_low_dim()->set_num_tasks(max_task + 1);
   c.mutable_train()->set_batch_size(64);  // CPU-sized

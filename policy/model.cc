@@ -111,8 +111,7 @@ void PolicyModel::load_module(const std::string& name, const NamedTensors& param
 
 void PolicyModel::copy_from(const PolicyModel& other) {
   for (const auto& name : module_names()) load_module(name, other.module_parameters(name), name);
-  normaliser_ = {{other.normaliser_.obs.scale.clone(), other.normaliser_.obs.offset.clone()},
-                 {other.normaliser_.action.scale.clone(), other.normaliser_.action.offset.clone()}};
+  normaliser_ = other.normaliser_.clone();
 }
 
 void PolicyModel::train(bool on) {

@@ -22,6 +22,10 @@ struct AffineNormaliser {
 
 struct Normaliser {
   AffineNormaliser obs, action;
+  // A copy that shares no storage (tensors are reference-counted handles).
+  Normaliser clone() const {
+    return {{obs.scale.clone(), obs.offset.clone()}, {action.scale.clone(), action.offset.clone()}};
+  }
 };
 
 }  // namespace fdp::policy

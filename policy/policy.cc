@@ -248,9 +248,7 @@ void Policy::fit_normaliser(const torch::Tensor& obs, const torch::Tensor& actio
   Normaliser n{AffineNormaliser::fit(obs, mode, "observations"),
                AffineNormaliser::fit(actions, mode, "actions")};
   s_->model->normaliser() = n;
-  if (s_->ema)
-    s_->ema->normaliser() = {{n.obs.scale.clone(), n.obs.offset.clone()},
-                             {n.action.scale.clone(), n.action.offset.clone()}};
+  if (s_->ema) s_->ema->normaliser() = n.clone();
 }
 
 namespace {
