@@ -55,7 +55,9 @@ struct ActionReply {
   std::string client_id;
   uint64_t request_id = 0;
   std::vector<float> actions;
-  std::vector<uint32_t> action_dims;
+  std::vector<uint32_t> action_dims;  // [horizon, action_dim] (or [batch, horizon, action_dim])
+  uint32_t execute_from = 0;          // rows [from, from + count) of the chunk are executed
+  uint32_t execute_count = 0;
   std::vector<float> weights;
   std::vector<uint32_t> components_used;
   std::vector<uint64_t> parameter_versions;

@@ -44,6 +44,8 @@ inline tp::ActionReply make_action_reply() {
   m.request_id = 99;
   m.actions = {0.1f, 0.2f, -0.3f, 0.4f, 0.5f, -0.6f, 0.7f, 0.8f};
   m.action_dims = {2, 4};
+  m.execute_from = 1;
+  m.execute_count = 3;
   m.weights = {0.25f, 0.5f, 0.125f, 0.125f};
   m.components_used = {0, 1, 3};
   m.parameter_versions = {7, 8, 0xffffffffffull};
@@ -58,6 +60,8 @@ inline void expect_eq(const tp::ActionReply& a, const tp::ActionReply& b) {
   EXPECT_EQ(a.request_id, b.request_id);
   EXPECT_EQ(a.actions, b.actions);
   EXPECT_EQ(a.action_dims, b.action_dims);
+  EXPECT_EQ(a.execute_from, b.execute_from);
+  EXPECT_EQ(a.execute_count, b.execute_count);
   EXPECT_EQ(a.weights, b.weights);
   EXPECT_EQ(a.components_used, b.components_used);
   EXPECT_EQ(a.parameter_versions, b.parameter_versions);

@@ -23,6 +23,8 @@
   F(request_id) \
   F(actions) \
   F(action_dims) \
+  F(execute_from) \
+  F(execute_count) \
   F(weights) \
   F(components_used) \
   F(parameter_versions) \
