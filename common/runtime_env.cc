@@ -62,6 +62,14 @@ bool blas_gemm_matches_reference() {
 }
 
 [[noreturn]] void reexec(char** argv) {
+  // Exec the resolved path, not /proc/self/exe itself: the latter would rename the process
+  // "exe" in ps, top and pkill.
+  char path[4096];
+  const ssize_t n = readlink("/proc/self/exe", path, sizeof(path) - 1);
+  if (n > 0) {
+    path[n] = '\0';
+    execv(path, argv);
+  }
   execv("/proc/self/exe", argv);
   fail("re-exec of {} failed: {}", argv[0], std::strerror(errno));
 }

@@ -10,5 +10,6 @@ fdp_library(policy
     diffusion/noise_schedule.cc diffusion/sampler.cc
     train/optimizer.cc
     named_tensors.cc normaliser.cc model.cc checkpoint.cc config.cc policy.cc toy_task.cc
+    single_component.cc
   DEPS fdp::common fdp::proto ${TORCH_LIBRARIES} Eigen3::Eigen)
 set_source_files_properties(nn/gemv_avx2.cc PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")

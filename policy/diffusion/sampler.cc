@@ -37,6 +37,11 @@ ComponentPlan plan_components(const torch::Tensor& weights, int64_t top_k,
   return plan;
 }
 
+torch::Tensor ScoreFunction::compose_step(const torch::Tensor& x, int64_t timestep,
+                                          const torch::Tensor& cond, const ComponentPlan& plan) {
+  return compose((*this)(x, timestep, cond, plan.components), plan.weights);
+}
+
 torch::Tensor compose(const torch::Tensor& eps, const torch::Tensor& weights) {
   // eps [n, B, H, A], weights [B, n]
   return (eps * weights.t().unsqueeze(-1).unsqueeze(-1)).sum(0);
@@ -67,7 +72,7 @@ torch::Tensor sample(const NoiseSchedule& schedule, SamplerKind kind, int64_t st
   score.prepare(cond, plan.components);
   for (size_t i = 0; i < ts.size(); ++i) {
     const int64_t t = ts[i], prev = t - ratio;
-    auto eps = compose(score(x, t, cond, plan.components), plan.weights);
+    auto eps = score.compose_step(x, t, cond, plan);
     if (kind == SamplerKind::kDdim) {
       x = schedule.ddim_step(x, eps, t, prev);
     } else {

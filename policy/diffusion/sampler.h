@@ -14,6 +14,8 @@ namespace fdp::policy {
 
 // Evaluates the given components on a batch: x [B, H, A], cond [B, C], one timestep for the
 // whole batch -> eps [n, B, H, A], in the order of `components`.
+struct ComponentPlan;
+
 class ScoreFunction {
  public:
   virtual ~ScoreFunction() = default;
@@ -23,6 +25,11 @@ class ScoreFunction {
   virtual torch::Tensor operator()(const torch::Tensor& x, int64_t timestep,
                                    const torch::Tensor& cond,
                                    const std::vector<int64_t>& components) = 0;
+  // One denoising step's composed score sum_i w_i eps_i over the plan (what sample() uses).
+  // The default evaluates operator() and composes with plan.weights; a remote score function
+  // overrides it to leave out components that did not answer and renormalise the others.
+  virtual torch::Tensor compose_step(const torch::Tensor& x, int64_t timestep,
+                                     const torch::Tensor& cond, const ComponentPlan& plan);
 };
 
 // Which components a request evaluates, and each sample's weight on them.

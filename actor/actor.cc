@@ -1,0 +1,188 @@
+#include "actor/actor.h"
+
+#include <signal.h>
+#include <unistd.h>
+
+#include <thread>
+
+#include "common/log.h"
+#include "common/process_info.h"
+
+namespace fdp::actor {
+namespace tp = fdp::transport;
+namespace {
+auto logger() { return log::get("actor"); }
+}  // namespace
+
+Actor::Actor(const ActorOptions& options, std::shared_ptr<tp::Participant> participant)
+    : options_(options),
+      id_(process::make_id("actor" + std::to_string(options.component))),
+      server_(policy::load_component(options.checkpoint, options.component)),
+      participant_(std::move(participant)) {
+  frozen_ = server_.component().frozen;
+  replies_ = participant_->create_writer<tp::ScoreReply>();
+  announcements_ = participant_->create_writer<tp::ComponentAnnouncement>();
+  statistics_ = participant_->create_writer<tp::Statistics>();
+  announce(tp::ComponentState::kStarting);
+
+  tp::ReaderCallbacks<tp::ControlCommand> ccb;
+  ccb.on_data = [this](const tp::ControlCommand& c, const tp::SampleInfo& info) {
+    if (info.valid_data) on_control(c);
+  };
+  control_ = participant_->create_reader<tp::ControlCommand>(ccb);
+  // Answered on the middleware thread: one short computation per step keeps latency lowest.
+  tp::ReaderCallbacks<tp::ScoreRequest> rcb;
+  rcb.on_data = [this](const tp::ScoreRequest& r, const tp::SampleInfo& info) {
+    if (info.valid_data) on_request(r);
+  };
+  requests_ = participant_->create_reader<tp::ScoreRequest>(rcb);
+  announce(tp::ComponentState::kServing);
+  const auto& c = server_.component();
+  logger()->info("{} serving component {} of {} ({}, version {}, {}frozen) on domain {}", id_,
+                 c.index, options_.checkpoint,
+                 policy::architecture_name(c.policy.components(c.index)), c.parameter_version,
+                 frozen_ ? "" : "not ", participant_->domain());
+}
+
+Actor::~Actor() = default;
+
+void Actor::on_request(const tp::ScoreRequest& r) {
+  const auto key = std::make_pair(r.router_id, r.request_id);
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    last_request_ = std::chrono::steady_clock::now();
+    if (!draining_) {
+      if (r.step_index == 0) started_.insert(key);
+    } else if (!started_.count(key)) {
+      // A request begun after the drain started: refuse it so the router does not wait.
+      ++refused_;
+      tp::ScoreReply reply;
+      reply.router_id = r.router_id;
+      reply.request_id = r.request_id;
+      reply.step_index = r.step_index;
+      reply.component_index = static_cast<uint32_t>(server_.component_index());
+      reply.parameter_version = server_.parameter_version();
+      reply.status = tp::Status::kUnavailable;
+      reply.error = fmt::format("{} is draining", id_);
+      replies_.write(reply);
+      return;
+    }
+    // Keep the set small: only recent requests matter for draining.
+    if (started_.size() > 64) started_.erase(started_.begin());
+  }
+  auto reply = server_.handle(r);
+  if (!reply) return;
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    if (reply->status == tp::Status::kOk) {
+      ++served_;
+      compute_us_.add(reply->compute_us);
+    } else {
+      ++bad_requests_;
+    }
+  }
+  if (reply->status != tp::Status::kOk) {
+    logger()->warn("{}: {}", id_, reply->error);
+  }
+  replies_.write(*reply);
+}
+
+void Actor::on_control(const tp::ControlCommand& c) {
+  if (!c.target_id.empty() && c.target_id != id_) return;
+  const bool mine = c.component_index < 0 || c.component_index == server_.component_index();
+  if (!mine) return;
+  switch (c.command) {
+    case tp::Command::kFreeze:
+    case tp::Command::kUnfreeze: {
+      const bool frozen = c.command == tp::Command::kFreeze;
+      if (frozen_.exchange(frozen) != frozen) {
+        logger()->info("{}: component {} {} (command {} from {})", id_, server_.component_index(),
+                       frozen ? "frozen" : "unfrozen", c.command_id, c.sender_id);
+      }
+      std::lock_guard<std::mutex> lock(stats_mutex_);
+      announce(state_);
+      break;
+    }
+    case tp::Command::kStatus: {
+      {
+        std::lock_guard<std::mutex> lock(stats_mutex_);
+        announce(state_);
+      }
+      publish_statistics();
+      break;
+    }
+    case tp::Command::kShutdown:
+      logger()->info("{}: shutdown requested by {}", id_, c.sender_id);
+      shutdown_requested_ = true;
+      break;
+    default:
+      break;
+  }
+}
+
+void Actor::announce(tp::ComponentState state) {
+  state_ = state;
+  tp::ComponentAnnouncement a;
+  a.component_index = static_cast<uint32_t>(server_.component_index());
+  a.architecture_hash = server_.architecture_hash();
+  a.parameter_version = server_.parameter_version();
+  a.frozen = frozen_;
+  a.host = process::hostname();
+  a.pid = process::pid();
+  a.state = state;
+  a.actor_id = id_;
+  announcements_.write(a);
+}
+
+void Actor::publish_statistics() {
+  tp::Statistics s;
+  s.source_id = id_;
+  s.time_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                  std::chrono::system_clock::now().time_since_epoch())
+                  .count();
+  auto add = [&](const char* name, double v) {
+    s.names.emplace_back(name);
+    s.values.push_back(v);
+  };
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    add("component_index", static_cast<double>(server_.component_index()));
+    add("parameter_version", static_cast<double>(server_.parameter_version()));
+    add("frozen", frozen_ ? 1 : 0);
+    add("score_requests", static_cast<double>(served_));
+    add("bad_requests", static_cast<double>(bad_requests_));
+    add("refused_while_draining", static_cast<double>(refused_));
+    add("compute_p50_us", compute_us_.percentile(0.5));
+    add("compute_p90_us", compute_us_.percentile(0.9));
+  }
+  add("peak_rss_mb", static_cast<double>(process::peak_rss_bytes()) / (1 << 20));
+  add("rss_mb", static_cast<double>(process::current_rss_bytes()) / (1 << 20));
+  statistics_.write(s);
+}
+
+void Actor::drain() {
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    draining_ = true;
+    announce(tp::ComponentState::kDraining);
+  }
+  const auto start = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() - start < options_.drain_timeout) {
+    {
+      std::lock_guard<std::mutex> lock(stats_mutex_);
+      if (std::chrono::steady_clock::now() - last_request_ > options_.drain_idle) break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  publish_statistics();
+  tp::ComponentAnnouncement key;
+  key.component_index = static_cast<uint32_t>(server_.component_index());
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    state_ = tp::ComponentState::kStopped;
+  }
+  announcements_.dispose(key);
+  logger()->info("{}: drained after {} score requests; announcement disposed", id_, served_);
+}
+
+}  // namespace fdp::actor

@@ -1,0 +1,73 @@
+#pragma once
+// fdp_actor's process logic: serves one component of a checkpoint over DDS.
+//   - answers ScoreRequests that target its component (all, when the target list is empty) with
+//     eps for the whole batch; malformed requests get an error reply, never a crash;
+//   - announces itself (keyed by component index, transient-local): architecture hash,
+//     parameter version, frozen flag, host, pid, state;
+//   - obeys ControlCommands (freeze / unfreeze / status / shutdown) addressed to it;
+//   - drain(): announces kDraining, finishes the requests it has started, refuses new ones,
+//     then disposes its announcement.
+#include <atomic>
+#include <chrono>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <string>
+#include <utility>
+
+#include "actor/score_server.h"
+#include "common/percentiles.h"
+#include "transport/participant.h"
+
+namespace fdp::actor {
+
+struct ActorOptions {
+  std::string checkpoint;
+  int64_t component = 0;
+  std::chrono::milliseconds drain_timeout{2000};  // longest wait for started requests
+  std::chrono::milliseconds drain_idle{150};      // drained once no started request for this long
+};
+
+class Actor {
+ public:
+  // Loads the component (only its module) and starts serving on `participant`.
+  Actor(const ActorOptions& options, std::shared_ptr<transport::Participant> participant);
+  ~Actor();
+  Actor(const Actor&) = delete;
+  Actor& operator=(const Actor&) = delete;
+
+  const std::string& id() const { return id_; }
+  int64_t component_index() const { return server_.component_index(); }
+  // A ControlCommand asked this actor to shut down.
+  bool shutdown_requested() const { return shutdown_requested_; }
+
+  void publish_statistics();
+  void drain();
+
+ private:
+  void on_request(const transport::ScoreRequest& request);
+  void on_control(const transport::ControlCommand& command);
+  void announce(transport::ComponentState state);
+
+  ActorOptions options_;
+  std::string id_;
+  ScoreServer server_;
+  std::shared_ptr<transport::Participant> participant_;
+  transport::Writer<transport::ScoreReply> replies_;
+  transport::Writer<transport::ComponentAnnouncement> announcements_;
+  transport::Writer<transport::Statistics> statistics_;
+  transport::Reader<transport::ScoreRequest> requests_;
+  transport::Reader<transport::ControlCommand> control_;
+
+  std::atomic<bool> frozen_{false};
+  std::atomic<bool> draining_{false};
+  std::atomic<bool> shutdown_requested_{false};
+  std::mutex stats_mutex_;  // guards what follows
+  transport::ComponentState state_ = transport::ComponentState::kStarting;
+  std::set<std::pair<std::string, uint64_t>> started_;  // (router, request) seen before draining
+  std::chrono::steady_clock::time_point last_request_;
+  uint64_t served_ = 0, bad_requests_ = 0, refused_ = 0;
+  RecentSamples compute_us_;
+};
+
+}  // namespace fdp::actor

@@ -1,0 +1,111 @@
+#include "actor/score_server.h"
+
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "common/error.h"
+
+namespace fdp::actor {
+namespace tp = fdp::transport;
+
+ScoreServer::ScoreServer(policy::SingleComponent component) : component_(std::move(component)) {}
+
+uint64_t ScoreServer::parameter_version() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return component_.parameter_version;
+}
+
+std::string ScoreServer::validate(const tp::ScoreRequest& r) const {
+  const auto& s = component_.shape;
+  if (r.action_dims.size() != 3 || r.action_dims[0] == 0 || r.action_dims[1] != s.horizon ||
+      r.action_dims[2] != s.action_dim) {
+    return fmt::format("action_dims [{}]: expected [batch, {}, {}]", fmt::join(r.action_dims, ","),
+                       s.horizon, s.action_dim);
+  }
+  const uint64_t batch = r.action_dims[0];
+  if (r.noisy_actions.size() != batch * s.horizon * s.action_dim) {
+    return fmt::format("noisy_actions has {} values, action_dims [{}] needs {}",
+                       r.noisy_actions.size(), fmt::join(r.action_dims, ","),
+                       batch * s.horizon * s.action_dim);
+  }
+  if (r.conditioning_dims.size() != 2 || r.conditioning_dims[0] != batch ||
+      r.conditioning_dims[1] != s.cond_dim) {
+    return fmt::format("conditioning_dims [{}]: expected [{}, {}]",
+                       fmt::join(r.conditioning_dims, ","), batch, s.cond_dim);
+  }
+  if (r.conditioning.size() != batch * s.cond_dim) {
+    return fmt::format("conditioning has {} values, expected {}", r.conditioning.size(),
+                       batch * s.cond_dim);
+  }
+  if (r.timestep >= component_.train_steps) {
+    return fmt::format("timestep {} outside the schedule's [0, {})", r.timestep,
+                       component_.train_steps);
+  }
+  auto finite = [](const std::vector<float>& v) {
+    return std::all_of(v.begin(), v.end(), [](float x) { return std::isfinite(x); });
+  };
+  if (!finite(r.noisy_actions)) return "noisy_actions contains NaN or Inf";
+  if (!finite(r.conditioning)) return "conditioning contains NaN or Inf";
+  return "";
+}
+
+std::optional<tp::ScoreReply> ScoreServer::handle(const tp::ScoreRequest& r) {
+  const uint32_t me = static_cast<uint32_t>(component_.index);
+  if (!r.target_components.empty() &&
+      std::find(r.target_components.begin(), r.target_components.end(), me) ==
+          r.target_components.end()) {
+    return std::nullopt;
+  }
+  const auto start = std::chrono::steady_clock::now();
+  tp::ScoreReply reply;
+  reply.router_id = r.router_id;
+  reply.request_id = r.request_id;
+  reply.step_index = r.step_index;
+  reply.component_index = me;
+
+  std::lock_guard<std::mutex> lock(mutex_);
+  reply.parameter_version = component_.parameter_version;
+  if (auto problem = validate(r); !problem.empty()) {
+    reply.status = tp::Status::kBadRequest;
+    reply.error = fmt::format("component {}: request {} step {}: {}", me, r.request_id,
+                              r.step_index, problem);
+    return reply;
+  }
+  try {
+    torch::NoGradGuard no_grad;
+    const int64_t b = r.action_dims[0];
+    const auto& s = component_.shape;
+    // from_blob views the request's memory: no copy, and the request outlives the call.
+    auto x = torch::from_blob(const_cast<float*>(r.noisy_actions.data()),
+                              {b, s.horizon, s.action_dim}, torch::kFloat32);
+    auto cond = torch::from_blob(const_cast<float*>(r.conditioning.data()), {b, s.cond_dim},
+                                 torch::kFloat32);
+    // c is fixed for a request: prepare its cache once (and again if c differs, to be safe).
+    if (!cache_ || cache_router_ != r.router_id || cache_request_ != r.request_id ||
+        cache_cond_ != r.conditioning) {
+      cache_cond_ = r.conditioning;
+      cache_router_ = r.router_id;
+      cache_request_ = r.request_id;
+      cache_.reset();
+      cache_ = component_.stack->prepare(cond.clone());
+    }
+    auto eps =
+        component_.stack->forward_prepared(x, r.timestep, cond, cache_.get())[0].contiguous();
+    reply.eps.assign(eps.data_ptr<float>(), eps.data_ptr<float>() + eps.numel());
+    reply.eps_dims = r.action_dims;
+  } catch (const std::exception& e) {
+    reply.status = tp::Status::kInternal;
+    reply.error = fmt::format("component {}: request {} step {}: {}", me, r.request_id,
+                              r.step_index, e.what());
+    reply.eps.clear();
+  }
+  reply.compute_us = static_cast<uint32_t>(std::chrono::duration_cast<std::chrono::microseconds>(
+                                               std::chrono::steady_clock::now() - start)
+                                               .count());
+  return reply;
+}
+
+}  // namespace fdp::actor

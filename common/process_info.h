@@ -1,0 +1,19 @@
+#pragma once
+// Facts about this process that every fdp process reports (announcements, statistics).
+#include <cstdint>
+#include <string>
+
+namespace fdp::process {
+
+// Peak and current resident set size in bytes (VmHWM / VmRSS of /proc/self/status; 0 when
+// unavailable).
+int64_t peak_rss_bytes();
+int64_t current_rss_bytes();
+
+std::string hostname();
+uint32_t pid();
+
+// "<role>-<host>-<pid>": a process identity unique on the graph, readable in logs.
+std::string make_id(const std::string& role);
+
+}  // namespace fdp::process

@@ -1,0 +1,52 @@
+#include "policy/single_component.h"
+
+#include "common/error.h"
+#include "policy/checkpoint.h"
+#include "policy/config.h"
+#include "policy/encoder/observation_encoder.h"
+#include "policy/model.h"
+
+namespace fdp::policy {
+
+ComponentShape component_shape(const pb::PolicyConfig& config) {
+  // The conditioning width is the encoder's output width; building the (small) encoder is the
+  // one place that knows it.
+  ObservationEncoder encoder(config.encoder(), config.obs_dim(), config.n_obs_steps());
+  return {config.horizon(), config.action_dim(), encoder->output_dim()};
+}
+
+SingleComponent load_component(const std::string& checkpoint_path, int64_t index) {
+  const std::string module = component_module(index);
+  auto contents = checkpoint::read(checkpoint_path, {module});
+  const auto& config = contents.header.config();
+  try {
+    validate(config);
+  } catch (const InputError& e) {
+    fail("checkpoint {}: {}", checkpoint_path, e.what());
+  }
+  if (index < 0 || index >= config.components_size()) {
+    fail("checkpoint {}: component {} requested, but the policy has {} components (0..{})",
+         checkpoint_path, index, config.components_size(), config.components_size() - 1);
+  }
+  const auto& mod = contents.at(module);
+  SingleComponent c;
+  c.index = index;
+  c.policy = config;
+  c.shape = component_shape(config);
+  c.architecture_hash = architecture_hash(config.components(index), c.shape);
+  if (mod.arch_hash != c.architecture_hash) {
+    fail("checkpoint {}, module '{}': arch hash {:016x} does not match the config's {} ({:016x})",
+         checkpoint_path, module, mod.arch_hash, architecture_name(config.components(index)),
+         c.architecture_hash);
+  }
+  c.parameter_version = mod.param_version;
+  c.frozen = mod.frozen;
+  c.train_steps = config.scheduler().train_steps();
+  c.stack = make_component_stack(config.components(index), c.shape, 1);
+  c.stack->load_row(0, mod.tensors,
+                    fmt::format("checkpoint {}, module '{}'", checkpoint_path, module));
+  c.stack->eval();
+  return c;
+}
+
+}  // namespace fdp::policy

@@ -1,0 +1,236 @@
+#include "router_service/remote_score.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "common/error.h"
+#include "common/log.h"
+
+namespace fdp::router {
+namespace tp = fdp::transport;
+using Clock = std::chrono::steady_clock;
+namespace {
+auto logger() { return log::get("router"); }
+
+std::vector<float> to_vector(const torch::Tensor& t) {
+  auto c = t.contiguous();
+  return {c.data_ptr<float>(), c.data_ptr<float>() + c.numel()};
+}
+template <typename T>
+std::vector<uint32_t> dims_of(const T& sizes) {
+  return std::vector<uint32_t>(sizes.begin(), sizes.end());
+}
+}  // namespace
+
+void ReplyMailbox::push(const tp::ScoreReply& r) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    items_.push_back({r, Clock::now()});
+  }
+  cv_.notify_one();
+}
+
+void ReplyMailbox::wake() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    woken_ = true;
+  }
+  cv_.notify_one();
+}
+
+std::deque<ReplyMailbox::Item> ReplyMailbox::wait(Clock::time_point until) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  cv_.wait_until(lock, until, [&] { return !items_.empty() || woken_; });
+  woken_ = false;
+  std::deque<Item> out;
+  out.swap(items_);
+  return out;
+}
+
+RemoteScoreFunction::RemoteScoreFunction(std::string router_id,
+                                         tp::Writer<tp::ScoreRequest> requests,
+                                         ReplyMailbox& mailbox, const ComponentRegistry& registry,
+                                         std::chrono::milliseconds step_deadline, bool renormalise)
+    : router_id_(std::move(router_id)),
+      requests_(std::move(requests)),
+      mailbox_(mailbox),
+      registry_(registry),
+      step_deadline_(step_deadline),
+      renormalise_(renormalise) {}
+
+void RemoteScoreFunction::begin(uint64_t batch_id, const std::vector<int64_t>& components,
+                                Clock::time_point deadline) {
+  batch_id_ = batch_id;
+  step_ = 0;
+  deadline_ = deadline;
+  active_ = std::set<int64_t>(components.begin(), components.end());
+  versions_.clear();
+  dropped_.clear();
+  lost_rows_.clear();
+  events_.clear();
+}
+
+void RemoteScoreFunction::drop(int64_t component, const std::string& why) {
+  if (!active_.erase(component)) return;
+  dropped_.insert(component);
+  versions_.erase(component);
+  events_.push_back(why);
+  logger()->warn("batch {}: {}; left out for the rest of the batch", batch_id_, why);
+}
+
+std::map<int64_t, torch::Tensor> RemoteScoreFunction::run_step(const torch::Tensor& x,
+                                                               int64_t timestep,
+                                                               const torch::Tensor& cond) {
+  tp::ScoreRequest req;
+  req.router_id = router_id_;
+  req.request_id = batch_id_;
+  req.step_index = step_;
+  req.timestep = static_cast<uint32_t>(timestep);
+  req.noisy_actions = to_vector(x);
+  req.action_dims = dims_of(x.sizes());
+  req.conditioning = to_vector(cond);
+  req.conditioning_dims = dims_of(cond.sizes());
+  req.target_components.assign(active_.begin(), active_.end());
+  const size_t numel = req.noisy_actions.size();
+
+  std::map<int64_t, torch::Tensor> got;
+  if (active_.empty()) {
+    ++step_;
+    return got;
+  }
+  const auto sent = Clock::now();
+  requests_.write(req);
+  const auto until = std::min(sent + step_deadline_, deadline_);
+  while (got.size() < active_.size()) {
+    // An actor whose liveliness was lost (or which began draining) will not answer.
+    std::vector<int64_t> gone;
+    for (auto c : active_) {
+      if (!got.count(c) && !registry_.is_live(c)) gone.push_back(c);
+    }
+    for (auto c : gone) {
+      drop(c, fmt::format("component {} gone (liveliness lost or draining) at step {}", c, step_));
+    }
+    if (got.size() >= active_.size()) break;
+
+    for (auto& item : mailbox_.wait(until)) {
+      const auto& r = item.reply;
+      if (r.router_id != router_id_) continue;  // another router's traffic
+      if (r.request_id != batch_id_ || r.step_index != step_) {
+        ++drops_.late;
+        continue;
+      }
+      const int64_t c = r.component_index;
+      if (!active_.count(c)) {
+        if (dropped_.count(c)) {
+          ++drops_.late;
+        } else {
+          ++drops_.unknown_component;
+          logger()->warn("batch {} step {}: dropped a reply from unknown component {}", batch_id_,
+                         step_, c);
+        }
+        continue;
+      }
+      if (got.count(c)) {
+        ++drops_.duplicate;
+        continue;
+      }
+      if (r.status != tp::Status::kOk) {
+        ++drops_.error_status;
+        drop(c, fmt::format("component {} answered step {} with status {}: {}", c, step_,
+                            static_cast<int>(r.status), r.error));
+        continue;
+      }
+      if (r.eps.size() != numel || r.eps_dims != req.action_dims) {
+        ++drops_.wrong_length;
+        logger()->warn(
+            "batch {} step {}: dropped component {}'s reply: {} values with dims [{}], expected "
+            "{} with dims [{}]",
+            batch_id_, step_, c, r.eps.size(), fmt::join(r.eps_dims, ","), numel,
+            fmt::join(req.action_dims, ","));
+        continue;
+      }
+      if (!std::all_of(r.eps.begin(), r.eps.end(), [](float v) { return std::isfinite(v); })) {
+        ++drops_.non_finite;
+        logger()->warn("batch {} step {}: dropped component {}'s reply: NaN or Inf in eps",
+                       batch_id_, step_, c);
+        continue;
+      }
+      const uint64_t announced = registry_.announced_version(c);
+      auto known = versions_.find(c);
+      if (r.parameter_version < announced ||
+          (known != versions_.end() && known->second != r.parameter_version)) {
+        ++drops_.stale_version;
+        logger()->warn(
+            "batch {} step {}: dropped component {}'s reply: parameter version {} (announced {}, "
+            "this batch {})",
+            batch_id_, step_, c, r.parameter_version, announced,
+            known == versions_.end() ? std::string("-") : std::to_string(known->second));
+        continue;
+      }
+      versions_[c] = r.parameter_version;
+      got[c] =
+          torch::from_blob(const_cast<float*>(r.eps.data()), x.sizes(), torch::kFloat32).clone();
+      reply_times_[c].add(std::chrono::duration<double, std::micro>(item.received - sent).count());
+    }
+    if (Clock::now() >= until) break;
+  }
+  std::vector<int64_t> missed;
+  for (auto c : active_) {
+    if (!got.count(c)) missed.push_back(c);
+  }
+  for (auto c : missed) {
+    ++drops_.missed_deadline;
+    drop(c,
+         fmt::format("component {} missed the step {} deadline ({} ms)", c, step_,
+                     std::chrono::duration_cast<std::chrono::milliseconds>(until - sent).count()));
+  }
+  ++step_;
+  return got;
+}
+
+torch::Tensor RemoteScoreFunction::compose_step(const torch::Tensor& x, int64_t timestep,
+                                                const torch::Tensor& cond,
+                                                const policy::ComponentPlan& plan) {
+  auto got = run_step(x, timestep, cond);
+  const size_t n = plan.components.size();
+  std::vector<torch::Tensor> eps(n);
+  std::vector<float> answered(n, 0.f);
+  bool all = true;
+  for (size_t i = 0; i < n; ++i) {
+    auto it = got.find(plan.components[i]);
+    if (it != got.end()) {
+      eps[i] = it->second;
+      answered[i] = 1.f;
+    } else {
+      eps[i] = torch::zeros_like(x);
+      all = false;
+    }
+  }
+  if (all) return policy::compose(torch::stack(eps), plan.weights);
+  // Leave out what did not answer; a sample whose whole plan is gone is lost.
+  auto w = plan.weights * torch::tensor(answered).unsqueeze(0);
+  auto live_sum = w.sum(1);
+  auto lost = (live_sum == 0).nonzero().flatten();
+  for (int64_t i = 0; i < lost.numel(); ++i) lost_rows_.insert(lost[i].item<int64_t>());
+  if (renormalise_) {
+    auto scale =
+        torch::where(live_sum != 0, plan.weights.sum(1) / live_sum, torch::zeros_like(live_sum));
+    w = w * scale.unsqueeze(1);
+  }
+  return policy::compose(torch::stack(eps), w);
+}
+
+torch::Tensor RemoteScoreFunction::operator()(const torch::Tensor& x, int64_t timestep,
+                                              const torch::Tensor& cond,
+                                              const std::vector<int64_t>& components) {
+  auto got = run_step(x, timestep, cond);
+  std::vector<torch::Tensor> eps;
+  for (auto c : components) {
+    auto it = got.find(c);
+    if (it == got.end()) fail("component {} did not answer step {}", c, step_ - 1);
+    eps.push_back(it->second);
+  }
+  return torch::stack(eps);
+}
+
+}  // namespace fdp::router

@@ -1,0 +1,114 @@
+#pragma once
+// RemoteScoreFunction: the sampler's ScoreFunction backed by actor processes. Each denoising
+// step publishes one ScoreRequest for the whole batch and composes the ScoreReplies that arrive
+// before the step deadline. A component that misses the deadline, dies, answers with an error
+// or sends only invalid replies is left out for the rest of the batch, and the weights of the
+// others are rescaled to keep each sample's total weight (softmax: renormalised to 1).
+// Invalid replies (wrong length, NaN/Inf, unknown component, stale parameter version) are
+// dropped and counted; they never reach the composition.
+#include <torch/torch.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <mutex>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "common/percentiles.h"
+#include "policy/diffusion/sampler.h"
+#include "router_service/component_registry.h"
+#include "transport/participant.h"
+
+namespace fdp::router {
+
+// Why replies were discarded; published in the router's statistics.
+struct DropCounters {
+  uint64_t wrong_length = 0, non_finite = 0, unknown_component = 0, stale_version = 0,
+           error_status = 0, late = 0, duplicate = 0, missed_deadline = 0;
+  uint64_t total() const {
+    return wrong_length + non_finite + unknown_component + stale_version + error_status + late +
+           duplicate;
+  }
+};
+
+// Score replies as they arrive (filled from the middleware callback, drained by the loop).
+class ReplyMailbox {
+ public:
+  struct Item {
+    transport::ScoreReply reply;
+    std::chrono::steady_clock::time_point received;
+  };
+  void push(const transport::ScoreReply& r);
+  // Waits until an item arrives, `wake()` is called, or `until`; returns what has arrived.
+  std::deque<Item> wait(std::chrono::steady_clock::time_point until);
+  void wake();
+
+ private:
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::deque<Item> items_;
+  bool woken_ = false;
+};
+
+class RemoteScoreFunction : public policy::ScoreFunction {
+ public:
+  RemoteScoreFunction(std::string router_id, transport::Writer<transport::ScoreRequest> requests,
+                      ReplyMailbox& mailbox, const ComponentRegistry& registry,
+                      std::chrono::milliseconds step_deadline, bool renormalise);
+
+  // Starts a batch: ask `components` (live at its start) until `deadline` at the latest.
+  void begin(uint64_t batch_id, const std::vector<int64_t>& components,
+             std::chrono::steady_clock::time_point deadline);
+
+  torch::Tensor compose_step(const torch::Tensor& x, int64_t timestep, const torch::Tensor& cond,
+                             const policy::ComponentPlan& plan) override;
+  // Raw eps of every component in `components` (all must answer; throws otherwise).
+  torch::Tensor operator()(const torch::Tensor& x, int64_t timestep, const torch::Tensor& cond,
+                           const std::vector<int64_t>& components) override;
+
+  // After the batch: components that answered every step, with their parameter versions.
+  const std::map<int64_t, uint64_t>& versions() const { return versions_; }
+  const std::set<int64_t>& dropped() const { return dropped_; }
+  // Samples (batch rows) that lost every component of their plan: their result is invalid.
+  const std::set<int64_t>& lost_rows() const { return lost_rows_; }
+  // Why components were dropped, for the reply's error text and the log.
+  const std::vector<std::string>& events() const { return events_; }
+
+  DropCounters& drops() { return drops_; }
+  // Reply time (request written -> reply received) of each component.
+  std::map<int64_t, RecentSamples>& reply_times() { return reply_times_; }
+
+ private:
+  // Publishes the step and collects valid eps per component until all answered or deadline.
+  std::map<int64_t, torch::Tensor> run_step(const torch::Tensor& x, int64_t timestep,
+                                            const torch::Tensor& cond);
+  // The reply's problem ("" when valid) for the current step.
+  std::string check(const transport::ScoreReply& r, int64_t numel, int64_t* counter_slot);
+  void drop(int64_t component, const std::string& why);
+
+  std::string router_id_;
+  transport::Writer<transport::ScoreRequest> requests_;
+  ReplyMailbox& mailbox_;
+  const ComponentRegistry& registry_;
+  std::chrono::milliseconds step_deadline_;
+  bool renormalise_;  // softmax weights: rescale the survivors to sum 1; raw: keep them
+
+  uint64_t batch_id_ = 0;
+  uint32_t step_ = 0;
+  std::chrono::steady_clock::time_point deadline_;
+  std::set<int64_t> active_;
+  std::map<int64_t, uint64_t> versions_;
+  std::set<int64_t> dropped_;
+  std::set<int64_t> lost_rows_;
+  std::vector<std::string> events_;
+  std::vector<int64_t> action_dims_;
+
+  DropCounters drops_;
+  std::map<int64_t, RecentSamples> reply_times_;
+};
+
+}  // namespace fdp::router

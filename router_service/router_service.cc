@@ -1,0 +1,422 @@
+#include "router_service/router_service.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <set>
+
+#include "common/error.h"
+#include "common/log.h"
+#include "common/process_info.h"
+#include "policy/model.h"
+#include "policy/single_component.h"
+
+namespace fdp::router {
+namespace tp = fdp::transport;
+namespace {
+auto logger() { return log::get("router"); }
+
+int64_t now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+// One request's observation as tensors, or an InputError naming the offending field.
+struct ParsedRequest {
+  policy::Observation obs;
+  int64_t rows = 1;
+  bool batched = false;  // dims carried a leading batch dimension
+};
+
+ParsedRequest parse_request(const tp::ActionRequest& r, const pb::PolicyConfig& c) {
+  const int64_t to = c.n_obs_steps(), d = c.obs_dim();
+  const auto& dims = r.observation_dims;
+  ParsedRequest p;
+  if (dims.size() == 2 && dims[0] == to && dims[1] == d) {
+    p.rows = 1;
+  } else if (dims.size() == 3 && dims[0] >= 1 && dims[1] == to && dims[2] == d) {
+    p.rows = dims[0];
+    p.batched = true;
+  } else {
+    fail("observation_dims [{}]: expected [{}, {}] (n_obs_steps, obs_dim) or [batch, {}, {}]",
+         fmt::join(dims, ","), to, d, to, d);
+  }
+  if (static_cast<int64_t>(r.observation.size()) != p.rows * to * d) {
+    fail("observation has {} values, observation_dims [{}] needs {}", r.observation.size(),
+         fmt::join(dims, ","), p.rows * to * d);
+  }
+  for (size_t i = 0; i < r.observation.size(); ++i) {
+    if (!std::isfinite(r.observation[i])) {
+      fail("observation value {} (row {}, step {}, dim {}) is {}", i, i / (to * d), (i / d) % to,
+           i % d, r.observation[i]);
+    }
+  }
+  p.obs.low_dim = torch::tensor(r.observation).reshape({p.rows, to, d});
+  const int64_t num_tasks = c.encoder().low_dim().num_tasks();
+  if (num_tasks > 0) {
+    if (r.task_id >= num_tasks) {
+      fail("task_id {}: the policy knows tasks 0..{}", r.task_id, num_tasks - 1);
+    }
+    p.obs.task_id = torch::full({p.rows}, static_cast<int64_t>(r.task_id), torch::kInt64);
+  }
+  if (c.encoder().has_image()) {
+    const auto& ic = c.encoder().image();
+    const auto& id = r.image_dims;
+    const bool ok2 = id.size() == 4 && !p.batched && id[0] == to && id[1] == ic.height() &&
+                     id[2] == ic.width() && id[3] == 3;
+    const bool ok3 = id.size() == 5 && p.batched && id[0] == p.rows && id[1] == to &&
+                     id[2] == ic.height() && id[3] == ic.width() && id[4] == 3;
+    if (!ok2 && !ok3) {
+      fail("image_dims [{}]: this policy needs RGB images [{}{}, {}, {}, 3]", fmt::join(id, ","),
+           p.batched ? fmt::format("{}, ", p.rows) : "", to, ic.height(), ic.width());
+    }
+    const int64_t bytes = p.rows * to * ic.height() * ic.width() * 3;
+    if (static_cast<int64_t>(r.image.size()) != bytes) {
+      fail("image has {} bytes, image_dims [{}] needs {}", r.image.size(), fmt::join(id, ","),
+           bytes);
+    }
+    p.obs.image = torch::tensor(std::vector<uint8_t>(r.image.begin(), r.image.end()))
+                      .reshape({p.rows, to, ic.height(), ic.width(), 3})
+                      .permute({0, 1, 4, 2, 3})
+                      .contiguous();
+  }
+  return p;
+}
+
+std::vector<uint64_t> architecture_hashes(const pb::PolicyConfig& c) {
+  const auto shape = policy::component_shape(c);
+  std::vector<uint64_t> out;
+  for (const auto& comp : c.components()) out.push_back(policy::architecture_hash(comp, shape));
+  return out;
+}
+
+}  // namespace
+
+RouterService::RouterService(const RouterOptions& options,
+                             std::shared_ptr<tp::Participant> participant)
+    : options_(options),
+      id_(process::make_id("router")),
+      policy_(policy::Policy::load(options.checkpoint)),
+      participant_(std::move(participant)),
+      registry_(architecture_hashes(policy_.config())) {
+  policy_.inference_model().train(false);
+  if (options_.steps < 0 || options_.steps > policy_.schedule().train_steps()) {
+    fail("--steps {}: expected 0 (config) or 1..{}", options_.steps,
+         policy_.schedule().train_steps());
+  }
+  registry_.set_on_change([this] { mailbox_.wake(); });
+  replies_ = participant_->create_writer<tp::ActionReply>();
+  statistics_ = participant_->create_writer<tp::Statistics>();
+  score_ = std::make_unique<RemoteScoreFunction>(
+      id_, participant_->create_writer<tp::ScoreRequest>(), mailbox_, registry_,
+      options_.step_deadline, policy_.inference_model().router()->softmax_mode());
+
+  tp::ReaderCallbacks<tp::ScoreReply> scb;
+  scb.on_data = [this](const tp::ScoreReply& r, const tp::SampleInfo& info) {
+    if (info.valid_data) mailbox_.push(r);
+  };
+  score_replies_ = participant_->create_reader<tp::ScoreReply>(scb);
+  tp::ReaderCallbacks<tp::ComponentAnnouncement> acb;
+  acb.on_data = [this](const tp::ComponentAnnouncement& a, const tp::SampleInfo& info) {
+    registry_.on_announcement(a, info);
+  };
+  acb.on_liveliness = [this](const tp::LivelinessEvent& e) { registry_.on_liveliness(e); };
+  announcements_ = participant_->create_reader<tp::ComponentAnnouncement>(acb);
+  tp::ReaderCallbacks<tp::ActionRequest> rcb;
+  rcb.on_data = [this](const tp::ActionRequest& r, const tp::SampleInfo& info) {
+    if (info.valid_data) on_request(r);
+  };
+  requests_ = participant_->create_reader<tp::ActionRequest>(rcb);
+  const auto& c = policy_.config();
+  logger()->info(
+      "{}: {} with {} components, {} {} steps, on domain {}", id_, options_.checkpoint,
+      c.components_size(), options_.steps > 0 ? options_.steps : c.scheduler().inference_steps(),
+      options_.ddpm || c.scheduler().kind() == pb::SchedulerConfig::DDPM ? "DDPM" : "DDIM",
+      participant_->domain());
+}
+
+RouterService::~RouterService() { stop(); }
+
+void RouterService::stop() {
+  stopping_ = true;
+  queue_cv_.notify_all();
+}
+
+void RouterService::on_request(const tp::ActionRequest& r) {
+  if (stopping_) {
+    reply_error(r, tp::Status::kUnavailable, id_ + " is shutting down");
+    return;
+  }
+  {
+    std::lock_guard<std::mutex> lock(queue_mutex_);
+    queue_.push_back({r, Clock::now()});
+  }
+  queue_cv_.notify_one();
+}
+
+void RouterService::reply_error(const tp::ActionRequest& r, tp::Status status,
+                                const std::string& error) {
+  tp::ActionReply reply;
+  reply.client_id = r.client_id;
+  reply.request_id = r.request_id;
+  reply.status = status;
+  reply.error = error;
+  reply.degraded = true;
+  reply.sent_time_ns = r.sent_time_ns;
+  replies_.write(reply);
+}
+
+void RouterService::run() {
+  auto next_stats = Clock::now() + options_.stats_period;
+  while (!stopping_) {
+    std::vector<Pending> batch;
+    {
+      std::unique_lock<std::mutex> lock(queue_mutex_);
+      queue_cv_.wait_until(lock, next_stats, [&] { return stopping_ || !queue_.empty(); });
+      while (!queue_.empty() && static_cast<int>(batch.size()) < options_.max_batch) {
+        batch.push_back(std::move(queue_.front()));
+        queue_.pop_front();
+      }
+    }
+    if (!batch.empty() && !stopping_) {
+      try {
+        serve(batch);
+      } catch (const std::exception& e) {
+        // Never leave a request unanswered, whatever went wrong.
+        logger()->error("batch {}: {}", batch_id_, e.what());
+        for (auto& p : batch) reply_error(p.request, tp::Status::kInternal, e.what());
+        failed_ += batch.size();
+      }
+    } else {
+      for (auto& p : batch) reply_error(p.request, tp::Status::kUnavailable, id_ + " is stopping");
+    }
+    if (Clock::now() >= next_stats) {
+      publish_statistics();
+      next_stats = Clock::now() + options_.stats_period;
+    }
+  }
+  std::deque<Pending> rest;
+  {
+    std::lock_guard<std::mutex> lock(queue_mutex_);
+    rest.swap(queue_);
+  }
+  for (auto& p : rest) reply_error(p.request, tp::Status::kUnavailable, id_ + " is shutting down");
+  publish_statistics();
+}
+
+void RouterService::serve(std::vector<Pending>& batch) {
+  torch::NoGradGuard no_grad;
+  const auto& c = policy_.config();
+  const int64_t k = policy_.num_components();
+  requests_total_ += batch.size();
+
+  // Parse; malformed requests are answered at once and leave the batch.
+  std::vector<Pending*> valid;
+  std::vector<ParsedRequest> parsed;
+  for (auto& p : batch) {
+    try {
+      parsed.push_back(parse_request(p.request, c));
+      valid.push_back(&p);
+    } catch (const InputError& e) {
+      ++bad_requests_;
+      logger()->warn("request {} from {}: {}", p.request.request_id, p.request.client_id, e.what());
+      reply_error(p.request, tp::Status::kBadRequest, e.what());
+    }
+  }
+  if (valid.empty()) return;
+
+  const auto live = registry_.live();
+  if (live.empty()) {
+    const auto msg = fmt::format(
+        "no live component: none of this router's {} components is "
+        "announced as serving and alive",
+        k);
+    for (auto* p : valid) reply_error(p->request, tp::Status::kUnavailable, msg);
+    failed_ += valid.size();
+    return;
+  }
+  std::vector<int64_t> mask;
+  {
+    std::set<int64_t> up;
+    for (const auto& l : live) up.insert(l.index);
+    for (int64_t i = 0; i < k; ++i) {
+      if (!up.count(i)) mask.push_back(i);
+    }
+  }
+
+  // One conditioning and one router evaluation for the whole batch.
+  std::vector<torch::Tensor> low_dim, task_id, image;
+  std::vector<uint64_t> seeds;
+  std::vector<int64_t> counts;
+  for (auto& p : parsed) {
+    low_dim.push_back(p.obs.low_dim);
+    if (p.obs.task_id.defined()) task_id.push_back(p.obs.task_id);
+    if (p.obs.image.defined()) image.push_back(p.obs.image);
+    counts.push_back(p.rows);
+  }
+  for (auto* p : valid) seeds.push_back(p->request.seed);
+  policy::Observation obs;
+  obs.low_dim = torch::cat(low_dim);
+  if (!task_id.empty()) obs.task_id = torch::cat(task_id);
+  if (!image.empty()) obs.image = torch::cat(image);
+  auto cond = policy_.encode(obs);
+  auto weights = policy_.route(cond);
+  const bool softmax = policy_.inference_model().router()->softmax_mode();
+
+  // Each request's plan (its own top-k), merged into one plan over the union of components.
+  std::vector<policy::ComponentPlan> plans;
+  std::vector<std::vector<int64_t>> ideal;
+  std::set<int64_t> all;
+  int64_t row = 0;
+  for (size_t j = 0; j < valid.size(); ++j) {
+    auto w = weights.narrow(0, row, counts[j]);
+    const int64_t top_k = valid[j]->request.top_k;
+    plans.push_back(policy::plan_components(w, top_k, mask, softmax));
+    ideal.push_back(policy::plan_components(w, top_k, {}, softmax).components);
+    all.insert(plans.back().components.begin(), plans.back().components.end());
+    row += counts[j];
+  }
+  policy::ComponentPlan plan;
+  plan.components.assign(all.begin(), all.end());
+  plan.weights = torch::zeros({row, static_cast<int64_t>(plan.components.size())});
+  row = 0;
+  for (size_t j = 0; j < valid.size(); ++j) {
+    for (size_t i = 0; i < plans[j].components.size(); ++i) {
+      const auto pos =
+          std::find(plan.components.begin(), plan.components.end(), plans[j].components[i]) -
+          plan.components.begin();
+      plan.weights.narrow(0, row, counts[j]).select(1, pos).copy_(plans[j].weights.select(1, i));
+    }
+    row += counts[j];
+  }
+
+  // The batch's deadline is its most urgent request's.
+  auto deadline = Clock::time_point::max();
+  for (auto* p : valid) {
+    const auto budget = p->request.deadline_us > 0
+                            ? std::chrono::microseconds(p->request.deadline_us)
+                            : std::chrono::microseconds(options_.request_deadline);
+    deadline = std::min(deadline, p->received + budget);
+  }
+  ++batch_id_;
+  score_->begin(batch_id_, plan.components, deadline);
+  policy::SeededNoise noise(seeds, counts);
+  const int64_t steps = options_.steps > 0 ? options_.steps : c.scheduler().inference_steps();
+  const bool ddpm = options_.ddpm || c.scheduler().kind() == pb::SchedulerConfig::DDPM;
+  auto x = policy::sample(policy_.schedule(),
+                          ddpm ? policy::SamplerKind::kDdpm : policy::SamplerKind::kDdim, steps,
+                          *score_, cond, plan, noise, c.horizon(), c.action_dim());
+  auto actions = policy_.inference_model().normaliser().action.unnormalise(x).contiguous();
+  const bool past_deadline = Clock::now() > deadline;
+
+  batch_sizes_.add(static_cast<double>(valid.size()));
+  batch_rows_sum_ += valid.size();
+  batch_max_ = std::max<uint64_t>(batch_max_, valid.size());
+  const auto& versions = score_->versions();
+  const auto& lost = score_->lost_rows();
+  std::string why;
+  for (const auto& e : score_->events()) why += (why.empty() ? "" : "; ") + e;
+  row = 0;
+  for (size_t j = 0; j < valid.size(); ++j) {
+    const auto& req = valid[j]->request;
+    bool lost_any = false;
+    for (int64_t b = row; b < row + counts[j]; ++b) lost_any |= lost.count(b) > 0;
+    if (lost_any) {
+      reply_error(req, past_deadline ? tp::Status::kDeadlineExceeded : tp::Status::kUnavailable,
+                  fmt::format("every component of the request's plan [{}] stopped answering: {}",
+                              fmt::join(plans[j].components, ","), why));
+      ++failed_;
+      row += counts[j];
+      continue;
+    }
+    tp::ActionReply reply;
+    reply.client_id = req.client_id;
+    reply.request_id = req.request_id;
+    reply.sent_time_ns = req.sent_time_ns;
+    auto a = actions.narrow(0, row, counts[j]).contiguous();
+    reply.actions.assign(a.data_ptr<float>(), a.data_ptr<float>() + a.numel());
+    if (parsed[j].batched) reply.action_dims.push_back(static_cast<uint32_t>(counts[j]));
+    reply.action_dims.push_back(static_cast<uint32_t>(c.horizon()));
+    reply.action_dims.push_back(static_cast<uint32_t>(c.action_dim()));
+    reply.execute_from = static_cast<uint32_t>(c.n_obs_steps() - 1);
+    reply.execute_count = static_cast<uint32_t>(c.n_action_steps());
+    // Weights as applied at the end: the plan's, over the components that answered throughout.
+    std::vector<float> used(plans[j].components.size(), 0.f);
+    for (size_t i = 0; i < plans[j].components.size(); ++i) {
+      const int64_t comp = plans[j].components[i];
+      if (versions.count(comp)) {
+        used[i] = 1.f;
+        reply.components_used.push_back(static_cast<uint32_t>(comp));
+        reply.parameter_versions.push_back(versions.at(comp));
+      }
+    }
+    auto w = plans[j].weights * torch::tensor(used).unsqueeze(0);
+    if (softmax) w = w / w.sum(1, true);
+    auto full = torch::zeros({counts[j], k})
+                    .index_copy(1, torch::tensor(plans[j].components, torch::kInt64), w)
+                    .contiguous();
+    reply.weights.assign(full.data_ptr<float>(), full.data_ptr<float>() + full.numel());
+    const std::vector<int64_t> got(reply.components_used.begin(), reply.components_used.end());
+    reply.degraded = got != ideal[j];
+    if (reply.degraded) {
+      reply.error =
+          why.empty() ? fmt::format("components [{}] not live", fmt::join(mask, ",")) : why;
+      ++degraded_;
+    }
+    ++ok_;
+    latency_us_.add(
+        std::chrono::duration<double, std::micro>(Clock::now() - valid[j]->received).count());
+    replies_.write(reply);
+    row += counts[j];
+  }
+}
+
+void RouterService::publish_statistics() {
+  tp::Statistics s;
+  s.source_id = id_;
+  s.time_ns = now_ns();
+  auto add = [&](const std::string& name, double v) {
+    s.names.push_back(name);
+    s.values.push_back(v);
+  };
+  const auto& d = score_->drops();
+  size_t queued = 0;
+  {
+    std::lock_guard<std::mutex> lock(queue_mutex_);
+    queued = queue_.size();
+  }
+  add("requests", static_cast<double>(requests_total_));
+  add("replies_ok", static_cast<double>(ok_));
+  add("degraded", static_cast<double>(degraded_));
+  add("failed", static_cast<double>(failed_));
+  add("bad_requests", static_cast<double>(bad_requests_));
+  add("batches", static_cast<double>(batch_id_));
+  add("batch_size_p50", batch_sizes_.percentile(0.5));
+  add("batch_size_max", static_cast<double>(batch_max_));
+  add("queue_depth", static_cast<double>(queued));
+  add("latency_p50_us", latency_us_.percentile(0.5));
+  add("latency_p90_us", latency_us_.percentile(0.9));
+  add("latency_p99_us", latency_us_.percentile(0.99));
+  add("live_components", static_cast<double>(registry_.live().size()));
+  add("num_components", static_cast<double>(policy_.num_components()));
+  add("drops_wrong_length", static_cast<double>(d.wrong_length));
+  add("drops_non_finite", static_cast<double>(d.non_finite));
+  add("drops_unknown_component", static_cast<double>(d.unknown_component));
+  add("drops_stale_version", static_cast<double>(d.stale_version));
+  add("drops_error_status", static_cast<double>(d.error_status));
+  add("drops_late", static_cast<double>(d.late));
+  add("drops_duplicate", static_cast<double>(d.duplicate));
+  add("drops_total", static_cast<double>(d.total()));
+  add("missed_deadlines", static_cast<double>(d.missed_deadline));
+  for (auto& [comp, times] : score_->reply_times()) {
+    add(fmt::format("component.{}.reply_p50_us", comp), times.percentile(0.5));
+    add(fmt::format("component.{}.reply_p90_us", comp), times.percentile(0.9));
+    add(fmt::format("component.{}.replies", comp), static_cast<double>(times.count()));
+  }
+  add("peak_rss_mb", static_cast<double>(process::peak_rss_bytes()) / (1 << 20));
+  add("rss_mb", static_cast<double>(process::current_rss_bytes()) / (1 << 20));
+  statistics_.write(s);
+}
+
+}  // namespace fdp::router

@@ -1,0 +1,92 @@
+#pragma once
+// fdp_router's process logic (DESIGN.md §3): serves ActionRequests with a Factorized Diffusion
+// Policy whose components run in actor processes.
+//   per batch of concurrent requests: normalise -> encoder -> c, router -> w (once), seeded
+//   noise per request, then for each denoising step one ScoreRequest for the whole batch to the
+//   live actors, composing their replies (RemoteScoreFunction); unnormalise; one ActionReply per
+//   request.
+// Every request gets exactly one reply: malformed ones a kBadRequest naming the offending
+// value, requests that cannot be served a kUnavailable / kDeadlineExceeded with the reason.
+// A reply is `degraded` when the components it used differ from those the full policy would
+// have used (a dead, late or misbehaving actor).
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "common/percentiles.h"
+#include "policy/policy.h"
+#include "router_service/component_registry.h"
+#include "router_service/remote_score.h"
+#include "transport/participant.h"
+
+namespace fdp::router {
+
+struct RouterOptions {
+  std::string checkpoint;
+  int max_batch = 32;                                 // requests per denoising loop
+  std::chrono::milliseconds step_deadline{250};       // per denoising step, for every actor
+  std::chrono::milliseconds request_deadline{10000};  // when a request sets none
+  std::chrono::milliseconds stats_period{1000};
+  int64_t steps = 0;  // denoising steps; 0: the checkpoint's config
+  bool ddpm = false;  // DDPM instead of the config's sampler
+};
+
+class RouterService {
+ public:
+  RouterService(const RouterOptions& options, std::shared_ptr<transport::Participant> participant);
+  ~RouterService();
+  RouterService(const RouterService&) = delete;
+  RouterService& operator=(const RouterService&) = delete;
+
+  const std::string& id() const { return id_; }
+  int64_t num_components() const { return policy_.num_components(); }
+
+  // Serves on the calling thread until stop(); then answers what is still queued with
+  // kUnavailable and returns.
+  void run();
+  void stop();  // thread-safe
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  struct Pending {
+    transport::ActionRequest request;
+    Clock::time_point received;
+  };
+  void on_request(const transport::ActionRequest& r);
+  void serve(std::vector<Pending>& batch);
+  void reply_error(const transport::ActionRequest& r, transport::Status status,
+                   const std::string& error);
+  void publish_statistics();
+
+  RouterOptions options_;
+  std::string id_;
+  policy::Policy policy_;
+  std::shared_ptr<transport::Participant> participant_;
+  ComponentRegistry registry_;
+  ReplyMailbox mailbox_;
+  transport::Writer<transport::ActionReply> replies_;
+  transport::Writer<transport::Statistics> statistics_;
+  std::unique_ptr<RemoteScoreFunction> score_;
+  transport::Reader<transport::ScoreReply> score_replies_;
+  transport::Reader<transport::ComponentAnnouncement> announcements_;
+  transport::Reader<transport::ActionRequest> requests_;
+
+  std::mutex queue_mutex_;
+  std::condition_variable queue_cv_;
+  std::deque<Pending> queue_;
+  std::atomic<bool> stopping_{false};
+
+  // Serving-thread statistics.
+  uint64_t batch_id_ = 0;
+  uint64_t requests_total_ = 0, ok_ = 0, degraded_ = 0, failed_ = 0, bad_requests_ = 0;
+  uint64_t batch_rows_sum_ = 0, batch_max_ = 0;
+  RecentSamples latency_us_, batch_sizes_;
+};
+
+}  // namespace fdp::router

@@ -1,0 +1,183 @@
+#include "tests/graph/graph_harness.h"
+
+#include <signal.h>
+
+#include <random>
+#include <thread>
+
+#include "common/error.h"
+#include "policy/config.h"
+#include "policy/policy.h"
+
+namespace fdp::testing {
+
+void write_test_checkpoint(const std::string& path, int64_t components, uint64_t seed,
+                           int64_t width) {
+  auto config = policy::default_low_dim_config(22, 4, components);
+  config.mutable_train()->set_seed(seed);
+  for (auto& c : *config.mutable_components()) c.mutable_mlp()->set_width(width);
+  auto p = policy::Policy::from_config(config);
+  torch::manual_seed(seed);
+  const int64_t n = 256;
+  auto obs = torch::randn({n, 22}) * 2 + 0.5;
+  auto actions = torch::rand({n, 4}) * 3 - 1;
+  p.fit_normaliser(obs, actions);
+  for (int i = 0; i < 3; ++i) {
+    policy::TrainBatch b;
+    b.obs.low_dim = torch::randn({32, config.n_obs_steps(), 22});
+    b.actions = torch::rand({32, config.horizon(), 4}) * 3 - 1;
+    p.train_step(b);
+  }
+  p.save(path);
+}
+
+std::vector<float> random_observation(uint64_t seed) {
+  std::mt19937_64 gen(seed);
+  std::normal_distribution<float> d(0.3f, 1.5f);
+  std::vector<float> v(2 * 22);
+  for (auto& x : v) x = d(gen);
+  return v;
+}
+
+Graph::Graph(GraphBinaries bin, GraphPlace place, std::string checkpoint)
+    : bin_(std::move(bin)), place_(std::move(place)), checkpoint_(std::move(checkpoint)) {}
+
+Graph::~Graph() { stop_all(); }
+
+std::vector<std::string> Graph::common_args(tp::Vendor v) const {
+  return {"--checkpoint",   checkpoint_,  "--dds",
+          tp::to_string(v), "--domain",   std::to_string(place_.domain),
+          "--topic-prefix", place_.prefix};
+}
+
+void Graph::start_router(std::vector<std::string> extra) {
+  std::vector<std::string> argv = {bin_.router};
+  for (auto& a : common_args(place_.router_vendor)) argv.push_back(a);
+  argv.insert(argv.end(), {"--stats-period-ms", "200"});
+  for (auto& a : extra) argv.push_back(a);
+  router_ = std::make_unique<ChildProcess>(argv);
+}
+
+void Graph::start_actor(int64_t component, std::vector<std::string> extra) {
+  std::vector<std::string> argv = {bin_.actor};
+  for (auto& a : common_args(place_.actor_vendor)) argv.push_back(a);
+  argv.insert(argv.end(), {"--component", std::to_string(component)});
+  for (auto& a : extra) argv.push_back(a);
+  actors_[component] = std::make_unique<ChildProcess>(argv);
+}
+
+ChildProcess* Graph::actor(int64_t component) {
+  auto it = actors_.find(component);
+  return it == actors_.end() ? nullptr : it->second.get();
+}
+
+void Graph::kill_actor(int64_t component, int signal) {
+  auto* a = actor(component);
+  FDP_ASSERT(a, "no actor {}", component);
+  a->kill(signal);
+  a->wait(std::chrono::seconds(10));
+  actors_.erase(component);
+}
+
+void Graph::stop_all() {
+  for (auto& [i, a] : actors_) a->kill(SIGTERM);
+  if (router_) router_->kill(SIGTERM);
+  for (auto& [i, a] : actors_) a->wait(std::chrono::seconds(10));
+  if (router_) router_->wait(std::chrono::seconds(10));
+  actors_.clear();
+  router_.reset();
+}
+
+GraphClient::GraphClient(tp::Vendor vendor, int domain, const std::string& prefix,
+                         const std::string& client_id)
+    : client_id_(client_id) {
+  tp::ParticipantOptions o;
+  o.name = client_id;
+  o.topic_prefix = prefix;
+  participant_ = tp::make_participant(vendor, domain, o);
+  requests_ = participant_->create_writer<tp::ActionRequest>();
+  tp::ReaderCallbacks<tp::ActionReply> rcb;
+  rcb.on_data = [this](const tp::ActionReply& r, const tp::SampleInfo& info) {
+    if (!info.valid_data || r.client_id != client_id_) return;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      replies_[r.request_id] = r;
+    }
+    cv_.notify_all();
+  };
+  replies_reader_ = participant_->create_reader<tp::ActionReply>(rcb);
+  tp::ReaderCallbacks<tp::Statistics> scb;
+  scb.on_data = [this](const tp::Statistics& s, const tp::SampleInfo& info) {
+    if (!info.valid_data) return;
+    std::map<std::string, double> m;
+    for (size_t i = 0; i < s.names.size() && i < s.values.size(); ++i) m[s.names[i]] = s.values[i];
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stats_[s.source_id] = std::move(m);
+    }
+    cv_.notify_all();
+  };
+  stats_reader_ = participant_->create_reader<tp::Statistics>(scb);
+}
+
+uint64_t GraphClient::send(const tp::ActionRequest& request) {
+  tp::ActionRequest r = request;
+  r.client_id = client_id_;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    r.request_id = next_id_++;
+  }
+  r.sent_time_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                       std::chrono::system_clock::now().time_since_epoch())
+                       .count();
+  requests_.write(r);
+  return r.request_id;
+}
+
+std::optional<tp::ActionReply> GraphClient::wait_reply(uint64_t request_id,
+                                                       std::chrono::milliseconds timeout) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  if (!cv_.wait_for(lock, timeout, [&] { return replies_.count(request_id) > 0; }))
+    return std::nullopt;
+  auto r = replies_.at(request_id);
+  replies_.erase(request_id);
+  return r;
+}
+
+std::optional<tp::ActionReply> GraphClient::act(const std::vector<float>& observation,
+                                                std::vector<uint32_t> dims, uint64_t seed,
+                                                uint32_t top_k, uint32_t task_id,
+                                                std::chrono::milliseconds timeout) {
+  tp::ActionRequest r;
+  r.observation = observation;
+  r.observation_dims = std::move(dims);
+  r.seed = seed;
+  r.top_k = top_k;
+  r.task_id = task_id;
+  return wait_reply(send(r), timeout);
+}
+
+std::optional<std::map<std::string, double>> GraphClient::stats(const std::string& source_prefix) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (const auto& [source, m] : stats_) {
+    if (source.rfind(source_prefix, 0) == 0) return m;
+  }
+  return std::nullopt;
+}
+
+bool GraphClient::wait_live(int n, std::chrono::milliseconds timeout) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  return cv_.wait_for(lock, timeout, [&] {
+    for (const auto& [source, m] : stats_) {
+      auto it = m.find("live_components");
+      if (source.rfind("router", 0) == 0 && it != m.end() && it->second == n) return true;
+    }
+    return false;
+  });
+}
+
+bool GraphClient::wait_router(std::chrono::milliseconds timeout) {
+  return requests_.wait_for_matched(1, timeout);
+}
+
+}  // namespace fdp::testing

@@ -1,0 +1,96 @@
+#pragma once
+// A real fdp graph for tests and benchmarks: fdp_router and fdp_actor child processes over real
+// DDS, a client participant in this process, and checkpoints written by the policy library.
+#include <chrono>
+#include <condition_variable>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "tests/transport/child_process.h"
+#include "transport/participant.h"
+
+namespace fdp::testing {
+namespace tp = fdp::transport;
+
+struct GraphBinaries {
+  std::string router, actor;
+};
+
+// Writes a K-component low-dim checkpoint (obs 22, action 4) with a fitted normaliser and a few
+// training steps, so that weights, EMA and normaliser are all non-trivial.
+void write_test_checkpoint(const std::string& path, int64_t components, uint64_t seed = 1,
+                           int64_t width = 128);
+
+// Where a graph lives: vendor per process, domain, topic prefix.
+struct GraphPlace {
+  int domain = 0;
+  std::string prefix;
+  tp::Vendor router_vendor = tp::Vendor::kCycloneDds;
+  tp::Vendor actor_vendor = tp::Vendor::kCycloneDds;
+};
+
+class Graph {
+ public:
+  Graph(GraphBinaries bin, GraphPlace place, std::string checkpoint);
+  ~Graph();
+
+  void start_router(std::vector<std::string> extra = {});
+  void start_actor(int64_t component, std::vector<std::string> extra = {});
+  void kill_actor(int64_t component, int signal);
+  void stop_all();  // SIGTERM, then wait
+  ChildProcess* actor(int64_t component);
+  ChildProcess* router() { return router_.get(); }
+  const GraphPlace& place() const { return place_; }
+
+ private:
+  std::vector<std::string> common_args(tp::Vendor v) const;
+  GraphBinaries bin_;
+  GraphPlace place_;
+  std::string checkpoint_;
+  std::unique_ptr<ChildProcess> router_;
+  std::map<int64_t, std::unique_ptr<ChildProcess>> actors_;
+};
+
+// A client of the router service (what a simulation worker does), plus a statistics listener.
+class GraphClient {
+ public:
+  GraphClient(tp::Vendor vendor, int domain, const std::string& prefix,
+              const std::string& client_id = "test-client");
+
+  // Sends one request and waits for its reply; nullopt on timeout.
+  std::optional<tp::ActionReply> act(const std::vector<float>& observation,
+                                     std::vector<uint32_t> dims, uint64_t seed, uint32_t top_k = 0,
+                                     uint32_t task_id = 0,
+                                     std::chrono::milliseconds timeout = std::chrono::seconds(20));
+  // Sends without waiting; returns the request id.
+  uint64_t send(const tp::ActionRequest& request);
+  std::optional<tp::ActionReply> wait_reply(uint64_t request_id, std::chrono::milliseconds timeout);
+
+  // Latest statistics of a source whose id starts with `prefix` ("router", "actor2").
+  std::optional<std::map<std::string, double>> stats(const std::string& source_prefix);
+  // Waits until the router reports `n` live components.
+  bool wait_live(int n, std::chrono::milliseconds timeout);
+  bool wait_router(std::chrono::milliseconds timeout);
+  tp::Participant& participant() { return *participant_; }
+
+ private:
+  std::string client_id_;
+  uint64_t next_id_ = 1;
+  std::shared_ptr<tp::Participant> participant_;
+  tp::Writer<tp::ActionRequest> requests_;
+  tp::Reader<tp::ActionReply> replies_reader_;
+  tp::Reader<tp::Statistics> stats_reader_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::map<uint64_t, tp::ActionReply> replies_;
+  std::map<std::string, std::map<std::string, double>> stats_;
+};
+
+// A random observation history [2, 22] (the low-dim layout's size), deterministic in `seed`.
+std::vector<float> random_observation(uint64_t seed);
+
+}  // namespace fdp::testing

@@ -1,0 +1,461 @@
+// The distributed graph over real DDS: fdp_router and fdp_actor processes, this process as the
+// client. Each test has its own domain id and topic prefix. Domains used here: 100-111.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cmath>
+#include <filesystem>
+#include <thread>
+
+#include "policy/checkpoint.h"
+#include "policy/model.h"
+#include "policy/policy.h"
+#include "policy/single_component.h"
+#include "tests/graph/graph_harness.h"
+
+#ifndef FDP_ROUTER_BIN
+#error "FDP_ROUTER_BIN and FDP_ACTOR_BIN must name the executables"
+#endif
+
+namespace fdp::testing {
+namespace {
+
+using namespace std::chrono_literals;
+using tp::Vendor;
+using Clock = std::chrono::steady_clock;
+
+const GraphBinaries kBin{FDP_ROUTER_BIN, FDP_ACTOR_BIN};
+
+// One checkpoint (K=4) shared by the tests of this process.
+const std::string& checkpoint_k4() {
+  static const std::string path = [] {
+    auto p = std::filesystem::temp_directory_path() /
+             ("fdp_graph_test_" + std::to_string(getpid()) + "_k4.pb");
+    write_test_checkpoint(p.string(), 4);
+    return p.string();
+  }();
+  return path;
+}
+
+std::string prefix(const std::string& what) { return fmt::format("g{}_{}_", getpid(), what); }
+
+// In-process reference for one request.
+policy::ActResult reference(const std::vector<float>& obs, int64_t rows, uint64_t seed,
+                            const policy::ActOptions& o = {}) {
+  static auto p = policy::Policy::load(checkpoint_k4());
+  policy::Observation ob;
+  ob.low_dim = torch::tensor(obs).reshape({rows, 2, 22});
+  return p.act(ob, seed, o);
+}
+
+void expect_close(const std::vector<float>& got, const torch::Tensor& want, double tol,
+                  const std::string& what) {
+  auto w = want.contiguous();
+  ASSERT_EQ(static_cast<int64_t>(got.size()), w.numel()) << what;
+  double worst = 0;
+  for (size_t i = 0; i < got.size(); ++i) {
+    worst = std::max(worst, std::abs(double(got[i]) - double(w.data_ptr<float>()[i])));
+  }
+  EXPECT_LE(worst, tol) << what << ": max abs difference " << worst;
+}
+
+struct VendorMix {
+  Vendor router, actors;
+  int index;
+};
+std::string mix_name(const ::testing::TestParamInfo<VendorMix>& info) {
+  auto v = [](Vendor x) { return x == Vendor::kFastDds ? std::string("fast") : "cyclone"; };
+  return "router_" + v(info.param.router) + "_actors_" + v(info.param.actors);
+}
+
+class graph_vendors : public ::testing::TestWithParam<VendorMix> {};
+
+TEST_P(graph_vendors, distributed_equals_in_process) {
+  const auto mix = GetParam();
+  GraphPlace place{100 + mix.index, prefix("eq"), mix.router, mix.actors};
+  Graph g(kBin, place, checkpoint_k4());
+  g.start_router({"--step-deadline-ms", "5000"});
+  for (int i = 0; i < 4; ++i) g.start_actor(i);
+  // The client speaks the actors' vendor, so mixed graphs cross vendors twice.
+  GraphClient client(mix.actors, place.domain, place.prefix);
+  ASSERT_TRUE(client.wait_live(4, 60s)) << "router never reported 4 live components";
+
+  for (uint64_t r = 0; r < 3; ++r) {
+    const auto obs = random_observation(100 + r);
+    const uint64_t seed = 7 + r;
+    auto reply = client.act(obs, {2, 22}, seed);
+    ASSERT_TRUE(reply) << "request " << r << " unanswered";
+    ASSERT_EQ(reply->status, tp::Status::kOk) << reply->error;
+    EXPECT_FALSE(reply->degraded) << reply->error;
+    EXPECT_EQ(reply->action_dims, (std::vector<uint32_t>{16, 4}));
+    EXPECT_EQ(reply->execute_from, 1u);
+    EXPECT_EQ(reply->execute_count, 8u);
+    EXPECT_EQ(reply->components_used, (std::vector<uint32_t>{0, 1, 2, 3}));
+    auto want = reference(obs, 1, seed);
+    expect_close(reply->actions, want.actions, 1e-5, "actions");
+    expect_close(reply->weights, want.weights, 1e-6, "weights");
+  }
+  // Top-k 2: only two components are evaluated, and the answer matches act(top_k=2).
+  {
+    const auto obs = random_observation(200);
+    auto reply = client.act(obs, {2, 22}, 99, /*top_k=*/2);
+    ASSERT_TRUE(reply);
+    ASSERT_EQ(reply->status, tp::Status::kOk) << reply->error;
+    policy::ActOptions o;
+    o.top_k = 2;
+    auto want = reference(obs, 1, 99, o);
+    EXPECT_EQ(reply->components_used.size(), 2u);
+    std::vector<uint32_t> used(want.components.begin(), want.components.end());
+    EXPECT_EQ(reply->components_used, used);
+    EXPECT_FALSE(reply->degraded);
+    expect_close(reply->actions, want.actions, 1e-5, "top-k actions");
+  }
+  // A request carrying a batch of 3 observation histories.
+  {
+    std::vector<float> obs;
+    for (int b = 0; b < 3; ++b) {
+      auto o = random_observation(300 + b);
+      obs.insert(obs.end(), o.begin(), o.end());
+    }
+    auto reply = client.act(obs, {3, 2, 22}, 5);
+    ASSERT_TRUE(reply);
+    ASSERT_EQ(reply->status, tp::Status::kOk) << reply->error;
+    EXPECT_EQ(reply->action_dims, (std::vector<uint32_t>{3, 16, 4}));
+    expect_close(reply->actions, reference(obs, 3, 5).actions, 1e-5, "batched actions");
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(mixes, graph_vendors,
+                         ::testing::Values(VendorMix{Vendor::kFastDds, Vendor::kFastDds, 0},
+                                           VendorMix{Vendor::kCycloneDds, Vendor::kCycloneDds, 1},
+                                           VendorMix{Vendor::kFastDds, Vendor::kCycloneDds, 2},
+                                           VendorMix{Vendor::kCycloneDds, Vendor::kFastDds, 3}),
+                         mix_name);
+
+// A client streaming requests one after another, recording every reply.
+struct Stream {
+  struct Record {
+    Clock::time_point sent, answered;
+    bool ok = false, degraded = false;
+    size_t used = 0;
+    std::string error;
+  };
+  Stream(GraphClient& c) : client(c) {
+    worker = std::thread([this] {
+      uint64_t n = 0;
+      while (!stop) {
+        Record r;
+        r.sent = Clock::now();
+        auto reply = client.act(random_observation(n), {2, 22}, n, 0, 0, 15s);
+        r.answered = Clock::now();
+        if (reply) {
+          r.ok = reply->status == tp::Status::kOk;
+          r.degraded = reply->degraded;
+          r.used = reply->components_used.size();
+          r.error = reply->error;
+        } else {
+          r.error = "unanswered within 15 s";
+        }
+        std::lock_guard<std::mutex> lock(mutex);
+        records.push_back(r);
+        ++n;
+      }
+    });
+  }
+  ~Stream() { finish(); }
+  void finish() {
+    stop = true;
+    if (worker.joinable()) worker.join();
+  }
+  std::vector<Record> snapshot() {
+    std::lock_guard<std::mutex> lock(mutex);
+    return records;
+  }
+  GraphClient& client;
+  std::atomic<bool> stop{false};
+  std::mutex mutex;
+  std::vector<Record> records;
+  std::thread worker;
+};
+
+TEST(graph, actor_killed_then_restarted) {
+  GraphPlace place{104, prefix("kill"), Vendor::kCycloneDds, Vendor::kCycloneDds};
+  Graph g(kBin, place, checkpoint_k4());
+  g.start_router({"--step-deadline-ms", "250"});
+  for (int i = 0; i < 4; ++i) g.start_actor(i);
+  GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix);
+  ASSERT_TRUE(client.wait_live(4, 60s));
+  Stream stream(client);
+  std::this_thread::sleep_for(1500ms);
+  const auto killed = Clock::now();
+  g.kill_actor(2, SIGKILL);
+  std::this_thread::sleep_for(3000ms);
+  const auto restarted = Clock::now();
+  g.start_actor(2);
+  ASSERT_TRUE(client.wait_live(4, 60s)) << "the restarted actor was not taken back";
+  std::this_thread::sleep_for(1000ms);
+  stream.finish();
+
+  const auto records = stream.snapshot();
+  ASSERT_GT(records.size(), 20u);
+  size_t before = 0, after_kill = 0, full_after_restart = 0;
+  for (const auto& r : records) {
+    EXPECT_TRUE(r.ok) << "a request failed: " << r.error;
+    if (r.answered < killed) {
+      ++before;
+      EXPECT_FALSE(r.degraded) << r.error;
+      EXPECT_EQ(r.used, 4u);
+    } else if (r.sent > killed + 1500ms && r.answered < restarted) {
+      // Within ~1.5 s of the kill every reply says it went without component 2.
+      ++after_kill;
+      EXPECT_TRUE(r.degraded);
+      EXPECT_EQ(r.used, 3u);
+    }
+  }
+  // The last replies use all four components again.
+  for (size_t i = records.size() - 3; i < records.size(); ++i) {
+    EXPECT_FALSE(records[i].degraded) << records[i].error;
+    EXPECT_EQ(records[i].used, 4u);
+    full_after_restart += records[i].used == 4u;
+  }
+  EXPECT_GT(before, 0u);
+  EXPECT_GT(after_kill, 0u);
+  EXPECT_EQ(full_after_restart, 3u);
+}
+
+TEST(graph, actor_added_while_streaming) {
+  GraphPlace place{106, prefix("hotadd"), Vendor::kCycloneDds, Vendor::kFastDds};
+  Graph g(kBin, place, checkpoint_k4());
+  g.start_router({"--step-deadline-ms", "1000"});
+  for (int i = 0; i < 3; ++i) g.start_actor(i);
+  GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix);
+  ASSERT_TRUE(client.wait_live(3, 60s));
+  Stream stream(client);
+  std::this_thread::sleep_for(1000ms);
+  g.start_actor(3);
+  ASSERT_TRUE(client.wait_live(4, 60s));
+  const auto added = Clock::now();
+  std::this_thread::sleep_for(1000ms);
+  stream.finish();
+  const auto records = stream.snapshot();
+  size_t with3 = 0, with4 = 0;
+  for (const auto& r : records) {
+    EXPECT_TRUE(r.ok) << r.error;
+    if (r.used == 3) {
+      ++with3;
+      EXPECT_TRUE(r.degraded);
+    }
+    if (r.sent > added) {
+      EXPECT_EQ(r.used, 4u);
+      EXPECT_FALSE(r.degraded);
+      ++with4;
+    }
+  }
+  EXPECT_GT(with3, 0u);
+  EXPECT_GT(with4, 0u);
+}
+
+// A misbehaving "actor" in this process claims component 3 and answers with invalid replies.
+TEST(graph, malformed_replies_are_dropped_and_counted) {
+  GraphPlace place{107, prefix("rogue"), Vendor::kFastDds, Vendor::kCycloneDds};
+  Graph g(kBin, place, checkpoint_k4());
+  g.start_router({"--step-deadline-ms", "150"});
+  for (int i = 0; i < 3; ++i) g.start_actor(i);
+
+  auto component = policy::load_component(checkpoint_k4(), 3);
+  tp::ParticipantOptions o;
+  o.topic_prefix = place.prefix;
+  auto rogue = tp::make_participant(Vendor::kCycloneDds, place.domain, o);
+  auto announce = rogue->create_writer<tp::ComponentAnnouncement>();
+  auto replies = rogue->create_writer<tp::ScoreReply>();
+  std::atomic<int> kind{0};
+  tp::ReaderCallbacks<tp::ScoreRequest> cb;
+  cb.on_data = [&](const tp::ScoreRequest& r, const tp::SampleInfo&) {
+    // Like an actor, it answers only requests that target it: step 0 of each batch (the router
+    // leaves it out after that), so each request meets the next kind of bad reply.
+    if (std::find(r.target_components.begin(), r.target_components.end(), 3u) ==
+        r.target_components.end())
+      return;
+    tp::ScoreReply reply;
+    reply.router_id = r.router_id;
+    reply.request_id = r.request_id;
+    reply.step_index = r.step_index;
+    reply.component_index = 3;
+    reply.parameter_version = 5;
+    reply.eps.assign(r.noisy_actions.size(), 0.1f);
+    reply.eps_dims = r.action_dims;
+    switch (kind++ % 4) {
+      case 0:  // wrong length
+        reply.eps.pop_back();
+        break;
+      case 1:  // NaN
+        reply.eps[3] = std::nanf("");
+        break;
+      case 2:  // a component nobody asked for
+        reply.component_index = 9;
+        break;
+      case 3:  // older than announced
+        reply.parameter_version = 4;
+        break;
+    }
+    replies.write(reply);
+  };
+  auto requests = rogue->create_reader<tp::ScoreRequest>(cb);
+  tp::ComponentAnnouncement a;
+  a.component_index = 3;
+  a.architecture_hash = component.architecture_hash;
+  a.parameter_version = 5;
+  a.state = tp::ComponentState::kServing;
+  a.actor_id = "rogue";
+  announce.write(a);
+
+  GraphClient client(Vendor::kFastDds, place.domain, place.prefix);
+  ASSERT_TRUE(client.wait_live(4, 60s));
+  policy::ActOptions without3;
+  without3.mask = {3};
+  for (uint64_t r = 0; r < 6; ++r) {
+    const auto obs = random_observation(400 + r);
+    auto reply = client.act(obs, {2, 22}, r);
+    ASSERT_TRUE(reply) << "request " << r << " unanswered";
+    ASSERT_EQ(reply->status, tp::Status::kOk) << reply->error;
+    EXPECT_TRUE(reply->degraded);
+    EXPECT_EQ(reply->components_used, (std::vector<uint32_t>{0, 1, 2}));
+    // Component 3 never contributed: the answer is the policy's with 3 lesioned.
+    expect_close(reply->actions, reference(obs, 1, r, without3).actions, 1e-5, "actions");
+  }
+  std::this_thread::sleep_for(600ms);  // one statistics period
+  auto s = client.stats("router");
+  ASSERT_TRUE(s);
+  EXPECT_GE((*s)["drops_wrong_length"], 1);
+  EXPECT_GE((*s)["drops_non_finite"], 1);
+  EXPECT_GE((*s)["drops_unknown_component"], 1);
+  EXPECT_GE((*s)["drops_stale_version"], 1);
+  EXPECT_EQ((*s)["failed"], 0);
+  EXPECT_EQ((*s)["replies_ok"], 6);
+}
+
+TEST(graph, malformed_requests_get_error_replies) {
+  GraphPlace place{108, prefix("badreq"), Vendor::kCycloneDds, Vendor::kCycloneDds};
+  Graph g(kBin, place, checkpoint_k4());
+  g.start_router();
+  g.start_actor(0);
+  GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix);
+  ASSERT_TRUE(client.wait_live(1, 60s));
+
+  auto bad_dims = client.act(std::vector<float>(21 * 2, 0.f), {2, 21}, 1);
+  ASSERT_TRUE(bad_dims);
+  EXPECT_EQ(bad_dims->status, tp::Status::kBadRequest);
+  EXPECT_NE(bad_dims->error.find("observation_dims [2,21]"), std::string::npos) << bad_dims->error;
+  auto short_obs = client.act(std::vector<float>(40, 0.f), {2, 22}, 1);
+  ASSERT_TRUE(short_obs);
+  EXPECT_EQ(short_obs->status, tp::Status::kBadRequest);
+  EXPECT_NE(short_obs->error.find("40 values"), std::string::npos) << short_obs->error;
+  auto nan_obs = random_observation(1);
+  nan_obs[30] = std::nanf("");
+  auto nan_reply = client.act(nan_obs, {2, 22}, 1);
+  ASSERT_TRUE(nan_reply);
+  EXPECT_EQ(nan_reply->status, tp::Status::kBadRequest);
+  EXPECT_NE(nan_reply->error.find("value 30"), std::string::npos) << nan_reply->error;
+  // Still serving, degraded (only component 0 of 4 is live).
+  auto good = client.act(random_observation(2), {2, 22}, 1);
+  ASSERT_TRUE(good);
+  EXPECT_EQ(good->status, tp::Status::kOk) << good->error;
+  EXPECT_TRUE(good->degraded);
+  EXPECT_EQ(good->components_used, (std::vector<uint32_t>{0}));
+
+  // The actor answers malformed score requests with an error status, then good ones again.
+  auto& p = client.participant();
+  auto score_requests = p.create_writer<tp::ScoreRequest>();
+  auto score_replies = p.create_reader<tp::ScoreReply>();
+  ASSERT_TRUE(score_requests.wait_for_matched(1, 20s));  // the actor
+  const auto shape = policy::component_shape(policy::Policy::load(checkpoint_k4()).config());
+  auto make = [&](uint64_t id) {
+    tp::ScoreRequest r;
+    r.router_id = "test";
+    r.request_id = id;
+    r.timestep = 50;
+    r.noisy_actions.assign(16 * 4, 0.2f);
+    r.action_dims = {1, 16, 4};
+    r.conditioning.assign(shape.cond_dim, 0.1f);
+    r.conditioning_dims = {1, static_cast<uint32_t>(shape.cond_dim)};
+    return r;
+  };
+  auto expect_reply = [&](uint64_t id, tp::Status status, const std::string& text) {
+    const auto until = Clock::now() + 10s;
+    while (Clock::now() < until) {
+      auto s = score_replies.take_wait(100ms);
+      if (!s || s->data.router_id != "test" || s->data.request_id != id) continue;
+      EXPECT_EQ(s->data.status, status) << s->data.error;
+      EXPECT_NE(s->data.error.find(text), std::string::npos) << s->data.error;
+      return;
+    }
+    ADD_FAILURE() << "no score reply to request " << id;
+  };
+  auto wrong_length = make(1);
+  wrong_length.noisy_actions.pop_back();
+  score_requests.write(wrong_length);
+  expect_reply(1, tp::Status::kBadRequest, "63 values");
+  auto unknown_step = make(2);
+  unknown_step.timestep = 100;
+  score_requests.write(unknown_step);
+  expect_reply(2, tp::Status::kBadRequest, "timestep 100");
+  score_requests.write(make(3));
+  expect_reply(3, tp::Status::kOk, "");
+}
+
+TEST(graph, domains_are_isolated) {
+  GraphPlace a{109, prefix("iso"), Vendor::kCycloneDds, Vendor::kCycloneDds};
+  GraphPlace b{110, prefix("iso"), Vendor::kFastDds, Vendor::kFastDds};  // same topic names
+  Graph ga(kBin, a, checkpoint_k4());
+  Graph gb(kBin, b, checkpoint_k4());
+  ga.start_router();
+  for (int i = 0; i < 4; ++i) ga.start_actor(i);
+  gb.start_router();  // no actors on b
+  GraphClient ca(Vendor::kCycloneDds, a.domain, a.prefix);
+  GraphClient cb(Vendor::kFastDds, b.domain, b.prefix);
+  ASSERT_TRUE(ca.wait_live(4, 60s));
+  ASSERT_TRUE(cb.wait_router(30s));
+  auto ra = ca.act(random_observation(1), {2, 22}, 1);
+  auto rb = cb.act(random_observation(1), {2, 22}, 1);
+  ASSERT_TRUE(ra);
+  ASSERT_TRUE(rb);
+  EXPECT_EQ(ra->status, tp::Status::kOk) << ra->error;
+  EXPECT_FALSE(ra->degraded);
+  // Graph b's router hears none of graph a's actors.
+  EXPECT_EQ(rb->status, tp::Status::kUnavailable);
+  EXPECT_NE(rb->error.find("no live component"), std::string::npos) << rb->error;
+  std::this_thread::sleep_for(600ms);
+  auto sa = ca.stats("router"), sb = cb.stats("router");
+  ASSERT_TRUE(sa);
+  ASSERT_TRUE(sb);
+  EXPECT_EQ((*sa)["requests"], 1);
+  EXPECT_EQ((*sb)["requests"], 1);
+  EXPECT_EQ((*sb)["live_components"], 0);
+}
+
+TEST(graph, terminated_actor_drains_without_failing_requests) {
+  GraphPlace place{111, prefix("drain"), Vendor::kCycloneDds, Vendor::kCycloneDds};
+  Graph g(kBin, place, checkpoint_k4());
+  g.start_router({"--step-deadline-ms", "2000"});
+  for (int i = 0; i < 4; ++i) g.start_actor(i);
+  GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix);
+  ASSERT_TRUE(client.wait_live(4, 60s));
+  Stream stream(client);
+  std::this_thread::sleep_for(1000ms);
+  g.kill_actor(1, SIGTERM);  // waits for its exit
+  ASSERT_TRUE(client.wait_live(3, 10s));
+  std::this_thread::sleep_for(500ms);
+  stream.finish();
+  for (const auto& r : stream.snapshot()) EXPECT_TRUE(r.ok) << r.error;
+  std::this_thread::sleep_for(400ms);
+  auto s = client.stats("router");
+  ASSERT_TRUE(s);
+  // Draining announced itself: the router never had to wait out a deadline.
+  EXPECT_EQ((*s)["missed_deadlines"], 0);
+  EXPECT_EQ((*s)["failed"], 0);
+}
+
+}  // namespace
+}  // namespace fdp::testing
