@@ -17,4 +17,15 @@ target_include_directories(fdp_sim_lib PUBLIC ${FDP_MUJOCO_INCLUDE_DIR} PRIVATE 
 target_compile_definitions(fdp_sim_lib PRIVATE
   FDP_SOURCE_TASKS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tasks")
 
+# fdp::sim_remote: the router-backed policy (actions from fdp_router over DDS). Still no LibTorch.
+if(TARGET fdp::transport)
+  fdp_library(sim_remote
+    SOURCES remote/router_policy.cc remote/router_eval.cc
+    DEPS fdp::sim fdp::transport)
+endif()
+
 fdp_executable(fdp_sim SOURCES main.cc DEPS fdp::sim)
+if(TARGET fdp::sim_remote)
+  target_link_libraries(fdp_sim PRIVATE fdp::sim_remote)
+  target_compile_definitions(fdp_sim PRIVATE FDP_SIM_HAS_ROUTER=1)
+endif()

@@ -49,9 +49,10 @@ std::vector<EpisodeResult> run_episodes(const std::shared_ptr<const Task>& task,
           eo.camera_id = camera_id;
           results[i] =
               run_episode(env, *policy, eo, options.record && records ? &(*records)[i] : nullptr);
-          if (options.on_episode_done) {
+          if (options.on_episode_done || options.on_result) {
             std::lock_guard<std::mutex> lock(mu);
-            options.on_episode_done();
+            if (options.on_result) options.on_result(*policy, results[i]);
+            if (options.on_episode_done) options.on_episode_done();
           }
         } catch (...) {
           std::lock_guard<std::mutex> lock(mu);

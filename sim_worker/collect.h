@@ -21,6 +21,8 @@ struct BatchOptions {
   int steps_after_success = -1;  // see EpisodeOptions
   bool record = false;
   std::function<void()> on_episode_done;  // called (serialised) after each episode
+  // Called (serialised) after each episode with its result and the policy that ran it.
+  std::function<void(const Policy&, const EpisodeResult&)> on_result;
 };
 
 std::vector<EpisodeResult> run_episodes(const std::shared_ptr<const Task>& task,

@@ -49,6 +49,7 @@ EvalReport evaluate(const std::vector<std::shared_ptr<const Task>>& tasks,
     for (int i = 0; i < options.episodes; ++i) seeds.push_back(options.seed + i);
     BatchOptions bo;
     bo.threads = options.threads;
+    bo.on_result = options.on_episode;
     TaskReport tr;
     tr.task = task->name();
     tr.task_id = task->task_id();

@@ -7,6 +7,7 @@
 //   fdp::sim::print_report(stdout, report);
 //   fdp::sim::write_report_json("eval.json", report);
 #include <cstdio>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -21,6 +22,8 @@ struct EvalOptions {
   int threads = 0;                       // OpenMP threads (0: OMP_NUM_THREADS)
   std::string policy_name = "scripted";  // recorded in the report
   std::string policy_detail;             // e.g. the scripted strategy, a checkpoint path
+  // Called (serialised) after each episode with the policy that ran it (e.g. to publish it).
+  std::function<void(const Policy&, const EpisodeResult&)> on_episode;
 };
 
 struct TaskReport {

@@ -3,6 +3,7 @@
 //   fdp_sim collect --task T --episodes N --out F.hdf5 [--seed S] [--strategy mixed|NAME] [--images
 //   WxH] fdp_sim replay F.hdf5 --demo i fdp_sim eval --task T --episodes N --policy scripted
 //   [--json out.json] [--video out.mp4]
+//   fdp_sim eval --task T --episodes N --policy router [--dds V --domain D ...] [--top-k K]
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <filesystem>
@@ -24,6 +25,10 @@
 #include "sim_worker/scripted.h"
 #include "sim_worker/suite.h"
 #include "sim_worker/video.h"
+#ifdef FDP_SIM_HAS_ROUTER
+#include "sim_worker/remote/router_eval.h"
+#include "transport/cli.h"
+#endif
 
 namespace {
 
@@ -142,7 +147,8 @@ int main(int argc, char** argv) {
   auto* eval_cmd = app.add_subcommand("eval", "evaluate a policy: success rate, mean length");
   eval_cmd->add_option("--task", task_name, "task name, spec path, or 'all'")->required();
   eval_cmd->add_option("--episodes", episodes, "episodes per task");
-  eval_cmd->add_option("--policy", policy, "scripted (remote and learned policies plug in later)");
+  eval_cmd->add_option("--policy", policy,
+                       "scripted, or router (actions from fdp_router over DDS)");
   eval_cmd->add_option("--strategy", strategy, "scripted strategy: mixed or a name");
   eval_cmd->add_option("--seed", seed, "seed of the first episode");
   eval_cmd->add_option("--threads", threads, "environments in parallel (OpenMP)");
@@ -153,6 +159,12 @@ int main(int argc, char** argv) {
   eval_cmd->add_option("--camera", camera, "camera for --video/--sheet (default: the task's)");
   int trace_every = 0;
   eval_cmd->add_option("--trace", trace_every, "print every k-th observation of the first episode");
+#ifdef FDP_SIM_HAS_ROUTER
+  fdp::transport::TransportFlags dds;
+  fdp::transport::add_transport_flags(*eval_cmd, dds);
+  fdp::sim::remote::RouterEvalFlags router_flags;
+  fdp::sim::remote::add_router_eval_flags(*eval_cmd, router_flags);
+#endif
 
   CLI11_PARSE(app, argc, argv);
   if (!log_level.empty()) fdp::log::set_level(spdlog::level::from_str(log_level));
@@ -243,10 +255,10 @@ int main(int argc, char** argv) {
     }
 
     if (*eval_cmd) {
-      if (policy != "scripted")
+      if (policy != "scripted" && policy != "router")
         fdp::fail(
-            "--policy {}: fdp_sim evaluates 'scripted' policies; learned policies are "
-            "evaluated by fdp_learner eval or through the router service",
+            "--policy {}: fdp_sim evaluates 'scripted' policies and 'router' (the router "
+            "service over DDS); in-process checkpoints are evaluated by fdp_learner eval",
             policy);
       std::vector<std::shared_ptr<const Task>> tasks;
       if (task_name == "all")
@@ -259,6 +271,27 @@ int main(int argc, char** argv) {
       eo_all.threads = threads;
       eo_all.policy_name = policy;
       eo_all.policy_detail = "strategy " + strategy;
+      if (policy == "router") {
+        if (!video.empty() || !sheet.empty() || trace_every > 0)
+          fdp::fail("--policy router: --video, --sheet and --trace are for scripted policies");
+#ifdef FDP_SIM_HAS_ROUTER
+        namespace rm = fdp::sim::remote;
+        eo_all.policy_detail.clear();
+        auto link = std::make_shared<rm::RouterLink>(dds.make_participant("sim"));
+        auto run = rm::evaluate_with_router(link, tasks, eo_all, router_flags.resolved());
+        print_report(stdout, run.report);
+        rm::print_router_stats(stdout, run.stats);
+        if (!json_out.empty()) write_report_json(json_out, run.report);
+        const long hwm = rm::peak_rss_kib();
+        fdp::log::get("sim")->info(
+            "{} EpisodeResults published; peak resident memory VmHWM {} KiB "
+            "({:.1f} MiB)",
+            run.published, hwm, hwm / 1024.0);
+        return 0;
+#else
+        fdp::fail("--policy router: this fdp_sim was built without fdp::transport");
+#endif
+      }
       const std::string st = strategy;
       auto report = evaluate(
           tasks, [st] { return std::make_unique<ScriptedPolicy>(st); }, eo_all);

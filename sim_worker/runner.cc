@@ -58,6 +58,7 @@ EpisodeResult run_episode(Env& env, Policy& policy, const EpisodeOptions& option
     }
     StepResult r = env.step(a);
     ++step;
+    res.total_reward += r.reward;
     const bool stop = options.steps_after_success >= 0 && env.succeeded() &&
                       step - env.first_success_step() >= options.steps_after_success;
     if (record) {

@@ -27,6 +27,7 @@ struct EpisodeResult {
   bool success = false;
   int length = 0;               // steps executed
   int first_success_step = -1;  // 1-based step at which the predicate first held
+  double total_reward = 0;      // sum of the step rewards
   double wall_seconds = 0;
 };
 

@@ -34,3 +34,12 @@ add_test(NAME sim_cli_tasks_sheet COMMAND sh -c
 set_tests_properties(sim_cli_tasks_sheet PROPERTIES PASS_REGULAR_EXPRESSION "sheet-ok" TIMEOUT 120)
 add_test(NAME sim_cli_bad_task COMMAND fdp_sim eval --task no-such-task --episodes 1)
 set_tests_properties(sim_cli_bad_task PROPERTIES WILL_FAIL TRUE)
+
+# The router client against a scripted responder on real DDS, in process and through fdp_sim
+# (domains 224-230, 232).
+if(TARGET fdp::sim_remote)
+  fdp_test(sim_router_policy_test SOURCES router_policy_test.cc
+    DEPS fdp::sim_remote GTest::gmock TIMEOUT 180)
+  target_compile_definitions(sim_router_policy_test PRIVATE FDP_SIM_EXE="$<TARGET_FILE:fdp_sim>")
+  add_dependencies(sim_router_policy_test fdp_sim)
+endif()

@@ -1,0 +1,68 @@
+#pragma once
+// `fdp_sim eval --policy router`: closed-loop evaluation with actions from the router service.
+//
+//   RouterEvalFlags flags;  add_router_eval_flags(*eval_cmd, flags);   // + transport flags
+//   auto link = std::make_shared<RouterLink>(dds.make_participant("sim"));
+//   auto run = evaluate_with_router(link, tasks, eval_options, flags.policy);
+//   print_report(stdout, run.report);  print_router_stats(stdout, run.stats);
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <memory>
+#include <vector>
+
+#include "sim_worker/evaluate.h"
+#include "sim_worker/remote/router_policy.h"
+
+namespace fdp::sim::remote {
+
+struct RouterEvalFlags {
+  RouterPolicyOptions policy;
+  int request_timeout_ms = 5000;
+  int wait_router_ms = 10000;
+  RouterPolicyOptions resolved() const {
+    RouterPolicyOptions o = policy;
+    o.request_timeout = std::chrono::milliseconds(request_timeout_ms);
+    o.wait_router = std::chrono::milliseconds(wait_router_ms);
+    return o;
+  }
+};
+
+inline void add_router_eval_flags(CLI::App& app, RouterEvalFlags& f) {
+  app.add_option("--n-obs-steps", f.policy.n_obs_steps, "router policy: observations per request")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--top-k", f.policy.top_k, "router policy: components to use (0: all)");
+  app.add_option("--deadline-us", f.policy.deadline_us,
+                 "router policy: router time budget per request (0: router default)");
+  app.add_option("--request-timeout-ms", f.request_timeout_ms,
+                 "router policy: wait this long for a reply before resending")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--retries", f.policy.retries, "router policy: resends after a timeout")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--wait-router-ms", f.wait_router_ms,
+                 "router policy: wait this long for a router before the first request")
+      ->check(CLI::NonNegativeNumber);
+}
+
+struct RouterEvalRun {
+  EvalReport report;
+  RouterStats stats;
+  uint64_t published = 0;  // EpisodeResults written
+};
+
+// evaluate() with one RouterPolicy per evaluation thread (OpenMP; each thread builds its own
+// policy through the factory, so no policy is shared between threads; they share `link`). Each
+// finished episode is published as an EpisodeResult (policy "router", worker_id = the client id
+// of the policy that ran it).
+RouterEvalRun evaluate_with_router(const std::shared_ptr<RouterLink>& link,
+                                   const std::vector<std::shared_ptr<const Task>>& tasks,
+                                   EvalOptions options, const RouterPolicyOptions& policy);
+
+// "router: N requests (R retries, D degraded, S late/duplicate replies ignored), round trip
+// p50 X ms p90 Y ms".
+void print_router_stats(std::FILE* out, const RouterStats& stats);
+
+// Peak resident set size of this process (VmHWM of /proc/self/status) in KiB; -1 if unknown.
+long peak_rss_kib();
+
+}  // namespace fdp::sim::remote
