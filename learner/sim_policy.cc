@@ -33,7 +33,7 @@ std::vector<sim::Action> InProcessPolicy::act(const std::vector<const sim::Obser
   if (policy_->config().encoder().low_dim().num_tasks() > 0) {
     obs.task_id = torch::full({1}, history.back()->task_id, torch::kInt64);
   }
-  auto r = policy_->act(obs, seed_ * 1000003 + calls_++, options_);
+  auto r = policy_->act(obs, sim::action_request_seed(seed_, calls_++), options_);
   auto exec = r.executed[0];
   std::vector<sim::Action> out(exec.size(0));
   for (int64_t i = 0; i < exec.size(0); ++i) {

@@ -101,6 +101,7 @@ std::map<int64_t, torch::Tensor> RemoteScoreFunction::run_step(const torch::Tens
   const auto sent = Clock::now();
   requests_.write(req);
   const auto until = std::min(sent + step_deadline_, deadline_);
+  auto last_received = sent;
   while (got.size() < active_.size()) {
     // An actor whose liveliness was lost (or which began draining) will not answer.
     std::vector<int64_t> gone;
@@ -168,11 +169,15 @@ std::map<int64_t, torch::Tensor> RemoteScoreFunction::run_step(const torch::Tens
         continue;
       }
       versions_[c] = r.parameter_version;
+      last_received = std::max(last_received, item.received);
       got[c] =
           torch::from_blob(const_cast<float*>(r.eps.data()), x.sizes(), torch::kFloat32).clone();
       reply_times_[c].add(std::chrono::duration<double, std::micro>(item.received - sent).count());
     }
     if (Clock::now() >= until) break;
+  }
+  if (got.size() == active_.size() && dropped_.empty()) {
+    step_times_.add(std::chrono::duration<double, std::micro>(last_received - sent).count());
   }
   std::vector<int64_t> missed;
   for (auto c : active_) {

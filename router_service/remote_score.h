@@ -81,6 +81,8 @@ class RemoteScoreFunction : public policy::ScoreFunction {
   DropCounters& drops() { return drops_; }
   // Reply time (request written -> reply received) of each component.
   std::map<int64_t, RecentSamples>& reply_times() { return reply_times_; }
+  // Whole step (request written -> last reply), for steps every asked component answered.
+  RecentSamples& step_times() { return step_times_; }
 
  private:
   // Publishes the step and collects valid eps per component until all answered or deadline.
@@ -109,6 +111,7 @@ class RemoteScoreFunction : public policy::ScoreFunction {
 
   DropCounters drops_;
   std::map<int64_t, RecentSamples> reply_times_;
+  RecentSamples step_times_;
 };
 
 }  // namespace fdp::router

@@ -398,6 +398,8 @@ void RouterService::publish_statistics() {
   add("latency_p50_us", latency_us_.percentile(0.5));
   add("latency_p90_us", latency_us_.percentile(0.9));
   add("latency_p99_us", latency_us_.percentile(0.99));
+  add("step_p50_us", score_->step_times().percentile(0.5));
+  add("step_p90_us", score_->step_times().percentile(0.9));
   add("live_components", static_cast<double>(registry_.live().size()));
   add("num_components", static_cast<double>(policy_.num_components()));
   add("drops_wrong_length", static_cast<double>(d.wrong_length));

@@ -19,6 +19,19 @@ namespace fdp::sim {
 
 class Task;
 
+// Seed of the `request_index`-th act() of an episode, for learned (diffusion) policies: the
+// in-process and the router-backed evaluators both use it, so the same episode seeds draw the
+// same noise and give the same actions.
+inline uint64_t action_request_seed(uint64_t episode_seed, uint64_t request_index) {
+  auto splitmix64 = [](uint64_t x) {
+    x += 0x9e3779b97f4a7c15ULL;
+    x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+    return x ^ (x >> 31);
+  };
+  return splitmix64(splitmix64(episode_seed) ^ request_index);
+}
+
 using Action = std::array<double, kActionDim>;
 
 struct Observation {

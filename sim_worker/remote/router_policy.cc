@@ -17,13 +17,6 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-uint64_t splitmix64(uint64_t x) {
-  x += 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-  return x ^ (x >> 31);
-}
-
 std::string default_client_prefix() {
   char host[256] = {0};
   if (gethostname(host, sizeof(host) - 1) != 0 || host[0] == '\0')
@@ -195,7 +188,7 @@ RouterPolicy::RouterPolicy(std::shared_ptr<RouterLink> link, RouterPolicyOptions
 RouterPolicy::~RouterPolicy() { link_->detach(client_id_, stats_); }
 
 uint64_t RouterPolicy::request_seed(uint64_t episode_seed, uint64_t request_index) {
-  return splitmix64(splitmix64(episode_seed) ^ request_index);
+  return action_request_seed(episode_seed, request_index);
 }
 
 void RouterPolicy::reset(const Task& /*task*/, uint64_t seed) {

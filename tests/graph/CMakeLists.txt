@@ -9,3 +9,15 @@ fdp_test(fdp_graph_test
 target_compile_definitions(fdp_graph_test PRIVATE
   FDP_ROUTER_BIN="$<TARGET_FILE:fdp_router>" FDP_ACTOR_BIN="$<TARGET_FILE:fdp_actor>")
 add_dependencies(fdp_graph_test fdp_router fdp_actor)
+
+# fdp_sim eval --policy router against the real graph vs the in-process evaluator.
+if(TARGET fdp_sim AND TARGET fdp::learner)
+  fdp_test(fdp_graph_sim_test
+    SOURCES sim_eval_test.cc
+    DEPS fdp::graph_test_support fdp::learner
+    TIMEOUT 300)
+  target_compile_definitions(fdp_graph_sim_test PRIVATE
+    FDP_ROUTER_BIN="$<TARGET_FILE:fdp_router>" FDP_ACTOR_BIN="$<TARGET_FILE:fdp_actor>"
+    FDP_SIM_BIN="$<TARGET_FILE:fdp_sim>")
+  add_dependencies(fdp_graph_sim_test fdp_router fdp_actor fdp_sim)
+endif()

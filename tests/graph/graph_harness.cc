@@ -79,6 +79,13 @@ void Graph::kill_actor(int64_t component, int signal) {
   actors_.erase(component);
 }
 
+void Graph::stop_router() {
+  if (!router_) return;
+  router_->kill(SIGTERM);
+  router_->wait(std::chrono::seconds(10));
+  router_.reset();
+}
+
 void Graph::stop_all() {
   for (auto& [i, a] : actors_) a->kill(SIGTERM);
   if (router_) router_->kill(SIGTERM);

@@ -41,7 +41,8 @@ class Graph {
   void start_router(std::vector<std::string> extra = {});
   void start_actor(int64_t component, std::vector<std::string> extra = {});
   void kill_actor(int64_t component, int signal);
-  void stop_all();  // SIGTERM, then wait
+  void stop_router();  // SIGTERM, then wait
+  void stop_all();     // SIGTERM, then wait
   ChildProcess* actor(int64_t component);
   ChildProcess* router() { return router_.get(); }
   const GraphPlace& place() const { return place_; }

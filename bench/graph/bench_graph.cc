@@ -1,0 +1,274 @@
+// fdp_bench_graph: the distributed graph (fdp_router + 4 fdp_actor processes over DDS) against
+// the in-process policy, on every vendor mix, in one run:
+//   1. latency at batch 1, K=4, 10 DDIM steps: distributed vs in-process act() (target <= 1.3x);
+//   2. messaging per denoising step, router -> 4 actors -> router, with near-zero compute (a
+//      width-8 checkpoint; target <= 150 us median), beside a plain round trip to one actor;
+//   3. throughput with 8 concurrent clients: batched router vs one request at a time
+//      (target >= 4x);
+//   4. peak resident memory of the router and actors while serving.
+// Domains 135-149. Prints markdown; docs/bench_graph.md holds the latest output.
+#include <torch/torch.h>
+#include <unistd.h>
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
+#include <atomic>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "common/percentiles.h"
+#include "common/runtime_env.h"
+#include "policy/policy.h"
+#include "policy/single_component.h"
+#include "tests/graph/graph_harness.h"
+
+namespace {
+using namespace fdp::testing;
+using namespace std::chrono_literals;
+using Clock = std::chrono::steady_clock;
+using tp::Vendor;
+
+struct Mix {
+  std::string key, name;
+  Vendor router, actors;
+};
+
+double us_since(Clock::time_point t) {
+  return std::chrono::duration<double, std::micro>(Clock::now() - t).count();
+}
+
+std::string load_average() {
+  std::ifstream in("/proc/loadavg");
+  std::string a, b, c;
+  in >> a >> b >> c;
+  return a + " " + b + " " + c;
+}
+
+struct Options {
+  int iterations = 200;
+  double throughput_seconds = 5;
+  int clients = 8;
+  std::string only;
+};
+
+struct Row {
+  std::string mix;
+  double inproc = 0, dist = 0;               // latency medians, us
+  double step = 0, step90 = 0, rtt = 0;      // messaging, us
+  double tput_batched = 0, tput_single = 0;  // replies/s
+  double batch_p50 = 0;
+  double router_rss = 0, actor_rss = 0;  // MB, peak
+};
+
+// Latency: alternating blocks of in-process and distributed requests on the same inputs.
+void latency(Row& row, GraphClient& client, fdp::policy::Policy& local, int iterations) {
+  fdp::RecentSamples inproc, dist;
+  for (int i = 0; i < iterations; ++i) {
+    const auto obs = random_observation(i);
+    fdp::policy::Observation ob;
+    ob.low_dim = torch::tensor(obs).reshape({1, 2, 22});
+    auto t0 = Clock::now();
+    local.act(ob, i);
+    inproc.add(us_since(t0));
+    t0 = Clock::now();
+    auto r = client.act(obs, {2, 22}, i);
+    if (!r || r->status != tp::Status::kOk || r->degraded) {
+      std::fprintf(stderr, "latency request %d failed: %s\n", i, r ? r->error.c_str() : "timeout");
+      continue;
+    }
+    dist.add(us_since(t0));
+  }
+  row.inproc = inproc.percentile(0.5);
+  row.dist = dist.percentile(0.5);
+}
+
+// Plain round trip: one ScoreRequest to one actor, straight from this process.
+double actor_round_trip(GraphClient& client, const std::string& checkpoint, int iterations) {
+  auto& p = client.participant();
+  auto w = p.create_writer<tp::ScoreRequest>();
+  auto r = p.create_reader<tp::ScoreReply>();
+  w.wait_for_matched(4, 10s);
+  const auto shape = fdp::policy::component_shape(fdp::policy::Policy::load(checkpoint).config());
+  tp::ScoreRequest req;
+  req.router_id = "bench-ping";
+  req.timestep = 10;
+  req.noisy_actions.assign(16 * 4, 0.1f);
+  req.action_dims = {1, 16, 4};
+  req.conditioning.assign(shape.cond_dim, 0.2f);
+  req.conditioning_dims = {1, static_cast<uint32_t>(shape.cond_dim)};
+  req.target_components = {0};
+  fdp::RecentSamples rtt;
+  for (int i = 0; i < iterations + 20; ++i) {
+    req.request_id = i;
+    const auto t0 = Clock::now();
+    w.write(req);
+    while (true) {
+      auto s = r.take_wait(1s);
+      if (!s) break;
+      if (s->data.router_id == "bench-ping" && s->data.request_id == uint64_t(i)) {
+        if (i >= 20) rtt.add(us_since(t0));
+        break;
+      }
+    }
+  }
+  return rtt.percentile(0.5);
+}
+
+// Replies per second with `clients` threads each keeping one request in flight. They share one
+// participant: several Fast DDS participants in one process can deadlock in Fast DDS 2.9.1's
+// intra-process delivery (seen here), and the router batches by request, not by client.
+double throughput(GraphClient& client, const std::string& mix, int clients, double seconds) {
+  std::atomic<bool> go{false}, stop{false};
+  std::atomic<int64_t> done{0}, failed{0};
+  std::vector<std::thread> threads;
+  for (int c = 0; c < clients; ++c) {
+    threads.emplace_back([&, c] {
+      while (!go) std::this_thread::yield();
+      uint64_t n = 0;
+      while (!stop) {
+        auto r = client.act(random_observation(c * 100000 + n), {2, 22}, n, 0, 0, 20s);
+        if (r && r->status == tp::Status::kOk && !stop) {
+          ++done;
+        } else if (!stop) {
+          ++failed;
+        }
+        ++n;
+      }
+    });
+  }
+  // Warm-up second, then count.
+  go = true;
+  std::this_thread::sleep_for(1s);
+  const int64_t start_count = done;
+  const auto t0 = Clock::now();
+  std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
+  const int64_t end_count = done;
+  const double elapsed = us_since(t0) / 1e6;
+  stop = true;
+  for (auto& t : threads) t.join();
+  if (failed) std::fprintf(stderr, "%s: %ld failed requests\n", mix.c_str(), long(failed));
+  return double(end_count - start_count) / elapsed;
+}
+
+Row run_mix(const Mix& mix, int domain, const std::string& ckpt, const std::string& tiny,
+            const Options& o) {
+  Row row;
+  row.mix = mix.name;
+  const GraphBinaries bin{FDP_ROUTER_BIN, FDP_ACTOR_BIN};
+  const std::string prefix = "bg" + std::to_string(getpid()) + "_";
+  auto local = fdp::policy::Policy::load(ckpt);
+  {
+    GraphPlace place{domain, prefix, mix.router, mix.actors};
+    Graph g(bin, place, ckpt);
+    g.start_router({"--step-deadline-ms", "2000"});
+    for (int i = 0; i < 4; ++i) g.start_actor(i);
+    GraphClient client(mix.actors, place.domain, place.prefix);
+    if (!client.wait_live(4, 60s)) throw std::runtime_error(mix.name + ": graph not live");
+    latency(row, client, local, o.iterations);
+
+    row.tput_batched = throughput(client, mix.name, o.clients, o.throughput_seconds);
+    std::this_thread::sleep_for(400ms);
+    if (auto s = client.stats("router")) {
+      row.batch_p50 = (*s)["batch_size_p50"];
+      row.router_rss = (*s)["peak_rss_mb"];
+    }
+    for (int i = 0; i < 4; ++i) {
+      if (auto s = client.stats("actor" + std::to_string(i))) {
+        row.actor_rss = std::max(row.actor_rss, (*s)["peak_rss_mb"]);
+      }
+    }
+    g.stop_router();
+    g.start_router({"--step-deadline-ms", "2000", "--max-batch", "1"});
+    if (!client.wait_live(4, 60s)) throw std::runtime_error(mix.name + ": router not back");
+    row.tput_single = throughput(client, mix.name, o.clients, o.throughput_seconds);
+  }
+  {
+    GraphPlace place{domain + 1, prefix + "tiny_", mix.router, mix.actors};
+    Graph g(bin, place, tiny);
+    g.start_router({"--step-deadline-ms", "2000"});
+    for (int i = 0; i < 4; ++i) g.start_actor(i);
+    GraphClient client(mix.actors, place.domain, place.prefix);
+    if (!client.wait_live(4, 60s)) throw std::runtime_error(mix.name + ": tiny graph not live");
+    for (int i = 0; i < o.iterations; ++i) client.act(random_observation(i), {2, 22}, i);
+    std::this_thread::sleep_for(400ms);
+    if (auto s = client.stats("router")) {
+      row.step = (*s)["step_p50_us"];
+      row.step90 = (*s)["step_p90_us"];
+    }
+    row.rtt = actor_round_trip(client, tiny, o.iterations * 2);
+  }
+  return row;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"fdp_bench_graph: distributed graph vs in-process policy"};
+  Options o;
+  app.add_option("--iterations", o.iterations, "requests per latency measurement");
+  app.add_option("--seconds", o.throughput_seconds, "throughput measurement length");
+  app.add_option("--clients", o.clients, "concurrent clients for throughput");
+  app.add_option("--only", o.only, "run only this mix: cyclone, fast, mixed-fc, mixed-cf");
+  CLI11_PARSE(app, argc, argv);
+  fdp::runtime::prepare_process(argv, {1});
+  torch::set_num_threads(1);
+
+  const auto dir = std::filesystem::temp_directory_path();
+  const std::string ckpt = (dir / ("fdp_bench_graph_k4_" + std::to_string(getpid()) + ".pb"));
+  const std::string tiny = (dir / ("fdp_bench_graph_tiny_" + std::to_string(getpid()) + ".pb"));
+  write_test_checkpoint(ckpt, 4, 1, 128);
+  write_test_checkpoint(tiny, 4, 1, 8);
+
+  const std::vector<Mix> mixes = {
+      {"cyclone", "Cyclone", Vendor::kCycloneDds, Vendor::kCycloneDds},
+      {"fast", "Fast DDS", Vendor::kFastDds, Vendor::kFastDds},
+      {"mixed-fc", "mixed (router Fast, actors Cyclone)", Vendor::kFastDds, Vendor::kCycloneDds},
+      {"mixed-cf", "mixed (router Cyclone, actors Fast)", Vendor::kCycloneDds, Vendor::kFastDds},
+  };
+  std::printf("load average at start: %s; %d iterations per latency cell, %d clients, %.0f s\n\n",
+              load_average().c_str(), o.iterations, o.clients, o.throughput_seconds);
+  std::vector<Row> rows;
+  int domain = 135;
+  for (const auto& m : mixes) {
+    if (!o.only.empty() && m.key != o.only) continue;
+    std::fprintf(stderr, "running %s\n", m.name.c_str());
+    std::fflush(stdout);
+    rows.push_back(run_mix(m, domain, ckpt, tiny, o));
+    domain += 2;
+  }
+  std::printf("## Latency at batch 1, K=4 mlp(w128,d3), 10 DDIM steps (median µs)\n\n");
+  std::printf(
+      "| vendors | in-process act() | distributed | ratio (target ≤ 1.3) |\n|---|---|---|---|\n");
+  for (const auto& r : rows) {
+    std::printf("| %s | %.0f | %.0f | %.2f× |\n", r.mix.c_str(), r.inproc, r.dist,
+                r.dist / r.inproc);
+  }
+  std::printf(
+      "\n## Messaging per denoising step, router → 4 actors → router, width-8 components (µs)\n\n");
+  std::printf(
+      "| vendors | step median (target ≤ 150) | step p90 | plain round trip to one actor (median) "
+      "|\n|---|---|---|---|\n");
+  for (const auto& r : rows) {
+    std::printf("| %s | %.0f | %.0f | %.0f |\n", r.mix.c_str(), r.step, r.step90, r.rtt);
+  }
+  std::printf("\n## Throughput, %d concurrent clients (replies/s)\n\n", o.clients);
+  std::printf(
+      "| vendors | batched | one at a time | ratio (target ≥ 4) | batch size median "
+      "|\n|---|---|---|---|---|\n");
+  for (const auto& r : rows) {
+    std::printf("| %s | %.0f | %.0f | %.2f× | %.0f |\n", r.mix.c_str(), r.tput_batched,
+                r.tput_single, r.tput_batched / r.tput_single, r.batch_p50);
+  }
+  std::printf("\n## Peak resident memory while serving (MB)\n\n");
+  std::printf(
+      "| vendors | router (target ≤ 300) | largest actor (target ≤ 250) |\n|---|---|---|\n");
+  for (const auto& r : rows) {
+    std::printf("| %s | %.0f | %.0f |\n", r.mix.c_str(), r.router_rss, r.actor_rss);
+  }
+  std::printf("\nload average at end: %s\n", load_average().c_str());
+  std::filesystem::remove(ckpt);
+  std::filesystem::remove(tiny);
+  return 0;
+}
