@@ -20,6 +20,10 @@ int main(int argc, char** argv) {
   app.add_option("--checkpoint", options.checkpoint, "policy checkpoint (.pb)")->required();
   app.add_option("--max-batch", options.max_batch, "requests batched into one denoising loop")
       ->check(CLI::PositiveNumber);
+  int batch_window_us = 1000;
+  app.add_option("--batch-window-us", batch_window_us,
+                 "under concurrent load, wait up to this long to fill a batch (0: never wait)")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--step-deadline-ms", step_deadline_ms,
                  "per-step deadline for actors; a late actor is left out of that request")
       ->check(CLI::PositiveNumber);
@@ -34,6 +38,7 @@ int main(int argc, char** argv) {
   fdp::transport::add_transport_flags(app, dds);
   CLI11_PARSE(app, argc, argv);
   options.step_deadline = std::chrono::milliseconds(step_deadline_ms);
+  options.batch_window = std::chrono::microseconds(batch_window_us);
   options.request_deadline = std::chrono::milliseconds(request_deadline_ms);
   options.stats_period = std::chrono::milliseconds(stats_ms);
 

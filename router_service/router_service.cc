@@ -174,11 +174,17 @@ void RouterService::run() {
     {
       std::unique_lock<std::mutex> lock(queue_mutex_);
       queue_cv_.wait_until(lock, next_stats, [&] { return stopping_ || !queue_.empty(); });
+      if (!queue_.empty() && options_.batch_window.count() > 0 && last_batch_ > 1) {
+        const size_t want = std::min<size_t>(last_batch_, options_.max_batch);
+        queue_cv_.wait_until(lock, queue_.front().received + options_.batch_window,
+                             [&] { return stopping_ || queue_.size() >= want; });
+      }
       while (!queue_.empty() && static_cast<int>(batch.size()) < options_.max_batch) {
         batch.push_back(std::move(queue_.front()));
         queue_.pop_front();
       }
     }
+    if (!batch.empty()) last_batch_ = batch.size();
     if (!batch.empty() && !stopping_) {
       try {
         serve(batch);

@@ -57,6 +57,7 @@ struct Row {
   std::string mix;
   double inproc = 0, dist = 0;               // latency medians, us
   double step = 0, step90 = 0, rtt = 0;      // messaging, us
+  double compute = 0, compute_tiny = 0;      // actor compute per step (slowest actor's median), us
   double tput_batched = 0, tput_single = 0;  // replies/s
   double batch_p50 = 0;
   double router_rss = 0, actor_rss = 0;  // MB, peak
@@ -177,11 +178,14 @@ Row run_mix(const Mix& mix, int domain, const std::string& ckpt, const std::stri
     for (int i = 0; i < 4; ++i) {
       if (auto s = client.stats("actor" + std::to_string(i))) {
         row.actor_rss = std::max(row.actor_rss, (*s)["peak_rss_mb"]);
+        row.compute = std::max(row.compute, (*s)["compute_p50_us"]);
       }
     }
     g.stop_router();
+    client.forget_stats();
     g.start_router({"--step-deadline-ms", "2000", "--max-batch", "1"});
     if (!client.wait_live(4, 60s)) throw std::runtime_error(mix.name + ": router not back");
+    std::this_thread::sleep_for(500ms);  // its reply writer matches our reader too
     row.tput_single = throughput(client, mix.name, o.clients, o.throughput_seconds);
   }
   {
@@ -196,6 +200,11 @@ Row run_mix(const Mix& mix, int domain, const std::string& ckpt, const std::stri
     if (auto s = client.stats("router")) {
       row.step = (*s)["step_p50_us"];
       row.step90 = (*s)["step_p90_us"];
+    }
+    for (int i = 0; i < 4; ++i) {
+      if (auto s = client.stats("actor" + std::to_string(i))) {
+        row.compute_tiny = std::max(row.compute_tiny, (*s)["compute_p50_us"]);
+      }
     }
     row.rtt = actor_round_trip(client, tiny, o.iterations * 2);
   }
@@ -240,18 +249,21 @@ int main(int argc, char** argv) {
   }
   std::printf("## Latency at batch 1, K=4 mlp(w128,d3), 10 DDIM steps (median µs)\n\n");
   std::printf(
-      "| vendors | in-process act() | distributed | ratio (target ≤ 1.3) |\n|---|---|---|---|\n");
+      "| vendors | in-process act() | distributed | ratio (target ≤ 1.3) | actor compute per step "
+      "(slowest actor's median, wall clock) |\n|---|---|---|---|---|\n");
   for (const auto& r : rows) {
-    std::printf("| %s | %.0f | %.0f | %.2f× |\n", r.mix.c_str(), r.inproc, r.dist,
-                r.dist / r.inproc);
+    std::printf("| %s | %.0f | %.0f | %.2f× | %.0f |\n", r.mix.c_str(), r.inproc, r.dist,
+                r.dist / r.inproc, r.compute);
   }
   std::printf(
       "\n## Messaging per denoising step, router → 4 actors → router, width-8 components (µs)\n\n");
   std::printf(
       "| vendors | step median (target ≤ 150) | step p90 | plain round trip to one actor (median) "
-      "|\n|---|---|---|---|\n");
+      "| "
+      "actor compute per step |\n|---|---|---|---|---|\n");
   for (const auto& r : rows) {
-    std::printf("| %s | %.0f | %.0f | %.0f |\n", r.mix.c_str(), r.step, r.step90, r.rtt);
+    std::printf("| %s | %.0f | %.0f | %.0f | %.0f |\n", r.mix.c_str(), r.step, r.step90, r.rtt,
+                r.compute_tiny);
   }
   std::printf("\n## Throughput, %d concurrent clients (replies/s)\n\n", o.clients);
   std::printf(

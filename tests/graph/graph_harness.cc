@@ -172,6 +172,11 @@ std::optional<std::map<std::string, double>> GraphClient::stats(const std::strin
   return std::nullopt;
 }
 
+void GraphClient::forget_stats() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  stats_.clear();
+}
+
 bool GraphClient::wait_live(int n, std::chrono::milliseconds timeout) {
   std::unique_lock<std::mutex> lock(mutex_);
   return cv_.wait_for(lock, timeout, [&] {

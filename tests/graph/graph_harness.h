@@ -73,6 +73,8 @@ class GraphClient {
 
   // Latest statistics of a source whose id starts with `prefix` ("router", "actor2").
   std::optional<std::map<std::string, double>> stats(const std::string& source_prefix);
+  // Forgets the statistics heard so far (e.g. after restarting the router).
+  void forget_stats();
   // Waits until the router reports `n` live components.
   bool wait_live(int n, std::chrono::milliseconds timeout);
   bool wait_router(std::chrono::milliseconds timeout);
