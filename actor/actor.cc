@@ -5,8 +5,11 @@
 
 #include <thread>
 
+#include "common/error.h"
 #include "common/log.h"
 #include "common/process_info.h"
+#include "policy/checkpoint.h"
+#include "policy/model.h"
 
 namespace fdp::actor {
 namespace tp = fdp::transport;
@@ -36,6 +39,11 @@ Actor::Actor(const ActorOptions& options, std::shared_ptr<tp::Participant> parti
     if (info.valid_data) on_request(r);
   };
   requests_ = participant_->create_reader<tp::ScoreRequest>(rcb);
+  tp::ReaderCallbacks<tp::ParameterChunk> pcb;
+  pcb.on_data = [this](const tp::ParameterChunk& c, const tp::SampleInfo& info) {
+    if (info.valid_data) on_chunk(c);
+  };
+  parameters_ = participant_->create_reader<tp::ParameterChunk>(pcb);
   announce(tp::ComponentState::kServing);
   const auto& c = server_.component();
   logger()->info("{} serving component {} of {} ({}, version {}, {}frozen) on domain {}", id_,
@@ -52,7 +60,11 @@ void Actor::on_request(const tp::ScoreRequest& r) {
     std::lock_guard<std::mutex> lock(stats_mutex_);
     last_request_ = std::chrono::steady_clock::now();
     if (!draining_) {
-      if (r.step_index == 0) started_.insert(key);
+      if (r.step_index == 0) {
+        started_.insert(key);
+        // Between requests: a new parameter version takes effect here, never mid-request.
+        if (pending_stack_) apply_pending_update();
+      }
     } else if (!started_.count(key)) {
       // A request begun after the drain started: refuse it so the router does not wait.
       ++refused_;
@@ -84,6 +96,9 @@ void Actor::on_request(const tp::ScoreRequest& r) {
   if (reply->status != tp::Status::kOk) {
     logger()->warn("{}: {}", id_, reply->error);
   }
+  // Just after start-up the router's reply reader may not be matched yet (discovery is
+  // asynchronous); a reply written now would be lost.
+  if (replies_.matched_count() == 0) replies_.wait_for_matched(1, std::chrono::milliseconds(500));
   replies_.write(*reply);
 }
 
@@ -134,6 +149,62 @@ void Actor::announce(tp::ComponentState state) {
   announcements_.write(a);
 }
 
+void Actor::on_chunk(const tp::ParameterChunk& c) {
+  const std::string mine = policy::component_module(server_.component_index());
+  if (c.module_name != mine) return;
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  if (frozen_) {
+    if (c.chunk_index == 0) {
+      ++updates_ignored_frozen_;
+      logger()->info("{}: frozen, ignoring version {} of {}", id_, c.version, mine);
+    }
+    return;
+  }
+  std::string error;
+  auto module = assembler_.add(c, &error);
+  if (!error.empty()) {
+    ++updates_rejected_;
+    logger()->warn("{}: discarded a streamed version: {}; version {} keeps serving", id_, error,
+                   server_.parameter_version());
+    return;
+  }
+  if (!module) return;  // more chunks to come
+  try {
+    const std::string where = fmt::format("streamed {} version {}", mine, module->version);
+    auto m = policy::checkpoint::decode_module(module->bytes, where);
+    if (m.arch_hash != server_.architecture_hash()) {
+      fail("{}: architecture hash {:016x}, this actor serves {:016x}", where, m.arch_hash,
+           server_.architecture_hash());
+    }
+    const auto& comp = server_.component();
+    auto stack = policy::make_component_stack(comp.policy.components(comp.index), comp.shape, 1);
+    stack->load_row(0, m.tensors, where);
+    stack->eval();
+    pending_stack_ = std::move(stack);
+    pending_version_ = module->version;
+  } catch (const std::exception& e) {
+    ++updates_rejected_;
+    logger()->warn("{}: discarded a streamed version: {}; version {} keeps serving", id_, e.what(),
+                   server_.parameter_version());
+  }
+}
+
+void Actor::apply_pending_update() {
+  server_.replace(std::move(pending_stack_), pending_version_);
+  pending_stack_.reset();
+  ++updates_applied_;
+  logger()->info("{}: now serving parameter version {}", id_, pending_version_);
+  announce(state_);
+}
+
+void Actor::apply_pending_update_if_idle() {
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  // Idle: no score request for a while, so no request of ours is half-way through its steps.
+  if (pending_stack_ && std::chrono::steady_clock::now() - last_request_ > options_.drain_idle) {
+    apply_pending_update();
+  }
+}
+
 void Actor::publish_statistics() {
   tp::Statistics s;
   s.source_id = id_;
@@ -152,6 +223,9 @@ void Actor::publish_statistics() {
     add("score_requests", static_cast<double>(served_));
     add("bad_requests", static_cast<double>(bad_requests_));
     add("refused_while_draining", static_cast<double>(refused_));
+    add("updates_applied", static_cast<double>(updates_applied_));
+    add("updates_rejected", static_cast<double>(updates_rejected_));
+    add("updates_ignored_frozen", static_cast<double>(updates_ignored_frozen_));
     add("compute_p50_us", compute_us_.percentile(0.5));
     add("compute_p90_us", compute_us_.percentile(0.9));
   }

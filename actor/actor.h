@@ -5,6 +5,9 @@
 //   - announces itself (keyed by component index, transient-local): architecture hash,
 //     parameter version, frozen flag, host, pid, state;
 //   - obeys ControlCommands (freeze / unfreeze / status / shutdown) addressed to it;
+//   - takes streamed parameter versions of its module (ParameterChunk): a complete, verified
+//     version is swapped in between requests; a partial or corrupt one is discarded and the old
+//     one keeps serving; a frozen actor ignores updates;
 //   - drain(): announces kDraining, finishes the requests it has started, refuses new ones,
 //     then disposes its announcement.
 #include <atomic>
@@ -17,6 +20,7 @@
 
 #include "actor/score_server.h"
 #include "common/percentiles.h"
+#include "transport/parameter_stream.h"
 #include "transport/participant.h"
 
 namespace fdp::actor {
@@ -42,12 +46,16 @@ class Actor {
   bool shutdown_requested() const { return shutdown_requested_; }
 
   void publish_statistics();
+  // Applies a received parameter version if no request is in progress (call periodically).
+  void apply_pending_update_if_idle();
   void drain();
 
  private:
   void on_request(const transport::ScoreRequest& request);
   void on_control(const transport::ControlCommand& command);
   void announce(transport::ComponentState state);
+  void on_chunk(const transport::ParameterChunk& chunk);
+  void apply_pending_update();  // requires stats_mutex_
 
   ActorOptions options_;
   std::string id_;
@@ -58,6 +66,7 @@ class Actor {
   transport::Writer<transport::Statistics> statistics_;
   transport::Reader<transport::ScoreRequest> requests_;
   transport::Reader<transport::ControlCommand> control_;
+  transport::Reader<transport::ParameterChunk> parameters_;
 
   std::atomic<bool> frozen_{false};
   std::atomic<bool> draining_{false};
@@ -68,6 +77,11 @@ class Actor {
   std::chrono::steady_clock::time_point last_request_;
   uint64_t served_ = 0, bad_requests_ = 0, refused_ = 0;
   RecentSamples compute_us_;
+  // Parameter streaming (under stats_mutex_).
+  transport::ChunkAssembler assembler_;
+  std::shared_ptr<policy::ComponentStack> pending_stack_;
+  uint64_t pending_version_ = 0;
+  uint64_t updates_applied_ = 0, updates_rejected_ = 0, updates_ignored_frozen_ = 0;
 };
 
 }  // namespace fdp::actor

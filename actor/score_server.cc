@@ -18,6 +18,13 @@ uint64_t ScoreServer::parameter_version() const {
   return component_.parameter_version;
 }
 
+void ScoreServer::replace(std::shared_ptr<policy::ComponentStack> stack, uint64_t version) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  component_.stack = std::move(stack);
+  component_.parameter_version = version;
+  cache_.reset();  // derived from the old weights
+}
+
 std::string ScoreServer::validate(const tp::ScoreRequest& r) const {
   const auto& s = component_.shape;
   if (r.action_dims.size() != 3 || r.action_dims[0] == 0 || r.action_dims[1] != s.horizon ||

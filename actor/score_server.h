@@ -22,6 +22,9 @@ class ScoreServer {
   // nullopt when the request targets other components only (not for us).
   std::optional<transport::ScoreReply> handle(const transport::ScoreRequest& request);
 
+  // Swaps in new weights (a verified streamed version) between requests.
+  void replace(std::shared_ptr<policy::ComponentStack> stack, uint64_t version);
+
   int64_t component_index() const { return component_.index; }
   uint64_t architecture_hash() const { return component_.architecture_hash; }
   uint64_t parameter_version() const;

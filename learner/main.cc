@@ -7,12 +7,14 @@
 #include "common/log.h"
 #include "common/runtime_env.h"
 #include "learner/dataset_batches.h"
+#include "learner/parameter_publisher.h"
 #include "learner/sim_policy.h"
 #include "learner/toy_job.h"
 #include "learner/train_job.h"
 #include "sim_worker/evaluate.h"
 #include "sim_worker/omp_env.h"
 #include "sim_worker/suite.h"
+#include "transport/cli.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"fdp_learner: train and evaluate Factorized Diffusion Policies"};
@@ -73,6 +75,17 @@ int main(int argc, char** argv) {
                       "new-component: copy --source instead of the mean");
   adapt_cmd->add_option("--metrics", adapt.train.metrics, "append metrics as JSON lines here");
 
+  // Parameter streaming to a running graph (train and adapt).
+  bool publish = false;
+  int64_t publish_every = 50;
+  fdp::transport::TransportFlags dds;
+  for (auto* cmd : {train_cmd, adapt_cmd}) {
+    cmd->add_flag("--publish", publish, "stream parameter versions to the graph over DDS");
+    cmd->add_option("--publish-every", publish_every, "publish every N steps")
+        ->check(CLI::PositiveNumber);
+    fdp::transport::add_transport_flags(*cmd, dds);
+  }
+
   std::string ckpt;
   int64_t windows = 1024;
   auto* offline_cmd =
@@ -100,6 +113,19 @@ int main(int argc, char** argv) {
   torch::set_num_threads(fdp::runtime::thread_count());
   auto log = fdp::log::get("learner");
   try {
+    std::unique_ptr<fdp::learner::ParameterPublisher> publisher;
+    if (publish && (*train_cmd || *adapt_cmd)) {
+      publisher =
+          std::make_unique<fdp::learner::ParameterPublisher>(dds.make_participant("learner"));
+      auto hook = [&](fdp::policy::Policy& p, int64_t done) {
+        if (done % publish_every != 0) return;
+        auto sent = publisher->publish(p);
+        if (!sent.empty())
+          log->info("step {}: published {}", done, fmt::format("{}", fmt::join(sent, ", ")));
+      };
+      train.after_step = hook;
+      adapt.train.after_step = hook;
+    }
     if (*toy_cmd) {
       toy.baseline = !no_baseline;
       toy.ddpm = sampler == "ddpm";

@@ -102,6 +102,7 @@ TrainSummary train_loop(policy::Policy& policy, const TrainOptions& o, const std
       metrics.flush();
     }
     if (done % o.checkpoint_every == 0 || done == o.steps) policy.save(o.out);
+    if (o.after_step) o.after_step(policy, done);
   }
   s.steps = policy.step();
   s.seconds = std::chrono::duration<double>(Clock::now() - start).count();

@@ -2,10 +2,15 @@
 // fdp_learner train / eval-offline: multitask training from demonstration datasets, with
 // validation, periodic atomic checkpoints, a metrics log and resume after a kill.
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
 #include "fdp/policy_config.pb.h"
+
+namespace fdp::policy {
+class Policy;
+}
 
 namespace fdp::learner {
 
@@ -20,6 +25,8 @@ struct TrainOptions {
   std::string metrics;  // JSON lines, one per logged step ('' = none)
   bool resume = false;
   uint64_t seed = 0;
+  // Called after every optimisation step with the number of steps done (parameter streaming).
+  std::function<void(policy::Policy&, int64_t)> after_step;
 };
 
 struct TrainSummary {

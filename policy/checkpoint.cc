@@ -11,7 +11,7 @@
 #include <sstream>
 
 #include "common/error.h"
-#include "policy/hash.h"
+#include "common/hash.h"
 
 namespace fdp::policy::checkpoint {
 namespace {
@@ -89,20 +89,37 @@ void write_file_atomically(const std::string& path, const std::string& bytes) {
   }
 }
 
+std::string encode_module(const Module& m) {
+  pb::ModuleProto proto;
+  proto.set_name(m.name);
+  proto.set_arch_hash(m.arch_hash);
+  proto.set_param_version(m.param_version);
+  proto.set_frozen(m.frozen);
+  for (const auto& [name, t] : m.tensors) to_proto(name, t, proto.add_tensors());
+  std::string blob;
+  proto.SerializeToString(&blob);
+  return blob;
+}
+
+Module decode_module(const std::string& bytes, const std::string& where) {
+  pb::ModuleProto proto;
+  if (!proto.ParseFromString(bytes)) fail("{}: cannot parse the module", where);
+  Module m;
+  m.name = proto.name();
+  m.arch_hash = proto.arch_hash();
+  m.param_version = proto.param_version();
+  m.frozen = proto.frozen();
+  for (const auto& t : proto.tensors()) m.tensors.emplace_back(t.name(), from_proto(t, where));
+  return m;
+}
+
 void write(const std::string& path, pb::CheckpointHeader header,
            const std::vector<Module>& modules) {
   header.set_format_version(kFormatVersion);
   header.clear_modules();
   std::vector<std::string> blobs;
   for (const auto& m : modules) {
-    pb::ModuleProto proto;
-    proto.set_name(m.name);
-    proto.set_arch_hash(m.arch_hash);
-    proto.set_param_version(m.param_version);
-    proto.set_frozen(m.frozen);
-    for (const auto& [name, t] : m.tensors) to_proto(name, t, proto.add_tensors());
-    std::string blob;
-    proto.SerializeToString(&blob);
+    std::string blob = encode_module(m);
     auto* e = header.add_modules();
     e->set_name(m.name);
     e->set_size(blob.size());
@@ -182,16 +199,7 @@ Contents read(const std::string& path, const std::set<std::string>& only) {
             "(corrupt)",
             path, entry.name(), fnv1a64(blob), entry.content_hash());
       }
-      pb::ModuleProto proto;
-      if (!proto.ParseFromString(blob))
-        fail("checkpoint {}, module '{}': cannot parse", path, entry.name());
-      Module m;
-      m.name = proto.name();
-      m.arch_hash = proto.arch_hash();
-      m.param_version = proto.param_version();
-      m.frozen = proto.frozen();
-      const std::string where = fmt::format("checkpoint {}, module '{}'", path, m.name);
-      for (const auto& t : proto.tensors()) m.tensors.emplace_back(t.name(), from_proto(t, where));
+      Module m = decode_module(blob, fmt::format("checkpoint {}, module '{}'", path, entry.name()));
       out.modules.emplace(m.name, std::move(m));
     } else {
       if (!in.Skip(static_cast<int>(len))) fail("checkpoint {}: truncated at byte {}", path, at);

@@ -43,6 +43,11 @@ void write(const std::string& path, pb::CheckpointHeader header,
 // against its size and content hash. Errors name the file, the module and the reason.
 Contents read(const std::string& path, const std::set<std::string>& only = {});
 
+// One module as the bytes a checkpoint stores (a serialized ModuleProto), and back; parameter
+// streaming sends the same bytes. decode_module's errors name `where`.
+std::string encode_module(const Module& module);
+Module decode_module(const std::string& bytes, const std::string& where);
+
 // Plain float tensor <-> TensorProto.
 void to_proto(const std::string& name, const torch::Tensor& t, pb::TensorProto* out);
 torch::Tensor from_proto(const pb::TensorProto& proto, const std::string& where);

@@ -8,7 +8,7 @@ namespace fdp::policy {
 void copy_named(const NamedTensors& dst, const NamedTensors& src, const std::string& origin) {
   if (dst.size() != src.size())
     fail("{}: expected {} tensors, got {}", origin, dst.size(), src.size());
-  torch::NoGradGuard no_grad;
+  // Check everything before copying anything: a bad module must leave dst untouched.
   for (size_t i = 0; i < dst.size(); ++i) {
     if (dst[i].first != src[i].first) {
       fail("{}: tensor {} is '{}', expected '{}'", origin, i, src[i].first, dst[i].first);
@@ -17,8 +17,9 @@ void copy_named(const NamedTensors& dst, const NamedTensors& src, const std::str
       fail("{}: tensor '{}' has shape {}, expected {}", origin, dst[i].first, src[i].second.sizes(),
            dst[i].second.sizes());
     }
-    dst[i].second.copy_(src[i].second);
   }
+  torch::NoGradGuard no_grad;
+  for (size_t i = 0; i < dst.size(); ++i) dst[i].second.copy_(src[i].second);
 }
 
 }  // namespace fdp::policy

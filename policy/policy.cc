@@ -71,6 +71,16 @@ struct Policy::State {
     auto it = versions.find(name);
     return it == versions.end() ? 0 : it->second;
   }
+  checkpoint::Module module(const std::string& name, const PolicyModel& m) const {
+    checkpoint::Module mod;
+    mod.name = name;
+    const int64_t c = component_of_module(name);
+    mod.arch_hash = c >= 0 ? architecture_hash(config.components(c), m.shape()) : 0;
+    mod.param_version = module_version(name);
+    mod.frozen = module_frozen(name);
+    mod.tensors = m.module_parameters(name);
+    return mod;
+  }
   bool module_frozen(const std::string& name) const {
     if (name == "encoder") return encoder_frozen;
     if (name == "router") return router_frozen;
@@ -419,6 +429,16 @@ ParameterReport Policy::adapt(AdaptMode mode, const AdaptOptions& options) {
   return report;
 }
 
+std::vector<std::string> Policy::module_names() const { return s_->model->module_names(); }
+
+checkpoint::Module Policy::inference_module(const std::string& name) const {
+  auto& s = *s_;
+  const auto names = module_names();
+  if (std::find(names.begin(), names.end(), name) == names.end())
+    fail("no module '{}' (modules: {})", name, fmt::join(names, ", "));
+  return s.module(name, s.ema ? *s.ema : *s.model);
+}
+
 void Policy::save(const std::string& path) const {
   auto& s = *s_;
   pb::CheckpointHeader header;
@@ -428,14 +448,8 @@ void Policy::save(const std::string& path) const {
   std::vector<checkpoint::Module> modules;
   auto& inf = s.ema ? *s.ema : *s.model;
   auto add = [&](const std::string& name, PolicyModel& m, const std::string& stored) {
-    checkpoint::Module mod;
-    mod.name = stored;
-    const int64_t c = component_of_module(name);
-    mod.arch_hash = c >= 0 ? architecture_hash(s.config.components(c), m.shape()) : 0;
-    mod.param_version = s.module_version(name);
-    mod.frozen = s.module_frozen(name);
-    mod.tensors = m.module_parameters(name);
-    modules.push_back(std::move(mod));
+    modules.push_back(s.module(name, m));
+    modules.back().name = stored;
   };
   for (const auto& name : inf.module_names()) add(name, inf, name);
   const auto& n = inf.normaliser();

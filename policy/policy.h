@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "fdp/policy_config.pb.h"
+#include "policy/checkpoint.h"
 #include "policy/diffusion/sampler.h"
 #include "policy/encoder/observation_encoder.h"
 
@@ -107,8 +108,13 @@ class Policy {
   bool component_frozen(int64_t component) const;
   ParameterReport parameter_report() const;
 
-  // --- checkpoints ---
+  // --- checkpoints and parameter streaming ---
   void save(const std::string& path) const;  // atomic (temp file + rename)
+  // "encoder", "router", "component.<i>": the modules a checkpoint stores and the learner
+  // streams. inference_module() is one of them as stored (inference weights, architecture hash,
+  // version = the step it last changed, frozen flag).
+  std::vector<std::string> module_names() const;
+  checkpoint::Module inference_module(const std::string& name) const;
 
   // Live model (EMA weights if enabled, else the trained ones), for tests and tools.
   PolicyModel& inference_model();

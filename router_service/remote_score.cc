@@ -58,6 +58,14 @@ RemoteScoreFunction::RemoteScoreFunction(std::string router_id,
       step_deadline_(step_deadline),
       renormalise_(renormalise) {}
 
+void RemoteScoreFunction::wait_for_readers(size_t n, std::chrono::milliseconds timeout) {
+  if (static_cast<size_t>(requests_.matched_count()) >= n) return;
+  if (!requests_.wait_for_matched(static_cast<int>(n), timeout)) {
+    logger()->warn("{} live components but only {} score-request readers matched after {} ms", n,
+                   requests_.matched_count(), timeout.count());
+  }
+}
+
 void RemoteScoreFunction::begin(uint64_t batch_id, const std::vector<int64_t>& components,
                                 Clock::time_point deadline) {
   batch_id_ = batch_id;

@@ -60,6 +60,10 @@ class RemoteScoreFunction : public policy::ScoreFunction {
                       ReplyMailbox& mailbox, const ComponentRegistry& registry,
                       std::chrono::milliseconds step_deadline, bool renormalise);
 
+  // Discovery is asynchronous: an actor's announcement can arrive before this router's score
+  // request writer has matched the actor's reader, and a request written then would not reach
+  // it. Waits (bounded) until at least `n` readers are matched.
+  void wait_for_readers(size_t n, std::chrono::milliseconds timeout);
   // Starts a batch: ask `components` (live at its start) until `deadline` at the latest.
   void begin(uint64_t batch_id, const std::vector<int64_t>& components,
              std::chrono::steady_clock::time_point deadline);

@@ -128,6 +128,14 @@ RouterService::RouterService(const RouterOptions& options,
     if (info.valid_data) on_request(r);
   };
   requests_ = participant_->create_reader<tp::ActionRequest>(rcb);
+  for (const auto& name : {"encoder", "router"}) {
+    module_versions_[name] = policy_.inference_module(name).param_version;
+  }
+  tp::ReaderCallbacks<tp::ParameterChunk> pcb;
+  pcb.on_data = [this](const tp::ParameterChunk& ch, const tp::SampleInfo& info) {
+    if (info.valid_data) on_chunk(ch);
+  };
+  parameters_ = participant_->create_reader<tp::ParameterChunk>(pcb);
   const auto& c = policy_.config();
   logger()->info(
       "{}: {} with {} components, {} {} steps, on domain {}", id_, options_.checkpoint,
@@ -211,8 +219,52 @@ void RouterService::run() {
   publish_statistics();
 }
 
+void RouterService::on_chunk(const tp::ParameterChunk& ch) {
+  if (ch.module_name != "encoder" && ch.module_name != "router") return;
+  std::lock_guard<std::mutex> lock(modules_mutex_);
+  std::string error;
+  auto m = assembler_.add(ch, &error);
+  if (!error.empty()) {
+    ++updates_rejected_;
+    logger()->warn("discarded a streamed version: {}; the current one keeps serving", error);
+    return;
+  }
+  if (!m) return;
+  try {
+    pending_modules_.push_back(policy::checkpoint::decode_module(
+        m->bytes, fmt::format("streamed {} version {}", m->module_name, m->version)));
+    pending_modules_.back().param_version = m->version;
+  } catch (const std::exception& e) {
+    ++updates_rejected_;
+    logger()->warn("discarded a streamed version: {}", e.what());
+  }
+}
+
+void RouterService::apply_pending_modules() {
+  std::vector<policy::checkpoint::Module> modules;
+  {
+    std::lock_guard<std::mutex> lock(modules_mutex_);
+    modules.swap(pending_modules_);
+  }
+  for (auto& m : modules) {
+    const std::string where = fmt::format("streamed {} version {}", m.name, m.param_version);
+    try {
+      // load_module checks names and shapes before it copies anything.
+      policy_.inference_model().load_module(m.name, m.tensors, where);
+      module_versions_[m.name] = m.param_version;
+      ++updates_applied_;
+      logger()->info("now using {}", where);
+    } catch (const std::exception& e) {
+      std::lock_guard<std::mutex> lock(modules_mutex_);
+      ++updates_rejected_;
+      logger()->warn("discarded {}: {}", where, e.what());
+    }
+  }
+}
+
 void RouterService::serve(std::vector<Pending>& batch) {
   torch::NoGradGuard no_grad;
+  apply_pending_modules();
   const auto& c = policy_.config();
   const int64_t k = policy_.num_components();
   requests_total_ += batch.size();
@@ -306,6 +358,7 @@ void RouterService::serve(std::vector<Pending>& batch) {
     deadline = std::min(deadline, p->received + budget);
   }
   ++batch_id_;
+  score_->wait_for_readers(live.size(), std::chrono::milliseconds(1000));
   score_->begin(batch_id_, plan.components, deadline);
   policy::SeededNoise noise(seeds, counts);
   const int64_t steps = options_.steps > 0 ? options_.steps : c.scheduler().inference_steps();
@@ -421,6 +474,13 @@ void RouterService::publish_statistics() {
     add(fmt::format("component.{}.reply_p50_us", comp), times.percentile(0.5));
     add(fmt::format("component.{}.reply_p90_us", comp), times.percentile(0.9));
     add(fmt::format("component.{}.replies", comp), static_cast<double>(times.count()));
+  }
+  add("encoder_version", static_cast<double>(module_versions_["encoder"]));
+  add("router_version", static_cast<double>(module_versions_["router"]));
+  add("updates_applied", static_cast<double>(updates_applied_));
+  {
+    std::lock_guard<std::mutex> lock(modules_mutex_);
+    add("updates_rejected", static_cast<double>(updates_rejected_));
   }
   add("peak_rss_mb", static_cast<double>(process::peak_rss_bytes()) / (1 << 20));
   add("rss_mb", static_cast<double>(process::current_rss_bytes()) / (1 << 20));

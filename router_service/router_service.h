@@ -14,6 +14,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -23,6 +24,7 @@
 #include "policy/policy.h"
 #include "router_service/component_registry.h"
 #include "router_service/remote_score.h"
+#include "transport/parameter_stream.h"
 #include "transport/participant.h"
 
 namespace fdp::router {
@@ -67,6 +69,8 @@ class RouterService {
   void reply_error(const transport::ActionRequest& r, transport::Status status,
                    const std::string& error);
   void publish_statistics();
+  void on_chunk(const transport::ParameterChunk& chunk);
+  void apply_pending_modules();  // between batches
 
   RouterOptions options_;
   std::string id_;
@@ -80,11 +84,19 @@ class RouterService {
   transport::Reader<transport::ScoreReply> score_replies_;
   transport::Reader<transport::ComponentAnnouncement> announcements_;
   transport::Reader<transport::ActionRequest> requests_;
+  transport::Reader<transport::ParameterChunk> parameters_;
 
   std::mutex queue_mutex_;
   std::condition_variable queue_cv_;
   std::deque<Pending> queue_;
   std::atomic<bool> stopping_{false};
+
+  // Streamed encoder / router versions, applied between batches.
+  std::mutex modules_mutex_;
+  transport::ChunkAssembler assembler_;
+  std::vector<policy::checkpoint::Module> pending_modules_;
+  std::map<std::string, uint64_t> module_versions_;
+  uint64_t updates_applied_ = 0, updates_rejected_ = 0;
 
   // Serving-thread statistics.
   uint64_t batch_id_ = 0;

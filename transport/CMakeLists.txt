@@ -17,7 +17,7 @@ fdp_library(transport_cyclonedds
   PRIVATE_DEPS fdp::idl_cyclonedds CycloneDDS::ddsc)
 
 fdp_library(transport
-  SOURCES participant.cc vendor.cc qos.cc
+  SOURCES participant.cc vendor.cc qos.cc parameter_stream.cc
   DEPS fdp::common
   PRIVATE_DEPS fdp::transport_fastdds fdp::transport_cyclonedds)
 # Profiles are found in the source tree unless FDP_DDS_PROFILE_DIR says otherwise.

@@ -4,7 +4,7 @@
 #include "policy/components/mlp_stack.h"
 #include "policy/components/unet1d_stack.h"
 #include "policy/format.h"
-#include "policy/hash.h"
+#include "common/hash.h"
 
 namespace fdp::policy {
 

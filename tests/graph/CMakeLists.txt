@@ -21,3 +21,14 @@ if(TARGET fdp_sim AND TARGET fdp::learner)
     FDP_SIM_BIN="$<TARGET_FILE:fdp_sim>")
   add_dependencies(fdp_graph_sim_test fdp_router fdp_actor fdp_sim)
 endif()
+
+# Parameter streaming into a running graph (the learner's publisher against real processes).
+if(TARGET fdp::learner)
+  fdp_test(fdp_graph_streaming_test
+    SOURCES streaming_test.cc
+    DEPS fdp::graph_test_support fdp::learner
+    TIMEOUT 240)
+  target_compile_definitions(fdp_graph_streaming_test PRIVATE
+    FDP_ROUTER_BIN="$<TARGET_FILE:fdp_router>" FDP_ACTOR_BIN="$<TARGET_FILE:fdp_actor>")
+  add_dependencies(fdp_graph_streaming_test fdp_router fdp_actor)
+endif()

@@ -188,6 +188,43 @@ bool GraphClient::wait_live(int n, std::chrono::milliseconds timeout) {
   });
 }
 
+RequestStream::RequestStream(GraphClient& client) : client_(client) {
+  worker_ = std::thread([this] {
+    uint64_t n = 0;
+    while (!stop_) {
+      Record r;
+      r.sent = std::chrono::steady_clock::now();
+      auto reply = client_.act(random_observation(n), {2, 22}, n, 0, 0, std::chrono::seconds(15));
+      r.answered = std::chrono::steady_clock::now();
+      if (reply) {
+        r.ok = reply->status == tp::Status::kOk;
+        r.degraded = reply->degraded;
+        r.used = reply->components_used.size();
+        r.components = reply->components_used;
+        r.versions = reply->parameter_versions;
+        r.error = reply->error;
+      } else {
+        r.error = "unanswered within 15 s";
+      }
+      std::lock_guard<std::mutex> lock(mutex_);
+      records_.push_back(std::move(r));
+      ++n;
+    }
+  });
+}
+
+RequestStream::~RequestStream() { finish(); }
+
+void RequestStream::finish() {
+  stop_ = true;
+  if (worker_.joinable()) worker_.join();
+}
+
+std::vector<RequestStream::Record> RequestStream::snapshot() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return records_;
+}
+
 bool GraphClient::wait_router(std::chrono::milliseconds timeout) {
   return requests_.wait_for_matched(1, timeout);
 }

@@ -1,6 +1,7 @@
 #pragma once
 // A real fdp graph for tests and benchmarks: fdp_router and fdp_actor child processes over real
 // DDS, a client participant in this process, and checkpoints written by the policy library.
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <map>
@@ -8,6 +9,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "tests/transport/child_process.h"
@@ -91,6 +93,30 @@ class GraphClient {
   std::condition_variable cv_;
   std::map<uint64_t, tp::ActionReply> replies_;
   std::map<std::string, std::map<std::string, double>> stats_;
+};
+
+// A client thread sending requests one after another, recording every reply.
+class RequestStream {
+ public:
+  struct Record {
+    std::chrono::steady_clock::time_point sent, answered;
+    bool ok = false, degraded = false;
+    size_t used = 0;
+    std::vector<uint32_t> components;
+    std::vector<uint64_t> versions;
+    std::string error;
+  };
+  explicit RequestStream(GraphClient& client);
+  ~RequestStream();
+  void finish();
+  std::vector<Record> snapshot();
+
+ private:
+  GraphClient& client_;
+  std::atomic<bool> stop_{false};
+  std::mutex mutex_;
+  std::vector<Record> records_;
+  std::thread worker_;
 };
 
 // A random observation history [2, 22] (the low-dim layout's size), deterministic in `seed`.

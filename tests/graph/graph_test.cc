@@ -134,52 +134,6 @@ INSTANTIATE_TEST_SUITE_P(mixes, graph_vendors,
                                            VendorMix{Vendor::kCycloneDds, Vendor::kFastDds, 3}),
                          mix_name);
 
-// A client streaming requests one after another, recording every reply.
-struct Stream {
-  struct Record {
-    Clock::time_point sent, answered;
-    bool ok = false, degraded = false;
-    size_t used = 0;
-    std::string error;
-  };
-  Stream(GraphClient& c) : client(c) {
-    worker = std::thread([this] {
-      uint64_t n = 0;
-      while (!stop) {
-        Record r;
-        r.sent = Clock::now();
-        auto reply = client.act(random_observation(n), {2, 22}, n, 0, 0, 15s);
-        r.answered = Clock::now();
-        if (reply) {
-          r.ok = reply->status == tp::Status::kOk;
-          r.degraded = reply->degraded;
-          r.used = reply->components_used.size();
-          r.error = reply->error;
-        } else {
-          r.error = "unanswered within 15 s";
-        }
-        std::lock_guard<std::mutex> lock(mutex);
-        records.push_back(r);
-        ++n;
-      }
-    });
-  }
-  ~Stream() { finish(); }
-  void finish() {
-    stop = true;
-    if (worker.joinable()) worker.join();
-  }
-  std::vector<Record> snapshot() {
-    std::lock_guard<std::mutex> lock(mutex);
-    return records;
-  }
-  GraphClient& client;
-  std::atomic<bool> stop{false};
-  std::mutex mutex;
-  std::vector<Record> records;
-  std::thread worker;
-};
-
 TEST(graph, actor_killed_then_restarted) {
   GraphPlace place{104, prefix("kill"), Vendor::kCycloneDds, Vendor::kCycloneDds};
   Graph g(kBin, place, checkpoint_k4());
@@ -187,7 +141,7 @@ TEST(graph, actor_killed_then_restarted) {
   for (int i = 0; i < 4; ++i) g.start_actor(i);
   GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix);
   ASSERT_TRUE(client.wait_live(4, 60s));
-  Stream stream(client);
+  RequestStream stream(client);
   std::this_thread::sleep_for(1500ms);
   const auto killed = Clock::now();
   g.kill_actor(2, SIGKILL);
@@ -232,7 +186,7 @@ TEST(graph, actor_added_while_streaming) {
   for (int i = 0; i < 3; ++i) g.start_actor(i);
   GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix);
   ASSERT_TRUE(client.wait_live(3, 60s));
-  Stream stream(client);
+  RequestStream stream(client);
   std::this_thread::sleep_for(1000ms);
   g.start_actor(3);
   ASSERT_TRUE(client.wait_live(4, 60s));
@@ -442,7 +396,7 @@ TEST(graph, terminated_actor_drains_without_failing_requests) {
   for (int i = 0; i < 4; ++i) g.start_actor(i);
   GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix);
   ASSERT_TRUE(client.wait_live(4, 60s));
-  Stream stream(client);
+  RequestStream stream(client);
   std::this_thread::sleep_for(1000ms);
   g.kill_actor(1, SIGTERM);  // waits for its exit
   ASSERT_TRUE(client.wait_live(3, 10s));

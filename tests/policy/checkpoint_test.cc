@@ -5,6 +5,7 @@
 
 #include <fstream>
 
+#include "common/error.h"
 #include "policy/checkpoint.h"
 #include "policy/config.h"
 #include "policy/model.h"
@@ -63,6 +64,41 @@ TEST_F(CheckpointTest, RoundTripIsBitwise) {
   EXPECT_TRUE(b.component_frozen(2));
   EXPECT_FALSE(b.component_frozen(0));
   EXPECT_EQ(b.step(), 3);
+}
+
+// Regression: a module whose last tensor has the wrong shape used to overwrite the tensors
+// before it, leaving a half-loaded model (a streamed or checkpoint module must apply whole or
+// not at all).
+TEST(ModuleLoading, BadModuleLeavesTheModelUntouched) {
+  PolicyModel m(default_low_dim_config(6, 2, 2));
+  auto before = m.module_parameters("component.1");
+  std::vector<torch::Tensor> saved;
+  for (auto& [name, t] : before) saved.push_back(t.clone());
+  NamedTensors bad;
+  for (auto& [name, t] : before) bad.emplace_back(name, torch::full_like(t, 3.f));
+  bad.back().second = torch::zeros({bad.back().second.numel() + 1});
+  EXPECT_THROW(m.load_module("component.1", bad, "test"), InputError);
+  auto after = m.module_parameters("component.1");
+  for (size_t i = 0; i < after.size(); ++i) {
+    EXPECT_TRUE(torch::equal(after[i].second, saved[i])) << after[i].first << " was modified";
+  }
+}
+
+// Module bytes round-trip through encode/decode (what parameter streaming sends).
+TEST(ModuleLoading, EncodeDecodeRoundTrip) {
+  PolicyModel m(default_low_dim_config(6, 2, 2));
+  checkpoint::Module mod{"component.0", 0x1234, 77, true, m.module_parameters("component.0")};
+  auto back = checkpoint::decode_module(checkpoint::encode_module(mod), "test");
+  EXPECT_EQ(back.name, "component.0");
+  EXPECT_EQ(back.arch_hash, 0x1234u);
+  EXPECT_EQ(back.param_version, 77u);
+  EXPECT_TRUE(back.frozen);
+  ASSERT_EQ(back.tensors.size(), mod.tensors.size());
+  for (size_t i = 0; i < mod.tensors.size(); ++i) {
+    EXPECT_EQ(back.tensors[i].first, mod.tensors[i].first);
+    EXPECT_TRUE(torch::equal(back.tensors[i].second, mod.tensors[i].second));
+  }
+  EXPECT_THROW(checkpoint::decode_module("\xff\xff\xff", "garbage"), InputError);
 }
 
 TEST_F(CheckpointTest, OneModuleLoadsAlone) {

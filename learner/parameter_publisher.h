@@ -1,0 +1,42 @@
+#pragma once
+// Streams a training policy to a running graph over DDS: every call to publish() sends, for each
+// module (encoder, router, component.<i>) whose version moved since it was last sent and which
+// is not frozen, its inference weights as ParameterChunks (chunked, hashed, versioned). Also
+// listens for ControlCommands: freeze / unfreeze component I stop / restart its training (and
+// so its updates). Actors and the router service apply complete, verified versions between
+// requests.
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "policy/policy.h"
+#include "transport/participant.h"
+
+namespace fdp::learner {
+
+class ParameterPublisher {
+ public:
+  explicit ParameterPublisher(std::shared_ptr<transport::Participant> participant);
+
+  // Applies received freeze/unfreeze commands to `policy`, then publishes what changed.
+  // Returns the modules sent.
+  std::vector<std::string> publish(policy::Policy& policy);
+  // Sends one module regardless of its version (tests, tools).
+  void send(const policy::checkpoint::Module& module);
+  // Blocks until at least `n` readers of parameter chunks are matched (false on timeout).
+  bool wait_for_subscribers(int n, std::chrono::milliseconds timeout);
+  const std::string& id() const { return id_; }
+
+ private:
+  std::string id_;
+  std::shared_ptr<transport::Participant> participant_;
+  transport::Writer<transport::ParameterChunk> chunks_;
+  transport::Reader<transport::ControlCommand> control_;
+  std::mutex mutex_;
+  std::vector<transport::ControlCommand> commands_;  // received, not yet applied
+  std::map<std::string, uint64_t> sent_;             // last version sent per module
+};
+
+}  // namespace fdp::learner

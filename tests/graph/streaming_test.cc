@@ -1,0 +1,236 @@
+// Parameter streaming into a running graph: the learner's publisher (in this process, on a real
+// DDS participant) sends versions of components and of the router; actors and the router service
+// swap them in between requests. Domains 113-116.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <thread>
+
+#include "learner/parameter_publisher.h"
+#include "policy/model.h"
+#include "policy/policy.h"
+#include "tests/graph/graph_harness.h"
+#include "transport/parameter_stream.h"
+
+namespace fdp::testing {
+namespace {
+
+using namespace std::chrono_literals;
+using Clock = std::chrono::steady_clock;
+const GraphBinaries kBin{FDP_ROUTER_BIN, FDP_ACTOR_BIN};
+
+std::string temp_path(const std::string& what) {
+  return (std::filesystem::temp_directory_path() /
+          fmt::format("fdp_streaming_{}_{}.pb", getpid(), what))
+      .string();
+}
+
+struct Checkpoints {
+  std::string a = temp_path("a"), b = temp_path("b");
+  Checkpoints() {
+    write_test_checkpoint(a, 4, 1);
+    write_test_checkpoint(b, 4, 2);  // same architecture, other weights
+  }
+  ~Checkpoints() {
+    std::filesystem::remove(a);
+    std::filesystem::remove(b);
+  }
+};
+
+std::shared_ptr<tp::Participant> participant(int domain, const std::string& prefix) {
+  tp::ParticipantOptions o;
+  o.topic_prefix = prefix;
+  return tp::make_participant(tp::Vendor::kCycloneDds, domain, o);
+}
+
+double max_diff(const std::vector<float>& got, const torch::Tensor& want) {
+  auto w = want.contiguous();
+  double worst = got.size() == size_t(w.numel()) ? 0 : 1e9;
+  for (size_t i = 0; i < got.size() && i < size_t(w.numel()); ++i) {
+    worst = std::max(worst, std::abs(double(got[i]) - double(w.data_ptr<float>()[i])));
+  }
+  return worst;
+}
+
+// Waits until `pred(stats of source)` holds.
+bool wait_stats(GraphClient& c, const std::string& source,
+                const std::function<bool(std::map<std::string, double>&)>& pred,
+                std::chrono::milliseconds timeout) {
+  const auto until = Clock::now() + timeout;
+  while (Clock::now() < until) {
+    if (auto s = c.stats(source); s && pred(*s)) return true;
+    std::this_thread::sleep_for(50ms);
+  }
+  return false;
+}
+
+TEST(streaming, new_versions_are_picked_up_mid_stream) {
+  Checkpoints ck;
+  GraphPlace place{113, fmt::format("p{}_new_", getpid()), tp::Vendor::kCycloneDds,
+                   tp::Vendor::kFastDds};
+  Graph g(kBin, place, ck.a);
+  g.start_router({"--step-deadline-ms", "2000"});
+  for (int i = 0; i < 4; ++i) g.start_actor(i);
+  GraphClient client(tp::Vendor::kCycloneDds, place.domain, place.prefix);
+  ASSERT_TRUE(client.wait_live(4, 60s));
+  learner::ParameterPublisher publisher(participant(place.domain, place.prefix));
+  ASSERT_TRUE(publisher.wait_for_subscribers(5, 20s));  // the router and four actors
+
+  RequestStream stream(client);
+  std::this_thread::sleep_for(500ms);
+  auto b = policy::Policy::load(ck.b);
+  auto comp2 = b.inference_module("component.2");
+  comp2.param_version = 1000;
+  auto router = b.inference_module("router");
+  router.param_version = 1000;
+  publisher.send(comp2);
+  publisher.send(router);
+  ASSERT_TRUE(wait_stats(
+      client, "actor2", [](auto& s) { return s["parameter_version"] == 1000; }, 10s));
+  ASSERT_TRUE(wait_stats(
+      client, "router", [](auto& s) { return s["router_version"] == 1000; }, 10s));
+  std::this_thread::sleep_for(500ms);
+  stream.finish();
+  const auto records = stream.snapshot();
+  ASSERT_GT(records.size(), 10u);
+  for (const auto& r : records) {
+    EXPECT_TRUE(r.ok) << r.error;
+    EXPECT_FALSE(r.degraded) << r.error;
+  }
+  EXPECT_EQ(records.back().versions.at(2), 1000u);
+
+  // The graph now answers like policy A with B's component 2 and router.
+  auto reference = policy::Policy::load(ck.a);
+  reference.inference_model().load_module("component.2", comp2.tensors, "test");
+  reference.inference_model().load_module("router", router.tensors, "test");
+  const auto obs = random_observation(77);
+  auto reply = client.act(obs, {2, 22}, 5);
+  ASSERT_TRUE(reply);
+  ASSERT_EQ(reply->status, tp::Status::kOk) << reply->error;
+  policy::Observation ob;
+  ob.low_dim = torch::tensor(obs).reshape({1, 2, 22});
+  EXPECT_LE(max_diff(reply->actions, reference.act(ob, 5).actions), 1e-5);
+  EXPECT_LE(max_diff(reply->weights, reference.act(ob, 5).weights), 1e-6);
+  // ...and no longer like A.
+  EXPECT_GT(max_diff(reply->actions, policy::Policy::load(ck.a).act(ob, 5).actions), 1e-3);
+}
+
+TEST(streaming, partial_and_corrupt_versions_are_discarded) {
+  Checkpoints ck;
+  GraphPlace place{114, fmt::format("p{}_bad_", getpid()), tp::Vendor::kCycloneDds,
+                   tp::Vendor::kCycloneDds};
+  Graph g(kBin, place, ck.a);
+  g.start_router();
+  for (int i = 0; i < 4; ++i) g.start_actor(i);
+  GraphClient client(tp::Vendor::kCycloneDds, place.domain, place.prefix);
+  ASSERT_TRUE(client.wait_live(4, 60s));
+  auto p = participant(place.domain, place.prefix);
+  auto writer = p->create_writer<tp::ParameterChunk>();
+  ASSERT_TRUE(writer.wait_for_matched(5, 20s));
+
+  auto b = policy::Policy::load(ck.b);
+  auto m = b.inference_module("component.1");
+  const auto bytes = policy::checkpoint::encode_module(m);
+  // Corrupt: one byte flipped, the hash of the original.
+  auto corrupt = tp::make_chunks("component.1", 1, 500, bytes, 20000);
+  ASSERT_GE(corrupt.size(), 2u);
+  corrupt[1].data[7] ^= 0x5a;
+  for (auto& c : corrupt) writer.write(c);
+  // Partial: every chunk but the last of a newer version.
+  auto partial = tp::make_chunks("component.1", 1, 600, bytes, 20000);
+  for (size_t i = 0; i + 1 < partial.size(); ++i) writer.write(partial[i]);
+  ASSERT_TRUE(wait_stats(
+      client, "actor1", [](auto& s) { return s["updates_rejected"] >= 1; }, 10s));
+  std::this_thread::sleep_for(600ms);
+  auto s = client.stats("actor1");
+  ASSERT_TRUE(s);
+  EXPECT_EQ((*s)["updates_applied"], 0);
+  const uint64_t original =
+      policy::Policy::load(ck.a).inference_module("component.1").param_version;
+  EXPECT_EQ((*s)["parameter_version"], double(original));
+  // The old version keeps serving, exactly.
+  const auto obs = random_observation(3);
+  auto reply = client.act(obs, {2, 22}, 9);
+  ASSERT_TRUE(reply);
+  ASSERT_EQ(reply->status, tp::Status::kOk) << reply->error;
+  EXPECT_EQ(reply->parameter_versions.at(1), original);
+  policy::Observation ob;
+  ob.low_dim = torch::tensor(obs).reshape({1, 2, 22});
+  EXPECT_LE(max_diff(reply->actions, policy::Policy::load(ck.a).act(ob, 9).actions), 1e-5);
+  // A complete, valid version afterwards is taken.
+  for (auto& c : tp::make_chunks("component.1", 1, 700, bytes, 20000)) writer.write(c);
+  EXPECT_TRUE(wait_stats(
+      client, "actor1", [](auto& s) { return s["parameter_version"] == 700; }, 10s));
+}
+
+TEST(streaming, frozen_actor_ignores_updates) {
+  Checkpoints ck;
+  GraphPlace place{115, fmt::format("p{}_frozen_", getpid()), tp::Vendor::kCycloneDds,
+                   tp::Vendor::kCycloneDds};
+  Graph g(kBin, place, ck.a);
+  g.start_router();
+  for (int i = 0; i < 4; ++i) g.start_actor(i);
+  GraphClient client(tp::Vendor::kCycloneDds, place.domain, place.prefix);
+  ASSERT_TRUE(client.wait_live(4, 60s));
+  auto p = participant(place.domain, place.prefix);
+  auto control = p->create_writer<tp::ControlCommand>();
+  std::mutex mutex;
+  std::map<uint32_t, bool> frozen;
+  tp::ReaderCallbacks<tp::ComponentAnnouncement> acb;
+  acb.on_data = [&](const tp::ComponentAnnouncement& a, const tp::SampleInfo& info) {
+    if (!info.valid_data) return;
+    std::lock_guard<std::mutex> lock(mutex);
+    frozen[a.component_index] = a.frozen;
+  };
+  auto announcements = p->create_reader<tp::ComponentAnnouncement>(acb);
+  ASSERT_TRUE(control.wait_for_matched(4, 20s));
+  learner::ParameterPublisher publisher(p);
+  ASSERT_TRUE(publisher.wait_for_subscribers(5, 20s));
+
+  tp::ControlCommand freeze;
+  freeze.command_id = 1;
+  freeze.sender_id = "test";
+  freeze.command = tp::Command::kFreeze;
+  freeze.component_index = 0;
+  control.write(freeze);
+  const auto until = Clock::now() + 10s;
+  bool seen = false;
+  while (!seen && Clock::now() < until) {
+    std::this_thread::sleep_for(50ms);
+    std::lock_guard<std::mutex> lock(mutex);
+    seen = frozen.count(0) && frozen[0];
+  }
+  ASSERT_TRUE(seen) << "actor 0 never announced itself frozen";
+
+  auto b = policy::Policy::load(ck.b);
+  for (int c : {0, 3}) {
+    auto m = b.inference_module(policy::component_module(c));
+    m.param_version = 2000;
+    publisher.send(m);
+  }
+  // Component 3 takes its update; frozen component 0 ignores its one.
+  ASSERT_TRUE(wait_stats(
+      client, "actor3", [](auto& s) { return s["parameter_version"] == 2000; }, 10s));
+  ASSERT_TRUE(wait_stats(
+      client, "actor0", [](auto& s) { return s["updates_ignored_frozen"] >= 1; }, 10s));
+  auto s0 = client.stats("actor0");
+  EXPECT_NE((*s0)["parameter_version"], 2000);
+  EXPECT_EQ((*s0)["updates_applied"], 0);
+  EXPECT_EQ((*s0)["frozen"], 1);
+
+  // Unfrozen again, it takes the next version.
+  auto unfreeze = freeze;
+  unfreeze.command_id = 2;
+  unfreeze.command = tp::Command::kUnfreeze;
+  control.write(unfreeze);
+  std::this_thread::sleep_for(300ms);
+  auto m0 = b.inference_module("component.0");
+  m0.param_version = 2100;
+  publisher.send(m0);
+  EXPECT_TRUE(wait_stats(
+      client, "actor0", [](auto& s) { return s["parameter_version"] == 2100; }, 10s));
+}
+
+}  // namespace
+}  // namespace fdp::testing

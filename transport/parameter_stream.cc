@@ -1,0 +1,96 @@
+#include "transport/parameter_stream.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+
+#include "common/error.h"
+#include "common/hash.h"
+
+namespace fdp::transport {
+
+std::string hash_hex(const std::string& bytes) { return fmt::format("{:016x}", fnv1a64(bytes)); }
+
+std::vector<ParameterChunk> make_chunks(const std::string& module_name, int32_t component_index,
+                                        uint64_t version, const std::string& bytes,
+                                        size_t chunk_bytes) {
+  FDP_ASSERT(chunk_bytes > 0, "chunk size must be positive");
+  const size_t count = std::max<size_t>(1, (bytes.size() + chunk_bytes - 1) / chunk_bytes);
+  const std::string hash = hash_hex(bytes);
+  std::vector<ParameterChunk> out(count);
+  for (size_t i = 0; i < count; ++i) {
+    auto& c = out[i];
+    c.module_name = module_name;
+    c.component_index = component_index;
+    c.version = version;
+    c.chunk_index = static_cast<uint32_t>(i);
+    c.chunk_count = static_cast<uint32_t>(count);
+    c.total_bytes = bytes.size();
+    c.hash = hash;
+    const size_t begin = std::min(bytes.size(), i * chunk_bytes);
+    const size_t end = std::min(bytes.size(), begin + chunk_bytes);
+    c.data.assign(bytes.begin() + begin, bytes.begin() + end);
+  }
+  return out;
+}
+
+std::optional<AssembledModule> ChunkAssembler::add(const ParameterChunk& c, std::string* error) {
+  auto reject = [&](std::string why) -> std::optional<AssembledModule> {
+    if (error) *error = fmt::format("module '{}' version {}: {}", c.module_name, c.version, why);
+    return std::nullopt;
+  };
+  if (c.chunk_count == 0 || c.chunk_index >= c.chunk_count) {
+    return reject(fmt::format("chunk {} of {}", c.chunk_index, c.chunk_count));
+  }
+  if (auto d = delivered_.find(c.module_name); d != delivered_.end() && c.version <= d->second) {
+    return reject(fmt::format("not newer than the delivered version {}", d->second));
+  }
+  auto it = partial_.find(c.module_name);
+  if (it != partial_.end()) {
+    const auto& f = it->second.first;
+    if (c.version < f.version)
+      return reject(fmt::format("older than version {} in progress", f.version));
+    if (c.version > f.version) {
+      partial_.erase(it);  // a newer version supersedes the partial one
+      it = partial_.end();
+    } else if (c.chunk_count != f.chunk_count || c.total_bytes != f.total_bytes ||
+               c.hash != f.hash || c.component_index != f.component_index) {
+      partial_.erase(it);
+      return reject("chunks disagree on count, size, hash or component; version discarded");
+    }
+  }
+  if (it == partial_.end()) {
+    Partial p;
+    p.first = c;
+    p.first.data.clear();
+    p.parts.resize(c.chunk_count);
+    p.have.resize(c.chunk_count, false);
+    it = partial_.emplace(c.module_name, std::move(p)).first;
+  }
+  auto& p = it->second;
+  if (p.have[c.chunk_index]) return reject(fmt::format("duplicate chunk {}", c.chunk_index));
+  p.parts[c.chunk_index].assign(c.data.begin(), c.data.end());
+  p.have[c.chunk_index] = true;
+  ++p.received;
+  if (p.received < p.parts.size()) return std::nullopt;
+
+  AssembledModule m;
+  m.module_name = p.first.module_name;
+  m.component_index = p.first.component_index;
+  m.version = p.first.version;
+  for (const auto& part : p.parts) m.bytes += part;
+  const auto meta = p.first;
+  partial_.erase(it);
+  if (m.bytes.size() != meta.total_bytes) {
+    return reject(fmt::format("assembled {} bytes, the chunks announced {}", m.bytes.size(),
+                              meta.total_bytes));
+  }
+  if (hash_hex(m.bytes) != meta.hash) {
+    return reject(fmt::format("hash {} does not match the announced {} (corrupt)",
+                              hash_hex(m.bytes), meta.hash));
+  }
+  delivered_[m.module_name] = m.version;
+  return m;
+}
+
+}  // namespace fdp::transport

@@ -1,0 +1,53 @@
+#pragma once
+// Parameter streaming over ParameterChunk: a module's bytes (a serialized checkpoint module)
+// cut into chunks that carry the module name, version, position, total size and the FNV-1a
+// hash of the whole, and reassembled on the other side. A version is delivered only when every
+// chunk arrived and the hash matches; anything else is discarded with a reason, so a receiver
+// never applies a partial or corrupt version.
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "transport/messages.h"
+
+namespace fdp::transport {
+
+inline constexpr size_t kDefaultChunkBytes = 60 * 1024;
+
+std::vector<ParameterChunk> make_chunks(const std::string& module_name, int32_t component_index,
+                                        uint64_t version, const std::string& bytes,
+                                        size_t chunk_bytes = kDefaultChunkBytes);
+
+std::string hash_hex(const std::string& bytes);
+
+struct AssembledModule {
+  std::string module_name;
+  int32_t component_index = -1;
+  uint64_t version = 0;
+  std::string bytes;
+};
+
+// Reassembles chunks per module. Not thread-safe.
+class ChunkAssembler {
+ public:
+  // Adds a chunk. Returns the module once its version is complete and verified. A chunk that
+  // cannot belong to a consistent version, or a complete version whose size or hash does not
+  // match, is dropped; *error (when given) then says why.
+  std::optional<AssembledModule> add(const ParameterChunk& chunk, std::string* error = nullptr);
+  // Versions in progress (partial), for diagnostics.
+  size_t pending() const { return partial_.size(); }
+
+ private:
+  struct Partial {
+    ParameterChunk first;  // metadata (data cleared)
+    std::vector<std::string> parts;
+    std::vector<bool> have;
+    size_t received = 0;
+  };
+  std::map<std::string, Partial> partial_;     // by module name: one version at a time
+  std::map<std::string, uint64_t> delivered_;  // newest version delivered per module
+};
+
+}  // namespace fdp::transport
