@@ -117,8 +117,13 @@ int main(int argc, char** argv) {
     if (publish && (*train_cmd || *adapt_cmd)) {
       publisher =
           std::make_unique<fdp::learner::ParameterPublisher>(dds.make_participant("learner"));
-      auto hook = [&](fdp::policy::Policy& p, int64_t done) {
-        if (done % publish_every != 0) return;
+      auto hook = [&, waited = false](fdp::policy::Policy& p, int64_t done) mutable {
+        const int64_t last = *train_cmd ? train.steps : adapt.train.steps;
+        if (done % publish_every != 0 && done != last) return;
+        // Volatile topic: give the graph's readers a moment to match before the first version.
+        if (!waited && !publisher->wait_for_subscribers(1, std::chrono::seconds(3)))
+          log->warn("--publish: no actor or router is listening yet (domain {})", dds.domain_id());
+        waited = true;
         auto sent = publisher->publish(p);
         if (!sent.empty())
           log->info("step {}: published {}", done, fmt::format("{}", fmt::join(sent, ", ")));

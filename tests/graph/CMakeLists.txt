@@ -29,6 +29,7 @@ if(TARGET fdp::learner)
     DEPS fdp::graph_test_support fdp::learner
     TIMEOUT 240)
   target_compile_definitions(fdp_graph_streaming_test PRIVATE
-    FDP_ROUTER_BIN="$<TARGET_FILE:fdp_router>" FDP_ACTOR_BIN="$<TARGET_FILE:fdp_actor>")
-  add_dependencies(fdp_graph_streaming_test fdp_router fdp_actor)
+    FDP_ROUTER_BIN="$<TARGET_FILE:fdp_router>" FDP_ACTOR_BIN="$<TARGET_FILE:fdp_actor>"
+    FDP_LEARNER_BIN="$<TARGET_FILE:fdp_learner>" FDP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(fdp_graph_streaming_test fdp_router fdp_actor fdp_learner)
 endif()

@@ -7,9 +7,15 @@
 #include <filesystem>
 #include <thread>
 
+#include <sys/wait.h>
+
 #include "learner/parameter_publisher.h"
+#include "learner/train_job.h"
+#include "policy/checkpoint.h"
 #include "policy/model.h"
 #include "policy/policy.h"
+#include "sim_worker/collect.h"
+#include "sim_worker/suite.h"
 #include "tests/graph/graph_harness.h"
 #include "transport/parameter_stream.h"
 
@@ -230,6 +236,98 @@ TEST(streaming, frozen_actor_ignores_updates) {
   publisher.send(m0);
   EXPECT_TRUE(wait_stats(
       client, "actor0", [](auto& s) { return s["parameter_version"] == 2100; }, 10s));
+}
+
+}  // namespace
+}  // namespace fdp::testing
+
+namespace fdp::testing {
+namespace {
+
+// fdp_learner train --publish against a running graph: the actors and the router follow the
+// training run, no request fails, and the graph ends up answering like the final checkpoint.
+TEST(streaming, learner_publishes_to_a_running_graph) {
+  namespace fs = std::filesystem;
+  const auto dir = fs::temp_directory_path() / fmt::format("fdp_streaming_learner_{}", getpid());
+  fs::create_directories(dir);
+  const std::string data = (dir / "reach.hdf5").string();
+  sim::CollectOptions co;
+  co.episodes = 6;
+  co.seed = 2;
+  co.threads = 1;
+  sim::collect(sim::load_task("reach"), data, co);
+  const std::string config = std::string(FDP_SOURCE_DIR) + "/learner/configs/fdp_k4_ci.pbtxt";
+  const std::string ckpt = (dir / "fdp.pb").string();
+  learner::TrainOptions base;
+  base.data = {data};
+  base.config = config;
+  base.out = ckpt;
+  base.steps = 20;
+  base.val_every = 1000;
+  learner::run_training(base);
+
+  GraphPlace place{116, fmt::format("p{}_learner_", getpid()), tp::Vendor::kCycloneDds,
+                   tp::Vendor::kCycloneDds};
+  Graph g(kBin, place, ckpt);
+  g.start_router({"--step-deadline-ms", "2000"});
+  for (int i = 0; i < 4; ++i) g.start_actor(i);
+  GraphClient client(tp::Vendor::kCycloneDds, place.domain, place.prefix);
+  ASSERT_TRUE(client.wait_live(4, 60s));
+  RequestStream stream(client);
+
+  ChildProcess learner_run({FDP_LEARNER_BIN,
+                            "train",
+                            "--data",
+                            data,
+                            "--config",
+                            config,
+                            "--out",
+                            ckpt,
+                            "--resume",
+                            "--steps",
+                            "80",
+                            "--val-every",
+                            "1000",
+                            "--publish",
+                            "--publish-every",
+                            "20",
+                            "--dds",
+                            "cyclonedds",
+                            "--domain",
+                            std::to_string(place.domain),
+                            "--topic-prefix",
+                            place.prefix});
+  auto status = learner_run.wait(180s);
+  ASSERT_TRUE(status && WIFEXITED(*status) && WEXITSTATUS(*status) == 0) << "fdp_learner failed";
+  const auto final_version =
+      policy::checkpoint::read(ckpt, {"component.0"}).at("component.0").param_version;
+  ASSERT_GT(final_version, 20u);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_TRUE(wait_stats(
+        client, "actor" + std::to_string(i),
+        [&](auto& s) { return s["parameter_version"] == double(final_version); }, 10s))
+        << "actor " << i << " did not reach version " << final_version;
+  }
+  EXPECT_TRUE(wait_stats(
+      client, "router", [&](auto& s) { return s["router_version"] == double(final_version); },
+      10s));
+  std::this_thread::sleep_for(300ms);
+  stream.finish();
+  for (const auto& r : stream.snapshot()) {
+    EXPECT_TRUE(r.ok) << r.error;
+    EXPECT_FALSE(r.degraded) << r.error;
+  }
+  // The graph now answers like the checkpoint the learner wrote at its last step.
+  const auto obs = random_observation(5);
+  auto reply = client.act(obs, {2, 22}, 3);
+  ASSERT_TRUE(reply);
+  ASSERT_EQ(reply->status, tp::Status::kOk) << reply->error;
+  EXPECT_EQ(reply->parameter_versions, std::vector<uint64_t>(4, final_version));
+  policy::Observation ob;
+  ob.low_dim = torch::tensor(obs).reshape({1, 2, 22});
+  ob.task_id = torch::zeros({1}, torch::kInt64);  // what the client sent
+  EXPECT_LE(max_diff(reply->actions, policy::Policy::load(ckpt).act(ob, 3).actions), 1e-5);
+  fs::remove_all(dir);
 }
 
 }  // namespace
