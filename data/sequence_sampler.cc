@@ -20,6 +20,11 @@ SequenceSampler::SequenceSampler(const std::vector<std::string>& files, SamplerC
   for (const auto& path : files) {
     DatasetReader r(path);
     std::vector<std::string> demos = cfg_.split.empty() ? r.demos() : r.mask(cfg_.split);
+    if (auto limit = cfg_.max_demos.find(path); limit != cfg_.max_demos.end()) {
+      if (limit->second < 1)
+        fail("sequence sampler: {}: demo limit {} must be >= 1", path, limit->second);
+      if (demos.size() > static_cast<size_t>(limit->second)) demos.resize(limit->second);
+    }
     for (const auto& name : demos) {
       Demo d = r.read(name, cfg_.obs_keys);
       const std::string where = path + ", group data/" + name;

@@ -11,6 +11,7 @@
 //
 // Observations are the concatenation of cfg.obs_keys (low-dim only) in that order.
 #include <cstddef>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -25,6 +26,9 @@ struct SamplerConfig {
                                        "obj1_pos", "obj1_quat", "goal_pos", "progress"};
   std::string split;  // "" every demo; else a mask name ("train", "valid")
   int task_id = -1;   // -1: each demo's task_id attribute (0 if absent); else this value
+  // Per file path: use at most this many demos of the split, the first in file order (a replay
+  // buffer of a few demonstrations per old task). Files not named: every demo.
+  std::map<std::string, int> max_demos;
 };
 
 struct Window {

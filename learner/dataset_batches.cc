@@ -1,5 +1,8 @@
 #include "learner/dataset_batches.h"
 
+#include <algorithm>
+#include <cctype>
+
 #include <sstream>
 
 #include "common/error.h"
@@ -34,9 +37,31 @@ std::vector<std::string> split_files(const std::string& list) {
   return out;
 }
 
+DatasetSpecs parse_dataset_specs(const std::vector<std::string>& specs) {
+  DatasetSpecs out;
+  for (const auto& spec : specs) {
+    const auto colon = spec.rfind(':');
+    const std::string tail = colon == std::string::npos ? "" : spec.substr(colon + 1);
+    const bool limited = !tail.empty() && std::all_of(tail.begin(), tail.end(), ::isdigit);
+    if (!limited) {
+      out.paths.push_back(spec);
+      continue;
+    }
+    const std::string path = spec.substr(0, colon);
+    const int n = std::stoi(tail);
+    if (path.empty() || n < 1) fail("dataset '{}': expected PATH or PATH:N with N >= 1", spec);
+    out.paths.push_back(path);
+    out.max_demos[path] = n;
+  }
+  return out;
+}
+
 DatasetBatches::DatasetBatches(const std::vector<std::string>& files,
-                               const pb::PolicyConfig& config, const std::string& split)
-    : sampler_(std::make_unique<data::SequenceSampler>(files, sampler_config(config, split))) {
+                               const pb::PolicyConfig& config, const std::string& split) {
+  auto specs = parse_dataset_specs(files);
+  auto sc = sampler_config(config, split);
+  sc.max_demos = specs.max_demos;
+  sampler_ = std::make_unique<data::SequenceSampler>(specs.paths, sc);
   if (sampler_->size() == 0) fail("datasets {} have no '{}' windows", fmt::join(files, ","), split);
   if (config.obs_dim() != sampler_->obs_dim() || config.action_dim() != sampler_->action_dim()) {
     fail("datasets {}: obs dim {} / action dim {}, but the policy config expects {} / {}",

@@ -2,6 +2,7 @@
 // Demonstration windows (data::SequenceSampler) as policy training batches.
 #include <torch/torch.h>
 
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -12,9 +13,17 @@
 
 namespace fdp::learner {
 
+// Dataset arguments are "PATH" (every demo) or "PATH:N" (the first N demos of the split: a
+// replay buffer of a few demonstrations per old task).
+struct DatasetSpecs {
+  std::vector<std::string> paths;
+  std::map<std::string, int> max_demos;
+};
+DatasetSpecs parse_dataset_specs(const std::vector<std::string>& specs);
+
 class DatasetBatches {
  public:
-  // split: "train", "valid" or "" (every demo).
+  // split: "train", "valid" or "" (every demo). `files` are dataset specs (see above).
   DatasetBatches(const std::vector<std::string>& files, const pb::PolicyConfig& config,
                  const std::string& split);
 

@@ -74,6 +74,9 @@ int main(int argc, char** argv) {
   adapt_cmd->add_flag("--copy-source", adapt.copy_source,
                       "new-component: copy --source instead of the mean");
   adapt_cmd->add_option("--metrics", adapt.train.metrics, "append metrics as JSON lines here");
+  std::string replay;
+  adapt_cmd->add_option("--replay", replay,
+                        "old tasks' datasets to mix in, PATH:N (first N demos), comma-separated");
 
   // Parameter streaming to a running graph (train and adapt).
   bool publish = false;
@@ -145,6 +148,9 @@ int main(int argc, char** argv) {
           s.last_val_mse, train.out.c_str());
     } else if (*adapt_cmd) {
       adapt.train.data = fdp::learner::split_files(adapt_data);
+      if (!replay.empty()) {
+        for (const auto& r : fdp::learner::split_files(replay)) adapt.train.data.push_back(r);
+      }
       auto s = fdp::learner::run_adaptation(adapt);
       std::printf(
           "adapt %s: K=%ld, %ld of %ld parameters trainable (%.2f%%); steps %ld..%ld, "

@@ -4,6 +4,7 @@
 #include <torch/torch.h>
 #include <CLI/CLI.hpp>
 
+#include <atomic>
 #include <cstdio>
 #include <thread>
 
@@ -20,9 +21,11 @@ int main(int argc, char** argv) {
   app.add_option("--checkpoint", options.checkpoint, "policy checkpoint (.pb)")->required();
   app.add_option("--max-batch", options.max_batch, "requests batched into one denoising loop")
       ->check(CLI::PositiveNumber);
-  int batch_window_us = 1000;
-  app.add_option("--batch-window-us", batch_window_us,
-                 "under concurrent load, wait up to this long to fill a batch (0: never wait)")
+  int batch_window_us = 5000;
+  app.add_option(
+         "--batch-window-us", batch_window_us,
+         "under concurrent load, wait up to this long (and a fifth of the last batch's time) to "
+         "fill a batch (0: never wait)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--step-deadline-ms", step_deadline_ms,
                  "per-step deadline for actors; a late actor is left out of that request")
@@ -49,8 +52,9 @@ int main(int argc, char** argv) {
   try {
     auto participant = dds.make_participant("router");
     fdp::router::RouterService service(options, participant);
+    std::atomic<bool> done{false};
     std::thread signals([&] {
-      while (true) {
+      while (!done) {
         if (auto sig = fdp::signals::wait_for_termination(std::chrono::milliseconds(200))) {
           log->info("{}: signal {}, stopping", service.id(), *sig);
           service.stop();
@@ -61,6 +65,7 @@ int main(int argc, char** argv) {
     std::printf("ready %s\n", service.id().c_str());
     std::fflush(stdout);
     service.run();
+    done = true;
     signals.join();
   } catch (const std::exception& e) {
     log->error("{}", e.what());

@@ -184,7 +184,8 @@ void RouterService::run() {
       queue_cv_.wait_until(lock, next_stats, [&] { return stopping_ || !queue_.empty(); });
       if (!queue_.empty() && options_.batch_window.count() > 0 && last_batch_ > 1) {
         const size_t want = std::min<size_t>(last_batch_, options_.max_batch);
-        queue_cv_.wait_until(lock, queue_.front().received + options_.batch_window,
+        const auto window = std::min<Clock::duration>(options_.batch_window, last_service_ / 5);
+        queue_cv_.wait_until(lock, queue_.front().received + window,
                              [&] { return stopping_ || queue_.size() >= want; });
       }
       while (!queue_.empty() && static_cast<int>(batch.size()) < options_.max_batch) {
@@ -195,7 +196,9 @@ void RouterService::run() {
     if (!batch.empty()) last_batch_ = batch.size();
     if (!batch.empty() && !stopping_) {
       try {
+        const auto start = Clock::now();
         serve(batch);
+        last_service_ = Clock::now() - start;
       } catch (const std::exception& e) {
         // Never leave a request unanswered, whatever went wrong.
         logger()->error("batch {}: {}", batch_id_, e.what());

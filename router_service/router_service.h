@@ -32,10 +32,11 @@ namespace fdp::router {
 struct RouterOptions {
   std::string checkpoint;
   int max_batch = 32;  // requests per denoising loop
-  // Under concurrent load (the previous batch held several requests), wait up to this long
-  // after a batch's first request for as many requests as the previous batch had. A lone
-  // client never waits. 0: always serve what is queued at once.
-  std::chrono::microseconds batch_window{1000};
+  // Under concurrent load (the previous batch held several requests), wait for as many
+  // requests as last time, for at most a fifth of the previous batch's service time and at most
+  // this long: filling the batch costs a request at most ~20% latency. A lone client never
+  // waits. 0: always serve what is queued at once.
+  std::chrono::microseconds batch_window{5000};
   std::chrono::milliseconds step_deadline{250};       // per denoising step, for every actor
   std::chrono::milliseconds request_deadline{10000};  // when a request sets none
   std::chrono::milliseconds stats_period{1000};
@@ -103,6 +104,7 @@ class RouterService {
   uint64_t requests_total_ = 0, ok_ = 0, degraded_ = 0, failed_ = 0, bad_requests_ = 0;
   uint64_t batch_rows_sum_ = 0, batch_max_ = 0;
   size_t last_batch_ = 0;  // requests in the previous batch
+  Clock::duration last_service_{};
   RecentSamples latency_us_, batch_sizes_;
 };
 

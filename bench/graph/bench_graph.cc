@@ -153,6 +153,23 @@ double throughput(GraphClient& client, const std::string& mix, int clients, doub
   return double(end_count - start_count) / elapsed;
 }
 
+// One component's forward at batch 1 in this process, no DDS and no other process competing:
+// what an actor's per-step compute costs on an idle core (median us).
+double component_forward_alone(const std::string& checkpoint, int iterations) {
+  torch::NoGradGuard no_grad;
+  auto c = fdp::policy::load_component(checkpoint, 0);
+  auto x = torch::randn({1, c.shape.horizon, c.shape.action_dim});
+  auto cond = torch::randn({1, c.shape.cond_dim});
+  auto cache = c.stack->prepare(cond);
+  fdp::RecentSamples t;
+  for (int i = 0; i < iterations + 50; ++i) {
+    const auto t0 = Clock::now();
+    auto eps = c.stack->forward_prepared(x, 90 - 10 * (i % 10), cond, cache.get());
+    if (i >= 50) t.add(us_since(t0));
+  }
+  return t.percentile(0.5);
+}
+
 Row run_mix(const Mix& mix, int domain, const std::string& ckpt, const std::string& tiny,
             const Options& o) {
   Row row;
@@ -163,8 +180,7 @@ Row run_mix(const Mix& mix, int domain, const std::string& ckpt, const std::stri
   {
     GraphPlace place{domain, prefix, mix.router, mix.actors};
     Graph g(bin, place, ckpt);
-    g.start_router({"--step-deadline-ms", "2000"});
-    for (int i = 0; i < 4; ++i) g.start_actor(i);
+    g.start(4, {"--step-deadline-ms", "2000"});
     GraphClient client(mix.actors, place.domain, place.prefix);
     if (!client.wait_live(4, 60s)) throw std::runtime_error(mix.name + ": graph not live");
     latency(row, client, local, o.iterations);
@@ -191,8 +207,7 @@ Row run_mix(const Mix& mix, int domain, const std::string& ckpt, const std::stri
   {
     GraphPlace place{domain + 1, prefix + "tiny_", mix.router, mix.actors};
     Graph g(bin, place, tiny);
-    g.start_router({"--step-deadline-ms", "2000"});
-    for (int i = 0; i < 4; ++i) g.start_actor(i);
+    g.start(4, {"--step-deadline-ms", "2000"});
     GraphClient client(mix.actors, place.domain, place.prefix);
     if (!client.wait_live(4, 60s)) throw std::runtime_error(mix.name + ": tiny graph not live");
     for (int i = 0; i < o.iterations; ++i) client.act(random_observation(i), {2, 22}, i);
@@ -238,6 +253,10 @@ int main(int argc, char** argv) {
   };
   std::printf("load average at start: %s; %d iterations per latency cell, %d clients, %.0f s\n\n",
               load_average().c_str(), o.iterations, o.clients, o.throughput_seconds);
+  std::printf(
+      "One component's forward at batch 1 alone in this process (median µs): width 128 "
+      "%.0f, width 8 %.0f\n\n",
+      component_forward_alone(ckpt, 1000), component_forward_alone(tiny, 1000));
   std::vector<Row> rows;
   int domain = 135;
   for (const auto& m : mixes) {

@@ -50,6 +50,11 @@ std::vector<std::string> Graph::common_args(tp::Vendor v) const {
           "--topic-prefix", place_.prefix};
 }
 
+void Graph::start(int actors, std::vector<std::string> router_extra) {
+  start_router(std::move(router_extra));
+  for (int i = 0; i < actors; ++i) start_actor(i);
+}
+
 void Graph::start_router(std::vector<std::string> extra) {
   std::vector<std::string> argv = {bin_.router};
   for (auto& a : common_args(place_.router_vendor)) argv.push_back(a);

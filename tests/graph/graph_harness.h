@@ -40,6 +40,8 @@ class Graph {
   Graph(GraphBinaries bin, GraphPlace place, std::string checkpoint);
   ~Graph();
 
+  // The router, then actors 0..actors-1.
+  void start(int actors, std::vector<std::string> router_extra = {});
   void start_router(std::vector<std::string> extra = {});
   void start_actor(int64_t component, std::vector<std::string> extra = {});
   void kill_actor(int64_t component, int signal);

@@ -65,6 +65,9 @@ struct VendorMix {
   Vendor router, actors;
   int index;
 };
+void PrintTo(const VendorMix& m, std::ostream* os) {
+  *os << "router " << tp::to_string(m.router) << ", actors " << tp::to_string(m.actors);
+}
 std::string mix_name(const ::testing::TestParamInfo<VendorMix>& info) {
   auto v = [](Vendor x) { return x == Vendor::kFastDds ? std::string("fast") : "cyclone"; };
   return "router_" + v(info.param.router) + "_actors_" + v(info.param.actors);
@@ -76,8 +79,7 @@ TEST_P(graph_vendors, distributed_equals_in_process) {
   const auto mix = GetParam();
   GraphPlace place{100 + mix.index, prefix("eq"), mix.router, mix.actors};
   Graph g(kBin, place, checkpoint_k4());
-  g.start_router({"--step-deadline-ms", "5000"});
-  for (int i = 0; i < 4; ++i) g.start_actor(i);
+  g.start(4, {"--step-deadline-ms", "5000"});
   // The client speaks the actors' vendor, so mixed graphs cross vendors twice.
   GraphClient client(mix.actors, place.domain, place.prefix);
   ASSERT_TRUE(client.wait_live(4, 60s)) << "router never reported 4 live components";
@@ -137,8 +139,7 @@ INSTANTIATE_TEST_SUITE_P(mixes, graph_vendors,
 TEST(graph, actor_killed_then_restarted) {
   GraphPlace place{104, prefix("kill"), Vendor::kCycloneDds, Vendor::kCycloneDds};
   Graph g(kBin, place, checkpoint_k4());
-  g.start_router({"--step-deadline-ms", "250"});
-  for (int i = 0; i < 4; ++i) g.start_actor(i);
+  g.start(4, {"--step-deadline-ms", "250"});
   GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix);
   ASSERT_TRUE(client.wait_live(4, 60s));
   RequestStream stream(client);
@@ -182,8 +183,7 @@ TEST(graph, actor_killed_then_restarted) {
 TEST(graph, actor_added_while_streaming) {
   GraphPlace place{106, prefix("hotadd"), Vendor::kCycloneDds, Vendor::kFastDds};
   Graph g(kBin, place, checkpoint_k4());
-  g.start_router({"--step-deadline-ms", "1000"});
-  for (int i = 0; i < 3; ++i) g.start_actor(i);
+  g.start(3, {"--step-deadline-ms", "1000"});
   GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix);
   ASSERT_TRUE(client.wait_live(3, 60s));
   RequestStream stream(client);
@@ -215,8 +215,7 @@ TEST(graph, actor_added_while_streaming) {
 TEST(graph, malformed_replies_are_dropped_and_counted) {
   GraphPlace place{107, prefix("rogue"), Vendor::kFastDds, Vendor::kCycloneDds};
   Graph g(kBin, place, checkpoint_k4());
-  g.start_router({"--step-deadline-ms", "150"});
-  for (int i = 0; i < 3; ++i) g.start_actor(i);
+  g.start(3, {"--step-deadline-ms", "150"});
 
   auto component = policy::load_component(checkpoint_k4(), 3);
   tp::ParticipantOptions o;
@@ -364,8 +363,7 @@ TEST(graph, domains_are_isolated) {
   GraphPlace b{110, prefix("iso"), Vendor::kFastDds, Vendor::kFastDds};  // same topic names
   Graph ga(kBin, a, checkpoint_k4());
   Graph gb(kBin, b, checkpoint_k4());
-  ga.start_router();
-  for (int i = 0; i < 4; ++i) ga.start_actor(i);
+  ga.start(4);
   gb.start_router();  // no actors on b
   GraphClient ca(Vendor::kCycloneDds, a.domain, a.prefix);
   GraphClient cb(Vendor::kFastDds, b.domain, b.prefix);
@@ -392,8 +390,7 @@ TEST(graph, domains_are_isolated) {
 TEST(graph, terminated_actor_drains_without_failing_requests) {
   GraphPlace place{111, prefix("drain"), Vendor::kCycloneDds, Vendor::kCycloneDds};
   Graph g(kBin, place, checkpoint_k4());
-  g.start_router({"--step-deadline-ms", "2000"});
-  for (int i = 0; i < 4; ++i) g.start_actor(i);
+  g.start(4, {"--step-deadline-ms", "2000"});
   GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix);
   ASSERT_TRUE(client.wait_live(4, 60s));
   RequestStream stream(client);

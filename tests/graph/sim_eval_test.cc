@@ -48,8 +48,7 @@ TEST(graph_sim, router_backed_eval_matches_in_process_eval) {
   GraphPlace place{112, fmt::format("s{}_", getpid()), tp::Vendor::kCycloneDds,
                    tp::Vendor::kFastDds};
   Graph g({FDP_ROUTER_BIN, FDP_ACTOR_BIN}, place, ckpt);
-  g.start_router({"--step-deadline-ms", "5000"});
-  for (int i = 0; i < 4; ++i) g.start_actor(i);
+  g.start(4, {"--step-deadline-ms", "5000"});
   GraphClient watcher(tp::Vendor::kCycloneDds, place.domain, place.prefix, "watcher");
   std::mutex mutex;
   std::map<uint64_t, tp::EpisodeResult> remote;

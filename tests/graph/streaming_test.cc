@@ -76,8 +76,7 @@ TEST(streaming, new_versions_are_picked_up_mid_stream) {
   GraphPlace place{113, fmt::format("p{}_new_", getpid()), tp::Vendor::kCycloneDds,
                    tp::Vendor::kFastDds};
   Graph g(kBin, place, ck.a);
-  g.start_router({"--step-deadline-ms", "2000"});
-  for (int i = 0; i < 4; ++i) g.start_actor(i);
+  g.start(4, {"--step-deadline-ms", "2000"});
   GraphClient client(tp::Vendor::kCycloneDds, place.domain, place.prefix);
   ASSERT_TRUE(client.wait_live(4, 60s));
   learner::ParameterPublisher publisher(participant(place.domain, place.prefix));
@@ -127,8 +126,7 @@ TEST(streaming, partial_and_corrupt_versions_are_discarded) {
   GraphPlace place{114, fmt::format("p{}_bad_", getpid()), tp::Vendor::kCycloneDds,
                    tp::Vendor::kCycloneDds};
   Graph g(kBin, place, ck.a);
-  g.start_router();
-  for (int i = 0; i < 4; ++i) g.start_actor(i);
+  g.start(4);
   GraphClient client(tp::Vendor::kCycloneDds, place.domain, place.prefix);
   ASSERT_TRUE(client.wait_live(4, 60s));
   auto p = participant(place.domain, place.prefix);
@@ -175,8 +173,7 @@ TEST(streaming, frozen_actor_ignores_updates) {
   GraphPlace place{115, fmt::format("p{}_frozen_", getpid()), tp::Vendor::kCycloneDds,
                    tp::Vendor::kCycloneDds};
   Graph g(kBin, place, ck.a);
-  g.start_router();
-  for (int i = 0; i < 4; ++i) g.start_actor(i);
+  g.start(4);
   GraphClient client(tp::Vendor::kCycloneDds, place.domain, place.prefix);
   ASSERT_TRUE(client.wait_live(4, 60s));
   auto p = participant(place.domain, place.prefix);
@@ -269,8 +266,7 @@ TEST(streaming, learner_publishes_to_a_running_graph) {
   GraphPlace place{116, fmt::format("p{}_learner_", getpid()), tp::Vendor::kCycloneDds,
                    tp::Vendor::kCycloneDds};
   Graph g(kBin, place, ckpt);
-  g.start_router({"--step-deadline-ms", "2000"});
-  for (int i = 0; i < 4; ++i) g.start_actor(i);
+  g.start(4, {"--step-deadline-ms", "2000"});
   GraphClient client(tp::Vendor::kCycloneDds, place.domain, place.prefix);
   ASSERT_TRUE(client.wait_live(4, 60s));
   RequestStream stream(client);

@@ -10,8 +10,11 @@
 #include <fstream>
 #include <thread>
 
+#include "common/error.h"
+#include "learner/dataset_batches.h"
 #include "learner/train_job.h"
 #include "policy/checkpoint.h"
+#include "policy/config.h"
 #include "sim_worker/collect.h"
 #include "sim_worker/suite.h"
 
@@ -143,6 +146,24 @@ TEST_F(LearnerTest, DimensionMismatchNamesBothSides) {
     EXPECT_NE(std::string(e.what()).find("obs dim 22"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("21"), std::string::npos) << e.what();
   }
+}
+
+// Replay buffers: "PATH:N" takes only the first N demos of a file.
+TEST_F(LearnerTest, DatasetSpecLimitsDemosPerFile) {
+  auto config =
+      policy::load_config(std::string(FDP_SOURCE_DIR) + "/learner/configs/fdp_k4_ci.pbtxt");
+  const auto reach = files()[0], button = files()[1];
+  const size_t all = DatasetBatches({reach}, config, "").size();
+  const size_t two = DatasetBatches({reach + ":2"}, config, "").size();
+  EXPECT_LT(two, all);
+  EXPECT_GT(two, 0u);
+  EXPECT_EQ(DatasetBatches({reach + ":1000"}, config, "").size(), all);
+  EXPECT_EQ(DatasetBatches({reach + ":2", button}, config, "").size(),
+            two + DatasetBatches({button}, config, "").size());
+  auto specs = parse_dataset_specs({"/a/b.hdf5:5", "/c:d/e.hdf5"});
+  EXPECT_EQ(specs.paths, (std::vector<std::string>{"/a/b.hdf5", "/c:d/e.hdf5"}));
+  EXPECT_EQ(specs.max_demos.at("/a/b.hdf5"), 5);
+  EXPECT_THROW(parse_dataset_specs({"/a/b.hdf5:0"}), InputError);
 }
 
 TEST_F(LearnerTest, ResumesAfterSigkillLosingAtMostOneCheckpointInterval) {
