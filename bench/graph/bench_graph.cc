@@ -12,6 +12,9 @@
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
+#include <condition_variable>
+#include <map>
+#include <mutex>
 #include <atomic>
 #include <cstdio>
 #include <filesystem>
@@ -19,6 +22,7 @@
 #include <thread>
 
 #include "common/percentiles.h"
+#include "learner/parameter_publisher.h"
 #include "common/runtime_env.h"
 #include "policy/policy.h"
 #include "policy/single_component.h"
@@ -61,7 +65,60 @@ struct Row {
   double tput_batched = 0, tput_single = 0;  // replies/s
   double batch_p50 = 0;
   double router_rss = 0, actor_rss = 0;  // MB, peak
+  double publish_ms = 0, apply_ms = 0;    // one full parameter version (median of repeats)
 };
+
+// Time to publish one full parameter version (4 components + encoder + router, as the learner
+// does) and until every actor announces it, while a client keeps requests flowing (actors
+// switch versions between requests). Medians over `repeats`.
+void publish_and_apply(Row& row, GraphClient& client, const std::string& checkpoint,
+                       const GraphPlace& place, tp::Vendor vendor, int repeats) {
+  tp::ParticipantOptions po;
+  po.topic_prefix = place.prefix;
+  auto p = tp::make_participant(vendor, place.domain, po);
+  fdp::learner::ParameterPublisher publisher(p);
+  std::mutex mutex;
+  std::condition_variable cv;
+  std::map<uint32_t, uint64_t> announced;
+  tp::ReaderCallbacks<tp::ComponentAnnouncement> cb;
+  cb.on_data = [&](const tp::ComponentAnnouncement& a, const tp::SampleInfo& info) {
+    if (!info.valid_data) return;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      announced[a.component_index] = a.parameter_version;
+    }
+    cv.notify_all();
+  };
+  auto announcements = p->create_reader<tp::ComponentAnnouncement>(cb);
+  publisher.wait_for_subscribers(5, 20s);
+  std::this_thread::sleep_for(300ms);
+  auto policy = fdp::policy::Policy::load(checkpoint);
+  RequestStream stream(client);
+  fdp::RecentSamples publish, apply;
+  for (int r = 0; r < repeats; ++r) {
+    const uint64_t version = 100000 + r;
+    const auto t0 = Clock::now();
+    for (const auto& name : policy.module_names()) {
+      auto m = policy.inference_module(name);
+      m.param_version = version;
+      publisher.send(m);
+    }
+    publish.add(us_since(t0) / 1000);
+    std::unique_lock<std::mutex> lock(mutex);
+    const bool all = cv.wait_for(lock, 10s, [&] {
+      for (uint32_t i = 0; i < 4; ++i) {
+        if (announced[i] != version) return false;
+      }
+      return true;
+    });
+    if (all) apply.add(us_since(t0) / 1000);
+    lock.unlock();
+    std::this_thread::sleep_for(200ms);
+  }
+  stream.finish();
+  row.publish_ms = publish.percentile(0.5);
+  row.apply_ms = apply.percentile(0.5);
+}
 
 // Latency: alternating blocks of in-process and distributed requests on the same inputs.
 void latency(Row& row, GraphClient& client, fdp::policy::Policy& local, int iterations) {
@@ -203,6 +260,8 @@ Row run_mix(const Mix& mix, int domain, const std::string& ckpt, const std::stri
     if (!client.wait_live(4, 60s)) throw std::runtime_error(mix.name + ": router not back");
     std::this_thread::sleep_for(500ms);  // its reply writer matches our reader too
     row.tput_single = throughput(client, mix.name, o.clients, o.throughput_seconds);
+    // Cyclone: two Fast DDS participants in one process can deadlock (see throughput()).
+    publish_and_apply(row, client, ckpt, place, tp::Vendor::kCycloneDds, 9);
   }
   {
     GraphPlace place{domain + 1, prefix + "tiny_", mix.router, mix.actors};
@@ -297,6 +356,16 @@ int main(int argc, char** argv) {
       "| vendors | router (target ≤ 300) | largest actor (target ≤ 250) |\n|---|---|---|\n");
   for (const auto& r : rows) {
     std::printf("| %s | %.0f | %.0f |\n", r.mix.c_str(), r.router_rss, r.actor_rss);
+  }
+  std::printf(
+      "\n## One full parameter version streamed into the serving graph (median of 9, ms)\n\n"
+      "4 components + encoder + router, %s; \"applied\" = until all 4 actors announce it, while "
+      "a client streams requests (actors switch between requests).\n\n",
+      "chunked at 60 KiB");
+  std::printf("| vendors | publish (write every chunk) | published → applied by all actors |\n"
+              "|---|---|---|\n");
+  for (const auto& r : rows) {
+    std::printf("| %s | %.1f | %.1f |\n", r.mix.c_str(), r.publish_ms, r.apply_ms);
   }
   std::printf("\nload average at end: %s\n", load_average().c_str());
   std::filesystem::remove(ckpt);
