@@ -183,6 +183,12 @@ void GraphClient::forget_stats() {
 }
 
 bool GraphClient::wait_live(int n, std::chrono::milliseconds timeout) {
+  // The router's statistics reaching us says nothing about its reply writer having matched our
+  // reply reader (discovery runs per endpoint pair): wait for both of our endpoints, then give
+  // the router's side a moment, so the first request's reply is not lost.
+  if (!requests_.wait_for_matched(1, timeout) || !replies_reader_.wait_for_matched(1, timeout))
+    return false;
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
   std::unique_lock<std::mutex> lock(mutex_);
   return cv_.wait_for(lock, timeout, [&] {
     for (const auto& [source, m] : stats_) {
