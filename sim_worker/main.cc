@@ -13,6 +13,7 @@
 
 #include "common/error.h"
 #include "common/log.h"
+#include "common/process_info.h"
 #include "common/runtime_env.h"
 #include "data/dataset.h"
 #include "sim_worker/collect.h"
@@ -282,7 +283,7 @@ int main(int argc, char** argv) {
         print_report(stdout, run.report);
         rm::print_router_stats(stdout, run.stats);
         if (!json_out.empty()) write_report_json(json_out, run.report);
-        const long hwm = rm::peak_rss_kib();
+        const long hwm = static_cast<long>(fdp::process::peak_rss_bytes() / 1024);
         fdp::log::get("sim")->info(
             "{} EpisodeResults published; peak resident memory VmHWM {} KiB "
             "({:.1f} MiB)",

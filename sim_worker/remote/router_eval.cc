@@ -1,6 +1,5 @@
 #include "sim_worker/remote/router_eval.h"
 
-#include <fstream>
 #include <string>
 
 #include "common/error.h"
@@ -57,21 +56,6 @@ void print_router_stats(std::FILE* out, const RouterStats& s) {
       static_cast<unsigned long long>(s.requests), static_cast<unsigned long long>(s.retries),
       static_cast<unsigned long long>(s.degraded), static_cast<unsigned long long>(s.stale),
       s.latency_percentile(0.5) / 1000.0, s.latency_percentile(0.9) / 1000.0);
-}
-
-long peak_rss_kib() {
-  std::ifstream f("/proc/self/status");
-  std::string line;
-  while (std::getline(f, line)) {
-    if (line.rfind("VmHWM:", 0) == 0) {
-      try {
-        return std::stol(line.substr(6));
-      } catch (const std::exception&) {
-        return -1;
-      }
-    }
-  }
-  return -1;
 }
 
 }  // namespace fdp::sim::remote

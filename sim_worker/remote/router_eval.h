@@ -62,7 +62,4 @@ RouterEvalRun evaluate_with_router(const std::shared_ptr<RouterLink>& link,
 // p50 X ms p90 Y ms".
 void print_router_stats(std::FILE* out, const RouterStats& stats);
 
-// Peak resident set size of this process (VmHWM of /proc/self/status) in KiB; -1 if unknown.
-long peak_rss_kib();
-
 }  // namespace fdp::sim::remote

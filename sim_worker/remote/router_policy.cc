@@ -1,13 +1,12 @@
 #include "sim_worker/remote/router_policy.h"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <cmath>
 #include <thread>
 
 #include "common/error.h"
 #include "common/log.h"
+#include "common/process_info.h"
 #include "sim_worker/layout.h"
 
 namespace fdp::sim::remote {
@@ -17,12 +16,7 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-std::string default_client_prefix() {
-  char host[256] = {0};
-  if (gethostname(host, sizeof(host) - 1) != 0 || host[0] == '\0')
-    std::snprintf(host, sizeof(host), "unknown");
-  return fmt::format("sim-{}-{}", host, static_cast<long>(getpid()));
-}
+std::string default_client_prefix() { return process::make_id("sim"); }
 
 const char* status_name(tp::Status s) {
   switch (s) {
