@@ -12,18 +12,18 @@
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
-#include <condition_variable>
-#include <map>
-#include <mutex>
 #include <atomic>
+#include <condition_variable>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <mutex>
 #include <thread>
 
 #include "common/percentiles.h"
-#include "learner/parameter_publisher.h"
 #include "common/runtime_env.h"
+#include "learner/parameter_publisher.h"
 #include "policy/policy.h"
 #include "policy/single_component.h"
 #include "tests/graph/graph_harness.h"
@@ -65,7 +65,7 @@ struct Row {
   double tput_batched = 0, tput_single = 0;  // replies/s
   double batch_p50 = 0;
   double router_rss = 0, actor_rss = 0;  // MB, peak
-  double publish_ms = 0, apply_ms = 0;    // one full parameter version (median of repeats)
+  double publish_ms = 0, apply_ms = 0;   // one full parameter version (median of repeats)
 };
 
 // Time to publish one full parameter version (4 components + encoder + router, as the learner
@@ -362,8 +362,9 @@ int main(int argc, char** argv) {
       "4 components + encoder + router, %s; \"applied\" = until all 4 actors announce it, while "
       "a client streams requests (actors switch between requests).\n\n",
       "chunked at 60 KiB");
-  std::printf("| vendors | publish (write every chunk) | published → applied by all actors |\n"
-              "|---|---|---|\n");
+  std::printf(
+      "| vendors | publish (write every chunk) | published → applied by all actors |\n"
+      "|---|---|---|\n");
   for (const auto& r : rows) {
     std::printf("| %s | %.1f | %.1f |\n", r.mix.c_str(), r.publish_ms, r.apply_ms);
   }

@@ -1,10 +1,10 @@
 #include "policy/components/component_stack.h"
 
 #include "common/error.h"
+#include "common/hash.h"
 #include "policy/components/mlp_stack.h"
 #include "policy/components/unet1d_stack.h"
 #include "policy/format.h"
-#include "common/hash.h"
 
 namespace fdp::policy {
 
