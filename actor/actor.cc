@@ -55,17 +55,17 @@ Actor::Actor(const ActorOptions& options, std::shared_ptr<tp::Participant> parti
 Actor::~Actor() = default;
 
 void Actor::on_request(const tp::ScoreRequest& r) {
-  const auto key = std::make_pair(r.router_id, r.request_id);
   {
     std::lock_guard<std::mutex> lock(stats_mutex_);
     last_request_ = std::chrono::steady_clock::now();
     if (!draining_) {
       if (r.step_index == 0) {
-        started_.insert(key);
+        started_[r.router_id] = r.request_id;
         // Between requests: a new parameter version takes effect here, never mid-request.
         if (pending_stack_) apply_pending_update();
       }
-    } else if (!started_.count(key)) {
+    } else if (auto it = started_.find(r.router_id);
+               it == started_.end() || it->second != r.request_id) {
       // A request begun after the drain started: refuse it so the router does not wait.
       ++refused_;
       tp::ScoreReply reply;
@@ -79,8 +79,6 @@ void Actor::on_request(const tp::ScoreRequest& r) {
       replies_.write(reply);
       return;
     }
-    // Keep the set small: only recent requests matter for draining.
-    if (started_.size() > 64) started_.erase(started_.begin());
   }
   auto reply = server_.handle(r);
   if (!reply) return;

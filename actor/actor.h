@@ -12,9 +12,9 @@
 //     then disposes its announcement.
 #include <atomic>
 #include <chrono>
+#include <map>
 #include <memory>
 #include <mutex>
-#include <set>
 #include <string>
 #include <utility>
 
@@ -73,7 +73,9 @@ class Actor {
   std::atomic<bool> shutdown_requested_{false};
   std::mutex stats_mutex_;  // guards what follows
   transport::ComponentState state_ = transport::ComponentState::kStarting;
-  std::set<std::pair<std::string, uint64_t>> started_;  // (router, request) seen before draining
+  // Each router's current request (a router runs one batch at a time): the one a drain lets
+  // finish.
+  std::map<std::string, uint64_t> started_;
   std::chrono::steady_clock::time_point last_request_;
   uint64_t served_ = 0, bad_requests_ = 0, refused_ = 0;
   RecentSamples compute_us_;
