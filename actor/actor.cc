@@ -3,6 +3,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <thread>
 
 #include "common/error.h"
@@ -20,9 +21,12 @@ auto logger() { return log::get("actor"); }
 Actor::Actor(const ActorOptions& options, std::shared_ptr<tp::Participant> participant)
     : options_(options),
       id_(process::make_id("actor" + std::to_string(options.component))),
-      server_(policy::load_component(options.checkpoint, options.component)),
+      server_(options.await_parameters
+                  ? policy::new_component(options.checkpoint, options.component, options.source)
+                  : policy::load_component(options.checkpoint, options.component)),
       participant_(std::move(participant)) {
   frozen_ = server_.component().frozen;
+  awaiting_ = options.await_parameters;
   replies_ = participant_->create_writer<tp::ScoreReply>();
   announcements_ = participant_->create_writer<tp::ComponentAnnouncement>();
   statistics_ = participant_->create_writer<tp::Statistics>();
@@ -44,17 +48,45 @@ Actor::Actor(const ActorOptions& options, std::shared_ptr<tp::Participant> parti
     if (info.valid_data) on_chunk(c);
   };
   parameters_ = participant_->create_reader<tp::ParameterChunk>(pcb);
-  announce(tp::ComponentState::kServing);
   const auto& c = server_.component();
+  const auto arch = policy::architecture_name(c.policy.components(c.index));
+  if (awaiting_) {
+    logger()->info(
+        "{}: new component {} ({}, like component {} of {}) waits for its first "
+        "streamed version on domain {}",
+        id_, c.index, arch, options_.source, options_.checkpoint, participant_->domain());
+    return;
+  }
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  announce(tp::ComponentState::kServing);
   logger()->info("{} serving component {} of {} ({}, version {}, {}frozen) on domain {}", id_,
-                 c.index, options_.checkpoint,
-                 policy::architecture_name(c.policy.components(c.index)), c.parameter_version,
-                 frozen_ ? "" : "not ", participant_->domain());
+                 c.index, options_.checkpoint, arch, c.parameter_version, frozen_ ? "" : "not ",
+                 participant_->domain());
 }
 
 Actor::~Actor() = default;
 
+tp::ScoreReply Actor::refusal(const tp::ScoreRequest& r, std::string why) const {
+  tp::ScoreReply reply;
+  reply.router_id = r.router_id;
+  reply.request_id = r.request_id;
+  reply.step_index = r.step_index;
+  reply.component_index = static_cast<uint32_t>(server_.component_index());
+  reply.parameter_version = server_.parameter_version();
+  reply.status = tp::Status::kUnavailable;
+  reply.error = std::move(why);
+  return reply;
+}
+
 void Actor::on_request(const tp::ScoreRequest& r) {
+  if (awaiting_) {
+    // Not announced as serving, so no router should target it; one that does is told why.
+    const auto me = static_cast<uint32_t>(server_.component_index());
+    const auto& t = r.target_components;
+    if (!t.empty() && std::find(t.begin(), t.end(), me) == t.end()) return;
+    replies_.write(refusal(r, fmt::format("{} has no parameter version yet", id_)));
+    return;
+  }
   {
     std::lock_guard<std::mutex> lock(stats_mutex_);
     last_request_ = std::chrono::steady_clock::now();
@@ -68,15 +100,7 @@ void Actor::on_request(const tp::ScoreRequest& r) {
                it == started_.end() || it->second != r.request_id) {
       // A request begun after the drain started: refuse it so the router does not wait.
       ++refused_;
-      tp::ScoreReply reply;
-      reply.router_id = r.router_id;
-      reply.request_id = r.request_id;
-      reply.step_index = r.step_index;
-      reply.component_index = static_cast<uint32_t>(server_.component_index());
-      reply.parameter_version = server_.parameter_version();
-      reply.status = tp::Status::kUnavailable;
-      reply.error = fmt::format("{} is draining", id_);
-      replies_.write(reply);
+      replies_.write(refusal(r, fmt::format("{} is draining", id_)));
       return;
     }
   }
@@ -180,6 +204,8 @@ void Actor::on_chunk(const tp::ParameterChunk& c) {
     stack->eval();
     pending_stack_ = std::move(stack);
     pending_version_ = module->version;
+    // Nothing of a component that never served is in progress: serve at once.
+    if (awaiting_) apply_pending_update();
   } catch (const std::exception& e) {
     ++updates_rejected_;
     logger()->warn("{}: discarded a streamed version: {}; version {} keeps serving", id_, e.what(),
@@ -192,6 +218,7 @@ void Actor::apply_pending_update() {
   pending_stack_.reset();
   ++updates_applied_;
   logger()->info("{}: now serving parameter version {}", id_, pending_version_);
+  if (awaiting_.exchange(false)) state_ = tp::ComponentState::kServing;
   announce(state_);
 }
 

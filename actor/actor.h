@@ -8,6 +8,8 @@
 //   - takes streamed parameter versions of its module (ParameterChunk): a complete, verified
 //     version is swapped in between requests; a partial or corrupt one is discarded and the old
 //     one keeps serving; a frozen actor ignores updates;
+//   - with await_parameters, serves a component the checkpoint does not hold yet once the
+//     learner streams its first version (new-component adaptation against a running graph);
 //   - drain(): announces kDraining, finishes the requests it has started, refuses new ones,
 //     then disposes its announcement.
 #include <atomic>
@@ -28,6 +30,10 @@ namespace fdp::actor {
 struct ActorOptions {
   std::string checkpoint;
   int64_t component = 0;
+  // A component the checkpoint does not hold (index >= K) with the architecture of
+  // `source`: announced as starting until the learner streams its first version, then serving.
+  bool await_parameters = false;
+  int64_t source = 0;
   std::chrono::milliseconds drain_timeout{2000};  // longest wait for started requests
   std::chrono::milliseconds drain_idle{150};      // drained once no started request for this long
 };
@@ -52,6 +58,8 @@ class Actor {
 
  private:
   void on_request(const transport::ScoreRequest& request);
+  // An kUnavailable reply to `request`.
+  transport::ScoreReply refusal(const transport::ScoreRequest& request, std::string why) const;
   void on_control(const transport::ControlCommand& command);
   void announce(transport::ComponentState state);
   void on_chunk(const transport::ParameterChunk& chunk);
@@ -71,7 +79,8 @@ class Actor {
   std::atomic<bool> frozen_{false};
   std::atomic<bool> draining_{false};
   std::atomic<bool> shutdown_requested_{false};
-  std::mutex stats_mutex_;  // guards what follows
+  std::atomic<bool> awaiting_{false};  // no streamed version yet (await_parameters)
+  std::mutex stats_mutex_;             // guards what follows
   transport::ComponentState state_ = transport::ComponentState::kStarting;
   // Each router's current request (a router runs one batch at a time): the one a drain lets
   // finish.

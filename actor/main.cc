@@ -1,5 +1,6 @@
 // fdp_actor: serves one diffusion component of a checkpoint over DDS.
 //   fdp_actor --checkpoint C.pb --component I [--dds fastdds|cyclonedds] [--domain D]
+//   fdp_actor --checkpoint C.pb --component K --await-parameters [--source S]  (a new one)
 #include <torch/torch.h>
 #include <CLI/CLI.hpp>
 
@@ -19,6 +20,12 @@ int main(int argc, char** argv) {
   app.add_option("--checkpoint", options.checkpoint, "policy checkpoint (.pb)")->required();
   app.add_option("--component", options.component, "component index to serve")
       ->required()
+      ->check(CLI::NonNegativeNumber);
+  app.add_flag("--await-parameters", options.await_parameters,
+               "serve a component the checkpoint does not hold yet (index >= K) once the "
+               "learner streams its first version (new-component adaptation)");
+  app.add_option("--source", options.source,
+                 "with --await-parameters: the component whose architecture it has")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--threads", threads, "LibTorch threads")->check(CLI::PositiveNumber);
   app.add_option("--stats-period-ms", stats_ms, "statistics period")->check(CLI::PositiveNumber);

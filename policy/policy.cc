@@ -365,6 +365,25 @@ ParameterReport Policy::parameter_report() const {
   return r;
 }
 
+namespace {
+// `config` plus one component per entry of `sources`, each with that component's architecture.
+pb::PolicyConfig grown_config(const pb::PolicyConfig& config, const std::vector<int64_t>& sources) {
+  pb::PolicyConfig grown = config;
+  for (auto src : sources) *grown.add_components() = config.components(src);
+  return grown;
+}
+// A model for `grown` holding every module of `old` but the router, and its normaliser.
+std::unique_ptr<PolicyModel> with_old_modules(const PolicyModel& old,
+                                              const pb::PolicyConfig& grown) {
+  auto m = std::make_unique<PolicyModel>(grown);
+  for (const auto& name : old.module_names()) {
+    if (name != "router") m->load_module(name, old.module_parameters(name), name);
+  }
+  m->normaliser() = old.normaliser();
+  return m;
+}
+}  // namespace
+
 ParameterReport Policy::adapt(AdaptMode mode, const AdaptOptions& options) {
   auto& s = *s_;
   const int64_t k = num_components();
@@ -373,17 +392,12 @@ ParameterReport Policy::adapt(AdaptMode mode, const AdaptOptions& options) {
       fail("adapt new-component: source component {} does not exist (policy has {})",
            options.source, k);
     }
-    pb::PolicyConfig grown = s.config;
-    *grown.add_components() = s.config.components(options.source);
+    const auto grown = grown_config(s.config, {options.source});
     // Built once from the trained weights and once from the EMA weights, with the same noise,
     // so the old components keep both their trained and their inference weights exactly.
     auto build = [&](PolicyModel& old) {
       auto gen = at::make_generator<at::CPUGeneratorImpl>(options.seed);
-      auto m = std::make_unique<PolicyModel>(grown);
-      for (const auto& name : old.module_names()) {
-        if (name != "router") m->load_module(name, old.module_parameters(name), name);
-      }
-      m->normaliser() = old.normaliser();
+      auto m = with_old_modules(old, grown);
       m->set_router(Router(old.router()->grown(options.noise, gen)));
       // Upcycled new component: mean of same-architecture components (+ noise) or a copy.
       auto src = old.slot(options.source);
@@ -427,6 +441,38 @@ ParameterReport Policy::adapt(AdaptMode mode, const AdaptOptions& options) {
                            adapt_mode_name(mode), report.trainable, report.total,
                            100.0 * report.fraction());
   return report;
+}
+
+void Policy::grow_served(const std::vector<int64_t>& sources, const NamedTensors& router,
+                         const std::string& origin) {
+  auto& s = *s_;
+  const int64_t k = num_components();
+  for (auto src : sources) {
+    if (src < 0 || src >= k) {
+      fail("{}: source component {} does not exist (policy has {})", origin, src, k);
+    }
+  }
+  const auto grown = grown_config(s.config, sources);
+  auto build = [&](const PolicyModel& old) {
+    auto m = with_old_modules(old, grown);
+    m->load_module("router", router, origin);  // checks every shape before it copies
+    for (size_t j = 0; j < sources.size(); ++j) {
+      const auto src = sources[j];
+      m->load_module(component_module(k + static_cast<int64_t>(j)),
+                     old.module_parameters(component_module(src)), origin);
+    }
+    m->train(false);
+    return m;
+  };
+  // Both built before either is installed: a bad router leaves the policy as it was.
+  auto model = build(*s.model);
+  std::unique_ptr<PolicyModel> ema = s.ema ? build(*s.ema) : nullptr;
+  s.config = grown;
+  s.model = std::move(model);
+  s.ema = std::move(ema);
+  s.frozen.resize(grown.components_size(), true);
+  s.optimizer.reset();
+  s.rebuild_optimizer();
 }
 
 std::vector<std::string> Policy::module_names() const { return s_->model->module_names(); }

@@ -105,6 +105,12 @@ class Policy {
   // Restructures (new-component adds one) and sets which parameters train.
   ParameterReport adapt(AdaptMode mode, const AdaptOptions& options = {});
   void set_component_frozen(int64_t component, bool frozen);
+  // Serving side of new-component adaptation (the router service): adds one component per entry
+  // of `sources`, each with that component's architecture and (placeholder) weights, and
+  // installs `router`, the streamed router for the grown policy. Nothing changes if `router`
+  // does not fit the grown shape. The added components are frozen.
+  void grow_served(const std::vector<int64_t>& sources, const NamedTensors& router,
+                   const std::string& origin);
   bool component_frozen(int64_t component) const;
   ParameterReport parameter_report() const;
 

@@ -15,15 +15,22 @@ ComponentShape component_shape(const pb::PolicyConfig& config) {
   return {config.horizon(), config.action_dim(), encoder->output_dim()};
 }
 
+namespace {
+checkpoint::Contents read_validated(const std::string& path, const std::string& module) {
+  auto contents = checkpoint::read(path, {module});
+  try {
+    validate(contents.header.config());
+  } catch (const InputError& e) {
+    fail("checkpoint {}: {}", path, e.what());
+  }
+  return contents;
+}
+}  // namespace
+
 SingleComponent load_component(const std::string& checkpoint_path, int64_t index) {
   const std::string module = component_module(index);
-  auto contents = checkpoint::read(checkpoint_path, {module});
+  auto contents = read_validated(checkpoint_path, module);
   const auto& config = contents.header.config();
-  try {
-    validate(config);
-  } catch (const InputError& e) {
-    fail("checkpoint {}: {}", checkpoint_path, e.what());
-  }
   if (index < 0 || index >= config.components_size()) {
     fail("checkpoint {}: component {} requested, but the policy has {} components (0..{})",
          checkpoint_path, index, config.components_size(), config.components_size() - 1);
@@ -46,6 +53,20 @@ SingleComponent load_component(const std::string& checkpoint_path, int64_t index
   c.stack->load_row(0, mod.tensors,
                     fmt::format("checkpoint {}, module '{}'", checkpoint_path, module));
   c.stack->eval();
+  return c;
+}
+
+SingleComponent new_component(const std::string& checkpoint_path, int64_t index, int64_t source) {
+  auto c = load_component(checkpoint_path, source);  // the architecture source, validated
+  const int64_t k = c.policy.components_size();
+  if (index < k) {
+    fail("checkpoint {} already has component {} (K = {}); a new component needs index >= {}",
+         checkpoint_path, index, k, k);
+  }
+  for (int64_t j = k; j <= index; ++j) *c.policy.add_components() = c.policy.components(source);
+  c.index = index;
+  c.parameter_version = 0;
+  c.frozen = false;
   return c;
 }
 

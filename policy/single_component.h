@@ -23,6 +23,12 @@ struct SingleComponent {
 
 SingleComponent load_component(const std::string& checkpoint_path, int64_t index);
 
+// A component the checkpoint does not hold yet (new-component adaptation against a running
+// graph): index >= K, with the architecture of component `source`. Its weights are a copy of
+// the source's, a placeholder until the learner streams the first version; the config gets
+// components K..index appended with that architecture. parameter_version is 0.
+SingleComponent new_component(const std::string& checkpoint_path, int64_t index, int64_t source);
+
 // The component shape (horizon, action dim, conditioning dim) a policy config implies.
 ComponentShape component_shape(const pb::PolicyConfig& config);
 

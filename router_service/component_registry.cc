@@ -31,12 +31,13 @@ void ComponentRegistry::on_announcement(const tp::ComponentAnnouncement& a,
       e.publication = info.publication;
       e.present = true;
       e.alive = true;
-      if (index >= size()) {
+      const auto k = static_cast<int64_t>(hashes_.size());
+      if (index >= k) {
         if (warned_.insert({index, a.architecture_hash}).second) {
-          logger()->warn(
-              "ignoring {}: it serves component {}, but this router has weights for {} "
-              "components (0..{})",
-              a.actor_id, index, size(), size() - 1);
+          logger()->info(
+              "{} serves component {}; this router weighs {} components (0..{}) and uses it once "
+              "a streamed router with {} outputs arrives",
+              a.actor_id, index, k, k - 1, index + 1);
         }
       } else if (a.architecture_hash != hashes_[index]) {
         if (warned_.insert({index, a.architecture_hash}).second) {
@@ -79,9 +80,34 @@ std::vector<LiveComponent> ComponentRegistry::live() const {
   for (const auto& [index, e] : entries_) {
     if (!usable(e)) continue;
     const auto& a = e.announcement;
-    out.push_back({index, a.parameter_version, a.frozen, a.actor_id, a.host, a.pid});
+    out.push_back(
+        {index, a.parameter_version, a.architecture_hash, a.frozen, a.actor_id, a.host, a.pid});
   }
   return out;
+}
+
+std::optional<LiveComponent> ComponentRegistry::serving(int64_t index) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto it = entries_.find(index);
+  if (it == entries_.end()) return std::nullopt;
+  const auto& e = it->second;
+  const auto& a = e.announcement;
+  if (!e.present || !e.alive || a.state != tp::ComponentState::kServing) return std::nullopt;
+  return LiveComponent{
+      index, a.parameter_version, a.architecture_hash, a.frozen, a.actor_id, a.host, a.pid};
+}
+
+void ComponentRegistry::set_architecture_hashes(std::vector<uint64_t> hashes) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    hashes_ = std::move(hashes);
+  }
+  if (on_change_) on_change_();
+}
+
+int64_t ComponentRegistry::size() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return static_cast<int64_t>(hashes_.size());
 }
 
 uint64_t ComponentRegistry::announced_version(int64_t index) const {

@@ -8,6 +8,7 @@
 #include <functional>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -19,6 +20,7 @@ namespace fdp::router {
 struct LiveComponent {
   int64_t index = 0;
   uint64_t parameter_version = 0;
+  uint64_t architecture_hash = 0;
   bool frozen = false;
   std::string actor_id, host;
   uint32_t pid = 0;
@@ -39,9 +41,14 @@ class ComponentRegistry {
   // Newest announced parameter version of a component (0 when never announced).
   uint64_t announced_version(int64_t index) const;
   bool is_live(int64_t index) const;
+  // An alive, serving announcement for `index`, whatever its index and architecture (a
+  // component the router does not weigh yet: new-component adaptation).
+  std::optional<LiveComponent> serving(int64_t index) const;
+  // The router grew (streamed router with more outputs): components 0..hashes.size()-1.
+  void set_architecture_hashes(std::vector<uint64_t> hashes);
   // Called (outside the lock) after any change, e.g. to wake a thread waiting on replies.
   void set_on_change(std::function<void()> f) { on_change_ = std::move(f); }
-  int64_t size() const { return static_cast<int64_t>(hashes_.size()); }
+  int64_t size() const;
 
  private:
   struct Entry {

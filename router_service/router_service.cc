@@ -194,6 +194,12 @@ void RouterService::run() {
       }
     }
     if (!batch.empty()) last_batch_ = batch.size();
+    if (batch.empty() && !stopping_) {
+      // Idle: streamed versions need not wait for the next request.
+      torch::NoGradGuard no_grad;
+      apply_pending_modules();
+      try_grow();
+    }
     if (!batch.empty() && !stopping_) {
       try {
         const auto start = Clock::now();
@@ -251,6 +257,25 @@ void RouterService::apply_pending_modules() {
   }
   for (auto& m : modules) {
     const std::string where = fmt::format("streamed {} version {}", m.name, m.param_version);
+    if (m.name == "router") {
+      const int64_t outputs = policy::router_outputs(m.tensors);
+      if (outputs > policy_.num_components()) {
+        // New-component adaptation: held until the new components serve (try_grow).
+        if (!pending_growth_ || pending_growth_->param_version < m.param_version) {
+          logger()->info(
+              "{} weighs {} components; switching once component(s) {}..{} serve "
+              "version {} or newer",
+              where, outputs, policy_.num_components(), outputs - 1, m.param_version);
+          pending_growth_ = std::move(m);
+        }
+        continue;
+      }
+      if (pending_growth_ && pending_growth_->param_version < m.param_version) {
+        logger()->info("{} has {} outputs again: dropping the held grown router version {}", where,
+                       outputs, pending_growth_->param_version);
+        pending_growth_.reset();
+      }
+    }
     try {
       // load_module checks names and shapes before it copies anything.
       policy_.inference_model().load_module(m.name, m.tensors, where);
@@ -265,9 +290,45 @@ void RouterService::apply_pending_modules() {
   }
 }
 
+void RouterService::try_grow() {
+  if (!pending_growth_) return;
+  auto& m = *pending_growth_;
+  const int64_t k = policy_.num_components();
+  const int64_t outputs = policy::router_outputs(m.tensors);
+  const auto hashes = architecture_hashes(policy_.config());
+  // Each new index needs an alive actor serving the streamed version (or a newer one) whose
+  // architecture one of ours has: that component becomes the new one's architecture source.
+  std::vector<int64_t> sources;
+  std::vector<std::string> actors;
+  for (int64_t j = k; j < outputs; ++j) {
+    auto c = registry_.serving(j);
+    if (!c || c->parameter_version < m.param_version) return;
+    auto src = std::find(hashes.begin(), hashes.end(), c->architecture_hash);
+    if (src == hashes.end()) return;  // the registry warned about the architecture
+    sources.push_back(src - hashes.begin());
+    actors.push_back(fmt::format("{} ({} version {})", j, c->actor_id, c->parameter_version));
+  }
+  const std::string where = fmt::format("streamed router version {}", m.param_version);
+  try {
+    policy_.grow_served(sources, m.tensors, where);
+    registry_.set_architecture_hashes(architecture_hashes(policy_.config()));
+    module_versions_["router"] = m.param_version;
+    ++updates_applied_;
+    ++growths_;
+    logger()->info("grew from {} to {} components with {}: component {}", k, outputs, where,
+                   fmt::join(actors, ", "));
+  } catch (const std::exception& e) {
+    std::lock_guard<std::mutex> lock(modules_mutex_);
+    ++updates_rejected_;
+    logger()->warn("discarded {}: {}", where, e.what());
+  }
+  pending_growth_.reset();
+}
+
 void RouterService::serve(std::vector<Pending>& batch) {
   torch::NoGradGuard no_grad;
   apply_pending_modules();
+  try_grow();
   const auto& c = policy_.config();
   const int64_t k = policy_.num_components();
   requests_total_ += batch.size();
@@ -464,6 +525,9 @@ void RouterService::publish_statistics() {
   add("step_p90_us", score_->step_times().percentile(0.9));
   add("live_components", static_cast<double>(registry_.live().size()));
   add("num_components", static_cast<double>(policy_.num_components()));
+  add("growths", static_cast<double>(growths_));
+  add("pending_growth",
+      pending_growth_ ? double(policy::router_outputs(pending_growth_->tensors)) : 0.0);
   add("drops_wrong_length", static_cast<double>(d.wrong_length));
   add("drops_non_finite", static_cast<double>(d.non_finite));
   add("drops_unknown_component", static_cast<double>(d.unknown_component));

@@ -17,6 +17,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -72,6 +73,9 @@ class RouterService {
   void publish_statistics();
   void on_chunk(const transport::ParameterChunk& chunk);
   void apply_pending_modules();  // between batches
+  // Installs a held grown router (more outputs than components) once every new component has
+  // an actor serving that version or a newer one; between batches, so the switch is atomic.
+  void try_grow();
 
   RouterOptions options_;
   std::string id_;
@@ -98,6 +102,8 @@ class RouterService {
   std::vector<policy::checkpoint::Module> pending_modules_;
   std::map<std::string, uint64_t> module_versions_;
   uint64_t updates_applied_ = 0, updates_rejected_ = 0;
+  std::optional<policy::checkpoint::Module> pending_growth_;  // serving thread only
+  uint64_t growths_ = 0;
 
   // Serving-thread statistics.
   uint64_t batch_id_ = 0;

@@ -30,4 +30,11 @@ std::shared_ptr<RouterImpl> RouterImpl::grown(double noise, torch::Generator& ge
   return out;
 }
 
+int64_t router_outputs(const std::vector<std::pair<std::string, torch::Tensor>>& tensors) {
+  for (const auto& [name, t] : tensors) {
+    if (name == "fc2.bias" && t.dim() == 1) return t.size(0);
+  }
+  return -1;
+}
+
 }  // namespace fdp::policy

@@ -29,4 +29,8 @@ class RouterImpl : public torch::nn::Module {
 };
 TORCH_MODULE(Router);
 
+// The number of components a router module's tensors (as checkpoints and parameter streaming
+// name them) weigh, or -1 when they hold no "fc2.bias".
+int64_t router_outputs(const std::vector<std::pair<std::string, torch::Tensor>>& tensors);
+
 }  // namespace fdp::policy

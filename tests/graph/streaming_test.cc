@@ -1,6 +1,6 @@
 // Parameter streaming into a running graph: the learner's publisher (in this process, on a real
 // DDS participant) sends versions of components and of the router; actors and the router service
-// swap them in between requests. Domains 113-116.
+// swap them in between requests. Domains 113-117.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -241,28 +241,64 @@ TEST(streaming, frozen_actor_ignores_updates) {
 namespace fdp::testing {
 namespace {
 
+// A small trained base policy (FDP K = 4, CI config) on reach demonstrations, and a dataset
+// of a second task, in a temporary directory.
+struct LearnerFixture {
+  std::filesystem::path dir;
+  std::string reach, door, config, base;
+  explicit LearnerFixture(const std::string& name) {
+    dir = std::filesystem::temp_directory_path() / fmt::format("fdp_{}_{}", name, getpid());
+    std::filesystem::create_directories(dir);
+    reach = (dir / "reach.hdf5").string();
+    door = (dir / "door.hdf5").string();
+    sim::CollectOptions co;
+    co.episodes = 6;
+    co.seed = 2;
+    co.threads = 1;
+    sim::collect(sim::load_task("reach"), reach, co);
+    co.seed = 3;
+    sim::collect(sim::load_task("door-open"), door, co);
+    config = std::string(FDP_SOURCE_DIR) + "/learner/configs/fdp_k4_ci.pbtxt";
+    base = (dir / "fdp.pb").string();
+    learner::TrainOptions t;
+    t.data = {reach};
+    t.config = config;
+    t.out = base;
+    t.steps = 20;
+    t.val_every = 1000;
+    learner::run_training(t);
+  }
+  ~LearnerFixture() { std::filesystem::remove_all(dir); }
+};
+
+std::vector<std::string> publish_args(const GraphPlace& place, int every) {
+  return {"--publish",  "--publish-every", std::to_string(every),        "--dds",
+          "cyclonedds", "--domain",        std::to_string(place.domain), "--topic-prefix",
+          place.prefix};
+}
+
+std::vector<std::string> concat(std::vector<std::string> a, const std::vector<std::string>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+
+// The graph answers `obs` like `checkpoint` in process does (the client sends task 0).
+void expect_answers_like(GraphClient& client, const std::string& checkpoint) {
+  const auto obs = random_observation(5);
+  auto reply = client.act(obs, {2, 22}, 3);
+  ASSERT_TRUE(reply);
+  ASSERT_EQ(reply->status, tp::Status::kOk) << reply->error;
+  policy::Observation ob;
+  ob.low_dim = torch::tensor(obs).reshape({1, 2, 22});
+  ob.task_id = torch::zeros({1}, torch::kInt64);
+  EXPECT_LE(max_diff(reply->actions, policy::Policy::load(checkpoint).act(ob, 3).actions), 1e-5);
+}
+
 // fdp_learner train --publish against a running graph: the actors and the router follow the
 // training run, no request fails, and the graph ends up answering like the final checkpoint.
 TEST(streaming, learner_publishes_to_a_running_graph) {
-  namespace fs = std::filesystem;
-  const auto dir = fs::temp_directory_path() / fmt::format("fdp_streaming_learner_{}", getpid());
-  fs::create_directories(dir);
-  const std::string data = (dir / "reach.hdf5").string();
-  sim::CollectOptions co;
-  co.episodes = 6;
-  co.seed = 2;
-  co.threads = 1;
-  sim::collect(sim::load_task("reach"), data, co);
-  const std::string config = std::string(FDP_SOURCE_DIR) + "/learner/configs/fdp_k4_ci.pbtxt";
-  const std::string ckpt = (dir / "fdp.pb").string();
-  learner::TrainOptions base;
-  base.data = {data};
-  base.config = config;
-  base.out = ckpt;
-  base.steps = 20;
-  base.val_every = 1000;
-  learner::run_training(base);
-
+  LearnerFixture f("streaming_learner");
+  const std::string ckpt = f.base;
   GraphPlace place{116, fmt::format("p{}_learner_", getpid()), tp::Vendor::kCycloneDds,
                    tp::Vendor::kCycloneDds};
   Graph g(kBin, place, ckpt);
@@ -271,28 +307,10 @@ TEST(streaming, learner_publishes_to_a_running_graph) {
   ASSERT_TRUE(client.wait_live(4, 60s));
   RequestStream stream(client);
 
-  ChildProcess learner_run({FDP_LEARNER_BIN,
-                            "train",
-                            "--data",
-                            data,
-                            "--config",
-                            config,
-                            "--out",
-                            ckpt,
-                            "--resume",
-                            "--steps",
-                            "80",
-                            "--val-every",
-                            "1000",
-                            "--publish",
-                            "--publish-every",
-                            "20",
-                            "--dds",
-                            "cyclonedds",
-                            "--domain",
-                            std::to_string(place.domain),
-                            "--topic-prefix",
-                            place.prefix});
+  ChildProcess learner_run(
+      concat({FDP_LEARNER_BIN, "train", "--data", f.reach, "--config", f.config, "--out", ckpt,
+              "--resume", "--steps", "80", "--val-every", "1000"},
+             publish_args(place, 20)));
   auto status = learner_run.wait(180s);
   ASSERT_TRUE(status && WIFEXITED(*status) && WEXITSTATUS(*status) == 0) << "fdp_learner failed";
   const auto final_version =
@@ -314,16 +332,63 @@ TEST(streaming, learner_publishes_to_a_running_graph) {
     EXPECT_FALSE(r.degraded) << r.error;
   }
   // The graph now answers like the checkpoint the learner wrote at its last step.
-  const auto obs = random_observation(5);
-  auto reply = client.act(obs, {2, 22}, 3);
+  auto reply = client.act(random_observation(5), {2, 22}, 3);
   ASSERT_TRUE(reply);
-  ASSERT_EQ(reply->status, tp::Status::kOk) << reply->error;
   EXPECT_EQ(reply->parameter_versions, std::vector<uint64_t>(4, final_version));
-  policy::Observation ob;
-  ob.low_dim = torch::tensor(obs).reshape({1, 2, 22});
-  ob.task_id = torch::zeros({1}, torch::kInt64);  // what the client sent
-  EXPECT_LE(max_diff(reply->actions, policy::Policy::load(ckpt).act(ob, 3).actions), 1e-5);
-  fs::remove_all(dir);
+  expect_answers_like(client, ckpt);
+}
+
+// fdp_learner adapt --mode new-component against a running graph: a fifth actor started with
+// --await-parameters gets its weights from the learner, and the router switches to the grown
+// router only once that actor serves the matching version. Every request is answered without
+// degradation, before, during and after the switch.
+TEST(streaming, new_component_joins_a_running_graph) {
+  LearnerFixture f("streaming_grow");
+  GraphPlace place{117, fmt::format("p{}_grow_", getpid()), tp::Vendor::kCycloneDds,
+                   tp::Vendor::kCycloneDds};
+  Graph g(kBin, place, f.base);
+  g.start(4, {"--step-deadline-ms", "2000"});
+  GraphClient client(tp::Vendor::kCycloneDds, place.domain, place.prefix);
+  ASSERT_TRUE(client.wait_live(4, 60s));
+  RequestStream stream(client);
+  g.start_actor(4, {"--await-parameters", "--source", "1"});
+
+  const std::string adapted = (f.dir / "adapted.pb").string();
+  ChildProcess learner_run(
+      concat({FDP_LEARNER_BIN, "adapt", "--from", f.base, "--mode", "new-component", "--data",
+              f.door, "--out", adapted, "--steps", "60"},
+             publish_args(place, 20)));
+  auto status = learner_run.wait(180s);
+  ASSERT_TRUE(status && WIFEXITED(*status) && WEXITSTATUS(*status) == 0) << "fdp_learner failed";
+  const auto modules = policy::checkpoint::read(adapted, {"component.0", "component.4", "router"});
+  const auto version = modules.at("component.4").param_version;
+  ASSERT_EQ(modules.at("router").param_version, version);
+  EXPECT_TRUE(wait_stats(
+      client, "actor4", [&](auto& s) { return s["parameter_version"] == double(version); }, 10s));
+  EXPECT_TRUE(wait_stats(
+      client, "router",
+      [&](auto& s) {
+        return s["num_components"] == 5 && s["live_components"] == 5 &&
+               s["router_version"] == double(version);
+      },
+      10s));
+  std::this_thread::sleep_for(300ms);
+  stream.finish();
+  size_t with_five = 0;
+  const auto records = stream.snapshot();
+  for (const auto& r : records) {
+    EXPECT_TRUE(r.ok) << r.error;
+    EXPECT_FALSE(r.degraded) << r.error;
+    if (r.ok && r.used == 5) ++with_five;
+  }
+  EXPECT_GT(with_five, 0u) << "no streamed request used the new component (" << records.size()
+                           << " requests)";
+  // Old components are frozen (their base versions); the new one has the learner's last.
+  auto reply = client.act(random_observation(5), {2, 22}, 3);
+  ASSERT_TRUE(reply);
+  const auto old = modules.at("component.0").param_version;
+  EXPECT_EQ(reply->parameter_versions, (std::vector<uint64_t>{old, old, old, old, version}));
+  expect_answers_like(client, adapted);
 }
 
 }  // namespace

@@ -155,6 +155,34 @@ TEST_F(Training, ContinualAdaptationGrowsToTwelveComponents) {
   EXPECT_NEAR(r.weights.sum(1).mean().item<float>(), 1.0, 1e-5);
 }
 
+// The router service's side of new-component adaptation: it installs the learner's grown
+// router, or, when the streamed router does not fit, changes nothing.
+TEST_F(Training, GrowServedInstallsTheStreamedRouterOrNothing) {
+  auto serving = Policy::from_config(small_config(3));
+  auto learner = Policy::from_config(small_config(3));
+  learner.adapt(AdaptMode::kNewComponent, {.source = 1});
+  learner = train(std::move(learner), 3);
+  auto twice = Policy::from_config(small_config(3));
+  twice.adapt(AdaptMode::kNewComponent);
+  twice.adapt(AdaptMode::kNewComponent);
+  const auto cond = torch::randn({5, serving.inference_model().shape().cond_dim}, gen_);
+  torch::NoGradGuard no_grad;
+  const auto before = serving.inference_model().router()->forward(cond);
+
+  // Five outputs for one added component: rejected, nothing changed.
+  EXPECT_THROW(serving.grow_served({1}, twice.inference_module("router").tensors, "test"),
+               std::exception);
+  EXPECT_EQ(serving.num_components(), 3);
+  EXPECT_TRUE(torch::equal(serving.inference_model().router()->forward(cond), before));
+
+  serving.grow_served({1}, learner.inference_module("router").tensors, "test");
+  EXPECT_EQ(serving.num_components(), 4);
+  EXPECT_EQ(serving.config().components(3).DebugString(),
+            learner.config().components(3).DebugString());
+  EXPECT_TRUE(torch::equal(serving.inference_model().router()->forward(cond),
+                           learner.inference_model().router()->forward(cond)));
+}
+
 TEST(Schedules, WarmupCosineAndEmaDecay) {
   pb::OptimizerConfig o;
   o.set_warmup_steps(10);
