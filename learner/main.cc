@@ -8,6 +8,7 @@
 #include "common/runtime_env.h"
 #include "learner/dataset_batches.h"
 #include "learner/parameter_publisher.h"
+#include "learner/plots.h"
 #include "learner/sim_policy.h"
 #include "learner/toy_job.h"
 #include "learner/train_job.h"
@@ -15,6 +16,43 @@
 #include "sim_worker/omp_env.h"
 #include "sim_worker/suite.h"
 #include "transport/cli.h"
+
+namespace {
+// One episode of `task` with the checkpoint in process, the router weights at each act().
+void write_weights_plot(const std::string& checkpoint,
+                        const std::shared_ptr<const fdp::sim::Task>& task, uint64_t seed,
+                        const std::string& png) {
+  auto policy = std::make_shared<fdp::policy::Policy>(fdp::policy::Policy::load(checkpoint));
+  fdp::learner::plot::LineChart chart;
+  for (int64_t i = 0; i < policy->num_components(); ++i)
+    chart.series.push_back({fmt::format("component {}", i), {}, {}});
+  fdp::sim::EvalOptions o;
+  o.episodes = 1;
+  o.seed = seed;
+  o.threads = 1;
+  o.policy_name = "checkpoint";
+  auto report = fdp::sim::evaluate(
+      {task},
+      [&] {
+        auto p = std::make_unique<fdp::learner::InProcessPolicy>(policy, checkpoint,
+                                                                 fdp::policy::ActOptions{});
+        p->on_weights = [&](int step, const std::vector<double>& w) {
+          for (size_t i = 0; i < w.size() && i < chart.series.size(); ++i) {
+            chart.series[i].x.push_back(step);
+            chart.series[i].y.push_back(w[i]);
+          }
+        };
+        return p;
+      },
+      o);
+  const auto& e = report.tasks.at(0).episodes.at(0);
+  chart.title = fmt::format("router weights, {} seed {} ({}, {} steps)", task->name(), seed,
+                            e.success ? "success" : "failure", e.length);
+  chart.x_label = "environment step";
+  chart.y_label = "weight";
+  fdp::learner::plot::write_line_chart(png, chart);
+}
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"fdp_learner: train and evaluate Factorized Diffusion Policies"};
@@ -110,6 +148,22 @@ int main(int argc, char** argv) {
   eval_cmd->add_option("--top-k", act.top_k, "evaluate only each request's k largest weights");
   eval_cmd->add_option("--json", json, "write the report as JSON here");
 
+  // Plots (PNG).
+  std::string png, metrics_log, reports, labels;
+  auto* loss_plot = app.add_subcommand("plot-loss", "training loss and validation MSE as PNG");
+  loss_plot->add_option("--metrics", metrics_log, "--metrics log of train/adapt")->required();
+  auto* success_plot =
+      app.add_subcommand("plot-success", "per-task success rates of evaluation reports as PNG");
+  success_plot->add_option("--json", reports, "eval --json reports, comma-separated")->required();
+  success_plot->add_option("--labels", labels, "one label per report, comma-separated");
+  auto* weights_plot = app.add_subcommand(
+      "plot-weights", "router weight of each component over one episode (in process) as PNG");
+  weights_plot->add_option("--checkpoint", ckpt, "checkpoint")->required();
+  weights_plot->add_option("--task", task, "task name or spec path")->required();
+  weights_plot->add_option("--seed", eval.seed, "episode seed");
+  for (auto* cmd : {loss_plot, success_plot, weights_plot})
+    cmd->add_option("--out", png, "PNG to write")->required();
+
   CLI11_PARSE(app, argc, argv);
   if (*eval_cmd) fdp::sim::prefer_passive_openmp_wait(argv);
   fdp::runtime::prepare_process(argv, {threads});
@@ -173,7 +227,16 @@ int main(int argc, char** argv) {
           eval);
       fdp::sim::print_report(stdout, report);
       if (!json.empty()) fdp::sim::write_report_json(json, report);
+    } else if (*loss_plot) {
+      fdp::learner::plot::write_line_chart(png, fdp::learner::plot::loss_chart(metrics_log));
+    } else if (*success_plot) {
+      fdp::learner::plot::write_bar_chart(
+          png, fdp::learner::plot::success_chart(fdp::learner::split_files(reports),
+                                                 fdp::learner::split_files(labels)));
+    } else if (*weights_plot) {
+      write_weights_plot(ckpt, fdp::sim::load_task(task), eval.seed, png);
     }
+    if (!png.empty()) std::printf("wrote %s\n", png.c_str());
   } catch (const std::exception& e) {
     log->error("{}", e.what());
     return 1;

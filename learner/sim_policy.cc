@@ -34,6 +34,11 @@ std::vector<sim::Action> InProcessPolicy::act(const std::vector<const sim::Obser
     obs.task_id = torch::full({1}, history.back()->task_id, torch::kInt64);
   }
   auto r = policy_->act(obs, sim::action_request_seed(seed_, calls_++), options_);
+  if (on_weights) {
+    auto w = r.weights[0].to(torch::kDouble).contiguous();
+    on_weights(history.back()->step,
+               std::vector<double>(w.data_ptr<double>(), w.data_ptr<double>() + w.numel()));
+  }
   auto exec = r.executed[0];
   std::vector<sim::Action> out(exec.size(0));
   for (int64_t i = 0; i < exec.size(0); ++i) {

@@ -1,5 +1,6 @@
 #pragma once
 // A checkpoint as an fdp::sim::Policy, in process (no DDS): `fdp_learner eval`.
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -16,6 +17,10 @@ class InProcessPolicy : public sim::Policy {
   int n_obs_steps() const override { return policy_->config().n_obs_steps(); }
   void reset(const sim::Task& task, uint64_t seed) override;
   std::vector<sim::Action> act(const std::vector<const sim::Observation*>& history) override;
+
+  // Called after every act() with the environment step and the router weights applied [K]
+  // (the router-weights plot).
+  std::function<void(int step, const std::vector<double>& weights)> on_weights;
 
  private:
   std::shared_ptr<policy::Policy> policy_;

@@ -1,0 +1,317 @@
+#include "learner/plots.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <regex>
+#include <sstream>
+
+#include "common/confidence.h"
+#include "common/error.h"
+
+namespace fdp::learner::plot {
+namespace {
+
+const cv::Scalar kInk(40, 40, 40), kGrid(225, 225, 225), kWhite(255, 255, 255);
+constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
+
+cv::Scalar colour(size_t i) {
+  auto c = series_colour(i);
+  return {double(c[0]), double(c[1]), double(c[2])};
+}
+
+// A "nice" tick step (1, 2 or 5 times a power of ten) giving about `n` ticks over `span`.
+double tick_step(double span, int n) {
+  if (!(span > 0)) return 1;
+  const double raw = span / n, mag = std::pow(10.0, std::floor(std::log10(raw)));
+  for (double m : {1.0, 2.0, 5.0, 10.0}) {
+    if (raw <= m * mag) return m * mag;
+  }
+  return 10 * mag;
+}
+
+std::string tick_label(double v) {
+  if (v == 0) return "0";
+  const double a = std::abs(v);
+  if (a >= 1e5 || a < 1e-3) return fmt::format("{:.0e}", v);
+  return fmt::format("{:g}", v);
+}
+
+void text(cv::Mat& img, const std::string& s, cv::Point at, double scale = 0.45,
+          const cv::Scalar& c = kInk, bool centred = false) {
+  int base = 0;
+  const auto size = cv::getTextSize(s, kFont, scale, 1, &base);
+  if (centred) at.x -= size.width / 2;
+  cv::putText(img, s, at, kFont, scale, c, 1, cv::LINE_AA);
+}
+
+void write_png(const std::string& path, const cv::Mat& img) {
+  // The temporary name keeps the .png extension: imwrite picks the format from it.
+  const std::string tmp = path + ".tmp.png";
+  if (!cv::imwrite(tmp, img)) fail("plot: cannot write {}", tmp);
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) fail("plot: cannot rename {} to {}", tmp, path);
+}
+
+void frame_axes(cv::Mat& img, const Frame& f, const std::string& title, const std::string& xl,
+                const std::string& yl) {
+  text(img, title, {f.left, f.top - 20}, 0.6);
+  text(img, xl, {(f.left + f.width - f.right) / 2, f.height - 18}, 0.45, kInk, true);
+  text(img, yl, {8, f.top - 6}, 0.45);
+  cv::rectangle(img, {f.left, f.top}, {f.width - f.right, f.height - f.bottom}, kInk, 1);
+}
+
+void legend(cv::Mat& img, const Frame& f, const std::vector<std::string>& labels) {
+  for (size_t i = 0; i < labels.size(); ++i) {
+    const int y = f.top + 14 + int(i) * 22;
+    cv::rectangle(img, {f.width - f.right + 12, y - 9}, {f.width - f.right + 30, y + 3}, colour(i),
+                  cv::FILLED);
+    text(img, labels[i], {f.width - f.right + 36, y + 2});
+  }
+}
+
+// Flat numeric fields of one JSON object line: "name": number.
+std::map<std::string, double> numbers(const std::string& line) {
+  static const std::regex field(R"re("(\w+)"\s*:\s*(-?[0-9.]+(?:[eE][-+]?[0-9]+)?))re");
+  std::map<std::string, double> out;
+  for (std::sregex_iterator it(line.begin(), line.end(), field), end; it != end; ++it)
+    out[(*it)[1]] = std::stod((*it)[2]);
+  return out;
+}
+
+std::string read_file(const std::string& path, const std::string& what) {
+  std::ifstream in(path);
+  if (!in) fail("{} {}: cannot open", what, path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+}  // namespace
+
+std::vector<unsigned char> series_colour(size_t i) {
+  // BGR of a colour-blind-safe palette (Okabe-Ito), then greys.
+  static const std::vector<std::vector<unsigned char>> palette = {
+      {178, 114, 0},   {0, 159, 230},  {115, 158, 0},  {0, 94, 213},
+      {167, 121, 204}, {233, 180, 86}, {66, 228, 240}, {0, 0, 0}};
+  if (i < palette.size()) return palette[i];
+  const unsigned char g = static_cast<unsigned char>(60 + (i * 37) % 150);
+  return {g, g, g};
+}
+
+int Frame::px(double x) const {
+  const double t = x1 > x0 ? (x - x0) / (x1 - x0) : 0.5;
+  return left + int(std::lround(t * (width - left - right)));
+}
+
+int Frame::py(double y) const {
+  const double v = log_y ? std::log10(std::max(y, 1e-300)) : y;
+  const double t = y1 > y0 ? (v - y0) / (y1 - y0) : 0.5;
+  return height - bottom - int(std::lround(t * (height - top - bottom)));
+}
+
+Frame frame_for(const LineChart& chart) {
+  Frame f;
+  f.log_y = chart.log_y;
+  double xmin = std::numeric_limits<double>::infinity(), xmax = -xmin, ymin = xmin, ymax = -xmin;
+  for (const auto& s : chart.series) {
+    for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
+      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
+      if (chart.log_y && s.y[i] <= 0) continue;
+      const double y = chart.log_y ? std::log10(s.y[i]) : s.y[i];
+      xmin = std::min(xmin, s.x[i]);
+      xmax = std::max(xmax, s.x[i]);
+      ymin = std::min(ymin, y);
+      ymax = std::max(ymax, y);
+    }
+  }
+  if (!std::isfinite(xmin)) fail("plot '{}': no finite data to draw", chart.title);
+  if (xmax == xmin) xmax = xmin + 1;
+  if (ymax == ymin) ymax = ymin + 1;
+  f.x0 = xmin;
+  f.x1 = xmax;
+  if (chart.log_y) {
+    f.y0 = std::floor(ymin);
+    f.y1 = std::ceil(ymax);
+  } else {
+    const double step = tick_step(ymax - ymin, 5);
+    f.y0 = std::floor(ymin / step) * step;
+    f.y1 = std::ceil(ymax / step) * step;
+  }
+  return f;
+}
+
+void write_line_chart(const std::string& png, const LineChart& chart) {
+  const Frame f = frame_for(chart);
+  cv::Mat img(f.height, f.width, CV_8UC3, kWhite);
+  // Grid and tick labels.
+  const double xs = tick_step(f.x1 - f.x0, 6);
+  for (double x = std::ceil(f.x0 / xs) * xs; x <= f.x1 + 1e-9 * xs; x += xs) {
+    cv::line(img, {f.px(x), f.top}, {f.px(x), f.height - f.bottom}, kGrid, 1);
+    text(img, tick_label(x), {f.px(x), f.height - f.bottom + 18}, 0.4, kInk, true);
+  }
+  if (f.log_y) {
+    for (double e = f.y0; e <= f.y1 + 1e-9; e += 1) {
+      const double y = std::pow(10.0, e);
+      cv::line(img, {f.left, f.py(y)}, {f.width - f.right, f.py(y)}, kGrid, 1);
+      text(img, tick_label(y), {6, f.py(y) + 4}, 0.4);
+    }
+  } else {
+    const double ys = tick_step(f.y1 - f.y0, 5);
+    for (double y = f.y0; y <= f.y1 + 1e-9 * ys; y += ys) {
+      cv::line(img, {f.left, f.py(y)}, {f.width - f.right, f.py(y)}, kGrid, 1);
+      text(img, tick_label(y), {6, f.py(y) + 4}, 0.4);
+    }
+  }
+  frame_axes(img, f, chart.title, chart.x_label, chart.y_label);
+  std::vector<std::string> labels;
+  for (size_t si = 0; si < chart.series.size(); ++si) {
+    const auto& s = chart.series[si];
+    labels.push_back(s.label);
+    std::vector<cv::Point> pts;
+    for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
+      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i]) || (f.log_y && s.y[i] <= 0)) continue;
+      pts.emplace_back(f.px(s.x[i]), f.py(s.y[i]));
+    }
+    if (pts.size() > 1) cv::polylines(img, pts, false, colour(si), 2, cv::LINE_AA);
+    for (const auto& p : pts) cv::circle(img, p, 3, colour(si), cv::FILLED, cv::LINE_AA);
+  }
+  legend(img, f, labels);
+  write_png(png, img);
+}
+
+void write_bar_chart(const std::string& png, const BarChart& chart) {
+  if (chart.categories.empty() || chart.values.empty())
+    fail("plot '{}': nothing to draw (no categories or no groups)", chart.title);
+  Frame f;
+  f.bottom = 110;  // room for slanted task names
+  f.x0 = 0;
+  f.x1 = double(chart.categories.size());
+  f.y0 = 0;
+  f.y1 = chart.y_max;
+  cv::Mat img(f.height, f.width, CV_8UC3, kWhite);
+  const double ys = tick_step(f.y1 - f.y0, 5);
+  for (double y = f.y0; y <= f.y1 + 1e-9; y += ys) {
+    cv::line(img, {f.left, f.py(y)}, {f.width - f.right, f.py(y)}, kGrid, 1);
+    text(img, tick_label(y), {6, f.py(y) + 4}, 0.4);
+  }
+  frame_axes(img, f, chart.title, "", chart.y_label);
+  const size_t groups = chart.values.size();
+  const double slot = 0.8 / double(groups);
+  for (size_t c = 0; c < chart.categories.size(); ++c) {
+    for (size_t g = 0; g < groups; ++g) {
+      const double v = c < chart.values[g].size() ? chart.values[g][c] : 0;
+      const double a = double(c) + 0.1 + slot * double(g);
+      cv::rectangle(img, {f.px(a), f.py(v)}, {f.px(a + slot) - 1, f.py(0)}, colour(g), cv::FILLED);
+      if (g < chart.lower.size() && c < chart.lower[g].size()) {
+        const int mid = f.px(a + slot / 2);
+        const int lo = f.py(chart.lower[g][c]), hi = f.py(chart.upper[g][c]);
+        cv::line(img, {mid, lo}, {mid, hi}, kInk, 1);
+        cv::line(img, {mid - 4, lo}, {mid + 4, lo}, kInk, 1);
+        cv::line(img, {mid - 4, hi}, {mid + 4, hi}, kInk, 1);
+      }
+    }
+    // Category name, rotated 30 degrees: drawn on its own canvas, then blended in.
+    const std::string& name = chart.categories[c];
+    int base = 0;
+    const auto size = cv::getTextSize(name, kFont, 0.4, 1, &base);
+    cv::Mat label(size.height + base + 4, size.width + 4, CV_8UC3, kWhite);
+    cv::putText(label, name, {2, size.height + 1}, kFont, 0.4, kInk, 1, cv::LINE_AA);
+    const cv::Point2f centre(label.cols / 2.0f, label.rows / 2.0f);
+    cv::Mat rot = cv::getRotationMatrix2D(centre, 30, 1.0);
+    const cv::Rect2f box = cv::RotatedRect(centre, label.size(), 30).boundingRect2f();
+    rot.at<double>(0, 2) += box.width / 2.0 - centre.x;
+    rot.at<double>(1, 2) += box.height / 2.0 - centre.y;
+    cv::Mat turned;
+    cv::warpAffine(label, turned, rot, box.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, kWhite);
+    const int x = f.px(double(c) + 0.5) - turned.cols, y = f.height - f.bottom + 6;
+    cv::Rect roi(std::max(0, x), y, std::min(turned.cols, f.width - std::max(0, x)),
+                 std::min(turned.rows, f.height - y));
+    if (roi.width > 0 && roi.height > 0) {
+      cv::Mat dst = img(roi);
+      cv::min(dst, turned(cv::Rect(turned.cols - roi.width, 0, roi.width, roi.height)), dst);
+    }
+  }
+  legend(img, f, chart.groups);
+  write_png(png, img);
+}
+
+LineChart loss_chart(const std::string& metrics_jsonl) {
+  std::ifstream in(metrics_jsonl);
+  if (!in) fail("metrics log {}: cannot open", metrics_jsonl);
+  LineChart chart;
+  chart.title = "training loss and validation MSE (" + metrics_jsonl + ")";
+  chart.x_label = "step";
+  chart.y_label = "MSE (log scale)";
+  chart.log_y = true;
+  Series loss{"train loss", {}, {}}, val{"validation MSE", {}, {}};
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    auto f = numbers(line);
+    if (!f.count("step") || !f.count("loss")) {
+      fail("metrics log {}, line {}: expected \"step\" and \"loss\" fields, got '{}'",
+           metrics_jsonl, n, line.substr(0, 120));
+    }
+    loss.x.push_back(f["step"]);
+    loss.y.push_back(f["loss"]);
+    if (f.count("val_mse")) {
+      val.x.push_back(f["step"]);
+      val.y.push_back(f["val_mse"]);
+    }
+  }
+  if (loss.x.empty()) fail("metrics log {}: no entries", metrics_jsonl);
+  chart.series.push_back(std::move(loss));
+  if (!val.x.empty()) chart.series.push_back(std::move(val));
+  return chart;
+}
+
+BarChart success_chart(const std::vector<std::string>& reports,
+                       const std::vector<std::string>& labels) {
+  static const std::regex task(
+      R"re("task"\s*:\s*"([^"]*)"\s*,\s*"task_id"\s*:\s*\d+\s*,\s*"episodes"\s*:\s*(\d+)\s*,\s*"successes"\s*:\s*(\d+))re");
+  BarChart chart;
+  chart.title = "success rate per task (95% Wilson intervals)";
+  chart.y_label = "success rate";
+  std::vector<std::map<std::string, std::pair<long, long>>> per_report;
+  for (size_t r = 0; r < reports.size(); ++r) {
+    const auto text = read_file(reports[r], "evaluation report");
+    std::map<std::string, std::pair<long, long>> tasks;
+    for (std::sregex_iterator it(text.begin(), text.end(), task), end; it != end; ++it) {
+      const std::string name = (*it)[1];
+      tasks[name] = {std::stol((*it)[3]), std::stol((*it)[2])};
+      if (std::find(chart.categories.begin(), chart.categories.end(), name) ==
+          chart.categories.end())
+        chart.categories.push_back(name);
+    }
+    if (tasks.empty()) fail("evaluation report {}: no task entries found", reports[r]);
+    per_report.push_back(std::move(tasks));
+    chart.groups.push_back(r < labels.size() ? labels[r] : reports[r]);
+  }
+  for (const auto& tasks : per_report) {
+    std::vector<double> v, lo, hi;
+    for (const auto& name : chart.categories) {
+      auto it = tasks.find(name);
+      const long s = it == tasks.end() ? 0 : it->second.first;
+      const long n = it == tasks.end() ? 0 : it->second.second;
+      const auto [a, b] = wilson_interval(s, n);
+      v.push_back(n ? double(s) / double(n) : 0.0);
+      lo.push_back(n ? a : 0.0);
+      hi.push_back(n ? b : 0.0);
+    }
+    chart.values.push_back(v);
+    chart.lower.push_back(lo);
+    chart.upper.push_back(hi);
+  }
+  return chart;
+}
+
+}  // namespace fdp::learner::plot

@@ -1,0 +1,56 @@
+#pragma once
+// PNG plots of what the learner produces, drawn with OpenCV (no plotting package needed):
+//   - training loss and validation MSE against the step (from a --metrics JSON-lines log);
+//   - the router weight of each component over one episode;
+//   - per-task success rates with 95% Wilson intervals, one bar per report (FDP vs DP...).
+// Files are written atomically (temporary file, then rename).
+#include <string>
+#include <vector>
+
+namespace fdp::learner::plot {
+
+struct Series {
+  std::string label;
+  std::vector<double> x, y;
+};
+
+struct LineChart {
+  std::string title, x_label, y_label;
+  bool log_y = false;
+  std::vector<Series> series;
+};
+
+struct BarChart {
+  std::string title, y_label;
+  std::vector<std::string> categories;  // x axis (tasks)
+  std::vector<std::string> groups;      // one bar per group and category (reports)
+  // [group][category]; error bars from lower to upper (empty: none).
+  std::vector<std::vector<double>> values, lower, upper;
+  double y_max = 1.0;
+};
+
+// Image geometry: a data value's pixel, shared by drawing and by tests.
+struct Frame {
+  int width = 960, height = 540;
+  int left = 90, right = 190, top = 50, bottom = 70;  // right: legend
+  double x0 = 0, x1 = 1, y0 = 0, y1 = 1;              // data range (log10 when log_y)
+  bool log_y = false;
+  int px(double x) const;
+  int py(double y) const;
+};
+// The frame a chart is drawn in (data range padded to round tick values).
+Frame frame_for(const LineChart& chart);
+
+void write_line_chart(const std::string& png, const LineChart& chart);
+void write_bar_chart(const std::string& png, const BarChart& chart);
+
+// Colour of the i-th series or group (BGR), so tests can find it in the image.
+std::vector<unsigned char> series_colour(size_t i);
+
+// "loss" and "val_mse" of a metrics log (fdp_learner train/adapt --metrics) against "step".
+LineChart loss_chart(const std::string& metrics_jsonl);
+// Per-task success of evaluation reports (fdp_learner eval / fdp_sim eval --json).
+BarChart success_chart(const std::vector<std::string>& report_json,
+                       const std::vector<std::string>& labels);
+
+}  // namespace fdp::learner::plot

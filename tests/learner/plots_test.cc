@@ -1,0 +1,189 @@
+// PNG plots (learner/plots.h) and the Wilson interval: drawn pixels where the data put them,
+// parsing of the learner's own metrics logs and evaluation reports, errors naming the line.
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+
+#include "common/confidence.h"
+#include "learner/plots.h"
+#include "policy/config.h"
+#include "policy/policy.h"
+#include "sim_worker/evaluate.h"
+
+namespace fdp::learner::plot {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path temp(const std::string& name) {
+  return fs::temp_directory_path() / fmt::format("fdp_plots_{}_{}", getpid(), name);
+}
+
+bool has_colour_near(const cv::Mat& img, int x, int y, size_t series, int radius = 1) {
+  const auto c = series_colour(series);
+  for (int dy = -radius; dy <= radius; ++dy) {
+    for (int dx = -radius; dx <= radius; ++dx) {
+      if (y + dy < 0 || y + dy >= img.rows || x + dx < 0 || x + dx >= img.cols) continue;
+      const auto p = img.at<cv::Vec3b>(y + dy, x + dx);
+      if (p[0] == c[0] && p[1] == c[1] && p[2] == c[2]) return true;
+    }
+  }
+  return false;
+}
+
+TEST(Confidence, WilsonIntervalMatchesTheClosedForm) {
+  // (p + z²/2n ± z sqrt(p(1-p)/n + z²/4n²)) / (1 + z²/n), z = 1.96.
+  auto [lo, hi] = wilson_interval(5, 10);
+  EXPECT_NEAR(lo, 0.2366, 1e-4);
+  EXPECT_NEAR(hi, 0.7634, 1e-4);
+  std::tie(lo, hi) = wilson_interval(0, 10);
+  EXPECT_NEAR(lo, 0.0, 1e-12);
+  EXPECT_NEAR(hi, 0.2775, 1e-4);
+  std::tie(lo, hi) = wilson_interval(10, 10);
+  EXPECT_NEAR(lo, 0.7225, 1e-4);
+  EXPECT_NEAR(hi, 1.0, 1e-12);
+  std::tie(lo, hi) = wilson_interval(0, 0);
+  EXPECT_EQ(lo, 0.0);
+  EXPECT_EQ(hi, 1.0);
+}
+
+TEST(Plots, LineChartDrawsEachPointWhereTheFrameMapsIt) {
+  LineChart chart;
+  chart.title = "test";
+  for (int s = 0; s < 3; ++s) {
+    Series series{fmt::format("s{}", s), {}, {}};
+    for (int i = 0; i <= 10; ++i) {
+      series.x.push_back(100.0 * i);
+      series.y.push_back(0.1 * (s + 1) * i + 0.5 * s + 0.05);  // curves apart
+    }
+    chart.series.push_back(series);
+  }
+  const auto path = temp("line.png").string();
+  write_line_chart(path, chart);
+  const cv::Mat img = cv::imread(path);
+  ASSERT_FALSE(img.empty());
+  const Frame f = frame_for(chart);
+  EXPECT_EQ(img.cols, f.width);
+  EXPECT_EQ(img.rows, f.height);
+  EXPECT_LE(f.y0, 0.05);
+  EXPECT_GE(f.y1, 4.05);
+  for (int s = 0; s < 3; ++s) {
+    for (int i = 0; i <= 10; i += 5) {
+      const auto& ser = chart.series[s];
+      EXPECT_TRUE(has_colour_near(img, f.px(ser.x[i]), f.py(ser.y[i]), s))
+          << "series " << s << " point " << i;
+    }
+  }
+  // The frame maps the data range onto the plot area.
+  EXPECT_EQ(f.px(f.x0), f.left);
+  EXPECT_EQ(f.px(f.x1), f.width - f.right);
+  EXPECT_EQ(f.py(f.y0), f.height - f.bottom);
+  fs::remove(path);
+}
+
+TEST(Plots, LossChartReadsTheMetricsLogAndNamesABadLine) {
+  const auto log = temp("metrics.jsonl").string();
+  {
+    std::ofstream out(log);
+    out << "{\"step\": 50, \"loss\": 0.9, \"lr\": 1e-3, \"grad_norm\": 1.0}\n"
+        << "{\"step\": 100, \"loss\": 0.5, \"lr\": 1e-3, \"grad_norm\": 1.0, \"val_mse\": 0.6}\n"
+        << "{\"step\": 150, \"loss\": 2.5e-1, \"lr\": 1e-3, \"grad_norm\": 1.0}\n";
+  }
+  auto chart = loss_chart(log);
+  ASSERT_EQ(chart.series.size(), 2u);
+  EXPECT_EQ(chart.series[0].x, (std::vector<double>{50, 100, 150}));
+  EXPECT_EQ(chart.series[0].y, (std::vector<double>{0.9, 0.5, 0.25}));
+  EXPECT_EQ(chart.series[1].x, std::vector<double>{100});
+  EXPECT_TRUE(chart.log_y);
+  const auto png = temp("loss.png").string();
+  write_line_chart(png, chart);
+  const cv::Mat img = cv::imread(png);
+  const Frame f = frame_for(chart);
+  EXPECT_TRUE(has_colour_near(img, f.px(150), f.py(0.25), 0));
+  EXPECT_TRUE(has_colour_near(img, f.px(100), f.py(0.6), 1));
+  {
+    std::ofstream out(log, std::ios::app);
+    out << "{\"steps\": 200}\n";
+  }
+  try {
+    loss_chart(log);
+    FAIL() << "a line without step and loss was accepted";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("line 4"), std::string::npos) << e.what();
+  }
+  fs::remove(log);
+  fs::remove(png);
+}
+
+TEST(Plots, SuccessChartCountsEveryTaskOfEveryReport) {
+  auto report = [](std::vector<std::pair<std::string, std::pair<int, int>>> tasks) {
+    sim::EvalReport r;
+    for (const auto& [name, counts] : tasks) {
+      sim::TaskReport t;
+      t.task = name;
+      for (int i = 0; i < counts.second; ++i) {
+        sim::EpisodeResult e;
+        e.task = name;
+        e.success = i < counts.first;
+        e.length = 100;
+        e.first_success_step = e.success ? 50 : -1;
+        t.episodes.push_back(e);
+      }
+      r.tasks.push_back(t);
+    }
+    return r;
+  };
+  const auto a = temp("a.json").string(), b = temp("b.json").string();
+  sim::write_report_json(a, report({{"reach", {8, 10}}, {"door-open", {2, 10}}}));
+  sim::write_report_json(b, report({{"door-open", {5, 10}}}));
+  auto chart = success_chart({a, b}, {"FDP", "DP"});
+  EXPECT_EQ(chart.categories, (std::vector<std::string>{"reach", "door-open"}));
+  EXPECT_EQ(chart.groups, (std::vector<std::string>{"FDP", "DP"}));
+  EXPECT_EQ(chart.values[0], (std::vector<double>{0.8, 0.2}));
+  EXPECT_EQ(chart.values[1], (std::vector<double>{0.0, 0.5}));  // b has no reach
+  EXPECT_NEAR(chart.lower[1][1], 0.2366, 1e-4);
+  EXPECT_NEAR(chart.upper[1][1], 0.7634, 1e-4);
+  const auto png = temp("success.png").string();
+  write_bar_chart(png, chart);
+  const cv::Mat img = cv::imread(png);
+  ASSERT_FALSE(img.empty());
+  // Bars: group g of category c spans [c + 0.1 + 0.4 g, c + 0.1 + 0.4 (g + 1)) in data units.
+  Frame f;
+  f.bottom = 110;
+  f.x1 = 2;
+  EXPECT_TRUE(has_colour_near(img, f.px(0.2), f.py(0.4), 0, 0));    // reach, FDP: 0.8 high
+  EXPECT_TRUE(has_colour_near(img, f.px(1.6), f.py(0.25), 1, 0));   // door-open, DP: 0.5
+  EXPECT_FALSE(has_colour_near(img, f.px(1.25), f.py(0.3), 0, 0));  // door-open FDP ends at 0.2
+  fs::remove(a);
+  fs::remove(b);
+  fs::remove(png);
+}
+
+TEST(Plots, RouterWeightsOfAnEpisodeFromTheCli) {
+  auto config =
+      policy::load_config(std::string(FDP_SOURCE_DIR) + "/learner/configs/fdp_k4_ci.pbtxt");
+  const auto ckpt = temp("k4.pb").string(), png = temp("weights.png").string();
+  policy::Policy::from_config(config).save(ckpt);
+  const std::string cmd =
+      fmt::format("{} plot-weights --checkpoint {} --task reach --out {} > /dev/null",
+                  FDP_LEARNER_BIN, ckpt, png);
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  const cv::Mat img = cv::imread(png);
+  ASSERT_FALSE(img.empty());
+  // Every component's colour appears (its curve and legend entry).
+  for (size_t i = 0; i < 4; ++i) {
+    const auto c = series_colour(i);
+    cv::Mat mask;
+    cv::inRange(img, cv::Scalar(c[0], c[1], c[2]), cv::Scalar(c[0], c[1], c[2]), mask);
+    EXPECT_GT(cv::countNonZero(mask), 200) << "component " << i;
+  }
+  fs::remove(ckpt);
+  fs::remove(png);
+}
+
+}  // namespace
+}  // namespace fdp::learner::plot
