@@ -78,8 +78,10 @@ TrainSummary train_loop(policy::Policy& policy, const TrainOptions& o, const std
   if (!o.metrics.empty()) metrics.open(o.metrics, std::ios::app);
   const auto start = Clock::now();
   double loss = 0;
-  auto gen = at::make_generator<at::CPUGeneratorImpl>(o.seed * 1000003 + s.first_step);
   for (int64_t step = s.first_step; step < o.steps; ++step) {
+    // Batches depend on (seed, step) only, so a resumed run draws what the uninterrupted one
+    // would have.
+    auto gen = at::make_generator<at::CPUGeneratorImpl>(o.seed * 1000003 + step);
     auto st = policy.train_step(train.sample(batch, gen));
     loss = step == s.first_step ? st.loss : 0.95 * loss + 0.05 * st.loss;
     const int64_t done = step + 1;

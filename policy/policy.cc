@@ -34,12 +34,17 @@ struct Policy::State {
   std::vector<TrainableTensor> trainable(PolicyModel& m) const {
     std::vector<TrainableTensor> out;
     if (!encoder_frozen) {
-      for (auto& p : m.encoder()->parameters()) out.push_back({p, {}, true});
+      for (auto& p : m.encoder()->named_parameters()) {
+        out.push_back({p.value(), {}, true, "encoder/" + p.key()});
+      }
     }
     if (!router_frozen) {
-      for (auto& p : m.router()->parameters()) out.push_back({p, {}, false});
+      for (auto& p : m.router()->named_parameters()) {
+        out.push_back({p.value(), {}, false, "router/" + p.key()});
+      }
     }
-    for (const auto& g : m.groups()) {
+    for (size_t gi = 0; gi < m.groups().size(); ++gi) {
+      const auto& g = m.groups()[gi];
       std::vector<uint8_t> rows;
       for (auto member : g.members) rows.push_back(!frozen[member]);
       const bool all = std::all_of(rows.begin(), rows.end(), [](uint8_t r) { return r; });
@@ -48,7 +53,9 @@ struct Policy::State {
       auto mask =
           all ? torch::Tensor()
               : torch::tensor(std::vector<int64_t>(rows.begin(), rows.end())).to(torch::kBool);
-      for (auto& p : g.stack->parameters()) out.push_back({p, mask, false});
+      for (auto& p : g.stack->named_parameters()) {
+        out.push_back({p.value(), mask, false, fmt::format("group{}/{}", gi, p.key())});
+      }
     }
     return out;
   }
@@ -64,7 +71,7 @@ struct Policy::State {
     }
     live_tensors = trainable(*model);
     if (ema) ema_tensors = trainable(*ema);
-    optimizer = std::make_unique<MaskedAdamW>(live_tensors, config.train().optimizer());
+    optimizer = std::make_unique<MaskedAdamW>(live_tensors, config.train().optimizer(), moments);
   }
 
   uint64_t module_version(const std::string& name) const {
@@ -94,6 +101,7 @@ struct Policy::State {
   std::vector<bool> frozen;
   bool encoder_frozen = false, router_frozen = false;
   std::unique_ptr<MaskedAdamW> optimizer;
+  AdamMoments moments;  // outlives optimizer rebuilds; checkpointed
   std::vector<TrainableTensor> live_tensors, ema_tensors;
   std::map<std::string, uint64_t> versions;  // step at which each module last changed
   int64_t step = 0;
@@ -344,7 +352,7 @@ double Policy::eval_loss(const TrainBatch& batch, uint64_t seed) {
 void Policy::set_component_frozen(int64_t component, bool frozen) {
   s_->model->slot(component);  // validates the index
   s_->frozen[component] = frozen;
-  s_->optimizer.reset();  // rebuilt with the new masks at the next step
+  s_->optimizer.reset();  // rebuilt with the new masks (same moments) at the next step
 }
 
 bool Policy::component_frozen(int64_t component) const {
@@ -435,6 +443,7 @@ ParameterReport Policy::adapt(AdaptMode mode, const AdaptOptions& options) {
   s.encoder_frozen = mode == AdaptMode::kRouter || mode == AdaptMode::kNewComponent;
   s.router_frozen = false;
   s.optimizer.reset();
+  s.moments = {};  // adaptation starts a fresh optimiser
   s.rebuild_optimizer();
   auto report = parameter_report();
   log::get("policy")->info("adapt {}: {} of {} parameters trainable ({:.2f}%)",
@@ -472,6 +481,7 @@ void Policy::grow_served(const std::vector<int64_t>& sources, const NamedTensors
   s.ema = std::move(ema);
   s.frozen.resize(grown.components_size(), true);
   s.optimizer.reset();
+  s.moments = {};
   s.rebuild_optimizer();
 }
 
@@ -507,10 +517,18 @@ void Policy::save(const std::string& path) const {
                       {"obs.offset", n.obs.offset},
                       {"action.scale", n.action.scale},
                       {"action.offset", n.action.offset}}});
-  // Raw (non-EMA) weights, for resuming training.
+  // Raw (non-EMA) weights, AdamW moments and the training noise generator: what resuming
+  // needs to continue exactly as if never stopped.
   if (s.ema) {
     for (const auto& name : s.model->module_names()) add(name, *s.model, "train/" + name);
   }
+  checkpoint::Module adam{"optimizer", 0, static_cast<uint64_t>(s.moments.steps), false, {}};
+  for (const auto& [name, mv] : s.moments.mv) {
+    adam.tensors.emplace_back("m/" + name, mv.first);
+    adam.tensors.emplace_back("v/" + name, mv.second);
+  }
+  modules.push_back(std::move(adam));
+  modules.push_back({"rng", 0, 0, false, {{"train_noise", s.gen.get_state().to(torch::kFloat32)}}});
   checkpoint::write(path, header, modules);
 }
 
@@ -563,6 +581,30 @@ Policy Policy::load(const std::string& path) {
     load_into(*state->model, "");
   }
   state->step = contents.header.train_step();
+  // Older checkpoints have neither: training then resumes with fresh moments and noise.
+  if (auto it = contents.modules.find("optimizer"); it != contents.modules.end()) {
+    state->moments.steps = static_cast<int64_t>(it->second.param_version);
+    for (const auto& [name, t] : it->second.tensors) {
+      const bool m = name.rfind("m/", 0) == 0, v = name.rfind("v/", 0) == 0;
+      if (!m && !v) fail("checkpoint {}, module 'optimizer': unexpected tensor '{}'", path, name);
+      auto& e = state->moments.mv[name.substr(2)];
+      (m ? e.first : e.second) = t;
+    }
+    for (const auto& [name, e] : state->moments.mv) {
+      if (!e.first.defined() || !e.second.defined() || !e.first.sizes().equals(e.second.sizes()))
+        fail("checkpoint {}, module 'optimizer': moments of '{}' incomplete", path, name);
+    }
+  }
+  if (auto it = contents.modules.find("rng"); it != contents.modules.end()) {
+    const auto& t = it->second.tensors;
+    if (t.size() != 1 || t[0].first != "train_noise")
+      fail("checkpoint {}, module 'rng': expected one tensor 'train_noise'", path);
+    try {
+      state->gen.set_state(t[0].second.to(torch::kUInt8));
+    } catch (const std::exception& e) {
+      fail("checkpoint {}, module 'rng': {}", path, e.what());
+    }
+  }
   return Policy(std::move(state));
 }
 

@@ -10,11 +10,15 @@ torch::Tensor expand_row_mask(const torch::Tensor& mask, int64_t rank) {
   return mask.view(shape);
 }
 
-MaskedAdamW::MaskedAdamW(std::vector<TrainableTensor> tensors, const pb::OptimizerConfig& config)
-    : tensors_(std::move(tensors)), config_(config) {
+MaskedAdamW::MaskedAdamW(std::vector<TrainableTensor> tensors, const pb::OptimizerConfig& config,
+                         AdamMoments& moments)
+    : tensors_(std::move(tensors)), config_(config), moments_(moments) {
   for (auto& t : tensors_) {
-    m_.push_back(torch::zeros_like(t.param));
-    v_.push_back(torch::zeros_like(t.param));
+    auto& e = moments_.mv[t.name];
+    if (!e.first.defined() || !e.first.sizes().equals(t.param.sizes())) {
+      e = {torch::zeros_like(t.param).detach(), torch::zeros_like(t.param).detach()};
+    }
+    mv_.push_back(&e);
   }
 }
 
@@ -26,7 +30,7 @@ void MaskedAdamW::zero_grad() {
 
 double MaskedAdamW::step(double lr_scale) {
   torch::NoGradGuard no_grad;
-  ++steps_;
+  const int64_t steps = ++moments_.steps;
   double sq = 0;
   for (auto& t : tensors_) {
     auto g = t.param.grad();
@@ -39,26 +43,27 @@ double MaskedAdamW::step(double lr_scale) {
                           ? config_.grad_clip() / (norm + 1e-6)
                           : 1.0;
   const double b1 = config_.beta1(), b2 = config_.beta2();
-  const double c1 = 1 - std::pow(b1, double(steps_)), c2 = 1 - std::pow(b2, double(steps_));
+  const double c1 = 1 - std::pow(b1, double(steps)), c2 = 1 - std::pow(b2, double(steps));
   for (size_t i = 0; i < tensors_.size(); ++i) {
     auto& t = tensors_[i];
     auto g = t.param.grad();
     if (!g.defined()) continue;
     if (clip != 1.0) g = g * clip;
     const double lr = (t.encoder ? config_.encoder_lr() : config_.lr()) * lr_scale;
-    auto m = m_[i] * b1 + g * (1 - b1);
-    auto v = v_[i] * b2 + g * g * (1 - b2);
+    auto& [m0, v0] = *mv_[i];
+    auto m = m0 * b1 + g * (1 - b1);
+    auto v = v0 * b2 + g * g * (1 - b2);
     auto updated = t.param * (1 - lr * config_.weight_decay()) -
                    (lr / c1) * m / ((v / c2).sqrt() + config_.eps());
     if (t.row_mask.defined()) {
       auto keep = expand_row_mask(t.row_mask, t.param.dim());
       t.param.copy_(torch::where(keep, updated, t.param));
-      m_[i] = torch::where(keep, m, m_[i]);
-      v_[i] = torch::where(keep, v, v_[i]);
+      m0 = torch::where(keep, m, m0);
+      v0 = torch::where(keep, v, v0);
     } else {
       t.param.copy_(updated);
-      m_[i] = m;
-      v_[i] = v;
+      m0 = m;
+      v0 = v;
     }
   }
   return norm;

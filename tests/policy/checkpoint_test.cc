@@ -104,7 +104,8 @@ TEST(ModuleLoading, EncodeDecodeRoundTrip) {
 TEST_F(CheckpointTest, OneModuleLoadsAlone) {
   auto c = checkpoint::read(path_, {"component.1"});
   EXPECT_EQ(c.modules.size(), 1u);
-  EXPECT_EQ(c.header.modules_size(), 3 + 2 + 1 + 5);  // inference, normaliser, train/ copies
+  // Inference modules, normaliser, train/ copies, optimizer moments, noise generator.
+  EXPECT_EQ(c.header.modules_size(), 3 + 2 + 1 + 5 + 2);
   EXPECT_TRUE(c.modules.at("component.1").frozen == false);
   EXPECT_NE(c.modules.at("component.1").arch_hash, 0u);
   EXPECT_EQ(c.modules.at("component.1").param_version, 3u);
@@ -125,7 +126,7 @@ TEST_F(CheckpointTest, CorruptByteIsCaughtByTheContentHash) {
   write_bytes(tmp("corrupt.pb"), bytes);
   auto err = error_of([&] { Policy::load(tmp("corrupt.pb")); });
   EXPECT_NE(err.find("content hash"), std::string::npos) << err;
-  EXPECT_NE(err.find("train/component.2"), std::string::npos) << err;
+  EXPECT_NE(err.find("module 'rng'"), std::string::npos) << err;  // the last one written
 }
 
 TEST_F(CheckpointTest, WrongArchitectureNamesModuleAndField) {

@@ -183,6 +183,43 @@ TEST_F(Training, GrowServedInstallsTheStreamedRouterOrNothing) {
                            learner.inference_model().router()->forward(cond)));
 }
 
+// A checkpoint holds what training needs to go on exactly: raw weights, EMA, AdamW moments
+// and the noise generator. Saving and loading mid-run changes nothing, bit for bit.
+TEST_F(Training, SaveAndLoadMidRunContinuesBitwise) {
+  auto config = small_config(3);
+  config.mutable_train()->set_seed(5);  // both runs start from the same weights
+  auto straight = train(Policy::from_config(config), 6);
+  gen_ = at::make_generator<at::CPUGeneratorImpl>(9);
+  auto first = train(Policy::from_config(config), 3);
+  const std::string path = ::testing::TempDir() + "/fdp_resume_bitwise.pb";
+  first.save(path);
+  auto resumed = train(Policy::load(path), 3);
+  EXPECT_EQ(resumed.step(), 6);
+  for (bool ema : {false, true}) {
+    auto of = [&](Policy& p) -> PolicyModel& {
+      return ema ? p.inference_model() : p.trained_model();
+    };
+    const auto a = snapshot(of(straight)), b = snapshot(of(resumed));
+    for (const auto& [name, t] : a) EXPECT_TRUE(torch::equal(t, b.at(name))) << name << ema;
+  }
+  std::remove(path.c_str());
+}
+
+// Freezing and unfreezing rebuilds the optimiser's masks but keeps its moments: a round trip
+// between two steps leaves training exactly where it was.
+TEST_F(Training, FreezeRoundTripKeepsTheOptimiserState) {
+  auto config = small_config(3);
+  config.mutable_train()->set_seed(5);
+  auto straight = train(Policy::from_config(config), 4);
+  gen_ = at::make_generator<at::CPUGeneratorImpl>(9);
+  auto toggled = train(Policy::from_config(config), 2);
+  toggled.set_component_frozen(1, true);
+  toggled.set_component_frozen(1, false);
+  toggled = train(std::move(toggled), 2);
+  const auto a = snapshot(straight.trained_model()), b = snapshot(toggled.trained_model());
+  for (const auto& [name, t] : a) EXPECT_TRUE(torch::equal(t, b.at(name))) << name;
+}
+
 TEST(Schedules, WarmupCosineAndEmaDecay) {
   pb::OptimizerConfig o;
   o.set_warmup_steps(10);
