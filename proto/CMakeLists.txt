@@ -2,7 +2,8 @@
 # task specs, graphs). Generated once into fdp::proto.
 set(FDP_PROTOS
   ${CMAKE_CURRENT_SOURCE_DIR}/fdp/policy_config.proto
-  ${CMAKE_CURRENT_SOURCE_DIR}/fdp/checkpoint.proto)
+  ${CMAKE_CURRENT_SOURCE_DIR}/fdp/checkpoint.proto
+  ${CMAKE_CURRENT_SOURCE_DIR}/fdp/graph.proto)
 file(GLOB FDP_EXTRA_PROTOS ${CMAKE_CURRENT_SOURCE_DIR}/fdp/*.proto)
 list(APPEND FDP_PROTOS ${FDP_EXTRA_PROTOS})
 list(REMOVE_DUPLICATES FDP_PROTOS)

@@ -1,0 +1,31 @@
+# Launcher tests: graph files (parsing, checks, shipped graphs) in process; fdp_launch itself with
+# real child processes (shell scripts as the binaries), and a real router + actor graph if built.
+fdp_test(fdp_launch_graph_file_test
+  SOURCES graph_file_test.cc
+  DEPS fdp::launcher
+  TIMEOUT 60)
+target_compile_definitions(fdp_launch_graph_file_test PRIVATE
+  FDP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+fdp_library(launch_test_support
+  SOURCES launch_harness.cc
+  DEPS fdp::common fdp::transport_test_support)
+
+fdp_test(fdp_launch_test
+  SOURCES launch_test.cc
+  DEPS fdp::launch_test_support fdp::transport
+  TIMEOUT 60)
+target_compile_definitions(fdp_launch_test PRIVATE FDP_LAUNCH_BIN="$<TARGET_FILE:fdp_launch>")
+add_dependencies(fdp_launch_test fdp_launch)
+
+# A real graph: fdp_router and fdp_actor started by fdp_launch.
+if(TARGET fdp_router AND TARGET fdp_actor AND TARGET fdp::graph_test_support)
+  fdp_test(fdp_launch_graph_test
+    SOURCES launch_graph_test.cc
+    DEPS fdp::launch_test_support fdp::graph_test_support
+    TIMEOUT 120)
+  target_compile_definitions(fdp_launch_graph_test PRIVATE
+    FDP_LAUNCH_BIN="$<TARGET_FILE:fdp_launch>" FDP_ROUTER_BIN="$<TARGET_FILE:fdp_router>"
+    FDP_ACTOR_BIN="$<TARGET_FILE:fdp_actor>")
+  add_dependencies(fdp_launch_graph_test fdp_launch fdp_router fdp_actor)
+endif()
