@@ -20,7 +20,7 @@ target_compile_definitions(fdp_sim_lib PRIVATE
 # fdp::sim_remote: the router-backed policy (actions from fdp_router over DDS). Still no LibTorch.
 if(TARGET fdp::transport)
   fdp_library(sim_remote
-    SOURCES remote/router_policy.cc remote/router_eval.cc
+    SOURCES remote/router_policy.cc remote/router_eval.cc remote/episode_worker.cc
     DEPS fdp::sim fdp::transport)
 endif()
 

@@ -4,6 +4,7 @@
 //   WxH] fdp_sim replay F.hdf5 --demo i fdp_sim eval --task T --episodes N --policy scripted
 //   [--json out.json] [--video out.mp4]
 //   fdp_sim eval --task T --episodes N --policy router [--dds V --domain D ...] [--top-k K]
+//   fdp_sim worker [--dds V --domain D ...]   (episodes assigned by fdp_ctl eval)
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <filesystem>
@@ -27,6 +28,8 @@
 #include "sim_worker/suite.h"
 #include "sim_worker/video.h"
 #ifdef FDP_SIM_HAS_ROUTER
+#include "common/signals.h"
+#include "sim_worker/remote/episode_worker.h"
 #include "sim_worker/remote/router_eval.h"
 #include "transport/cli.h"
 #endif
@@ -165,12 +168,31 @@ int main(int argc, char** argv) {
   fdp::transport::add_transport_flags(*eval_cmd, dds);
   fdp::sim::remote::RouterEvalFlags router_flags;
   fdp::sim::remote::add_router_eval_flags(*eval_cmd, router_flags);
+  auto* worker_cmd = app.add_subcommand(
+      "worker",
+      "serve episodes for distributed evaluation (fdp_ctl eval) with actions from the router");
+  fdp::transport::add_transport_flags(*worker_cmd, dds);
+  fdp::sim::remote::add_router_eval_flags(*worker_cmd, router_flags);
 #endif
 
   CLI11_PARSE(app, argc, argv);
   if (!log_level.empty()) fdp::log::set_level(spdlog::level::from_str(log_level));
   try {
     if (*tasks_cmd) return cmd_tasks(tasks_dir, tasks_sheet);
+#ifdef FDP_SIM_HAS_ROUTER
+    if (*worker_cmd) {
+      fdp::signals::block_termination_signals();  // before the middleware's threads exist
+      fdp::sim::remote::EpisodeWorkerOptions wo;
+      wo.policy = router_flags.resolved();
+      wo.tasks_dir = tasks_dir;
+      fdp::sim::remote::EpisodeWorker worker(dds.make_participant("sim"), wo);
+      std::printf("ready %s\n", worker.id().c_str());
+      std::fflush(stdout);
+      while (!fdp::signals::wait_for_termination(std::chrono::milliseconds(0)))
+        worker.serve_for(std::chrono::milliseconds(100));
+      return 0;
+    }
+#endif
 
     if (*collect_cmd) {
       // --task all: one file per task, <out>/<task>.hdf5 (out is a directory).

@@ -113,6 +113,16 @@ struct ControlCommand {
   std::string argument;
 };
 
+struct EpisodeRequest {
+  std::string eval_id;
+  std::string worker_id;
+  uint64_t episode_index = 0;
+  uint32_t attempt = 0;
+  std::string task_name;
+  uint64_t seed = 0;
+  uint32_t top_k = 0;
+};
+
 struct EpisodeResult {
   std::string worker_id;
   uint64_t episode_index = 0;
@@ -124,6 +134,9 @@ struct EpisodeResult {
   float total_reward = 0;
   float duration_s = 0;
   std::string policy;
+  std::string eval_id;
+  uint32_t attempt = 0;
+  std::string error;
 };
 
 struct Statistics {

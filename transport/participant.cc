@@ -34,6 +34,7 @@ const char* type_name(MessageType type) {
     FDP_CASE(ScoreReply)
     FDP_CASE(ComponentAnnouncement)
     FDP_CASE(ControlCommand)
+    FDP_CASE(EpisodeRequest)
     FDP_CASE(EpisodeResult)
     FDP_CASE(Statistics)
     FDP_CASE(ParameterChunk)

@@ -11,7 +11,7 @@ enum class TopicKind {
   kReply,         // ActionReply, ScoreReply: reliable, volatile, keep-last 256
   kAnnouncement,  // ComponentAnnouncement: reliable, transient-local, keep-last 1 per instance
   kControl,       // ControlCommand: reliable, volatile, keep-last 32
-  kEvent,         // EpisodeResult: reliable, volatile, keep-last 256
+  kEvent,         // EpisodeRequest, EpisodeResult: reliable, volatile, keep-last 256
   kStatistics,    // Statistics: reliable, volatile, keep-last 8
   kParameters,    // ParameterChunk: reliable, volatile, keep-last 1024
 };

@@ -15,6 +15,7 @@ enum class MessageType : int {
   kScoreReply,
   kComponentAnnouncement,
   kControlCommand,
+  kEpisodeRequest,
   kEpisodeResult,
   kStatistics,
   kParameterChunk,
@@ -42,6 +43,7 @@ FDP_TRANSPORT_TRAITS(ScoreRequest, "fdp_score_request", kRequest, false)
 FDP_TRANSPORT_TRAITS(ScoreReply, "fdp_score_reply", kReply, false)
 FDP_TRANSPORT_TRAITS(ComponentAnnouncement, "fdp_component_announcement", kAnnouncement, true)
 FDP_TRANSPORT_TRAITS(ControlCommand, "fdp_control", kControl, false)
+FDP_TRANSPORT_TRAITS(EpisodeRequest, "fdp_episode_request", kEvent, false)
 FDP_TRANSPORT_TRAITS(EpisodeResult, "fdp_episode_result", kEvent, false)
 FDP_TRANSPORT_TRAITS(Statistics, "fdp_statistics", kStatistics, false)
 FDP_TRANSPORT_TRAITS(ParameterChunk, "fdp_parameter_chunk", kParameters, false)

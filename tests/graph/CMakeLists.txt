@@ -11,15 +11,15 @@ target_compile_definitions(fdp_graph_test PRIVATE
 add_dependencies(fdp_graph_test fdp_router fdp_actor)
 
 # fdp_sim eval --policy router against the real graph vs the in-process evaluator.
-if(TARGET fdp_sim AND TARGET fdp::learner)
+if(TARGET fdp_sim AND TARGET fdp::learner AND TARGET fdp_ctl)
   fdp_test(fdp_graph_sim_test
     SOURCES sim_eval_test.cc
     DEPS fdp::graph_test_support fdp::learner
     TIMEOUT 300)
   target_compile_definitions(fdp_graph_sim_test PRIVATE
     FDP_ROUTER_BIN="$<TARGET_FILE:fdp_router>" FDP_ACTOR_BIN="$<TARGET_FILE:fdp_actor>"
-    FDP_SIM_BIN="$<TARGET_FILE:fdp_sim>")
-  add_dependencies(fdp_graph_sim_test fdp_router fdp_actor fdp_sim)
+    FDP_SIM_BIN="$<TARGET_FILE:fdp_sim>" FDP_CTL_BIN="$<TARGET_FILE:fdp_ctl>")
+  add_dependencies(fdp_graph_sim_test fdp_router fdp_actor fdp_sim fdp_ctl)
 endif()
 
 # Parameter streaming into a running graph (the learner's publisher against real processes).

@@ -1,13 +1,18 @@
 // fdp_sim evaluating through the distributed graph: `fdp_sim eval --policy router` against a
 // real fdp_router with four fdp_actor processes gives the same episodes (success, length,
 // total reward) as the same checkpoint evaluated in process, for the same seeds. Domain 112.
+// `fdp_ctl eval` over two `fdp_sim worker`s, one of them killed mid-evaluation, counts every
+// episode once with the same results. Domain 118.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <mutex>
+#include <regex>
+#include <set>
 
 #include "learner/sim_policy.h"
 #include "policy/policy.h"
@@ -83,6 +88,123 @@ TEST(graph_sim, router_backed_eval_matches_in_process_eval) {
         << "seed " << local.seed;
   }
   std::filesystem::remove(ckpt);
+}
+
+// The episodes a fdp_ctl eval --json report holds: seed -> (success, steps, rerun).
+struct CtlEpisode {
+  bool success = false, rerun = false;
+  int steps = 0;
+};
+std::map<uint64_t, CtlEpisode> ctl_episodes(const std::string& json, int* count) {
+  static const std::regex ep(
+      R"re("index": (\d+), "seed": (\d+), "success": (true|false), "steps": (\d+), .*?"rerun": (true|false))re");
+  std::map<uint64_t, CtlEpisode> out;
+  *count = 0;
+  for (std::sregex_iterator it(json.begin(), json.end(), ep), end; it != end; ++it) {
+    ++*count;
+    out[std::stoull((*it)[2])] = {(*it)[3] == "true", (*it)[5] == "true", std::stoi((*it)[4])};
+  }
+  return out;
+}
+
+TEST(graph_sim, ctl_eval_spreads_episodes_and_survives_a_lost_worker) {
+  const auto dir =
+      std::filesystem::temp_directory_path() / fmt::format("fdp_ctl_eval_{}", getpid());
+  std::filesystem::create_directories(dir);
+  const auto ckpt = (dir / "k4.pb").string();
+  write_test_checkpoint(ckpt, 4, 3);
+  const int episodes = 6;
+  const uint64_t seed = 21;
+  auto shared = std::make_shared<policy::Policy>(policy::Policy::load(ckpt));
+  sim::EvalOptions eo;
+  eo.episodes = episodes;
+  eo.seed = seed;
+  eo.threads = 1;
+  auto report = sim::evaluate(
+      {sim::load_task("reach")},
+      [&] {
+        return std::make_unique<learner::InProcessPolicy>(shared, ckpt, policy::ActOptions{});
+      },
+      eo);
+
+  GraphPlace place{118, fmt::format("c{}_", getpid()), tp::Vendor::kCycloneDds,
+                   tp::Vendor::kCycloneDds};
+  Graph g({FDP_ROUTER_BIN, FDP_ACTOR_BIN}, place, ckpt);
+  g.start(4, {"--step-deadline-ms", "5000"});
+  GraphClient watcher(tp::Vendor::kCycloneDds, place.domain, place.prefix, "watcher");
+  std::mutex mutex;
+  std::vector<tp::EpisodeResult> heard;
+  tp::ReaderCallbacks<tp::EpisodeResult> cb;
+  cb.on_data = [&](const tp::EpisodeResult& r, const tp::SampleInfo& info) {
+    if (!info.valid_data) return;
+    std::lock_guard<std::mutex> lock(mutex);
+    heard.push_back(r);
+  };
+  auto results = watcher.participant().create_reader<tp::EpisodeResult>(cb);
+  ASSERT_TRUE(watcher.wait_live(4, 60s));
+  const std::vector<std::string> dds = {"--dds",          "cyclonedds",
+                                        "--domain",       std::to_string(place.domain),
+                                        "--topic-prefix", place.prefix};
+  std::vector<std::unique_ptr<ChildProcess>> workers;
+  for (int i = 0; i < 2; ++i) {
+    std::vector<std::string> argv = {FDP_SIM_BIN, "worker"};
+    argv.insert(argv.end(), dds.begin(), dds.end());
+    workers.push_back(std::make_unique<ChildProcess>(argv));
+    ASSERT_TRUE(workers.back()->read_line(30s)) << "worker " << i << " did not start";
+  }
+  const auto json = (dir / "eval.json").string();
+  std::vector<std::string> argv = {FDP_CTL_BIN,
+                                   "eval",
+                                   "--tasks",
+                                   "reach",
+                                   "--episodes",
+                                   std::to_string(episodes),
+                                   "--seed",
+                                   std::to_string(seed),
+                                   "--json",
+                                   json,
+                                   "--worker-timeout-ms",
+                                   "2500"};
+  argv.insert(argv.end(), dds.begin(), dds.end());
+  ChildProcess ctl(argv);
+
+  // Once a worker has answered, kill it -9 while it runs its next episode.
+  pid_t victim = -1;
+  for (int i = 0; i < 1200 && victim < 0; ++i) {
+    std::this_thread::sleep_for(50ms);
+    std::lock_guard<std::mutex> lock(mutex);
+    if (heard.empty()) continue;
+    const auto& id = heard.front().worker_id;
+    const pid_t pid = std::stoi(id.substr(id.rfind('-') + 1));
+    for (auto& w : workers) {
+      if (w->pid() == pid) victim = pid;
+    }
+  }
+  ASSERT_GT(victim, 0) << "no episode result from a worker";
+  std::this_thread::sleep_for(300ms);
+  for (auto& w : workers) {
+    if (w->pid() == victim) w->kill(SIGKILL);
+  }
+  auto status = ctl.wait(240s);
+  ASSERT_TRUE(status) << "fdp_ctl eval did not finish";
+  ASSERT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0) << "fdp_ctl status " << *status;
+
+  std::ifstream in(json);
+  const std::string text((std::istreambuf_iterator<char>(in)), {});
+  int count = 0;
+  const auto remote = ctl_episodes(text, &count);
+  EXPECT_EQ(count, episodes) << text;  // each episode counted exactly once
+  size_t rerun = 0;
+  for (const auto& local : report.tasks[0].episodes) {
+    ASSERT_TRUE(remote.count(local.seed)) << "seed " << local.seed << " missing: " << text;
+    const auto& r = remote.at(local.seed);
+    EXPECT_EQ(r.success, local.success) << "seed " << local.seed;
+    EXPECT_EQ(r.steps, local.length) << "seed " << local.seed;
+    rerun += r.rerun;
+  }
+  EXPECT_GE(rerun, 1u) << "the killed worker's episode was not re-run: " << text;
+  EXPECT_NE(text.find("\"reassigned\": "), std::string::npos);
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -141,6 +141,7 @@ int run(const Args& a) {
     add_echo<tp::ScoreReply>(*p, echoes);
     add_echo<tp::ComponentAnnouncement>(*p, echoes);
     add_echo<tp::ControlCommand>(*p, echoes);
+    add_echo<tp::EpisodeRequest>(*p, echoes);
     add_echo<tp::EpisodeResult>(*p, echoes);
     add_echo<tp::Statistics>(*p, echoes);
     add_echo<tp::ParameterChunk>(*p, echoes);

@@ -177,7 +177,30 @@ inline tp::EpisodeResult make_episode() {
   m.total_reward = 12.5f;
   m.duration_s = 3.25f;
   m.policy = "router";
+  m.eval_id = "eval-h-7";
+  m.attempt = 1;
+  m.error = "";
   return m;
+}
+inline tp::EpisodeRequest make_episode_request() {
+  tp::EpisodeRequest m;
+  m.eval_id = "eval-h-7";
+  m.worker_id = "sim-host-42";
+  m.episode_index = 17;
+  m.attempt = 2;
+  m.task_name = "door-open";
+  m.seed = 1234567890123ull;
+  m.top_k = 2;
+  return m;
+}
+inline void expect_eq(const tp::EpisodeRequest& a, const tp::EpisodeRequest& b) {
+  EXPECT_EQ(a.eval_id, b.eval_id);
+  EXPECT_EQ(a.worker_id, b.worker_id);
+  EXPECT_EQ(a.episode_index, b.episode_index);
+  EXPECT_EQ(a.attempt, b.attempt);
+  EXPECT_EQ(a.task_name, b.task_name);
+  EXPECT_EQ(a.seed, b.seed);
+  EXPECT_EQ(a.top_k, b.top_k);
 }
 inline void expect_eq(const tp::EpisodeResult& a, const tp::EpisodeResult& b) {
   EXPECT_EQ(a.worker_id, b.worker_id);
@@ -190,6 +213,9 @@ inline void expect_eq(const tp::EpisodeResult& a, const tp::EpisodeResult& b) {
   EXPECT_EQ(a.total_reward, b.total_reward);
   EXPECT_EQ(a.duration_s, b.duration_s);
   EXPECT_EQ(a.policy, b.policy);
+  EXPECT_EQ(a.eval_id, b.eval_id);
+  EXPECT_EQ(a.attempt, b.attempt);
+  EXPECT_EQ(a.error, b.error);
 }
 
 inline tp::Statistics make_statistics() {

@@ -113,6 +113,7 @@ TEST_P(transport_pairs, round_trip_every_message) {
   expect_round_trip(*p, make_score_reply());
   expect_round_trip(*p, make_announcement());
   expect_round_trip(*p, make_control());
+  expect_round_trip(*p, make_episode_request());
   expect_round_trip(*p, make_episode());
   expect_round_trip(*p, make_statistics());
   expect_round_trip(*p, make_chunk());

@@ -74,6 +74,15 @@
   F(component_index) \
   F(argument)
 
+#define FDP_FIELDS_EpisodeRequest(F) \
+  F(eval_id) \
+  F(worker_id) \
+  F(episode_index) \
+  F(attempt) \
+  F(task_name) \
+  F(seed) \
+  F(top_k)
+
 #define FDP_FIELDS_EpisodeResult(F) \
   F(worker_id) \
   F(episode_index) \
@@ -84,7 +93,10 @@
   F(steps) \
   F(total_reward) \
   F(duration_s) \
-  F(policy)
+  F(policy) \
+  F(eval_id) \
+  F(attempt) \
+  F(error)
 
 #define FDP_FIELDS_Statistics(F) \
   F(source_id) \
@@ -105,5 +117,5 @@
 // Applies M(Name) to every message type.
 #define FDP_FOR_EACH_MESSAGE(M) \
   M(ActionRequest) M(ActionReply) M(ScoreRequest) M(ScoreReply) M(ComponentAnnouncement) \
-  M(ControlCommand) M(EpisodeResult) M(Statistics) M(ParameterChunk)
+  M(ControlCommand) M(EpisodeRequest) M(EpisodeResult) M(Statistics) M(ParameterChunk)
 // clang-format on

@@ -1,0 +1,229 @@
+#include "deploy/ctl/commands.h"
+
+#include <fcntl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <thread>
+
+#include "common/error.h"
+#include "common/log.h"
+#include "common/process_info.h"
+#include "deploy/launcher/binaries.h"
+
+namespace fdp::ctl {
+namespace tp = fdp::transport;
+namespace {
+
+const char* state_name(tp::ComponentState s) {
+  switch (s) {
+    case tp::ComponentState::kStarting:
+      return "starting";
+    case tp::ComponentState::kServing:
+      return "serving";
+    case tp::ComponentState::kDraining:
+      return "draining";
+    default:
+      return "?";
+  }
+}
+
+std::string shell_quote(const std::string& s) {
+  if (!s.empty() && s.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                                        "0123456789-_./:=,+@") == std::string::npos)
+    return s;
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+}  // namespace
+
+int print_status(GraphMonitor& monitor, std::FILE* out, std::chrono::milliseconds listen) {
+  monitor.request_status();
+  std::this_thread::sleep_for(listen);
+  const auto components = monitor.components();
+  const auto routers = monitor.statistics("router");
+  const auto actors = monitor.statistics("actor");
+  const auto sims = monitor.statistics("sim");
+  // Reply times per component as the (first) router measures them.
+  const StatsView* router = routers.empty() ? nullptr : &routers.begin()->second;
+  size_t live = 0;
+  for (const auto& [i, c] : components) live += c.present && c.alive;
+  std::fprintf(out, "components: %zu live on domain %d\n", live, monitor.participant().domain());
+  std::fprintf(out, "  %3s  %-9s %-26s %-14s %7s %-16s %8s %6s %14s\n", "idx", "state", "actor",
+               "host", "pid", "architecture", "version", "frozen", "reply p50/p90");
+  for (const auto& [i, c] : components) {
+    const auto& a = c.announcement;
+    std::string reply = "-";
+    if (router) {
+      const double p50 = router->value(fmt::format("component.{}.reply_p50_us", i));
+      const double p90 = router->value(fmt::format("component.{}.reply_p90_us", i));
+      if (p50 >= 0) reply = fmt::format("{:.0f}/{:.0f} us", p50, p90);
+    }
+    std::fprintf(out, "  %3ld  %-9s %-26s %-14s %7u %016llx %8llu %6s %14s\n", long(i),
+                 !c.present ? "gone"
+                 : !c.alive ? "lost"
+                            : state_name(a.state),
+                 a.actor_id.c_str(), a.host.c_str(), a.pid,
+                 static_cast<unsigned long long>(a.architecture_hash),
+                 static_cast<unsigned long long>(a.parameter_version), a.frozen ? "yes" : "no",
+                 reply.c_str());
+  }
+  std::fprintf(out, "routers: %zu\n", routers.size());
+  for (const auto& [id, s] : routers) {
+    std::fprintf(out,
+                 "  %s: %ld/%ld live components, requests %.0f (ok %.0f, degraded %.0f, failed "
+                 "%.0f, bad %.0f), batch p50 %.0f max %.0f, latency p50 %.2f p90 %.2f p99 %.2f "
+                 "ms, peak RSS %.0f MB\n",
+                 id.c_str(), long(s.value("live_components", 0)),
+                 long(s.value("num_components", 0)), s.value("requests", 0),
+                 s.value("replies_ok", 0), s.value("degraded", 0), s.value("failed", 0),
+                 s.value("bad_requests", 0), s.value("batch_size_p50", 0),
+                 s.value("batch_size_max", 0), s.value("latency_p50_us", 0) / 1000,
+                 s.value("latency_p90_us", 0) / 1000, s.value("latency_p99_us", 0) / 1000,
+                 s.value("peak_rss_mb", 0));
+  }
+  std::fprintf(out, "actors reporting statistics: %zu\n", actors.size());
+  for (const auto& [id, s] : actors) {
+    std::fprintf(out, "  %s: %.0f score requests, compute p50 %.0f us, version %.0f, %.0f MB\n",
+                 id.c_str(), s.value("score_requests", 0), s.value("compute_p50_us", 0),
+                 s.value("parameter_version", 0), s.value("peak_rss_mb", 0));
+  }
+  size_t workers = 0;
+  for (const auto& [id, s] : sims) workers += s.values.count("episodes_done") > 0;
+  std::fprintf(out, "simulation workers: %zu\n", workers);
+  for (const auto& [id, s] : sims) {
+    if (!s.values.count("episodes_done")) continue;
+    std::fprintf(out, "  %s: %s, %.0f queued, %.0f episodes done, %.0f failed, %.0f MB\n",
+                 id.c_str(), s.value("busy", 0) > 0 ? "busy" : "idle", s.value("queued", 0),
+                 s.value("episodes_done", 0), s.value("episodes_failed", 0),
+                 s.value("peak_rss_mb", 0));
+  }
+  return 0;
+}
+
+int set_frozen(GraphMonitor& monitor, int64_t component, bool frozen,
+               std::chrono::milliseconds timeout) {
+  const char* what = frozen ? "frozen" : "unfrozen";
+  if (!monitor.wait_until([&] { return monitor.component(component).has_value(); },
+                          std::chrono::seconds(3))) {
+    std::fprintf(stderr, "component %ld: no actor announces it on domain %d\n", long(component),
+                 monitor.participant().domain());
+    return 1;
+  }
+  monitor.send(frozen ? tp::Command::kFreeze : tp::Command::kUnfreeze,
+               static_cast<int32_t>(component));
+  const bool ok = monitor.wait_until(
+      [&] {
+        auto c = monitor.component(component);
+        return c && c->present && c->announcement.frozen == frozen;
+      },
+      timeout);
+  auto c = monitor.component(component);
+  if (!ok) {
+    std::fprintf(stderr, "component %ld: not announced %s within %lld ms (actor %s)\n",
+                 long(component), what, static_cast<long long>(timeout.count()),
+                 c ? c->announcement.actor_id.c_str() : "?");
+    return 1;
+  }
+  std::printf("component %ld %s (actor %s); the learner %s its updates\n", long(component), what,
+              c->announcement.actor_id.c_str(), frozen ? "stops" : "resumes");
+  return 0;
+}
+
+int remove_component(GraphMonitor& monitor, int64_t component, std::chrono::milliseconds timeout) {
+  if (!monitor.wait_until(
+          [&] {
+            auto c = monitor.component(component);
+            return c && c->present;
+          },
+          std::chrono::seconds(3))) {
+    std::fprintf(stderr, "component %ld: no actor announces it on domain %d\n", long(component),
+                 monitor.participant().domain());
+    return 1;
+  }
+  const auto actor = monitor.component(component)->announcement.actor_id;
+  monitor.send(tp::Command::kShutdown, static_cast<int32_t>(component));
+  if (!monitor.wait_until(
+          [&] {
+            auto c = monitor.component(component);
+            return !c || !c->present || !c->alive;
+          },
+          timeout)) {
+    std::fprintf(stderr, "component %ld (%s) still announced after %lld ms\n", long(component),
+                 actor.c_str(), static_cast<long long>(timeout.count()));
+    return 1;
+  }
+  std::printf("component %ld removed: %s drained and left; the router renormalises over the rest\n",
+              long(component), actor.c_str());
+  return 0;
+}
+
+int add_component(GraphMonitor& monitor, const AddComponent& r, std::chrono::milliseconds timeout) {
+  const std::string binary = r.actor_binary.empty()
+                                 ? launch::resolve_binary("fdp_actor", {}, "fdp_actor")
+                                 : r.actor_binary;
+  std::vector<std::string> argv = {binary, "--checkpoint", r.checkpoint, "--component",
+                                   std::to_string(r.component)};
+  if (r.await_parameters) {
+    argv.insert(argv.end(), {"--await-parameters", "--source", std::to_string(r.source)});
+  }
+  argv.insert(argv.end(), r.transport.begin(), r.transport.end());
+  std::string line;
+  for (const auto& a : argv) line += (line.empty() ? "" : " ") + shell_quote(a);
+  if (!r.host.empty() && r.host != process::hostname()) {
+    std::printf("run on %s:\n  %s\n", r.host.c_str(), line.c_str());
+    return 0;
+  }
+  const std::string log =
+      r.log_file.empty() ? fmt::format("fdp_actor_{}.log", r.component) : r.log_file;
+  const pid_t pid = fork();
+  if (pid < 0) fail("add-component: fork failed");
+  if (pid == 0) {
+    setsid();  // outlives fdp_ctl, not in its terminal's process group
+    const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+    if (fd >= 0) {
+      dup2(fd, 1);
+      dup2(fd, 2);
+      close(fd);
+    }
+    std::vector<char*> args;
+    for (auto& a : argv) args.push_back(a.data());
+    args.push_back(nullptr);
+    execv(args[0], args.data());
+    _exit(127);
+  }
+  std::printf("started %s (pid %d, log %s)\n", line.c_str(), pid, log.c_str());
+  const auto want =
+      r.await_parameters ? tp::ComponentState::kStarting : tp::ComponentState::kServing;
+  int status = 0;
+  bool exited = false;
+  const bool ok = monitor.wait_until(
+      [&] {
+        if (!exited && waitpid(pid, &status, WNOHANG) == pid) exited = true;
+        auto c = monitor.component(r.component);
+        return exited || (c && c->present && c->announcement.pid == uint32_t(pid) &&
+                          c->announcement.state == want);
+      },
+      timeout);
+  if (exited) {
+    std::fprintf(stderr, "fdp_actor exited with status %d; see %s\n",
+                 WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status), log.c_str());
+    return 1;
+  }
+  if (!ok) {
+    std::fprintf(stderr, "component %ld: pid %d not announced %s within %lld ms; see %s\n",
+                 long(r.component), pid, r.await_parameters ? "starting" : "serving",
+                 static_cast<long long>(timeout.count()), log.c_str());
+    return 1;
+  }
+  std::printf("component %ld %s (pid %d)\n", long(r.component),
+              r.await_parameters ? "announced; it serves once the learner streams its version"
+                                 : "serving; the router uses it from its next batch",
+              pid);
+  return 0;
+}
+
+}  // namespace fdp::ctl

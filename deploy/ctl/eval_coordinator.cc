@@ -1,0 +1,287 @@
+#include "deploy/ctl/eval_coordinator.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <deque>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <set>
+
+#include "common/confidence.h"
+#include "common/error.h"
+#include "common/log.h"
+#include "common/process_info.h"
+#include "sim_worker/json.h"
+
+namespace fdp::ctl {
+namespace tp = fdp::transport;
+using Clock = std::chrono::steady_clock;
+namespace {
+auto logger() { return log::get("ctl"); }
+
+struct Worker {
+  bool alive = false;
+  std::optional<uint64_t> running;  // episode index
+  Clock::time_point since;          // when it got it
+};
+}  // namespace
+
+bool EvalOutcome::complete() const {
+  return std::all_of(episodes.begin(), episodes.end(), [](const auto& e) { return e.done; });
+}
+
+EvalOutcome run_evaluation(GraphMonitor& monitor, const EvalPlan& plan,
+                           const EvalSettings& settings) {
+  if (plan.tasks.empty()) fail("eval: no task given");
+  if (plan.episodes <= 0) fail("eval: --episodes must be positive, got {}", plan.episodes);
+  EvalOutcome out;
+  // Unique across runs of this process too: results of an earlier evaluation are not ours.
+  out.eval_id = fmt::format("{}-{}", process::make_id("eval"),
+                            std::chrono::duration_cast<std::chrono::milliseconds>(
+                                std::chrono::system_clock::now().time_since_epoch())
+                                .count());
+  for (size_t t = 0; t < plan.tasks.size(); ++t) {
+    for (int k = 0; k < plan.episodes; ++k) {
+      EpisodeOutcome e;
+      e.index = out.episodes.size();
+      e.task = plan.tasks[t];
+      e.seed = plan.seed + static_cast<uint64_t>(k);
+      out.episodes.push_back(e);
+    }
+  }
+  auto& participant = monitor.participant();
+  auto requests = participant.create_writer<tp::EpisodeRequest>();
+  std::mutex mu;
+  std::deque<tp::EpisodeResult> inbox;
+  tp::ReaderCallbacks<tp::EpisodeResult> cb;
+  cb.on_data = [&](const tp::EpisodeResult& r, const tp::SampleInfo& info) {
+    if (!info.valid_data || r.eval_id != out.eval_id) return;
+    std::lock_guard<std::mutex> lock(mu);
+    inbox.push_back(r);
+  };
+  auto results = participant.create_reader<tp::EpisodeResult>(cb);
+
+  std::deque<uint64_t> pending;
+  for (const auto& e : out.episodes) pending.push_back(e.index);
+  std::map<std::string, Worker> workers;
+  std::set<std::string> used;
+  size_t counted = 0;
+  const auto start = Clock::now();
+  auto none_since = start;
+  auto requeue = [&](uint64_t index, const std::string& why) {
+    if (out.episodes[index].done) return;
+    out.episodes[index].rerun = true;
+    ++out.reassigned;
+    pending.push_front(index);
+    logger()->warn("episode {} ({} seed {}) re-run: {}", index, out.episodes[index].task,
+                   out.episodes[index].seed, why);
+  };
+
+  while (counted < out.episodes.size()) {
+    const auto now = Clock::now();
+    // Who is there: simulation workers' heartbeats.
+    for (const auto& [id, s] : monitor.statistics("sim")) {
+      if (!s.values.count("episodes_done")) continue;  // not an episode worker
+      auto& w = workers[id];
+      const bool alive = now - s.heard < settings.worker_timeout;
+      if (alive && !w.alive) logger()->info("worker {} available", id);
+      if (!alive && w.alive) {
+        logger()->warn(
+            "worker {} lost (unheard for {} ms)", id,
+            std::chrono::duration_cast<std::chrono::milliseconds>(now - s.heard).count());
+        if (w.running) requeue(*w.running, "worker " + id + " lost");
+        w.running.reset();
+      }
+      w.alive = alive;
+    }
+    // Results.
+    std::deque<tp::EpisodeResult> got;
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      got.swap(inbox);
+    }
+    for (const auto& r : got) {
+      if (r.episode_index >= out.episodes.size()) continue;
+      auto& e = out.episodes[r.episode_index];
+      auto wit = workers.find(r.worker_id);
+      if (wit != workers.end() && wit->second.running == r.episode_index)
+        wit->second.running.reset();
+      if (e.done) {
+        ++out.duplicates;
+        continue;
+      }
+      if (!r.error.empty()) {
+        e.error = r.error;
+        if (e.attempts >= static_cast<uint32_t>(settings.max_attempts)) {
+          e.done = true;  // counted, as a failure that never ran
+          ++counted;
+          logger()->error("episode {} ({}): gave up after {} attempts: {}", e.index, e.task,
+                          e.attempts, r.error);
+        } else {
+          requeue(e.index, "worker " + r.worker_id + ": " + r.error);
+        }
+        continue;
+      }
+      e.done = true;
+      e.error.clear();
+      e.success = r.success;
+      e.steps = r.steps;
+      e.total_reward = r.total_reward;
+      e.task_id = r.task_id;
+      e.worker = r.worker_id;
+      ++counted;
+      if (settings.progress) settings.progress(counted, out.episodes.size());
+    }
+    // Episodes that take too long are run elsewhere as well (the first result counts).
+    for (auto& [id, w] : workers) {
+      if (w.running && now - w.since > settings.episode_timeout) {
+        requeue(*w.running, "worker " + id + " exceeded the episode timeout");
+        w.running.reset();
+      }
+    }
+    // Assign: one episode per idle live worker.
+    bool any_alive = false;
+    for (auto& [id, w] : workers) {
+      if (!w.alive) continue;
+      any_alive = true;
+      while (!w.running && !pending.empty()) {
+        const uint64_t index = pending.front();
+        pending.pop_front();
+        auto& e = out.episodes[index];
+        if (e.done) continue;
+        if (requests.matched_count() == 0) requests.wait_for_matched(1, std::chrono::seconds(2));
+        tp::EpisodeRequest req;
+        req.eval_id = out.eval_id;
+        req.worker_id = id;
+        req.episode_index = index;
+        req.attempt = e.attempts++;
+        req.task_name = e.task;
+        req.seed = e.seed;
+        req.top_k = plan.top_k;
+        requests.write(req);
+        w.running = index;
+        w.since = now;
+        used.insert(id);
+      }
+    }
+    if (any_alive) {
+      none_since = now;
+    } else if (now - none_since > settings.wait_for_workers) {
+      logger()->error("eval {}: no simulation worker alive for {} s; {} of {} episodes counted",
+                      out.eval_id,
+                      std::chrono::duration_cast<std::chrono::seconds>(now - none_since).count(),
+                      counted, out.episodes.size());
+      break;
+    }
+    if (counted < out.episodes.size()) {
+      monitor.wait_until(
+          [&] {
+            std::lock_guard<std::mutex> lock(mu);
+            return !inbox.empty();
+          },
+          std::chrono::milliseconds(50));
+    }
+  }
+  out.workers.assign(used.begin(), used.end());
+  out.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  return out;
+}
+
+namespace {
+struct TaskSummary {
+  std::string task;
+  uint32_t task_id = 0;
+  long episodes = 0, successes = 0, counted = 0;
+  double steps = 0;
+};
+std::vector<TaskSummary> summarise(const EvalOutcome& o) {
+  std::vector<TaskSummary> out;
+  for (const auto& e : o.episodes) {
+    if (out.empty() || out.back().task != e.task) out.push_back({e.task});
+    auto& t = out.back();
+    ++t.episodes;
+    if (!e.done || !e.error.empty()) continue;
+    t.task_id = e.task_id;
+    ++t.counted;
+    t.successes += e.success;
+    t.steps += e.steps;
+  }
+  return out;
+}
+}  // namespace
+
+void print_table(std::FILE* f, const EvalOutcome& o) {
+  std::fprintf(f, "%-24s %9s %9s %8s %17s %10s\n", "task", "episodes", "successes", "rate",
+               "95% CI (Wilson)", "mean steps");
+  long n = 0, s = 0;
+  for (const auto& t : summarise(o)) {
+    const auto [lo, hi] = wilson_interval(t.successes, t.counted);
+    std::fprintf(f, "%-24s %9ld %9ld %7.1f%% %7.1f%% - %5.1f%% %10.1f%s\n", t.task.c_str(),
+                 t.counted, t.successes, t.counted ? 100.0 * t.successes / t.counted : 0.0,
+                 100 * lo, 100 * hi, t.counted ? t.steps / t.counted : 0.0,
+                 t.counted < t.episodes
+                     ? fmt::format("  ({} not run)", t.episodes - t.counted).c_str()
+                     : "");
+    n += t.counted;
+    s += t.successes;
+  }
+  const auto [lo, hi] = wilson_interval(s, n);
+  std::fprintf(f, "%-24s %9ld %9ld %7.1f%% %7.1f%% - %5.1f%%\n", "all", n, s,
+               n ? 100.0 * s / n : 0.0, 100 * lo, 100 * hi);
+  std::vector<uint64_t> rerun;
+  for (const auto& e : o.episodes)
+    if (e.rerun) rerun.push_back(e.index);
+  std::fprintf(f, "%zu workers, %.1f s; %zu episodes re-run%s%s, %llu duplicate results ignored\n",
+               o.workers.size(), o.seconds, rerun.size(), rerun.empty() ? "" : ": ",
+               fmt::format("{}", fmt::join(rerun, ", ")).c_str(),
+               static_cast<unsigned long long>(o.duplicates));
+}
+
+void write_json(const std::string& path, const EvalOutcome& o) {
+  sim::json::Array tasks;
+  for (const auto& t : summarise(o)) {
+    const auto [lo, hi] = wilson_interval(t.successes, t.counted);
+    sim::json::Array eps;
+    for (const auto& e : o.episodes) {
+      if (e.task != t.task) continue;
+      sim::json::Object j;
+      j.add_int("index", static_cast<long long>(e.index));
+      j.add_int("seed", static_cast<long long>(e.seed));
+      j.add_bool("success", e.success);
+      j.add_int("steps", e.steps);
+      j.add_double("total_reward", e.total_reward);
+      j.add_string("worker", e.worker);
+      j.add_int("attempts", e.attempts);
+      j.add_bool("rerun", e.rerun);
+      j.add_string("error", e.error);
+      eps.add_raw(j.str());
+    }
+    sim::json::Object jt;
+    jt.add_string("task", t.task);
+    jt.add_int("task_id", t.task_id);
+    jt.add_int("episodes", t.counted);
+    jt.add_int("successes", t.successes);
+    jt.add_double("success_rate", t.counted ? double(t.successes) / t.counted : 0.0);
+    jt.add_double("ci95_low", lo);
+    jt.add_double("ci95_high", hi);
+    jt.add_double("mean_steps", t.counted ? t.steps / t.counted : 0.0);
+    jt.add_raw("episodes_detail", eps.str());
+    tasks.add_raw(jt.str());
+  }
+  sim::json::Object root;
+  root.add_string("eval_id", o.eval_id);
+  root.add_double("seconds", o.seconds);
+  root.add_int("reassigned", static_cast<long long>(o.reassigned));
+  root.add_int("duplicates", static_cast<long long>(o.duplicates));
+  root.add_raw("tasks", tasks.str());
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp);
+    f << root.str() << "\n";
+    if (!f) fail("eval: cannot write {}", tmp);
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) fail("eval: cannot rename {} to {}", tmp, path);
+}
+
+}  // namespace fdp::ctl

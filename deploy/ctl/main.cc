@@ -1,0 +1,106 @@
+// fdp_ctl: inspects and steers a running fdp graph over DDS.
+//   fdp_ctl status | freeze I | unfreeze I | remove-component I
+//   fdp_ctl add-component --checkpoint C.pb --component I [--await-parameters] [--host H]
+//   fdp_ctl eval --tasks T1,T2 --episodes N [--seed S] [--top-k K] [--json out.json]
+// Every command takes the transport flags of the graph (--dds, --domain, --topic-prefix, ...).
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+
+#include "common/log.h"
+#include "common/runtime_env.h"
+#include "deploy/ctl/commands.h"
+#include "deploy/ctl/eval_coordinator.h"
+#include "deploy/ctl/graph_monitor.h"
+
+namespace {
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
+  size_t start = 0;
+  while (start <= s.size()) {
+    const size_t comma = s.find(',', start);
+    const auto item =
+        s.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    if (!item.empty()) out.push_back(item);
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return out;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  fdp::runtime::prepare_process(argv, {1});
+  CLI::App app{"fdp_ctl: inspect and steer a running fdp graph"};
+  app.require_subcommand(1);
+  fdp::transport::TransportFlags dds;
+  int64_t component = 0;
+  int timeout_ms = 10000;
+  auto* status = app.add_subcommand("status", "live components, routers and workers, with stats");
+  int listen_ms = 1500;
+  status->add_option("--listen-ms", listen_ms, "listen this long for statistics");
+  auto* freeze = app.add_subcommand("freeze", "stop updates of component I (learner and actor)");
+  auto* unfreeze = app.add_subcommand("unfreeze", "resume updates of component I");
+  auto* remove = app.add_subcommand("remove-component", "drain and stop the actor of component I");
+  for (auto* c : {freeze, unfreeze, remove})
+    c->add_option("component", component, "component index")->required();
+  fdp::ctl::AddComponent add;
+  auto* add_cmd = app.add_subcommand("add-component", "start an actor for a component");
+  add_cmd->add_option("--checkpoint", add.checkpoint, "checkpoint (.pb)")->required();
+  add_cmd->add_option("--component", add.component, "component index")->required();
+  add_cmd->add_flag("--await-parameters", add.await_parameters,
+                    "a component the checkpoint lacks; served once the learner streams it");
+  add_cmd->add_option("--source", add.source, "with --await-parameters: architecture source");
+  add_cmd->add_option("--host", add.host, "another host: print the command to run there");
+  add_cmd->add_option("--actor-bin", add.actor_binary, "fdp_actor to run");
+  add_cmd->add_option("--log", add.log_file, "the actor's log file");
+  fdp::ctl::EvalPlan plan;
+  fdp::ctl::EvalSettings settings;
+  std::string tasks, json;
+  int worker_timeout_ms = 4000, wait_workers_ms = 30000;
+  auto* eval = app.add_subcommand("eval", "evaluate over every live simulation worker");
+  eval->add_option("--tasks", tasks, "task names, comma-separated")->required();
+  eval->add_option("--episodes", plan.episodes, "episodes per task")->check(CLI::PositiveNumber);
+  eval->add_option("--seed", plan.seed, "seed of each task's first episode");
+  eval->add_option("--top-k", plan.top_k, "components per request (0: all)");
+  eval->add_option("--json", json, "write the results as JSON");
+  eval->add_option("--worker-timeout-ms", worker_timeout_ms, "a worker unheard this long is lost");
+  eval->add_option("--wait-workers-ms", wait_workers_ms, "give up after this long with no worker");
+  for (auto* c : {status, freeze, unfreeze, remove, add_cmd, eval}) {
+    fdp::transport::add_transport_flags(*c, dds);
+    if (c != status && c != eval) c->add_option("--timeout-ms", timeout_ms, "confirmation wait");
+  }
+  CLI11_PARSE(app, argc, argv);
+  auto log = fdp::log::get("ctl");
+  try {
+    fdp::ctl::GraphMonitor monitor(dds.make_participant("ctl"));
+    const std::chrono::milliseconds timeout(timeout_ms);
+    if (*status)
+      return fdp::ctl::print_status(monitor, stdout, std::chrono::milliseconds(listen_ms));
+    if (*freeze) return fdp::ctl::set_frozen(monitor, component, true, timeout);
+    if (*unfreeze) return fdp::ctl::set_frozen(monitor, component, false, timeout);
+    if (*remove) return fdp::ctl::remove_component(monitor, component, timeout);
+    if (*add_cmd) {
+      add.transport = fdp::ctl::transport_args(dds);
+      return fdp::ctl::add_component(monitor, add, timeout);
+    }
+    if (*eval) {
+      plan.tasks = split(tasks);
+      settings.worker_timeout = std::chrono::milliseconds(worker_timeout_ms);
+      settings.wait_for_workers = std::chrono::milliseconds(wait_workers_ms);
+      const size_t total = plan.tasks.size() * static_cast<size_t>(plan.episodes);
+      settings.progress = [total](size_t done, size_t) {
+        std::fprintf(stderr, "\reval: %zu/%zu episodes", done, total);
+        if (done == total) std::fputc('\n', stderr);
+      };
+      auto outcome = fdp::ctl::run_evaluation(monitor, plan, settings);
+      fdp::ctl::print_table(stdout, outcome);
+      if (!json.empty()) fdp::ctl::write_json(json, outcome);
+      return outcome.complete() ? 0 : 1;
+    }
+  } catch (const std::exception& e) {
+    log->error("{}", e.what());
+    return 2;
+  }
+  return 0;
+}

@@ -1,0 +1,124 @@
+#include "sim_worker/remote/episode_worker.h"
+
+#include "common/log.h"
+#include "common/process_info.h"
+#include "sim_worker/collect.h"
+#include "sim_worker/env.h"
+#include "sim_worker/runner.h"
+#include "sim_worker/suite.h"
+#include "sim_worker/task.h"
+
+namespace fdp::sim::remote {
+namespace tp = fdp::transport;
+namespace {
+auto logger() { return log::get("sim"); }
+}  // namespace
+
+EpisodeWorker::EpisodeWorker(std::shared_ptr<tp::Participant> participant,
+                             EpisodeWorkerOptions options)
+    : options_(std::move(options)),
+      id_(process::make_id("sim")),
+      participant_(std::move(participant)),
+      link_(std::make_shared<RouterLink>(participant_, id_)) {
+  statistics_ = participant_->create_writer<tp::Statistics>();
+  tp::ReaderCallbacks<tp::EpisodeRequest> cb;
+  cb.on_data = [this](const tp::EpisodeRequest& r, const tp::SampleInfo& info) {
+    if (info.valid_data) on_request(r);
+  };
+  requests_ = participant_->create_reader<tp::EpisodeRequest>(cb);
+  heartbeat_ = std::thread([this] { heartbeat_loop(); });
+  logger()->info("{} waiting for episodes on domain {}", id_, participant_->domain());
+}
+
+EpisodeWorker::~EpisodeWorker() {
+  stopping_ = true;
+  cv_.notify_all();
+  if (heartbeat_.joinable()) heartbeat_.join();
+}
+
+void EpisodeWorker::on_request(const tp::EpisodeRequest& r) {
+  if (r.worker_id != id_) return;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    queue_.push_back(r);
+  }
+  cv_.notify_all();
+}
+
+void EpisodeWorker::serve_for(std::chrono::milliseconds timeout) {
+  tp::EpisodeRequest r;
+  {
+    std::unique_lock<std::mutex> lock(mu_);
+    if (!cv_.wait_for(lock, timeout, [&] { return !queue_.empty() || stopping_.load(); })) return;
+    if (queue_.empty()) return;
+    r = queue_.front();
+    queue_.pop_front();
+    busy_ = true;
+  }
+  auto result = run(r);
+  link_->publish(result);
+  std::lock_guard<std::mutex> lock(mu_);
+  busy_ = false;
+  ++(result.error.empty() ? done_ : failed_);
+}
+
+tp::EpisodeResult EpisodeWorker::run(const tp::EpisodeRequest& r) {
+  tp::EpisodeResult m;
+  m.worker_id = id_;
+  m.eval_id = r.eval_id;
+  m.episode_index = r.episode_index;
+  m.attempt = r.attempt;
+  m.task_name = r.task_name;
+  m.seed = r.seed;
+  m.policy = "router";
+  try {
+    link_->wait_for_router(options_.policy.wait_router);  // once; fails without a router
+    auto& task = tasks_[r.task_name];
+    if (!task) task = load_task(r.task_name, options_.tasks_dir);
+    auto& env = envs_[r.task_name];
+    if (!env) env = std::make_unique<Env>(task);
+    auto po = options_.policy;
+    po.top_k = r.top_k;
+    RouterPolicy policy(link_, po);
+    EpisodeOptions eo;
+    eo.seed = r.seed;
+    eo.steps_after_success = BatchOptions{}.steps_after_success;  // as fdp_sim eval runs them
+    const auto res = run_episode(*env, policy, eo);
+    m.task_id = static_cast<uint32_t>(res.task_id);
+    m.success = res.success;
+    m.steps = static_cast<uint32_t>(res.length);
+    m.total_reward = static_cast<float>(res.total_reward);
+    m.duration_s = static_cast<float>(res.wall_seconds);
+    logger()->info("{}: {} episode {} ({} seed {}, attempt {}): {} in {} steps", id_, r.eval_id,
+                   r.episode_index, r.task_name, r.seed, r.attempt,
+                   res.success ? "success" : "failure", res.length);
+  } catch (const std::exception& e) {
+    m.error = e.what();
+    logger()->warn("{}: {} episode {} ({}): {}", id_, r.eval_id, r.episode_index, r.task_name,
+                   e.what());
+  }
+  return m;
+}
+
+void EpisodeWorker::heartbeat_loop() {
+  auto next = std::chrono::steady_clock::now();
+  while (!stopping_) {
+    tp::Statistics s;
+    s.source_id = id_;
+    s.time_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                    std::chrono::system_clock::now().time_since_epoch())
+                    .count();
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      s.names = {"busy", "queued", "episodes_done", "episodes_failed", "peak_rss_mb"};
+      s.values = {busy_ ? 1.0 : 0.0, double(queue_.size()), double(done_), double(failed_),
+                  process::peak_rss_bytes() / 1048576.0};
+    }
+    statistics_.write(s);
+    next += options_.heartbeat;
+    std::unique_lock<std::mutex> lock(mu_);
+    cv_.wait_until(lock, next, [&] { return stopping_.load(); });
+  }
+}
+
+}  // namespace fdp::sim::remote
