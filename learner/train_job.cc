@@ -76,6 +76,8 @@ TrainSummary train_loop(policy::Policy& policy, const TrainOptions& o, const std
             valid ? valid->size() : 0, policy.num_components(), batch, s.first_step, o.steps);
   std::ofstream metrics;
   if (!o.metrics.empty()) metrics.open(o.metrics, std::ios::app);
+  // Where this run starts from, so "validation MSE a -> b" spans the whole run.
+  if (valid && s.first_step < o.steps) s.first_val_mse = validation_mse(policy, *valid);
   const auto start = Clock::now();
   double loss = 0;
   for (int64_t step = s.first_step; step < o.steps; ++step) {
@@ -119,6 +121,13 @@ TrainSummary run_training(const TrainOptions& o) {
   const bool resuming = o.resume && std::filesystem::exists(o.out);
   auto policy =
       resuming ? policy::Policy::load(o.out) : policy::Policy::from_config(training_config(o));
+  // The LR schedule spans this run's --steps, whatever the config says.
+  const int64_t length = o.steps - (policy.step() - policy.optimizer_steps());
+  if (policy.config().train().optimizer().total_steps() != length) {
+    log::get("learner")->info("LR schedule over {} steps (--steps), config's total_steps {}",
+                              length, policy.config().train().optimizer().total_steps());
+    policy.set_training_length(length);
+  }
   if (resuming) {
     log::get("learner")->info("resuming from {} at step {}", o.out, policy.step());
   } else {
@@ -142,6 +151,7 @@ AdaptSummary run_adaptation(const AdaptJobOptions& o) {
   s.components = policy.num_components();
   TrainOptions t = o.train;
   t.steps = policy.step() + o.train.steps;  // --steps counts the adaptation's own steps
+  policy.set_training_length(o.train.steps);
   s.train = train_loop(policy, t, "adapt " + o.mode);
   return s;
 }

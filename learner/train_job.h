@@ -32,7 +32,8 @@ struct TrainOptions {
 struct TrainSummary {
   int64_t first_step = 0, steps = 0;
   double seconds = 0, final_loss = 0;
-  double first_val_mse = -1, last_val_mse = -1;  // -1: no validation split
+  double first_val_mse = -1,
+         last_val_mse = -1;  // before the first and after the last step; -1: none
 };
 
 // The config the job trains: from the file, or the default for the datasets' dimensions (a

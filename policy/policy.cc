@@ -326,11 +326,15 @@ TrainStats Policy::train_step(const TrainBatch& batch) {
   if (!torch::isfinite(loss).item<bool>())
     fail("train_step {}: loss is {}", s.step, loss.item<double>());
   loss.backward();
-  const double lr_scale = lr_multiplier(s.config.train().optimizer(), s.step);
+  // The schedule and the EMA warm-up follow the optimiser's own step count, which restarts with
+  // each adaptation: an adaptation warms up and decays over its own steps, not the base's.
+  const double lr_scale = lr_multiplier(s.config.train().optimizer(), s.moments.steps);
   TrainStats st;
   st.grad_norm = s.optimizer->step(lr_scale);
   ++s.step;
-  if (s.ema) ema_update(s.ema_tensors, s.live_tensors, ema_decay(s.config.train().ema(), s.step));
+  if (s.ema) {
+    ema_update(s.ema_tensors, s.live_tensors, ema_decay(s.config.train().ema(), s.moments.steps));
+  }
   for (const auto& name : s.model->module_names()) {
     if (!s.module_frozen(name)) s.versions[name] = static_cast<uint64_t>(s.step);
   }
@@ -348,6 +352,13 @@ double Policy::eval_loss(const TrainBatch& batch, uint64_t seed) {
   auto gen = at::make_generator<at::CPUGeneratorImpl>(seed);
   return composed_loss(m, s_->schedule, batch, s_->config, 0.0, gen).item<double>();
 }
+
+void Policy::set_training_length(int64_t steps) {
+  if (steps < 0) fail("training length {} must be >= 0", steps);
+  s_->config.mutable_train()->mutable_optimizer()->set_total_steps(steps);
+}
+
+int64_t Policy::optimizer_steps() const { return s_->moments.steps; }
 
 void Policy::set_component_frozen(int64_t component, bool frozen) {
   s_->model->slot(component);  // validates the index
@@ -582,6 +593,11 @@ Policy Policy::load(const std::string& path) {
   }
   state->step = contents.header.train_step();
   // Older checkpoints have neither: training then resumes with fresh moments and noise.
+  if (!contents.modules.count("optimizer") && state->step > 0) {
+    log::get("policy")->warn(
+        "checkpoint {}: no optimiser state; training from it restarts AdamW and the LR schedule",
+        path);
+  }
   if (auto it = contents.modules.find("optimizer"); it != contents.modules.end()) {
     state->moments.steps = static_cast<int64_t>(it->second.param_version);
     for (const auto& [name, t] : it->second.tensors) {

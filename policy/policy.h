@@ -100,6 +100,11 @@ class Policy {
   // Mean composed-noise MSE on a batch, no update (validation).
   double eval_loss(const TrainBatch& batch, uint64_t seed);
   int64_t step() const;
+  // Optimiser steps since training began or the last adaptation (adapt() restarts AdamW): the
+  // step the LR schedule and the EMA warm-up follow.
+  int64_t optimizer_steps() const;
+  // The LR schedule (warm-up, then cosine to 0) spans this many optimiser steps.
+  void set_training_length(int64_t steps);
 
   // --- adaptation and freezing ---
   // Restructures (new-component adds one) and sets which parameters train.

@@ -132,6 +132,54 @@ TEST_F(LearnerTest, NewComponentAdaptationKeepsOldComponentsBitwise) {
                             after.at("router").tensors[2].second.narrow(0, 0, 4)));
 }
 
+// The LR schedule spans each run's own --steps: a config whose total_steps is shorter than the
+// run, and an adaptation that starts past the base's schedule, still train (both ran at lr 0).
+TEST_F(LearnerTest, ScheduleSpansTheRunAndRestartsForAdaptation) {
+  auto config =
+      policy::load_config(std::string(FDP_SOURCE_DIR) + "/learner/configs/fdp_k4_ci.pbtxt");
+  config.mutable_train()->mutable_optimizer()->set_total_steps(40);
+  config.mutable_train()->mutable_optimizer()->set_warmup_steps(10);
+  const std::string cfg = (dir_ / "short_schedule.pbtxt").string();
+  {
+    std::ofstream out(cfg);
+    out << config.DebugString();
+  }
+  auto lr_at = [](const std::string& metrics, int64_t step) {
+    std::ifstream in(metrics);
+    const std::string key = "{\"step\": " + std::to_string(step) + ",";
+    for (std::string line; std::getline(in, line);) {
+      if (line.rfind(key, 0) != 0) continue;
+      const auto at = line.find("\"lr\": ");
+      return std::stod(line.substr(at + 6));
+    }
+    return -1.0;
+  };
+  TrainOptions base;
+  base.data = {files()[0]};
+  base.out = (dir_ / "schedule_base.pb").string();
+  base.config = cfg;
+  base.steps = 100;
+  base.val_every = 1000;
+  base.metrics = (dir_ / "schedule_base.jsonl").string();
+  run_training(base);
+  EXPECT_GT(lr_at(base.metrics, 50), 0.0) << "training stopped learning at the config's 40 steps";
+
+  AdaptJobOptions a;
+  a.from = base.out;
+  a.mode = "new-component";
+  a.train.data = {files()[1]};
+  a.train.out = (dir_ / "schedule_adapted.pb").string();
+  a.train.steps = 150;
+  a.train.val_every = 150;
+  a.train.metrics = (dir_ / "schedule_adapt.jsonl").string();
+  auto s = run_adaptation(a);
+  EXPECT_GT(lr_at(a.train.metrics, 150), 0.0);
+  EXPECT_GT(lr_at(a.train.metrics, 200), 0.0);
+  // The new task's noise-prediction error falls during the adaptation (at lr 0 it stayed put).
+  EXPECT_LT(s.train.last_val_mse, 0.95 * s.train.first_val_mse)
+      << s.train.first_val_mse << " -> " << s.train.last_val_mse;
+}
+
 TEST_F(LearnerTest, DimensionMismatchNamesBothSides) {
   TrainOptions o;
   o.data = files();
