@@ -1,6 +1,6 @@
 // Learner benchmarks, on the real fdp_learner training loop (learner::run_training: batch
 // sampling from an HDF5 dataset, forward, backward, AdamW, EMA):
-//   - training steps/s of the shipped DP (K = 1, width 256) and FDP K = 4 (width 128) configs
+//   - training steps/s of the shipped DP (K = 1, width 330) and FDP K = 4 (width 128) configs
 //     at batch 64 and 256, FDP against DP in the same run (median over windows of steps);
 //   - peak resident memory of the learner, and its drift over a long run with validation and
 //     periodic checkpoints (resident size after warm-up against the end).
@@ -97,7 +97,7 @@ int main(int argc, char** argv) {
   std::printf("%-30s %12s %12s %12s\n", "config", "parameters", "batch 64", "batch 256");
   double ratio[2] = {0, 0};
   double dp[2] = {0, 0};
-  for (const auto& [name, file] : {std::pair{"DP (K=1, width 256)", "dp.pbtxt"},
+  for (const auto& [name, file] : {std::pair{"DP (K=1, width 330)", "dp.pbtxt"},
                                    std::pair{"FDP K=4 (width 128)", "fdp_k4.pbtxt"}}) {
     Rate r64 = training_rate(data, configs + file, 64, window, windows, window, dir);
     Rate r256 = training_rate(data, configs + file, 256, window, windows, window, dir);
