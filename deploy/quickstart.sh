@@ -17,9 +17,9 @@ out=$here/out/quickstart
 old_tasks=(reach push button-press)
 new_task=door-open
 demos=${FDP_QS_DEMOS:-30}
-steps=${FDP_QS_STEPS:-3000}
-adapt_steps=${FDP_QS_ADAPT_STEPS:-1500}
-episodes=${FDP_QS_EPISODES:-10}
+steps=${FDP_QS_STEPS:-6000}
+adapt_steps=${FDP_QS_ADAPT_STEPS:-3000}
+episodes=${FDP_QS_EPISODES:-20}
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
 export FDP_DDS=${FDP_DDS:-fastdds}
 export FDP_DDS_DOMAIN=${FDP_DDS_DOMAIN:-42}
@@ -85,7 +85,7 @@ step "evaluate again: $tasks,$new_task"
 "$bin/deploy/ctl/fdp_ctl" eval --tasks "$tasks,$new_task" --episodes "$episodes" \
   --json eval_after.json | tee table_after.txt
 "$bin/learner/fdp_learner" plot-success --json eval_before.json,eval_after.json \
-  --labels "FDP K=4,after adding component 4" --out success.png
+  --labels "FDP K=4,K=5 (+ component 4)" --out success.png
 "$bin/learner/fdp_learner" plot-weights --checkpoint fdp5.pb --task "$new_task" --out weights.png
 
 step "done in $(($(date +%s) - start)) s"

@@ -63,7 +63,7 @@ void frame_axes(cv::Mat& img, const Frame& f, const std::string& title, const st
                 const std::string& yl) {
   text(img, title, {f.left, f.top - 20}, 0.6);
   text(img, xl, {(f.left + f.width - f.right) / 2, f.height - 18}, 0.45, kInk, true);
-  text(img, yl, {8, f.top - 6}, 0.45);
+  text(img, yl, {f.left + 4, f.top - 6}, 0.45);  // above the plot area, clear of tick labels
   cv::rectangle(img, {f.left, f.top}, {f.width - f.right, f.height - f.bottom}, kInk, 1);
 }
 
@@ -72,7 +72,10 @@ void legend(cv::Mat& img, const Frame& f, const std::vector<std::string>& labels
     const int y = f.top + 14 + int(i) * 22;
     cv::rectangle(img, {f.width - f.right + 12, y - 9}, {f.width - f.right + 30, y + 3}, colour(i),
                   cv::FILLED);
-    text(img, labels[i], {f.width - f.right + 36, y + 2});
+    // Shrunk to fit the legend column.
+    int base = 0;
+    const int room = f.right - 40, w = cv::getTextSize(labels[i], kFont, 0.45, 1, &base).width;
+    text(img, labels[i], {f.width - f.right + 36, y + 2}, w > room ? 0.45 * room / w : 0.45);
   }
 }
 

@@ -11,6 +11,7 @@
 #include "common/log.h"
 #include "common/process_info.h"
 #include "deploy/launcher/binaries.h"
+#include "deploy/launcher/substitute.h"
 
 namespace fdp::ctl {
 namespace tp = fdp::transport;
@@ -27,15 +28,6 @@ const char* state_name(tp::ComponentState s) {
     default:
       return "?";
   }
-}
-
-std::string shell_quote(const std::string& s) {
-  if (!s.empty() && s.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
-                                        "0123456789-_./:=,+@") == std::string::npos)
-    return s;
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
 }
 
 }  // namespace
@@ -172,7 +164,7 @@ int add_component(GraphMonitor& monitor, const AddComponent& r, std::chrono::mil
   }
   argv.insert(argv.end(), r.transport.begin(), r.transport.end());
   std::string line;
-  for (const auto& a : argv) line += (line.empty() ? "" : " ") + shell_quote(a);
+  for (const auto& a : argv) line += (line.empty() ? "" : " ") + launch::shell_quote(a);
   if (!r.host.empty() && r.host != process::hostname()) {
     std::printf("run on %s:\n  %s\n", r.host.c_str(), line.c_str());
     return 0;

@@ -18,6 +18,7 @@
 
 #include "common/error.h"
 #include "common/log.h"
+#include "deploy/launcher/substitute.h"
 #include "transport/participant.h"
 
 extern char** environ;
@@ -34,15 +35,6 @@ constexpr milliseconds kStatisticsFresh{3000};
 // How often gates on DDS statistics are looked at, and the wait for children's last output.
 constexpr milliseconds kGatePoll{100};
 constexpr milliseconds kDrainOutput{500};
-
-std::string quote(const std::string& s) {
-  if (!s.empty() && s.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
-                                        "0123456789_./:=,+@%-") == std::string::npos)
-    return s;
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
-}
 
 std::string describe(int status) {
   if (WIFEXITED(status)) return fmt::format("status {}", WEXITSTATUS(status));
@@ -64,9 +56,9 @@ double secs(Clock::duration d) {
 
 std::string CommandLine::text() const {
   std::string out;
-  for (const auto& [k, v] : env) out += k + "=" + quote(v) + " ";
-  out += quote(path);
-  for (const auto& a : instance->args) out += " " + quote(a);
+  for (const auto& [k, v] : env) out += k + "=" + shell_quote(v) + " ";
+  out += shell_quote(path);
+  for (const auto& a : instance->args) out += " " + shell_quote(a);
   return out;
 }
 

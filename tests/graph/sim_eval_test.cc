@@ -25,6 +25,22 @@ namespace {
 
 using namespace std::chrono_literals;
 
+// The checkpoint evaluated in process (the reference every distributed run must equal).
+sim::EvalReport in_process(const std::string& ckpt, const std::string& task, int episodes,
+                           uint64_t seed) {
+  auto shared = std::make_shared<policy::Policy>(policy::Policy::load(ckpt));
+  sim::EvalOptions eo;
+  eo.episodes = episodes;
+  eo.seed = seed;
+  eo.threads = 1;
+  return sim::evaluate(
+      {sim::load_task(task)},
+      [&] {
+        return std::make_unique<learner::InProcessPolicy>(shared, ckpt, policy::ActOptions{});
+      },
+      eo);
+}
+
 TEST(graph_sim, router_backed_eval_matches_in_process_eval) {
   const auto ckpt = (std::filesystem::temp_directory_path() /
                      ("fdp_sim_eval_test_" + std::to_string(getpid()) + ".pb"))
@@ -34,18 +50,7 @@ TEST(graph_sim, router_backed_eval_matches_in_process_eval) {
   const int episodes = 3;
   const uint64_t seed = 11;
 
-  // In process.
-  auto shared = std::make_shared<policy::Policy>(policy::Policy::load(ckpt));
-  sim::EvalOptions eo;
-  eo.episodes = episodes;
-  eo.seed = seed;
-  eo.threads = 1;
-  auto report = sim::evaluate(
-      {sim::load_task(task)},
-      [&] {
-        return std::make_unique<learner::InProcessPolicy>(shared, ckpt, policy::ActOptions{});
-      },
-      eo);
+  const auto report = in_process(ckpt, task, episodes, seed);
   ASSERT_EQ(report.tasks.size(), 1u);
   ASSERT_EQ(report.tasks[0].episodes.size(), size_t(episodes));
 
@@ -115,17 +120,7 @@ TEST(graph_sim, ctl_eval_spreads_episodes_and_survives_a_lost_worker) {
   write_test_checkpoint(ckpt, 4, 3);
   const int episodes = 6;
   const uint64_t seed = 21;
-  auto shared = std::make_shared<policy::Policy>(policy::Policy::load(ckpt));
-  sim::EvalOptions eo;
-  eo.episodes = episodes;
-  eo.seed = seed;
-  eo.threads = 1;
-  auto report = sim::evaluate(
-      {sim::load_task("reach")},
-      [&] {
-        return std::make_unique<learner::InProcessPolicy>(shared, ckpt, policy::ActOptions{});
-      },
-      eo);
+  const auto report = in_process(ckpt, "reach", episodes, seed);
 
   GraphPlace place{118, fmt::format("c{}_", getpid()), tp::Vendor::kCycloneDds,
                    tp::Vendor::kCycloneDds};
