@@ -33,3 +33,15 @@ if(TARGET fdp::learner)
     FDP_LEARNER_BIN="$<TARGET_FILE:fdp_learner>" FDP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(fdp_graph_streaming_test fdp_router fdp_actor fdp_learner)
 endif()
+
+# fdp_ctl's commands against a real graph.
+if(TARGET fdp_ctl)
+  fdp_test(fdp_graph_ctl_test
+    SOURCES ctl_test.cc
+    DEPS fdp::graph_test_support
+    TIMEOUT 180)
+  target_compile_definitions(fdp_graph_ctl_test PRIVATE
+    FDP_ROUTER_BIN="$<TARGET_FILE:fdp_router>" FDP_ACTOR_BIN="$<TARGET_FILE:fdp_actor>"
+    FDP_CTL_BIN="$<TARGET_FILE:fdp_ctl>")
+  add_dependencies(fdp_graph_ctl_test fdp_router fdp_actor fdp_ctl)
+endif()
