@@ -130,7 +130,7 @@ struct EpisodeResult {
   std::string task_name;
   uint64_t seed = 0;
   bool success = false;
-  uint32_t steps = 0;
+  uint32_t steps = 0;  // to the first success, else the episode's length
   float total_reward = 0;
   float duration_s = 0;
   std::string policy;

@@ -143,6 +143,10 @@ std::string load_profile(Vendor vendor, const ParticipantOptions& options,
   replace_all(xml, "@FDP_FAST_PEERS@", fast_peers);
   replace_all(xml, "@FDP_CYCLONE_INTERFACES@", cyclone_interfaces);
   replace_all(xml, "@FDP_CYCLONE_PEERS@", cyclone_peers);
+  // With unicast peers Cyclone needs no multicast, and its multicast traffic makes Debian's
+  // Fast DDS 2.9.1 (statistics on, assertions on) abort in OutputTrafficManager
+  // (eProsima/Fast-DDS#3285) in mixed-vendor graphs. Without peers, discovery needs it.
+  replace_all(xml, "@FDP_CYCLONE_MULTICAST@", options.peers.empty() ? "true" : "false");
   fdp::log::get("transport")->debug("{} profile {} ({})", to_string(vendor), path, profile_name);
   return xml;
 }

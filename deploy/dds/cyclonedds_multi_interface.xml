@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- fdp Cyclone DDS 0.10 domain configuration for a graph spread over several hosts: the
      interfaces in ParticipantOptions::interfaces (names or addresses; Cyclone's automatic choice
-     when empty), multicast allowed, the unicast peers in ParticipantOptions::peers, short
+     when empty), multicast only without peers (@FDP_CYCLONE_MULTICAST@), the unicast peers in ParticipantOptions::peers, short
      participant lease, GenerateKeyhash on (needed for dispose/unregister with Fast DDS).
      @FDP_CYCLONE_INTERFACES@ and @FDP_CYCLONE_PEERS@ are replaced at load time. -->
 <CycloneDDS xmlns="https://cdds.io/config">
@@ -10,7 +10,7 @@
       <Interfaces>
         @FDP_CYCLONE_INTERFACES@
       </Interfaces>
-      <AllowMulticast>true</AllowMulticast>
+      <AllowMulticast>@FDP_CYCLONE_MULTICAST@</AllowMulticast>
     </General>
     <Discovery>
       <ParticipantIndex>auto</ParticipantIndex>

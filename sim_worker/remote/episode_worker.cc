@@ -86,7 +86,7 @@ tp::EpisodeResult EpisodeWorker::run(const tp::EpisodeRequest& r) {
     const auto res = run_episode(*env, policy, eo);
     m.task_id = static_cast<uint32_t>(res.task_id);
     m.success = res.success;
-    m.steps = static_cast<uint32_t>(res.length);
+    m.steps = static_cast<uint32_t>(res.success ? res.first_success_step : res.length);
     m.total_reward = static_cast<float>(res.total_reward);
     m.duration_s = static_cast<float>(res.wall_seconds);
     logger()->info("{}: {} episode {} ({} seed {}, attempt {}): {} in {} steps", id_, r.eval_id,

@@ -32,7 +32,7 @@ RouterEvalRun evaluate_with_router(const std::shared_ptr<RouterLink>& link,
     m.task_name = r.task;
     m.seed = r.seed;
     m.success = r.success;
-    m.steps = static_cast<uint32_t>(r.length);
+    m.steps = static_cast<uint32_t>(r.success ? r.first_success_step : r.length);
     m.total_reward = static_cast<float>(r.total_reward);
     m.duration_s = static_cast<float>(r.wall_seconds);
     m.policy = "router";

@@ -88,7 +88,8 @@ TEST(graph_sim, router_backed_eval_matches_in_process_eval) {
     EXPECT_EQ(r.task_name, task);
     EXPECT_EQ(r.policy, "router");
     EXPECT_EQ(r.success, local.success) << "seed " << local.seed;
-    EXPECT_EQ(int(r.steps), local.length) << "seed " << local.seed;
+    EXPECT_EQ(int(r.steps), local.success ? local.first_success_step : local.length)
+        << "seed " << local.seed;
     EXPECT_NEAR(r.total_reward, local.total_reward, 1e-3 * (1 + std::abs(local.total_reward)))
         << "seed " << local.seed;
   }
@@ -194,7 +195,8 @@ TEST(graph_sim, ctl_eval_spreads_episodes_and_survives_a_lost_worker) {
     ASSERT_TRUE(remote.count(local.seed)) << "seed " << local.seed << " missing: " << text;
     const auto& r = remote.at(local.seed);
     EXPECT_EQ(r.success, local.success) << "seed " << local.seed;
-    EXPECT_EQ(r.steps, local.length) << "seed " << local.seed;
+    EXPECT_EQ(r.steps, local.success ? local.first_success_step : local.length)
+        << "seed " << local.seed;
     rerun += r.rerun;
   }
   EXPECT_GE(rerun, 1u) << "the killed worker's episode was not re-run: " << text;
