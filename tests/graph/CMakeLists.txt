@@ -10,11 +10,18 @@ target_compile_definitions(fdp_graph_test PRIVATE
   FDP_ROUTER_BIN="$<TARGET_FILE:fdp_router>" FDP_ACTOR_BIN="$<TARGET_FILE:fdp_actor>")
 add_dependencies(fdp_graph_test fdp_router fdp_actor)
 
+# The in-process reference and fdp_ctl report checks of every distributed-evaluation test.
+if(TARGET fdp::learner)
+  fdp_library(eval_test_support
+    SOURCES eval_check.cc
+    DEPS fdp::learner GTest::gtest)
+endif()
+
 # fdp_sim eval --policy router against the real graph vs the in-process evaluator.
 if(TARGET fdp_sim AND TARGET fdp::learner AND TARGET fdp_ctl)
   fdp_test(fdp_graph_sim_test
     SOURCES sim_eval_test.cc
-    DEPS fdp::graph_test_support fdp::learner
+    DEPS fdp::graph_test_support fdp::eval_test_support
     TIMEOUT 300)
   target_compile_definitions(fdp_graph_sim_test PRIVATE
     FDP_ROUTER_BIN="$<TARGET_FILE:fdp_router>" FDP_ACTOR_BIN="$<TARGET_FILE:fdp_actor>"

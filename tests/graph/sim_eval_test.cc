@@ -18,28 +18,13 @@
 #include "policy/policy.h"
 #include "sim_worker/evaluate.h"
 #include "sim_worker/suite.h"
+#include "tests/graph/eval_check.h"
 #include "tests/graph/graph_harness.h"
 
 namespace fdp::testing {
 namespace {
 
 using namespace std::chrono_literals;
-
-// The checkpoint evaluated in process (the reference every distributed run must equal).
-sim::EvalReport in_process(const std::string& ckpt, const std::string& task, int episodes,
-                           uint64_t seed) {
-  auto shared = std::make_shared<policy::Policy>(policy::Policy::load(ckpt));
-  sim::EvalOptions eo;
-  eo.episodes = episodes;
-  eo.seed = seed;
-  eo.threads = 1;
-  return sim::evaluate(
-      {sim::load_task(task)},
-      [&] {
-        return std::make_unique<learner::InProcessPolicy>(shared, ckpt, policy::ActOptions{});
-      },
-      eo);
-}
 
 TEST(graph_sim, router_backed_eval_matches_in_process_eval) {
   const auto ckpt = (std::filesystem::temp_directory_path() /
@@ -50,7 +35,7 @@ TEST(graph_sim, router_backed_eval_matches_in_process_eval) {
   const int episodes = 3;
   const uint64_t seed = 11;
 
-  const auto report = in_process(ckpt, task, episodes, seed);
+  const auto report = in_process_eval(ckpt, task, episodes, seed);
   ASSERT_EQ(report.tasks.size(), 1u);
   ASSERT_EQ(report.tasks[0].episodes.size(), size_t(episodes));
 
@@ -96,23 +81,6 @@ TEST(graph_sim, router_backed_eval_matches_in_process_eval) {
   std::filesystem::remove(ckpt);
 }
 
-// The episodes a fdp_ctl eval --json report holds: seed -> (success, steps, rerun).
-struct CtlEpisode {
-  bool success = false, rerun = false;
-  int steps = 0;
-};
-std::map<uint64_t, CtlEpisode> ctl_episodes(const std::string& json, int* count) {
-  static const std::regex ep(
-      R"re("index": (\d+), "seed": (\d+), "success": (true|false), "steps": (\d+), .*?"rerun": (true|false))re");
-  std::map<uint64_t, CtlEpisode> out;
-  *count = 0;
-  for (std::sregex_iterator it(json.begin(), json.end(), ep), end; it != end; ++it) {
-    ++*count;
-    out[std::stoull((*it)[2])] = {(*it)[3] == "true", (*it)[5] == "true", std::stoi((*it)[4])};
-  }
-  return out;
-}
-
 TEST(graph_sim, ctl_eval_spreads_episodes_and_survives_a_lost_worker) {
   const auto dir =
       std::filesystem::temp_directory_path() / fmt::format("fdp_ctl_eval_{}", getpid());
@@ -121,7 +89,7 @@ TEST(graph_sim, ctl_eval_spreads_episodes_and_survives_a_lost_worker) {
   write_test_checkpoint(ckpt, 4, 3);
   const int episodes = 6;
   const uint64_t seed = 21;
-  const auto report = in_process(ckpt, "reach", episodes, seed);
+  const auto report = in_process_eval(ckpt, "reach", episodes, seed);
 
   GraphPlace place{118, fmt::format("c{}_", getpid()), tp::Vendor::kCycloneDds,
                    tp::Vendor::kCycloneDds};
@@ -187,19 +155,8 @@ TEST(graph_sim, ctl_eval_spreads_episodes_and_survives_a_lost_worker) {
 
   std::ifstream in(json);
   const std::string text((std::istreambuf_iterator<char>(in)), {});
-  int count = 0;
-  const auto remote = ctl_episodes(text, &count);
-  EXPECT_EQ(count, episodes) << text;  // each episode counted exactly once
-  size_t rerun = 0;
-  for (const auto& local : report.tasks[0].episodes) {
-    ASSERT_TRUE(remote.count(local.seed)) << "seed " << local.seed << " missing: " << text;
-    const auto& r = remote.at(local.seed);
-    EXPECT_EQ(r.success, local.success) << "seed " << local.seed;
-    EXPECT_EQ(r.steps, local.success ? local.first_success_step : local.length)
-        << "seed " << local.seed;
-    rerun += r.rerun;
-  }
-  EXPECT_GE(rerun, 1u) << "the killed worker's episode was not re-run: " << text;
+  const auto check = expect_ctl_report_matches(text, report);
+  EXPECT_GE(check.rerun, 1u) << "the killed worker's episode was not re-run: " << text;
   EXPECT_NE(text.find("\"reassigned\": "), std::string::npos);
   std::filesystem::remove_all(dir);
 }

@@ -25,6 +25,7 @@
 #include "policy/policy.h"
 #include "sim_worker/evaluate.h"
 #include "sim_worker/suite.h"
+#include "tests/graph/eval_check.h"
 #include "tests/graph/graph_harness.h"
 #include "tests/multihost/netns.h"
 
@@ -97,25 +98,6 @@ std::string read_text(const std::string& path) {
   return std::string((std::istreambuf_iterator<char>(in)), {});
 }
 
-// seed -> (success, steps, rerun, worker) of a fdp_ctl eval --json report.
-struct CtlEpisode {
-  bool success = false, rerun = false;
-  int steps = 0;
-  std::string worker;
-};
-std::map<uint64_t, CtlEpisode> ctl_episodes(const std::string& json, int* count) {
-  static const std::regex ep(
-      R"re("index": (\d+), "seed": (\d+), "success": (true|false), "steps": (\d+), .*?"worker": "([^"]*)", .*?"rerun": (true|false))re");
-  std::map<uint64_t, CtlEpisode> out;
-  *count = 0;
-  for (std::sregex_iterator it(json.begin(), json.end(), ep), end; it != end; ++it) {
-    ++*count;
-    out[std::stoull((*it)[2])] = {(*it)[3] == "true", (*it)[6] == "true", std::stoi((*it)[4]),
-                                  (*it)[5]};
-  }
-  return out;
-}
-
 // The distinct lines of a child, for failure messages.
 std::string summary(const std::vector<Watched::Line>& lines) {
   std::map<std::string, int> n;
@@ -146,17 +128,7 @@ void run_scenario(const Scenario& sc) {
   const int episodes = 6;
 
   // In process first, while the machine is quiet.
-  auto shared = std::make_shared<policy::Policy>(policy::Policy::load(ckpt));
-  sim::EvalOptions eo;
-  eo.episodes = episodes;
-  eo.seed = sc.seed;
-  eo.threads = 1;
-  auto report = sim::evaluate(
-      {sim::load_task("reach")},
-      [&] {
-        return std::make_unique<learner::InProcessPolicy>(shared, ckpt, policy::ActOptions{});
-      },
-      eo);
+  const auto report = in_process_eval(ckpt, "reach", episodes, sc.seed);
   ASSERT_EQ(report.tasks.size(), 1u);
 
   // (Mixed vendors rely on the multi-interface Cyclone profile not using multicast when peers
@@ -300,20 +272,9 @@ void run_scenario(const Scenario& sc) {
   ASSERT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0) << "fdp_ctl status " << *status;
 
   const std::string text = read_text(json);
-  int count = 0;
-  const auto remote = ctl_episodes(text, &count);
-  EXPECT_EQ(count, episodes) << text;  // each episode counted exactly once
-  size_t rerun = 0;
-  for (const auto& local : report.tasks[0].episodes) {
-    ASSERT_TRUE(remote.count(local.seed)) << "seed " << local.seed << " missing: " << text;
-    const auto& r = remote.at(local.seed);
-    EXPECT_EQ(r.success, local.success) << "seed " << local.seed;
-    EXPECT_EQ(r.steps, local.success ? local.first_success_step : local.length)
-        << "seed " << local.seed;
-    rerun += r.rerun;
-  }
+  const auto check = expect_ctl_report_matches(text, report);
   if (sc.cut_h3) {
-    EXPECT_GE(rerun, 1u) << "no episode of h3 was re-run: " << text;
+    EXPECT_GE(check.rerun, 1u) << "no episode of h3 was re-run: " << text;
     // After the restore, h1 hears each of h3's workers again.
     EXPECT_TRUE(listener.wait(heard_all_since(restored, h3_workers), 20s))
         << "h3's workers are not heard on h1 after the link came back";
