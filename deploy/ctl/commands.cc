@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <thread>
 
@@ -27,6 +28,21 @@ const char* state_name(tp::ComponentState s) {
       return "draining";
     default:
       return "?";
+  }
+}
+
+// Sends `command` for `component` until `done()` holds or `timeout` passes. Commands go on a
+// volatile topic, and a reader of the target that has not matched our writer yet would miss a
+// single send; every command here is idempotent, so it is repeated each second.
+bool send_until(GraphMonitor& monitor, tp::Command command, int64_t component,
+                const std::function<bool()>& done, std::chrono::milliseconds timeout) {
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  while (true) {
+    monitor.send(command, static_cast<int32_t>(component));
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        until - std::chrono::steady_clock::now());
+    if (monitor.wait_until(done, std::min(left, std::chrono::milliseconds(1000)))) return true;
+    if (std::chrono::steady_clock::now() >= until) return false;
   }
 }
 
@@ -105,9 +121,8 @@ int set_frozen(GraphMonitor& monitor, int64_t component, bool frozen,
                  monitor.participant().domain());
     return 1;
   }
-  monitor.send(frozen ? tp::Command::kFreeze : tp::Command::kUnfreeze,
-               static_cast<int32_t>(component));
-  const bool ok = monitor.wait_until(
+  const bool ok = send_until(
+      monitor, frozen ? tp::Command::kFreeze : tp::Command::kUnfreeze, component,
       [&] {
         auto c = monitor.component(component);
         return c && c->present && c->announcement.frozen == frozen;
@@ -137,8 +152,8 @@ int remove_component(GraphMonitor& monitor, int64_t component, std::chrono::mill
     return 1;
   }
   const auto actor = monitor.component(component)->announcement.actor_id;
-  monitor.send(tp::Command::kShutdown, static_cast<int32_t>(component));
-  if (!monitor.wait_until(
+  if (!send_until(
+          monitor, tp::Command::kShutdown, component,
           [&] {
             auto c = monitor.component(component);
             return !c || !c->present || !c->alive;
