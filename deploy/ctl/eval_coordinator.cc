@@ -23,8 +23,12 @@ auto logger() { return log::get("ctl"); }
 struct Worker {
   bool alive = false;
   std::optional<uint64_t> running;  // episode index
-  Clock::time_point since;          // when it got it
+  Clock::time_point since, sent;    // when it got it, when the request was last written
+  tp::EpisodeRequest request;       // the one it runs
 };
+// A worker idle in a heartbeat this long after a request was written never got it (its reader
+// had not matched our writer yet): the request is written again.
+constexpr std::chrono::milliseconds kLostRequest{2500};
 }  // namespace
 
 bool EvalOutcome::complete() const {
@@ -94,6 +98,12 @@ EvalOutcome run_evaluation(GraphMonitor& monitor, const EvalPlan& plan,
         w.running.reset();
       }
       w.alive = alive;
+      if (alive && w.running && s.heard - w.sent > kLostRequest && s.value("busy", 1) == 0 &&
+          s.value("queued", 1) == 0) {
+        logger()->info("worker {} idle: episode {} sent again", id, *w.running);
+        requests.write(w.request);
+        w.sent = now;
+      }
     }
     // Results.
     std::deque<tp::EpisodeResult> got;
@@ -161,7 +171,8 @@ EvalOutcome run_evaluation(GraphMonitor& monitor, const EvalPlan& plan,
         req.top_k = plan.top_k;
         requests.write(req);
         w.running = index;
-        w.since = now;
+        w.since = w.sent = now;
+        w.request = req;
         used.insert(id);
       }
     }
