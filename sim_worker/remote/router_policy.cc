@@ -117,6 +117,15 @@ void RouterLink::wait_for_router(std::chrono::milliseconds timeout) {
 }
 
 void RouterLink::publish(const tp::EpisodeResult& result) {
+  // Volatile topic: a listener started before us may still be discovering our writer; give it a
+  // moment before the first result (bounded, so a run nobody listens to loses at most that).
+  bool first = false;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    first = !published_;
+  }
+  if (first && results_.matched_count() == 0)
+    results_.wait_for_matched(1, std::chrono::milliseconds(2000));
   results_.write(result);
   std::lock_guard<std::mutex> lock(mu_);
   published_ = true;
