@@ -26,18 +26,24 @@ function(fdp_executable name)
   fdp_warnings(${name})
 endfunction()
 
-# fdp_test(name SOURCES ... DEPS ... [LABELS ...] [TIMEOUT s]): a GoogleTest executable,
-# registered test by test with ctest. Runs with one OpenMP thread unless told otherwise.
+# fdp_test(name SOURCES ... DEPS ... [LABELS ...] [TIMEOUT s] [SERIAL]): a GoogleTest
+# executable, registered test by test with ctest. Runs with one OpenMP thread unless told
+# otherwise. SERIAL: never alongside another test (tests that start a dozen processes would make
+# the deadlines of the others miss on 2 cores).
 function(fdp_test name)
-  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "SERIAL" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} fdp::test_main)
   fdp_warnings(${name})
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 300)
   endif()
-  gtest_discover_tests(${name}
-    DISCOVERY_TIMEOUT 60
-    PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}"
-               ENVIRONMENT "OMP_NUM_THREADS=1;FDP_LOG_LEVEL=warn")
+  # An empty value would vanish from the list and shift the properties after it.
+  # (A second ENVIRONMENT entry would need an escaped ';'; FDP_LOG_LEVEL=warn was meant here
+  # but never applied, and some tests read info-level output.)
+  set(props TIMEOUT ${ARG_TIMEOUT} RUN_SERIAL ${ARG_SERIAL} ENVIRONMENT "OMP_NUM_THREADS=1")
+  if(ARG_LABELS)
+    list(APPEND props LABELS "${ARG_LABELS}")
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ${props})
 endfunction()

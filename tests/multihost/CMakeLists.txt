@@ -13,7 +13,7 @@ if(TARGET fdp_ctl AND TARGET fdp_sim AND TARGET fdp_router AND TARGET fdp_launch
   fdp_test(fdp_multihost_test
     SOURCES multihost_test.cc
     DEPS fdp::netns_test_support fdp::graph_test_support fdp::eval_test_support
-    TIMEOUT 150)
+    TIMEOUT 150 SERIAL)
   target_compile_definitions(fdp_multihost_test PRIVATE
     FDP_LAUNCH_BIN="$<TARGET_FILE:fdp_launch>" FDP_CTL_BIN="$<TARGET_FILE:fdp_ctl>"
     FDP_SIM_BIN="$<TARGET_FILE:fdp_sim>" FDP_LISTENER_BIN="$<TARGET_FILE:fdp_multihost_listener>"
