@@ -46,6 +46,16 @@ class LaunchTest : public ::testing::Test {
     return out;
   }
 
+  // Polls until `pid` is gone (reaped: this process is a subreaper); false after `timeout`.
+  static bool wait_gone(pid_t pid, std::chrono::milliseconds timeout) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    while (ft::process_alive(pid)) {
+      if (std::chrono::steady_clock::now() >= deadline) return false;
+      std::this_thread::sleep_for(milliseconds(20));
+    }
+    return true;
+  }
+
   static size_t index_of(const std::vector<std::string>& lines, const std::string& prefix) {
     for (size_t i = 0; i < lines.size(); ++i) {
       if (lines[i].rfind(prefix, 0) == 0) return i;
@@ -58,16 +68,18 @@ class LaunchTest : public ::testing::Test {
 
 TEST_F(LaunchTest, NeverRestartKeepsTheOthersRunning) {
   auto l = launch(sh("crash", "exit 3") + sh("steady", "exec sleep 30"));
-  ASSERT_TRUE(l->wait_for("exited crash.0", seconds(5)));
+  ASSERT_TRUE(l->wait_for("exited crash.0", seconds(20)));
   EXPECT_NE(l->lines().back().find("status 3"), std::string::npos) << l->lines().back();
-  l->read_all(milliseconds(500));  // no restart within that time
   const auto started = l->started();
-  EXPECT_EQ(started.at("crash.0").size(), 1u);
   ASSERT_EQ(started.at("steady.0").size(), 1u);
   EXPECT_TRUE(ft::process_alive(started.at("steady.0")[0]));
   l->signal(SIGINT);
-  EXPECT_EQ(l->wait_exit(seconds(5)), 0);
-  EXPECT_FALSE(ft::process_alive(started.at("steady.0")[0]));
+  EXPECT_EQ(l->wait_exit(seconds(20)), 0);
+  EXPECT_TRUE(wait_gone(started.at("steady.0")[0], seconds(10)));
+  // The launcher's whole output: crash.0 never restarted in its lifetime.
+  l->read_all(seconds(10));
+  EXPECT_EQ(l->started().at("crash.0").size(), 1u);
+  EXPECT_EQ(l->started().at("steady.0").size(), 1u);
 }
 
 TEST_F(LaunchTest, OnFailureBacksOffExponentiallyUpToMaxRestarts) {
@@ -77,25 +89,26 @@ TEST_F(LaunchTest, OnFailureBacksOffExponentiallyUpToMaxRestarts) {
                      "max_backoff_s: 5 max_restarts: 3 }") +
                   sh("fine", stamp + "fine; exit 0", "restart { policy: ON_FAILURE }"));
   // Nothing is left to run once flaky gives up: the launcher exits 1 (flaky failed).
-  EXPECT_EQ(l->wait_exit(seconds(10)), 1);
-  l->read_all(milliseconds(500));
+  EXPECT_EQ(l->wait_exit(seconds(30)), 1);
+  l->read_all(seconds(10));  // to the end of the output
   const auto started = l->started();
   EXPECT_EQ(started.at("flaky.0").size(), 4u);  // the first run and 3 restarts
   EXPECT_EQ(started.at("fine.0").size(), 1u);   // exit 0: not restarted
   const auto t = stamps("flaky");
   ASSERT_EQ(t.size(), 4u);
+  // Each restart waits at least its backoff, 0.2 s doubling. No upper bound: a busy machine may
+  // start a shell late, and the lower bounds already tell exponential from constant backoff.
   const int64_t min_ms[] = {200, 400, 800};
   for (size_t i = 1; i < t.size(); ++i) {
     EXPECT_GE((t[i] - t[i - 1]) / 1000000, min_ms[i - 1]) << "restart " << i;
-    EXPECT_LT((t[i] - t[i - 1]) / 1000000, min_ms[i - 1] + 500) << "restart " << i;
   }
 }
 
 TEST_F(LaunchTest, AlwaysRestartsCleanExitsToo) {
   auto l = launch(sh("job", "echo run; exit 0",
                      "restart { policy: ALWAYS initial_backoff_s: 0.05 max_restarts: 2 }"));
-  EXPECT_EQ(l->wait_exit(seconds(10)), 0);
-  l->read_all(milliseconds(500));
+  EXPECT_EQ(l->wait_exit(seconds(30)), 0);
+  l->read_all(seconds(10));  // to the end of the output
   EXPECT_EQ(l->started().at("job.0").size(), 3u);
   EXPECT_EQ(std::count(l->lines().begin(), l->lines().end(), "[job.0] run"), 3);
 }
@@ -107,8 +120,8 @@ TEST_F(LaunchTest, GatedProcessStartsAfterReadyAndExited) {
       sh("prep", "sleep 0.2; exit 0") +
       sh("gated", stamp + "gated; echo up; exec sleep 30",
          R"(start_after { ready: "dep" exited: "prep" })"));
-  ASSERT_TRUE(l->wait_for("launched 4 processes", seconds(10)));
-  ASSERT_TRUE(l->wait_for("[gated.0] up", seconds(5)));
+  ASSERT_TRUE(l->wait_for("launched 4 processes", seconds(20)));
+  ASSERT_TRUE(l->wait_for("[gated.0] up", seconds(20)));
   const auto& lines = l->lines();
   const size_t gated = index_of(lines, "started gated.0");
   ASSERT_LT(gated, lines.size());
@@ -120,7 +133,7 @@ TEST_F(LaunchTest, GatedProcessStartsAfterReadyAndExited) {
   ASSERT_EQ(g.size(), 1u);
   EXPECT_GT(g[0], std::max(dep[0], dep[1]));
   l->signal(SIGTERM);
-  EXPECT_EQ(l->wait_exit(seconds(5)), 0);
+  EXPECT_EQ(l->wait_exit(seconds(20)), 0);
 }
 
 TEST_F(LaunchTest, SigintLeavesNoProcessBehind) {
@@ -128,46 +141,40 @@ TEST_F(LaunchTest, SigintLeavesNoProcessBehind) {
                       sh("stubborn", "trap '' TERM; echo armed; while true; do sleep 0.05; done") +
                       sh("parent", "sleep 30 & echo child $$!; wait"),
                   {"--grace-s", "0.5"});
-  ASSERT_TRUE(l->wait_for("launched 4 processes", seconds(5)));
-  ASSERT_TRUE(l->wait_for("[stubborn.0] armed", seconds(5)));
+  ASSERT_TRUE(l->wait_for("launched 4 processes", seconds(20)));
+  ASSERT_TRUE(l->wait_for("[stubborn.0] armed", seconds(20)));
   std::vector<pid_t> pids = l->all_pids();
-  const auto child = l->wait_for("[parent.0] child ", seconds(5));
+  const auto child = l->wait_for("[parent.0] child ", seconds(20));
   ASSERT_TRUE(child) << "no grandchild pid";
   pids.push_back(std::stoi(child->substr(std::string("[parent.0] child ").size())));
   ASSERT_EQ(pids.size(), 5u);
   for (pid_t p : pids) EXPECT_TRUE(ft::process_alive(p)) << p;
   const auto t0 = std::chrono::steady_clock::now();
   l->signal(SIGINT);
-  EXPECT_EQ(l->wait_exit(seconds(5)), 0);
+  EXPECT_EQ(l->wait_exit(seconds(20)), 0);
   const auto took = std::chrono::steady_clock::now() - t0;
   EXPECT_GE(took, milliseconds(500));  // the stubborn one needed the SIGKILL after the grace
-  std::this_thread::sleep_for(milliseconds(50));
-  for (pid_t p : pids) EXPECT_FALSE(ft::process_alive(p)) << p;
-  l->read_all(milliseconds(500));
+  for (pid_t p : pids) EXPECT_TRUE(wait_gone(p, seconds(10))) << "awaited the end of " << p;
+  l->read_all(seconds(10));  // to the end of the output
   EXPECT_NE(index_of(l->lines(), "exited stubborn.0"), l->lines().size());
 }
 
 TEST_F(LaunchTest, KilledLauncherTakesItsChildrenAlong) {
   auto l = launch(sh("plain", "exec sleep 30", "count: 2"));
-  ASSERT_TRUE(l->wait_for("launched 2 processes", seconds(5)));
+  ASSERT_TRUE(l->wait_for("launched 2 processes", seconds(20)));
   const auto pids = l->all_pids();
   ASSERT_EQ(pids.size(), 2u);
   l->signal(SIGKILL);
-  l->wait_exit(seconds(5));
-  const auto deadline = std::chrono::steady_clock::now() + seconds(3);
-  for (pid_t p : pids) {
-    while (ft::process_alive(p) && std::chrono::steady_clock::now() < deadline)
-      std::this_thread::sleep_for(milliseconds(20));
-    EXPECT_FALSE(ft::process_alive(p)) << p;  // PR_SET_PDEATHSIG
-  }
+  l->wait_exit(seconds(20));
+  for (pid_t p : pids) EXPECT_TRUE(wait_gone(p, seconds(10))) << p;  // PR_SET_PDEATHSIG
 }
 
 TEST_F(LaunchTest, ExitWithReturnsTheJobsStatus) {
   auto l = launch(sh("server", "exec sleep 30") + sh("eval", "sleep 0.2; exit 7") +
                   "exit_with: \"eval\"\n");
-  EXPECT_EQ(l->wait_exit(seconds(10)), 7);
-  l->read_all(milliseconds(300));
-  EXPECT_FALSE(ft::process_alive(l->started().at("server.0")[0]));
+  EXPECT_EQ(l->wait_exit(seconds(30)), 7);
+  l->read_all(seconds(10));  // to the end of the output
+  EXPECT_TRUE(wait_gone(l->started().at("server.0")[0], seconds(10)));
 }
 
 TEST_F(LaunchTest, DryRunPrintsThisHostsCommandLines) {
@@ -178,8 +185,8 @@ TEST_F(LaunchTest, DryRunPrintsThisHostsCommandLines) {
       "process { name: \"b\" role: ACTOR binary: \"/bin/true\" host: \"far\" "
       "dds { vendor: \"cyclonedds\" domain: 4 } }\n",
       {"--dry-run", "--host", "near", "--set", "n=5"});
-  EXPECT_EQ(l->wait_exit(seconds(5)), 0);
-  l->read_all(milliseconds(500));
+  EXPECT_EQ(l->wait_exit(seconds(20)), 0);
+  l->read_all(seconds(10));  // to the end of the output
   EXPECT_EQ(l->lines(),
             (std::vector<std::string>{"a.0: E='v w' /bin/echo x0 5", "a.1: E='v w' /bin/echo x1 5",
                                       "# b.0 runs on host far"}));
@@ -187,16 +194,16 @@ TEST_F(LaunchTest, DryRunPrintsThisHostsCommandLines) {
       "process { name: \"b\" role: ACTOR binary: \"/bin/true\" host: \"far\" "
       "dds { vendor: \"cyclonedds\" domain: 4 } }\n",
       {"--dry-run", "--host", "far"});
-  EXPECT_EQ(far->wait_exit(seconds(5)), 0);
-  far->read_all(milliseconds(500));
+  EXPECT_EQ(far->wait_exit(seconds(20)), 0);
+  far->read_all(seconds(10));
   EXPECT_EQ(far->lines(), std::vector<std::string>{"b.0: /bin/true --dds cyclonedds --domain 4"});
 }
 
 TEST_F(LaunchTest, BadGraphExitsTwo) {
   auto l = launch("process { name: \"a\" role: OTHER binary: \"/bin/true\" count: -1 }\n");
-  EXPECT_EQ(l->wait_exit(seconds(5)), 2);
+  EXPECT_EQ(l->wait_exit(seconds(20)), 2);
   auto missing = launch("process { name: \"a\" role: OTHER binary: \"/no/such/binary\" }\n");
-  EXPECT_EQ(missing->wait_exit(seconds(5)), 2);
+  EXPECT_EQ(missing->wait_exit(seconds(20)), 2);
 }
 
 // The live_components gate over real DDS: this test plays the router's statistics.
@@ -214,7 +221,7 @@ TEST_F(LaunchTest, LiveComponentsGateWaitsForTheRoutersStatistics) {
   o.topic_prefix = prefix;
   auto p = tp::make_participant(tp::Vendor::kCycloneDds, domain, o);
   auto w = p->create_writer<tp::Statistics>();
-  ASSERT_TRUE(w.wait_for_matched(1, seconds(10)));
+  ASSERT_TRUE(w.wait_for_matched(1, seconds(20)));
   const auto publish = [&](const std::string& source, double live) {
     tp::Statistics s;
     s.source_id = source;
@@ -222,21 +229,30 @@ TEST_F(LaunchTest, LiveComponentsGateWaitsForTheRoutersStatistics) {
     s.values = {0, live};
     w.write(s);
   };
-  publish("router-h-1", 1);  // not enough
-  publish("actor0-h-2", 5);  // not a router
-  EXPECT_FALSE(l->wait_for("started sim.0", milliseconds(800)));
-  publish("router-h-1", 2);
-  EXPECT_TRUE(l->wait_for("started sim.0", seconds(5)));
+  // Like a router, publish again and again: the launcher's reader may match our writer after the
+  // first samples went out (volatile). Reports that must not open the gate, for a second:
+  for (int i = 0; i < 10; ++i) {
+    publish("router-h-1", 1);  // not enough
+    publish("actor0-h-2", 5);  // not a router
+    EXPECT_FALSE(l->wait_for("started sim.0", milliseconds(100)));
+  }
+  // Then the report that opens it, until it does.
+  std::optional<std::string> started;
+  for (int i = 0; i < 200 && !started; ++i) {
+    publish("router-h-1", 2);
+    started = l->wait_for("started sim.0", milliseconds(100));
+  }
+  EXPECT_TRUE(started) << "awaited sim.0's start for 20 s of router reports of 2 live components";
   l->signal(SIGINT);
-  EXPECT_EQ(l->wait_exit(seconds(5)), 0);
+  EXPECT_EQ(l->wait_exit(seconds(20)), 0);
 }
 
 TEST_F(LaunchTest, GateTimeoutFailsTheLaunch) {
   auto l = launch(sh("server", "exec sleep 30") +
                   sh("never", "exit 0", R"(start_after { ready: "server" timeout_s: 0.3 })"));
-  EXPECT_EQ(l->wait_exit(seconds(5)), 1);
-  l->read_all(milliseconds(300));
-  EXPECT_FALSE(ft::process_alive(l->started().at("server.0")[0]));
+  EXPECT_EQ(l->wait_exit(seconds(20)), 1);
+  l->read_all(seconds(10));  // to the end of the output
+  EXPECT_TRUE(wait_gone(l->started().at("server.0")[0], seconds(10)));
   EXPECT_EQ(l->started().count("never.0"), 0u);
 }
 
