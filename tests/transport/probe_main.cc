@@ -11,6 +11,8 @@
 //   --mode echo --echo-id I: ScoreRequest echoes become ScoreReply with component_index I on
 //       P+"fdp_score_reply" (benchmark fan-out), read from P+"fdp_score_request".
 //   --fastdds-shm: add Fast DDS's shared-memory transport (benchmark).
+//   --participant-lease-ms L: the probe's participant lease (how long its peers keep it matched
+//       after it dies), instead of the transport's default.
 #include <unistd.h>
 
 #include <cstdio>
@@ -37,6 +39,7 @@ struct Args {
   std::vector<uint32_t> components;
   int echo_id = -1;
   bool shm = false;
+  int participant_lease_ms = 0;  // 0: the transport's default
 };
 
 Args parse(int argc, char** argv) {
@@ -62,6 +65,8 @@ Args parse(int argc, char** argv) {
       a.shm = true;
     } else if (k == "--echo-id") {
       a.echo_id = std::stoi(value());
+    } else if (k == "--participant-lease-ms") {
+      a.participant_lease_ms = std::stoi(value());
     } else {
       fdp::fail("unknown argument {}", k);
     }
@@ -112,6 +117,8 @@ int run(const Args& a) {
   o.name = "probe-" + a.mode;
   o.topic_prefix = a.prefix;
   o.fastdds_shared_memory = a.shm;
+  if (a.participant_lease_ms > 0)
+    o.participant_lease = std::chrono::milliseconds(a.participant_lease_ms);
   auto p = tp::make_participant(a.vendor, a.domain, o);
   EchoSet echoes;
   tp::Writer<tp::ComponentAnnouncement> ann;

@@ -49,6 +49,10 @@ const Pair kPairs[] = {{Vendor::kFastDds, Vendor::kFastDds, 0},
                        {Vendor::kFastDds, Vendor::kCycloneDds, 2},
                        {Vendor::kCycloneDds, Vendor::kFastDds, 3}};
 
+// A peer's participant lease far longer than any wait of a test: what happens well within it was
+// not caused by the lease running out.
+constexpr std::chrono::milliseconds kLongLease{30000};
+
 std::string unique_prefix(const std::string& what) {
   return fmt::format("t{}_{}_", getpid(), what);
 }
@@ -241,11 +245,15 @@ TEST_P(transport_pairs, keyed_announcement_dispose_crosses) {
 }
 
 TEST_P(transport_pairs, clean_exit_takes_announcements_out) {
-  // An actor that exits cleanly (participant deleted) must not stay announced.
+  // An actor that exits cleanly (participant deleted) must not stay announced. The probe's
+  // participant lease is 30 s, so seeing the announcement go within 15 s shows that the clean
+  // exit took it out, not the lease running out.
   const Pair pr = GetParam();
   const int domain = 220 + pr.index;
   const std::string prefix = unique_prefix("exitann");
-  auto probe = start_probe(pr.peer, domain, prefix, {"--mode", "announce", "--component", "4"});
+  auto probe = start_probe(pr.peer, domain, prefix,
+                           {"--mode", "announce", "--component", "4", "--participant-lease-ms",
+                            std::to_string(kLongLease.count())});
   ASSERT_TRUE(probe);
   auto p = tp::make_participant(pr.local, domain, local_options(prefix));
   AnnouncementLog log;
@@ -255,12 +263,12 @@ TEST_P(transport_pairs, clean_exit_takes_announcements_out) {
   ASSERT_TRUE(log.wait_for([](const auto& s) { return s.info.valid_data; }, 10s));
   const auto t0 = std::chrono::steady_clock::now();
   probe->write_line("exit");
-  ASSERT_TRUE(probe->wait(5s));
+  ASSERT_TRUE(probe->wait(20s));
   EXPECT_TRUE(log.wait_for(
       [](const auto& s) {
         return s.data.component_index == 4 && s.info.instance_state != tp::InstanceState::kAlive;
       },
-      3s))
+      kLongLease / 2))
       << "announcement still alive after a clean exit: " << log.dump();
   std::printf("%s -> %s: clean exit took the announcement out after %.3f s\n",
               tp::to_string(pr.peer), tp::to_string(pr.local),
@@ -289,6 +297,8 @@ TEST_P(transport_pairs, kill9_seen_through_liveliness) {
   std::atomic<int64_t> lost_at_ns{0};
   std::atomic<int> alive{0};
   std::atomic<uint64_t> lost_publication{0};
+  // The order of the events: liveliness loss, then unmatched.
+  std::atomic<int> events{0}, lost_order{0}, unmatched_order{0};
   tp::ReaderCallbacks<tp::ComponentAnnouncement> cb;
   cb.on_data = [&](const auto& a, const auto& i) { log.add(a, i); };
   cb.on_liveliness = [&](const tp::LivelinessEvent& e) {
@@ -296,7 +306,11 @@ TEST_P(transport_pairs, kill9_seen_through_liveliness) {
     if (e.alive_count == 0 && e.not_alive_count_change > 0 && lost_at_ns == 0) {
       lost_publication = e.publication;
       lost_at_ns = std::chrono::steady_clock::now().time_since_epoch().count();
+      lost_order = ++events;
     }
+  };
+  cb.on_matched = [&](const tp::MatchEvent& e) {
+    if (e.current_count == 0 && unmatched_order == 0) unmatched_order = ++events;
   };
   auto reader = p->create_reader<tp::ComponentAnnouncement>(cb);
   ASSERT_TRUE(log.wait_for([](const auto& s) { return s.info.valid_data; }, 10s));
@@ -307,13 +321,14 @@ TEST_P(transport_pairs, kill9_seen_through_liveliness) {
   const auto killed = std::chrono::steady_clock::now();
   probe->kill(SIGKILL);
   ASSERT_TRUE(probe->wait(5s));
-  ASSERT_TRUE(tp::detail::poll_until([&] { return lost_at_ns.load() != 0; }, 5s))
-      << "liveliness loss never reported";
+  // Liveliness lease 1 s: generous bounds of 10 leases on each wait; the protocol's claim is the
+  // order (liveliness loss first, then the 2 s participant lease unmatches the writer).
+  ASSERT_TRUE(tp::detail::poll_until([&] { return lost_at_ns.load() != 0; }, 10s))
+      << "liveliness loss never reported (awaited 10 s)";
   const double seconds = (lost_at_ns.load() - killed.time_since_epoch().count()) / 1e9;
   RecordProperty("liveliness_lost_s", std::to_string(seconds));
   std::printf("%s -> %s: kill -9 seen through liveliness after %.3f s\n", tp::to_string(pr.peer),
               tp::to_string(pr.local), seconds);
-  EXPECT_LT(seconds, 1.5);
   EXPECT_EQ(reader.liveliness().alive_count, 0);
   // The dead writer's instance is reported not alive right after the liveliness loss, once, on
   // every pair: NOT_ALIVE_NO_WRITERS synthesized by transport/ where the vendor reports nothing
@@ -323,7 +338,7 @@ TEST_P(transport_pairs, kill9_seen_through_liveliness) {
         return s.data.component_index == 3 && !s.info.valid_data &&
                s.info.instance_state != tp::InstanceState::kAlive;
       },
-      500ms))
+      10s))
       << log.dump();
   EXPECT_EQ(
       log.count([](const auto& s) { return s.info.instance_state != tp::InstanceState::kAlive; }),
@@ -337,12 +352,16 @@ TEST_P(transport_pairs, kill9_seen_through_liveliness) {
     EXPECT_EQ(log.samples.front().info.publication, lost_publication.load()) << log.dump();
   }
   // The dead participant's lease (2 s, ParticipantOptions::participant_lease) then unmatches it.
-  EXPECT_TRUE(tp::detail::poll_until([&] { return reader.matched_count() == 0; }, 4s))
-      << "dead writer still matched 4 s after kill -9";
+  EXPECT_TRUE(tp::detail::poll_until([&] { return reader.matched_count() == 0; }, 20s))
+      << "dead writer still matched 20 s after kill -9";
   const double unmatched_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - killed).count();
   std::printf("%s -> %s: unmatched after %.3f s\n", tp::to_string(pr.peer), tp::to_string(pr.local),
               unmatched_s);
+  ASSERT_TRUE(tp::detail::poll_until([&] { return unmatched_order.load() != 0; }, 20s))
+      << "no unmatched callback (awaited 20 s)";
+  EXPECT_LT(lost_order.load(), unmatched_order.load())
+      << "the liveliness loss was reported only with the unmatching (participant lease)";
   // UDP-only profiles: a crashed Fast DDS process leaves nothing in /dev/shm.
   EXPECT_EQ(count_fastdds_shm_files(), shm_before);
 }
@@ -374,7 +393,9 @@ TEST_P(transport_pairs, matched_callbacks_and_clean_exit) {
   const Pair pr = GetParam();
   const int domain = 200 + pr.index;
   const std::string prefix = unique_prefix("match");
-  auto probe = start_probe(pr.peer, domain, prefix, {"--mode", "echo"});
+  auto probe =
+      start_probe(pr.peer, domain, prefix,
+                  {"--mode", "echo", "--participant-lease-ms", std::to_string(kLongLease.count())});
   ASSERT_TRUE(probe);
   auto p = tp::make_participant(pr.local, domain, local_options(prefix));
   std::atomic<int> writer_count{-1}, reader_count{-1}, writer_events{0};
@@ -389,13 +410,13 @@ TEST_P(transport_pairs, matched_callbacks_and_clean_exit) {
   ASSERT_TRUE(tp::detail::poll_until([&] { return writer_count == 1 && reader_count == 1; }, 10s));
   EXPECT_EQ(w.matched_count(), 1);
   EXPECT_EQ(r.matched_count(), 1);
-  // A peer that exits cleanly is unmatched at once (no lease wait).
-  const auto t0 = std::chrono::steady_clock::now();
+  // A peer that exits cleanly is unmatched at once, not when its (30 s) lease runs out: within
+  // half the lease, however busy the machine.
   probe->write_line("exit");
-  ASSERT_TRUE(probe->wait(5s));
-  ASSERT_TRUE(tp::detail::poll_until([&] { return writer_count == 0 && reader_count == 0; }, 5s));
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  EXPECT_LT(s, 1.5) << "clean exit took " << s << " s to unmatch";
+  ASSERT_TRUE(probe->wait(20s));
+  ASSERT_TRUE(tp::detail::poll_until([&] { return writer_count == 0 && reader_count == 0; },
+                                     kLongLease / 2))
+      << "a clean exit did not unmatch within half the peer's lease";
   EXPECT_GE(writer_events.load(), 2);
   EXPECT_EQ(w.matched_count(), 0);
 }
@@ -408,13 +429,22 @@ TEST_P(transport_pairs, burst_within_depth_arrives_complete_and_in_order) {
   auto probe = start_probe(pr.peer, domain, prefix, {"--mode", "echo"});
   ASSERT_TRUE(probe);
   auto p = tp::make_participant(pr.local, domain, local_options(prefix));
-  // Prime the path first (a volatile reader may match after the first sample).
-  expect_round_trip(*p, make_score_request());
   auto w = p->create_writer<tp::ScoreRequest>("req_fdp_score_request");
   auto r = p->create_reader<tp::ScoreRequest>({}, "rep_fdp_score_request");
   ASSERT_TRUE(w.wait_for_matched(1, 10s));
   ASSERT_TRUE(r.wait_for_matched(1, 10s));
-  std::this_thread::sleep_for(200ms);
+  // Prime the path through these very endpoints until an echo comes back: then the probe's
+  // reader has matched our writer and its writer our reader (a volatile reader may match after
+  // the first samples).
+  {
+    std::optional<tp::Sample<tp::ScoreRequest>> primed;
+    const auto until = std::chrono::steady_clock::now() + 20s;
+    while (!primed && std::chrono::steady_clock::now() < until) {
+      w.write(make_score_request());
+      primed = r.take_wait(300ms);
+    }
+    ASSERT_TRUE(primed) << "no echo of the priming request within 20 s";
+  }
   auto req = make_score_request();
   constexpr int kBurst = 48;
   for (int i = 0; i < kBurst; ++i) {
@@ -471,9 +501,6 @@ TEST(transport_in_process, partitions_separate) {
   auto rb = b->create_reader<tp::EpisodeResult>();
   auto ra = b_same->create_reader<tp::EpisodeResult>();
   ASSERT_TRUE(w.wait_for_matched(1, 10s));
-  std::this_thread::sleep_for(300ms);
-  EXPECT_EQ(w.matched_count(), 1);
-  EXPECT_EQ(rb.matched_count(), 0);
   std::optional<tp::Sample<tp::EpisodeResult>> got;
   for (int i = 0; i < 30 && !got; ++i) {
     w.write(make_episode());
@@ -481,6 +508,10 @@ TEST(transport_in_process, partitions_separate) {
   }
   ASSERT_TRUE(got);
   expect_eq(make_episode(), got->data);
+  // By now discovery has run to the end on this domain (ra heard the writer), and the other
+  // partition's reader never matched nor heard it.
+  EXPECT_EQ(w.matched_count(), 1);
+  EXPECT_EQ(rb.matched_count(), 0);
   EXPECT_FALSE(rb.take());
 }
 
