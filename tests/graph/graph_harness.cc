@@ -2,6 +2,7 @@
 
 #include <signal.h>
 
+#include <algorithm>
 #include <random>
 #include <thread>
 
@@ -182,21 +183,52 @@ void GraphClient::forget_stats() {
   stats_.clear();
 }
 
-bool GraphClient::wait_live(int n, std::chrono::milliseconds timeout) {
-  // The router's statistics reaching us says nothing about its reply writer having matched our
-  // reply reader (discovery runs per endpoint pair): wait for both of our endpoints, then give
-  // the router's side a moment, so the first request's reply is not lost.
-  if (!requests_.wait_for_matched(1, timeout) || !replies_reader_.wait_for_matched(1, timeout))
+bool GraphClient::wait_round_trip(std::chrono::milliseconds timeout) {
+  using Clock = std::chrono::steady_clock;
+  const auto deadline = Clock::now() + timeout;
+  auto left = [&] {
+    return std::max(std::chrono::milliseconds(0),
+                    std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()));
+  };
+  if (!requests_.wait_for_matched(1, left()) || !replies_reader_.wait_for_matched(1, left()))
     return false;
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  while (Clock::now() < deadline) {
+    tp::ActionRequest probe;  // no observation: a bad request, answered before any scoring
+    const auto id = send(probe);
+    if (wait_reply(id, std::min(std::chrono::milliseconds(500), left()))) return true;
+  }
+  return false;
+}
+
+bool GraphClient::wait_live(int n, std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  if (!wait_round_trip(timeout)) return false;
   std::unique_lock<std::mutex> lock(mutex_);
-  return cv_.wait_for(lock, timeout, [&] {
+  return cv_.wait_until(lock, deadline, [&] {
     for (const auto& [source, m] : stats_) {
       auto it = m.find("live_components");
       if (source.rfind("router", 0) == 0 && it != m.end() && it->second == n) return true;
     }
     return false;
   });
+}
+
+std::optional<std::map<std::string, double>> GraphClient::wait_stats(
+    const std::string& source_prefix,
+    const std::function<bool(const std::map<std::string, double>&)>& pred,
+    std::chrono::milliseconds timeout) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  std::optional<std::map<std::string, double>> last;
+  auto find = [&] {
+    for (const auto& [source, m] : stats_) {
+      if (source.rfind(source_prefix, 0) != 0) continue;
+      last = m;
+      if (pred(m)) return true;
+    }
+    return false;
+  };
+  cv_.wait_for(lock, timeout, find);
+  return last;
 }
 
 RequestStream::RequestStream(GraphClient& client) : client_(client) {
@@ -236,8 +268,21 @@ std::vector<RequestStream::Record> RequestStream::snapshot() {
   return records_;
 }
 
+bool RequestStream::wait_for(const std::function<bool(const std::vector<Record>&)>& pred,
+                             std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (true) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (pred(records_)) return true;
+    }
+    if (std::chrono::steady_clock::now() >= deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+}
+
 bool GraphClient::wait_router(std::chrono::milliseconds timeout) {
-  return requests_.wait_for_matched(1, timeout);
+  return wait_round_trip(timeout);
 }
 
 }  // namespace fdp::testing

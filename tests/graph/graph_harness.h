@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -79,9 +80,22 @@ class GraphClient {
   std::optional<std::map<std::string, double>> stats(const std::string& source_prefix);
   // Forgets the statistics heard so far (e.g. after restarting the router).
   void forget_stats();
-  // Waits until the router reports `n` live components.
+  // Waits until a request of ours has made the round trip through the router (see
+  // wait_round_trip), then until the router reports `n` live components.
   bool wait_live(int n, std::chrono::milliseconds timeout);
+  // Waits until a request of ours has made the round trip through the router.
   bool wait_router(std::chrono::milliseconds timeout);
+  // Discovery runs per endpoint pair, so our endpoints having matched says nothing about the
+  // router's reply writer having matched our reply reader. This sends probes (malformed requests,
+  // answered at once with kBadRequest and counted in the router's "bad_requests") until one is
+  // answered: only then is the first real request's reply sure to reach us.
+  bool wait_round_trip(std::chrono::milliseconds timeout);
+  // Waits for a statistics sample of `source_prefix` satisfying `pred`; the last sample heard
+  // (or nullopt) when none does within `timeout`.
+  std::optional<std::map<std::string, double>> wait_stats(
+      const std::string& source_prefix,
+      const std::function<bool(const std::map<std::string, double>&)>& pred,
+      std::chrono::milliseconds timeout);
   tp::Participant& participant() { return *participant_; }
 
  private:
@@ -112,6 +126,9 @@ class RequestStream {
   ~RequestStream();
   void finish();
   std::vector<Record> snapshot();
+  // Polls the records until `pred` holds (true) or `timeout` passes (false).
+  bool wait_for(const std::function<bool(const std::vector<Record>&)>& pred,
+                std::chrono::milliseconds timeout);
 
  private:
   GraphClient& client_;

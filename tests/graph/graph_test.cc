@@ -4,9 +4,11 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <thread>
 
 #include "policy/checkpoint.h"
@@ -40,6 +42,22 @@ const std::string& checkpoint_k4() {
 }
 
 std::string prefix(const std::string& what) { return fmt::format("g{}_{}_", getpid(), what); }
+
+using Records = std::vector<RequestStream::Record>;
+
+// How many records satisfy `pred`.
+size_t count_of(const Records& rs, const std::function<bool(const RequestStream::Record&)>& pred) {
+  return static_cast<size_t>(std::count_if(rs.begin(), rs.end(), pred));
+}
+
+// Requests the router served, leaving out the probes of wait_round_trip (bad requests).
+double served(const std::map<std::string, double>& s) {
+  auto get = [&](const char* k) {
+    auto it = s.find(k);
+    return it == s.end() ? 0.0 : it->second;
+  };
+  return get("requests") - get("bad_requests");
+}
 
 // In-process reference for one request.
 policy::ActResult reference(const std::vector<float>& obs, int64_t rows, uint64_t seed,
@@ -139,22 +157,37 @@ INSTANTIATE_TEST_SUITE_P(mixes, graph_vendors,
 TEST(graph, actor_killed_then_restarted) {
   GraphPlace place{104, prefix("kill"), Vendor::kCycloneDds, Vendor::kCycloneDds};
   Graph g(kBin, place, checkpoint_k4());
-  g.start(4, {"--step-deadline-ms", "250"});
+  // A deadline no live actor misses on a busy machine; the killed one misses it every time.
+  g.start(4, {"--step-deadline-ms", "1000"});
   GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix);
   ASSERT_TRUE(client.wait_live(4, 60s));
   RequestStream stream(client);
-  std::this_thread::sleep_for(1500ms);
+  ASSERT_TRUE(stream.wait_for([](const Records& rs) { return rs.size() >= 5; }, 60s))
+      << "5 replies before the kill";
   const auto killed = Clock::now();
   g.kill_actor(2, SIGKILL);
-  std::this_thread::sleep_for(3000ms);
+  // The router drops the dead actor (participant lease 2 s, then liveliness), and replies to
+  // requests sent well after the kill go without it.
+  ASSERT_TRUE(client.wait_live(3, 60s)) << "the router never dropped the killed actor";
+  ASSERT_TRUE(stream.wait_for(
+      [&](const Records& rs) {
+        return count_of(rs, [&](const auto& r) { return r.sent > killed + 1500ms; }) >= 5;
+      },
+      60s))
+      << "5 replies to requests sent 1.5 s after the kill";
   const auto restarted = Clock::now();
   g.start_actor(2);
   ASSERT_TRUE(client.wait_live(4, 60s)) << "the restarted actor was not taken back";
-  std::this_thread::sleep_for(1000ms);
+  const auto back = Clock::now();
+  ASSERT_TRUE(stream.wait_for(
+      [&](const Records& rs) {
+        return count_of(rs, [&](const auto& r) { return r.sent > back; }) >= 3;
+      },
+      60s))
+      << "3 replies to requests sent after the router took the actor back";
   stream.finish();
 
   const auto records = stream.snapshot();
-  ASSERT_GT(records.size(), 20u);
   size_t before = 0, after_kill = 0, full_after_restart = 0;
   for (const auto& r : records) {
     EXPECT_TRUE(r.ok) << "a request failed: " << r.error;
@@ -169,14 +202,15 @@ TEST(graph, actor_killed_then_restarted) {
       EXPECT_EQ(r.used, 3u);
     }
   }
-  // The last replies use all four components again.
+  // The last replies (sent after the router took the actor back) use all four components again.
   for (size_t i = records.size() - 3; i < records.size(); ++i) {
+    EXPECT_GT(records[i].sent, back);
     EXPECT_FALSE(records[i].degraded) << records[i].error;
     EXPECT_EQ(records[i].used, 4u);
     full_after_restart += records[i].used == 4u;
   }
-  EXPECT_GT(before, 0u);
-  EXPECT_GT(after_kill, 0u);
+  EXPECT_GE(before, 5u);
+  EXPECT_GE(after_kill, 5u);
   EXPECT_EQ(full_after_restart, 3u);
 }
 
@@ -187,11 +221,17 @@ TEST(graph, actor_added_while_streaming) {
   GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix);
   ASSERT_TRUE(client.wait_live(3, 60s));
   RequestStream stream(client);
-  std::this_thread::sleep_for(1000ms);
+  ASSERT_TRUE(stream.wait_for([](const Records& rs) { return rs.size() >= 3; }, 60s))
+      << "3 replies before the fourth actor starts";
   g.start_actor(3);
   ASSERT_TRUE(client.wait_live(4, 60s));
   const auto added = Clock::now();
-  std::this_thread::sleep_for(1000ms);
+  ASSERT_TRUE(stream.wait_for(
+      [&](const Records& rs) {
+        return count_of(rs, [&](const auto& r) { return r.sent > added; }) >= 3;
+      },
+      60s))
+      << "3 replies to requests sent after the router reported 4 live components";
   stream.finish();
   const auto records = stream.snapshot();
   size_t with3 = 0, with4 = 0;
@@ -207,8 +247,8 @@ TEST(graph, actor_added_while_streaming) {
       ++with4;
     }
   }
-  EXPECT_GT(with3, 0u);
-  EXPECT_GT(with4, 0u);
+  EXPECT_GE(with3, 3u);
+  EXPECT_GE(with4, 3u);
 }
 
 // A misbehaving "actor" in this process claims component 3 and answers with invalid replies.
@@ -278,9 +318,19 @@ TEST(graph, malformed_replies_are_dropped_and_counted) {
     // Component 3 never contributed: the answer is the policy's with 3 lesioned.
     expect_close(reply->actions, reference(obs, 1, r, without3).actions, 1e-5, "actions");
   }
-  std::this_thread::sleep_for(600ms);  // one statistics period
-  auto s = client.stats("router");
-  ASSERT_TRUE(s);
+  auto s = client.wait_stats(
+      "router",
+      [](const auto& m) {
+        for (const char* k : {"replies_ok", "drops_wrong_length", "drops_non_finite",
+                              "drops_unknown_component", "drops_stale_version"}) {
+          if (!m.count(k)) return false;
+        }
+        return m.at("replies_ok") >= 6 && m.at("drops_wrong_length") >= 1 &&
+               m.at("drops_non_finite") >= 1 && m.at("drops_unknown_component") >= 1 &&
+               m.at("drops_stale_version") >= 1;
+      },
+      20s);
+  ASSERT_TRUE(s) << "no router statistics";
   EXPECT_GE((*s)["drops_wrong_length"], 1);
   EXPECT_GE((*s)["drops_non_finite"], 1);
   EXPECT_GE((*s)["drops_unknown_component"], 1);
@@ -378,12 +428,13 @@ TEST(graph, domains_are_isolated) {
   // Graph b's router hears none of graph a's actors.
   EXPECT_EQ(rb->status, tp::Status::kUnavailable);
   EXPECT_NE(rb->error.find("no live component"), std::string::npos) << rb->error;
-  std::this_thread::sleep_for(600ms);
-  auto sa = ca.stats("router"), sb = cb.stats("router");
+  // Statistics that count each router's one request (probes are bad requests, left out).
+  auto counted = [](const auto& m) { return served(m) >= 1; };
+  auto sa = ca.wait_stats("router", counted, 20s), sb = cb.wait_stats("router", counted, 20s);
   ASSERT_TRUE(sa);
   ASSERT_TRUE(sb);
-  EXPECT_EQ((*sa)["requests"], 1);
-  EXPECT_EQ((*sb)["requests"], 1);
+  EXPECT_EQ(served(*sa), 1);
+  EXPECT_EQ(served(*sb), 1);
   EXPECT_EQ((*sb)["live_components"], 0);
 }
 
@@ -394,15 +445,25 @@ TEST(graph, terminated_actor_drains_without_failing_requests) {
   GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix);
   ASSERT_TRUE(client.wait_live(4, 60s));
   RequestStream stream(client);
-  std::this_thread::sleep_for(1000ms);
+  ASSERT_TRUE(stream.wait_for([](const Records& rs) { return rs.size() >= 3; }, 60s))
+      << "3 replies before the drain";
   g.kill_actor(1, SIGTERM);  // waits for its exit
   ASSERT_TRUE(client.wait_live(3, 10s));
-  std::this_thread::sleep_for(500ms);
+  const auto drained = Clock::now();
+  ASSERT_TRUE(stream.wait_for(
+      [&](const Records& rs) {
+        return count_of(rs, [&](const auto& r) { return r.sent > drained; }) >= 3;
+      },
+      60s))
+      << "3 replies to requests sent after the drain";
   stream.finish();
-  for (const auto& r : stream.snapshot()) EXPECT_TRUE(r.ok) << r.error;
-  std::this_thread::sleep_for(400ms);
-  auto s = client.stats("router");
+  const auto records = stream.snapshot();
+  for (const auto& r : records) EXPECT_TRUE(r.ok) << r.error;
+  // Statistics covering every request of the stream.
+  auto s = client.wait_stats(
+      "router", [&](const auto& m) { return served(m) >= double(records.size()); }, 20s);
   ASSERT_TRUE(s);
+  ASSERT_GE(served(*s), double(records.size()));
   // Draining announced itself: the router never had to wait out a deadline.
   EXPECT_EQ((*s)["missed_deadlines"], 0);
   EXPECT_EQ((*s)["failed"], 0);
