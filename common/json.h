@@ -1,11 +1,12 @@
 #pragma once
-// Minimal JSON writer (objects, arrays, escaped strings) for env_args and eval reports.
+// Minimal JSON writer (objects, arrays, escaped strings): env_args, evaluation reports, seed
+// checks.
 #include <fmt/format.h>
 
 #include <cmath>
 #include <string>
 
-namespace fdp::sim::json {
+namespace fdp::json {
 
 inline std::string quote(const std::string& s) {
   std::string out = "\"";
@@ -65,4 +66,4 @@ class Array {
   std::string body_;
 };
 
-}  // namespace fdp::sim::json
+}  // namespace fdp::json

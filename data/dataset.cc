@@ -490,6 +490,26 @@ Array read_array(hid_t loc, const std::string& name, const std::string& where) {
 }
 }  // namespace
 
+namespace {
+void read_demo_attributes(hid_t g, Demo* d) {
+  read_string_attr(g, "task", &d->task);
+  read_string_attr(g, "strategy", &d->strategy);
+  int64_t v;
+  if (read_int_attr(g, "seed", &v)) d->seed = v;
+  if (read_int_attr(g, "task_id", &v)) d->task_id = static_cast<int>(v);
+}
+}  // namespace
+
+Demo DatasetReader::attributes(const std::string& demo) const {
+  info(demo);  // a known demo, or an error naming it
+  Hid g(H5Gopen2(file_, ("data/" + demo).c_str(), H5P_DEFAULT), H5Gclose);
+  if (!g.ok()) fail("dataset {}, group data/{}: cannot open: {}", path_, demo, hdf5_error());
+  Demo d;
+  d.name = demo;
+  read_demo_attributes(g.get(), &d);
+  return d;
+}
+
 Demo DatasetReader::read(const std::string& demo, const std::vector<std::string>& obs_keys) const {
   const DemoInfo& inf = info(demo);
   const std::string where = path_ + ", group data/" + demo;
@@ -497,11 +517,7 @@ Demo DatasetReader::read(const std::string& demo, const std::vector<std::string>
   if (!g.ok()) fail("dataset {}: cannot open: {}", where, hdf5_error());
   Demo d;
   d.name = demo;
-  read_string_attr(g.get(), "task", &d.task);
-  read_string_attr(g.get(), "strategy", &d.strategy);
-  int64_t v;
-  if (read_int_attr(g.get(), "seed", &v)) d.seed = v;
-  if (read_int_attr(g.get(), "task_id", &v)) d.task_id = static_cast<int>(v);
+  read_demo_attributes(g.get(), &d);
   d.actions = read_array(g.get(), "actions", where);
   for (const char* key : {"rewards", "dones", "states"}) {
     if (!exists(g.get(), key)) continue;

@@ -95,6 +95,8 @@ class DatasetReader {
   bool has_mask(const std::string& name) const;
   std::vector<std::string> mask(const std::string& name) const;  // throws if absent
   std::string env_args() const;                                  // "" if the file has none
+  // One demo's attributes only (task, strategy, seed, task_id; no arrays are read).
+  Demo attributes(const std::string& demo) const;
   // Reads one demo; obs_keys empty = every key.
   Demo read(const std::string& demo, const std::vector<std::string>& obs_keys = {}) const;
 

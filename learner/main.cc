@@ -3,9 +3,13 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
+#include <mutex>
 
 #include "common/log.h"
+#include "common/percentiles.h"
 #include "common/runtime_env.h"
+#include "common/strings.h"
+#include "data/provenance.h"
 #include "learner/dataset_batches.h"
 #include "learner/parameter_publisher.h"
 #include "learner/plots.h"
@@ -92,7 +96,8 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   train_cmd->add_option("--metrics", train.metrics, "append metrics as JSON lines here");
   train_cmd->add_flag("--resume", train.resume, "continue from --out if it exists");
-  train_cmd->add_option("--seed", train.seed, "batch-sampling seed");
+  train_cmd->add_option("--seed", train.seed,
+                        "training seed: batches, and (non-zero) initialisation and noise");
 
   fdp::learner::AdaptJobOptions adapt;
   std::string adapt_data;
@@ -141,11 +146,22 @@ int main(int argc, char** argv) {
   auto* eval_cmd =
       app.add_subcommand("eval", "closed-loop evaluation in the task suite, in process");
   eval_cmd->add_option("--checkpoint", ckpt, "checkpoint")->required();
-  eval_cmd->add_option("--task", task, "task name, spec path or 'all'");
+  eval_cmd->add_option("--task", task, "task names or spec paths (comma-separated), or 'all'");
   eval_cmd->add_option("--episodes", eval.episodes, "episodes per task")
       ->check(CLI::PositiveNumber);
-  eval_cmd->add_option("--seed", eval.seed, "first episode seed");
+  eval_cmd->add_option("--seed", eval.seed,
+                       "first episode seed (default: held out from collections)");
   eval_cmd->add_option("--top-k", act.top_k, "evaluate only each request's k largest weights");
+  std::string eval_sampler;
+  eval_cmd->add_option("--sampler", eval_sampler, "ddim | ddpm (default: the config's)")
+      ->check(CLI::IsMember({"ddim", "ddpm"}));
+  eval_cmd->add_option("--denoising-steps", act.steps, "inference steps (0: the config's)");
+  eval_cmd->add_option("--execute", eval.execute,
+                       "actions executed from each chunk before re-planning (0: n_action_steps)");
+  std::string trained_on;
+  eval_cmd->add_option("--trained-on", trained_on,
+                       "more datasets or checkpoints to check the seeds against (the "
+                       "checkpoint's own training data is always checked)");
   eval_cmd->add_option("--json", json, "write the report as JSON here");
 
   // Plots (PNG).
@@ -217,14 +233,40 @@ int main(int argc, char** argv) {
       std::printf("%zu windows: action MSE %.5f over the chunk, %.5f over the executed steps\n",
                   r.windows, r.mse_chunk, r.mse_executed);
     } else if (*eval_cmd) {
-      auto tasks = task == "all" ? fdp::sim::load_suite() : std::vector{fdp::sim::load_task(task)};
+      std::vector<std::shared_ptr<const fdp::sim::Task>> tasks;
+      if (task == "all") {
+        tasks = fdp::sim::load_suite();
+      } else {
+        for (const auto& t : fdp::split_list(task)) tasks.push_back(fdp::sim::load_task(t));
+      }
+      act.ddpm = eval_sampler == "ddpm";
       eval.policy_name = "checkpoint";
-      eval.policy_detail = ckpt;
+      eval.policy_detail = fmt::format("{}{}{}", ckpt, act.ddpm ? ", DDPM" : "",
+                                       act.steps > 0 ? fmt::format(", {} steps", act.steps) : "");
       eval.threads = 1;  // LibTorch has its own threads
       auto shared = std::make_shared<fdp::policy::Policy>(fdp::policy::Policy::load(ckpt));
+      eval.trained_on = fdp::data::TrainingSeeds::of_proto(
+          {shared->training_demos().begin(), shared->training_demos().end()}, ckpt);
+      if (!trained_on.empty())
+        eval.trained_on.merge(fdp::data::TrainingSeeds::of_files(fdp::split_list(trained_on)));
+      std::mutex latency_mu;
+      fdp::RecentSamples latency(1 << 20);
       auto report = fdp::sim::evaluate(
-          tasks, [&] { return std::make_unique<fdp::learner::InProcessPolicy>(shared, ckpt, act); },
+          tasks,
+          [&] {
+            auto p = std::make_unique<fdp::learner::InProcessPolicy>(shared, ckpt, act);
+            p->on_latency = [&](double s) {
+              std::lock_guard<std::mutex> lock(latency_mu);
+              latency.add(s);
+            };
+            return p;
+          },
           eval);
+      report.metrics = {{"act_calls", double(latency.count())},
+                        {"act_ms_p50", 1e3 * latency.percentile(0.5)},
+                        {"act_ms_p90", 1e3 * latency.percentile(0.9)}};
+      std::printf("act(): %zu calls, p50 %.2f ms, p90 %.2f ms\n", latency.count(),
+                  1e3 * latency.percentile(0.5), 1e3 * latency.percentile(0.9));
       fdp::sim::print_report(stdout, report);
       if (!json.empty()) fdp::sim::write_report_json(json, report);
     } else if (*loss_plot) {

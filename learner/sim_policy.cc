@@ -1,5 +1,7 @@
 #include "learner/sim_policy.h"
 
+#include <chrono>
+
 #include "common/error.h"
 
 namespace fdp::learner {
@@ -33,7 +35,10 @@ std::vector<sim::Action> InProcessPolicy::act(const std::vector<const sim::Obser
   if (policy_->config().encoder().low_dim().num_tasks() > 0) {
     obs.task_id = torch::full({1}, history.back()->task_id, torch::kInt64);
   }
+  const auto t0 = std::chrono::steady_clock::now();
   auto r = policy_->act(obs, sim::action_request_seed(seed_, calls_++), options_);
+  if (on_latency)
+    on_latency(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   if (on_weights) {
     auto w = r.weights[0].to(torch::kDouble).contiguous();
     on_weights(history.back()->step,

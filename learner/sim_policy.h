@@ -21,6 +21,8 @@ class InProcessPolicy : public sim::Policy {
   // Called after every act() with the environment step and the router weights applied [K]
   // (the router-weights plot).
   std::function<void(int step, const std::vector<double>& weights)> on_weights;
+  // Called after every act() with its wall time in seconds (evaluation latency figures).
+  std::function<void(double seconds)> on_latency;
 
  private:
   std::shared_ptr<policy::Policy> policy_;

@@ -8,6 +8,7 @@
 
 #include "common/error.h"
 #include "common/log.h"
+#include "data/provenance.h"
 #include "sim_worker/scripted.h"
 #include "sim_worker/task.h"
 
@@ -144,6 +145,12 @@ CollectSummary collect(const std::shared_ptr<const Task>& task, const std::strin
       per_strategy[results[i].tag]++;
       if (o.progress) o.progress(sum.demos, o.episodes);
     }
+  }
+  if (next_seed > data::kFirstEvalSeed && o.seed < data::kFirstEvalSeed + 1'000'000) {
+    log->warn(
+        "collect {}: seeds {}..{} reach the evaluation range (from {}): evaluations from the "
+        "default seed will replay these demos' initial states (they warn when they do)",
+        task->name(), o.seed, next_seed - 1, data::kFirstEvalSeed);
   }
   if (sum.demos < o.episodes)
     fail("collect {}: only {} of {} demos succeeded after {} attempts (strategy {})", task->name(),

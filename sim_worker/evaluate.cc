@@ -4,8 +4,10 @@
 #include <fstream>
 #include <map>
 
+#include "common/confidence.h"
 #include "common/error.h"
-#include "sim_worker/json.h"
+#include "common/json.h"
+#include "sim_worker/chunking.h"
 #include "sim_worker/task.h"
 
 namespace fdp::sim {
@@ -42,18 +44,25 @@ int EvalReport::episodes() const {
 EvalReport evaluate(const std::vector<std::shared_ptr<const Task>>& tasks,
                     const PolicyFactory& make_policy, const EvalOptions& options) {
   if (options.episodes <= 0) fail("evaluate: episodes must be positive, got {}", options.episodes);
+  if (options.execute < 0) fail("evaluate: --execute must be >= 0, got {}", options.execute);
   EvalReport report;
   report.options = options;
+  std::map<std::string, std::vector<uint64_t>> evaluated;
   for (const auto& task : tasks) {
-    std::vector<uint64_t> seeds;
+    auto& seeds = evaluated[task->name()];
     for (int i = 0; i < options.episodes; ++i) seeds.push_back(options.seed + i);
+  }
+  report.seed_check = data::check_seeds(options.trained_on, evaluated);
+  data::warn_unless_held_out(report.seed_check);
+  for (const auto& task : tasks) {
+    const auto& seeds = evaluated.at(task->name());
     BatchOptions bo;
     bo.threads = options.threads;
     bo.on_result = options.on_episode;
     TaskReport tr;
     tr.task = task->name();
     tr.task_id = task->task_id();
-    tr.episodes = run_episodes(task, make_policy, seeds, bo);
+    tr.episodes = run_episodes(task, executing_first(make_policy, options.execute), seeds, bo);
     report.tasks.push_back(std::move(tr));
   }
   return report;
@@ -73,8 +82,10 @@ std::map<std::string, std::pair<int, int>> per_tag(const TaskReport& t) {
 void print_report(std::FILE* out, const EvalReport& report) {
   for (const auto& t : report.tasks) {
     const int n = static_cast<int>(t.episodes.size());
-    std::fprintf(out, "%-22s success %3d/%-3d (%5.1f%%)  mean length %6.1f", t.task.c_str(),
-                 t.successes(), n, 100.0 * t.success_rate(), t.mean_length());
+    const auto [lo, hi] = wilson_interval(t.successes(), n);
+    std::fprintf(out, "%-22s success %3d/%-3d (%5.1f%%, 95%% CI %3.0f-%3.0f%%)  mean length %6.1f",
+                 t.task.c_str(), t.successes(), n, 100.0 * t.success_rate(), 100 * lo, 100 * hi,
+                 t.mean_length());
     for (const auto& kv : per_tag(t))
       if (!kv.first.empty())
         std::fprintf(out, "  %s %d/%d", kv.first.c_str(), kv.second.first, kv.second.second);
@@ -83,6 +94,10 @@ void print_report(std::FILE* out, const EvalReport& report) {
   if (report.tasks.size() > 1)
     std::fprintf(out, "%-22s success %3d/%-3d (%5.1f%%)\n", "all", report.successes(),
                  report.episodes(), 100.0 * report.successes() / std::max(report.episodes(), 1));
+  std::fprintf(out, "seeds %llu..%llu per task; initial states %s\n",
+               static_cast<unsigned long long>(report.options.seed),
+               static_cast<unsigned long long>(report.options.seed + report.options.episodes - 1),
+               report.seed_check.summary().c_str());
 }
 
 std::string report_json(const EvalReport& report) {
@@ -110,6 +125,9 @@ std::string report_json(const EvalReport& report) {
     jt.add_int("episodes", static_cast<long long>(t.episodes.size()));
     jt.add_int("successes", t.successes());
     jt.add_double("success_rate", t.success_rate());
+    const auto [lo, hi] = wilson_interval(t.successes(), static_cast<long>(t.episodes.size()));
+    jt.add_double("ci95_low", lo);
+    jt.add_double("ci95_high", hi);
     jt.add_double("mean_length", t.mean_length());
     jt.add_raw("per_tag", jper.str());
     jt.add_raw("episodes_detail", jeps.str());
@@ -120,10 +138,15 @@ std::string report_json(const EvalReport& report) {
   root.add_string("policy_detail", report.options.policy_detail);
   root.add_int("seed", static_cast<long long>(report.options.seed));
   root.add_int("episodes_per_task", report.options.episodes);
+  root.add_int("execute", report.options.execute);
   root.add_int("successes", report.successes());
   root.add_int("episodes", report.episodes());
   root.add_double("success_rate",
                   static_cast<double>(report.successes()) / std::max(report.episodes(), 1));
+  report.seed_check.add_to(root);
+  json::Object metrics;
+  for (const auto& [name, value] : report.metrics) metrics.add_double(name, value);
+  root.add_raw("metrics", metrics.str());
   root.add_raw("tasks", jtasks.str());
   return root.str();
 }

@@ -12,13 +12,19 @@
 #include <string>
 #include <vector>
 
+#include "data/provenance.h"
 #include "sim_worker/collect.h"
 
 namespace fdp::sim {
 
 struct EvalOptions {
-  int episodes = 10;  // per task; episode k uses seed + k
-  uint64_t seed = 0;
+  int episodes = 10;                     // per task; episode k uses seed + k
+  uint64_t seed = data::kFirstEvalSeed;  // held out from collections by default
+  // What the policy was trained on: the report says whether any evaluated seed is among them.
+  data::TrainingSeeds trained_on;
+  // Actions executed from each chunk before the policy is asked again (0: all it returns, e.g.
+  // a diffusion policy's n_action_steps); sim_worker/chunking.h.
+  int execute = 0;
   int threads = 0;                       // OpenMP threads (0: OMP_NUM_THREADS)
   std::string policy_name = "scripted";  // recorded in the report
   std::string policy_detail;             // e.g. the scripted strategy, a checkpoint path
@@ -39,6 +45,9 @@ struct TaskReport {
 struct EvalReport {
   EvalOptions options;
   std::vector<TaskReport> tasks;
+  data::SeedCheck seed_check;
+  // Figures the evaluator adds (e.g. act() latency), written under "metrics" in the JSON.
+  std::vector<std::pair<std::string, double>> metrics;
   int successes() const;
   int episodes() const;
 };
@@ -46,7 +55,8 @@ struct EvalReport {
 EvalReport evaluate(const std::vector<std::shared_ptr<const Task>>& tasks,
                     const PolicyFactory& make_policy, const EvalOptions& options);
 
-// One line per task (success, mean length, per-tag counts), then the total if several tasks.
+// One line per task (success with its 95% Wilson interval, mean length, per-tag counts), the
+// total if several tasks, then whether the initial states were held out.
 void print_report(std::FILE* out, const EvalReport& report);
 std::string report_json(const EvalReport& report);
 void write_report_json(const std::string& path, const EvalReport& report);

@@ -16,11 +16,12 @@
 #include "common/log.h"
 #include "common/process_info.h"
 #include "common/runtime_env.h"
+#include "common/strings.h"
 #include "data/dataset.h"
+#include "sim_worker/chunking.h"
 #include "sim_worker/collect.h"
 #include "sim_worker/env.h"
 #include "sim_worker/evaluate.h"
-#include "sim_worker/json.h"
 #include "sim_worker/layout.h"
 #include "sim_worker/omp_env.h"
 #include "sim_worker/renderer.h"
@@ -128,7 +129,9 @@ int main(int argc, char** argv) {
       ->required();
   collect_cmd->add_option("--episodes", episodes, "successful demos to record")->required();
   collect_cmd->add_option("--out", out, "output HDF5 file")->required();
-  collect_cmd->add_option("--seed", seed, "seed of the first episode (episode k: seed + k)");
+  collect_cmd->add_option("--seed", seed,
+                          "seed of the first episode (episode k: seed + k); keep below the "
+                          "evaluation range (1000000)");
   collect_cmd->add_option("--strategy", strategy, "mixed (random per episode) or a strategy name");
   collect_cmd->add_option("--images", images, "also record agentview_image, WxH (e.g. 84x84)");
   std::string camera;
@@ -154,7 +157,18 @@ int main(int argc, char** argv) {
   eval_cmd->add_option("--policy", policy,
                        "scripted, or router (actions from fdp_router over DDS)");
   eval_cmd->add_option("--strategy", strategy, "scripted strategy: mixed or a name");
-  eval_cmd->add_option("--seed", seed, "seed of the first episode");
+  uint64_t eval_seed = fdp::data::kFirstEvalSeed;
+  eval_cmd->add_option("--seed", eval_seed,
+                       "seed of the first episode (default: held out from collections)");
+  std::string trained_on;
+  eval_cmd->add_option("--trained-on", trained_on,
+                       "datasets (.hdf5) or checkpoints the policy learned from, comma-separated: "
+                       "the report says whether any evaluated seed is among their demos'");
+  int execute = 0, open_loop = 0;
+  eval_cmd->add_option("--execute", execute,
+                       "actions executed from each chunk before asking again (0: all)");
+  eval_cmd->add_option("--open-loop", open_loop,
+                       "scripted: plan this many steps from one observation (as a chunk)");
   eval_cmd->add_option("--threads", threads, "environments in parallel (OpenMP)");
   eval_cmd->add_option("--json", json_out, "write results as JSON");
   eval_cmd->add_option("--video", video, "write an mp4 of the first episode");
@@ -290,7 +304,10 @@ int main(int argc, char** argv) {
         tasks.push_back(load_task(task_name, tasks_dir));
       EvalOptions eo_all;
       eo_all.episodes = episodes;
-      eo_all.seed = seed;
+      eo_all.seed = eval_seed;
+      eo_all.execute = execute;
+      if (!trained_on.empty())
+        eo_all.trained_on = fdp::data::TrainingSeeds::of_files(fdp::split_list(trained_on));
       eo_all.threads = threads;
       eo_all.policy_name = policy;
       eo_all.policy_detail = "strategy " + strategy;
@@ -316,8 +333,14 @@ int main(int argc, char** argv) {
 #endif
       }
       const std::string st = strategy;
+      if (open_loop > 0) eo_all.policy_detail += fmt::format(", open loop {}", open_loop);
       auto report = evaluate(
-          tasks, [st] { return std::make_unique<ScriptedPolicy>(st); }, eo_all);
+          tasks,
+          [st, open_loop]() -> std::unique_ptr<Policy> {
+            if (open_loop > 0) return std::make_unique<OpenLoopScripted>(st, open_loop);
+            return std::make_unique<ScriptedPolicy>(st);
+          },
+          eo_all);
       print_report(stdout, report);
       if (!json_out.empty()) write_report_json(json_out, report);
       for (const auto& task : tasks) {
@@ -325,7 +348,7 @@ int main(int argc, char** argv) {
           Env env(task);
           ScriptedPolicy p(strategy);
           EpisodeOptions eo;
-          eo.seed = seed;
+          eo.seed = eval_seed;
           EpisodeRecord rec;
           run_episode(env, p, eo, &rec);
           for (size_t t = 0; t < rec.obs.size(); t += trace_every) {
@@ -345,7 +368,7 @@ int main(int argc, char** argv) {
           Env env(task);
           ScriptedPolicy p(strategy);
           EpisodeOptions eo;
-          eo.seed = seed;
+          eo.seed = eval_seed;
           eo.renderer = &renderer;
           eo.camera_id = task->camera(camera);
           EpisodeRecord rec;

@@ -10,8 +10,8 @@
 #include <sstream>
 
 #include "common/error.h"
+#include "common/json.h"
 #include "common/log.h"
-#include "sim_worker/json.h"
 #include "sim_worker/layout.h"
 
 namespace fdp::sim {

@@ -10,9 +10,9 @@
 
 #include "common/confidence.h"
 #include "common/error.h"
+#include "common/json.h"
 #include "common/log.h"
 #include "common/process_info.h"
-#include "sim_worker/json.h"
 
 namespace fdp::ctl {
 namespace tp = fdp::transport;
@@ -45,15 +45,19 @@ EvalOutcome run_evaluation(GraphMonitor& monitor, const EvalPlan& plan,
                             std::chrono::duration_cast<std::chrono::milliseconds>(
                                 std::chrono::system_clock::now().time_since_epoch())
                                 .count());
+  std::map<std::string, std::vector<uint64_t>> evaluated;
   for (size_t t = 0; t < plan.tasks.size(); ++t) {
     for (int k = 0; k < plan.episodes; ++k) {
       EpisodeOutcome e;
       e.index = out.episodes.size();
       e.task = plan.tasks[t];
       e.seed = plan.seed + static_cast<uint64_t>(k);
+      evaluated[e.task].push_back(e.seed);
       out.episodes.push_back(e);
     }
   }
+  out.seed_check = data::check_seeds(plan.trained_on, evaluated);
+  data::warn_unless_held_out(out.seed_check);
   auto& participant = monitor.participant();
   auto requests = participant.create_writer<tp::EpisodeRequest>();
   std::mutex mu;
@@ -247,16 +251,17 @@ void print_table(std::FILE* f, const EvalOutcome& o) {
                o.workers.size(), o.seconds, rerun.size(), rerun.empty() ? "" : ": ",
                fmt::format("{}", fmt::join(rerun, ", ")).c_str(),
                static_cast<unsigned long long>(o.duplicates));
+  std::fprintf(f, "initial states %s\n", o.seed_check.summary().c_str());
 }
 
 void write_json(const std::string& path, const EvalOutcome& o) {
-  sim::json::Array tasks;
+  json::Array tasks;
   for (const auto& t : summarise(o)) {
     const auto [lo, hi] = wilson_interval(t.successes, t.counted);
-    sim::json::Array eps;
+    json::Array eps;
     for (const auto& e : o.episodes) {
       if (e.task != t.task) continue;
-      sim::json::Object j;
+      json::Object j;
       j.add_int("index", static_cast<long long>(e.index));
       j.add_int("seed", static_cast<long long>(e.seed));
       j.add_bool("success", e.success);
@@ -268,7 +273,7 @@ void write_json(const std::string& path, const EvalOutcome& o) {
       j.add_string("error", e.error);
       eps.add_raw(j.str());
     }
-    sim::json::Object jt;
+    json::Object jt;
     jt.add_string("task", t.task);
     jt.add_int("task_id", t.task_id);
     jt.add_int("episodes", t.counted);
@@ -280,11 +285,12 @@ void write_json(const std::string& path, const EvalOutcome& o) {
     jt.add_raw("episodes_detail", eps.str());
     tasks.add_raw(jt.str());
   }
-  sim::json::Object root;
+  json::Object root;
   root.add_string("eval_id", o.eval_id);
   root.add_double("seconds", o.seconds);
   root.add_int("reassigned", static_cast<long long>(o.reassigned));
   root.add_int("duplicates", static_cast<long long>(o.duplicates));
+  o.seed_check.add_to(root);
   root.add_raw("tasks", tasks.str());
   const std::string tmp = path + ".tmp";
   {

@@ -16,15 +16,17 @@
 #include <string>
 #include <vector>
 
+#include "data/provenance.h"
 #include "deploy/ctl/graph_monitor.h"
 
 namespace fdp::ctl {
 
 struct EvalPlan {
   std::vector<std::string> tasks;
-  int episodes = 10;  // per task
-  uint64_t seed = 0;  // of each task's first episode
+  int episodes = 10;                     // per task
+  uint64_t seed = data::kFirstEvalSeed;  // of each task's first episode (held out by default)
   uint32_t top_k = 0;
+  data::TrainingSeeds trained_on;  // the outcome says whether any evaluated seed is among them
 };
 
 struct EvalSettings {
@@ -56,6 +58,7 @@ struct EvalOutcome {
   std::vector<std::string> workers;  // every worker that got an episode
   uint64_t duplicates = 0, reassigned = 0;
   double seconds = 0;
+  data::SeedCheck seed_check;
   bool complete() const;
 };
 
@@ -63,7 +66,7 @@ EvalOutcome run_evaluation(GraphMonitor& monitor, const EvalPlan& plan,
                            const EvalSettings& settings);
 
 // Per task: episodes, successes, rate with its 95% Wilson interval, mean steps; then the total
-// and which episodes were re-run.
+// and which episodes were re-run, and whether the initial states were held out.
 void print_table(std::FILE* out, const EvalOutcome& outcome);
 // The same as JSON (per task "task", "task_id", "episodes", "successes", ... as fdp_sim eval
 // --json writes them, so fdp_learner plot-success reads both). Written atomically.

@@ -1,7 +1,8 @@
 // fdp_ctl: inspects and steers a running fdp graph over DDS.
 //   fdp_ctl status | freeze I | unfreeze I | remove-component I
 //   fdp_ctl add-component --checkpoint C.pb --component I [--await-parameters] [--host H]
-//   fdp_ctl eval --tasks T1,T2 --episodes N [--seed S] [--top-k K] [--json out.json]
+//   fdp_ctl eval --tasks T1,T2 --episodes N [--seed S] [--top-k K] [--trained-on D1,C]
+//                [--json out.json]
 // Every command takes the transport flags of the graph (--dds, --domain, --topic-prefix, ...).
 #include <CLI/CLI.hpp>
 
@@ -9,25 +10,10 @@
 
 #include "common/log.h"
 #include "common/runtime_env.h"
+#include "common/strings.h"
 #include "deploy/ctl/commands.h"
 #include "deploy/ctl/eval_coordinator.h"
 #include "deploy/ctl/graph_monitor.h"
-
-namespace {
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  size_t start = 0;
-  while (start <= s.size()) {
-    const size_t comma = s.find(',', start);
-    const auto item =
-        s.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-    if (!item.empty()) out.push_back(item);
-    if (comma == std::string::npos) break;
-    start = comma + 1;
-  }
-  return out;
-}
-}  // namespace
 
 int main(int argc, char** argv) {
   fdp::runtime::prepare_process(argv, {1});
@@ -61,7 +47,12 @@ int main(int argc, char** argv) {
   auto* eval = app.add_subcommand("eval", "evaluate over every live simulation worker");
   eval->add_option("--tasks", tasks, "task names, comma-separated")->required();
   eval->add_option("--episodes", plan.episodes, "episodes per task")->check(CLI::PositiveNumber);
-  eval->add_option("--seed", plan.seed, "seed of each task's first episode");
+  eval->add_option("--seed", plan.seed,
+                   "seed of each task's first episode (default: held out from collections)");
+  std::string trained_on;
+  eval->add_option("--trained-on", trained_on,
+                   "datasets (.hdf5) or checkpoints the graph's policy learned from, "
+                   "comma-separated: the report says whether any evaluated seed is among them");
   eval->add_option("--top-k", plan.top_k, "components per request (0: all)");
   eval->add_option("--json", json, "write the results as JSON");
   eval->add_option("--worker-timeout-ms", worker_timeout_ms, "a worker unheard this long is lost");
@@ -85,7 +76,9 @@ int main(int argc, char** argv) {
       return fdp::ctl::add_component(monitor, add, timeout);
     }
     if (*eval) {
-      plan.tasks = split(tasks);
+      plan.tasks = fdp::split_list(tasks);
+      if (!trained_on.empty())
+        plan.trained_on = fdp::data::TrainingSeeds::of_files(fdp::split_list(trained_on));
       settings.worker_timeout = std::chrono::milliseconds(worker_timeout_ms);
       settings.wait_for_workers = std::chrono::milliseconds(wait_workers_ms);
       const size_t total = plan.tasks.size() * static_cast<size_t>(plan.episodes);
