@@ -7,9 +7,11 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <set>
 
 #include "common/error.h"
 #include "common/log.h"
+#include "data/provenance.h"
 #include "learner/dataset_batches.h"
 #include "policy/config.h"
 #include "policy/policy.h"
@@ -44,19 +46,64 @@ void progress(int64_t step, int64_t total, double loss, double rate, double eta)
 }  // namespace
 
 pb::PolicyConfig training_config(const TrainOptions& o) {
+  auto c = default_training_config(o);
+  // One seed for the whole run: initialisation and training noise as well as the batches.
+  if (o.seed != 0) c.mutable_train()->set_seed(static_cast<int64_t>(o.seed));
+  return c;
+}
+
+constexpr int kTaskSlots = 16;
+
+pb::PolicyConfig default_training_config(const TrainOptions& o) {
   if (!o.config.empty()) return policy::load_config(o.config);
   auto probe = policy::default_low_dim_config(1, 1, 4);
   data::SequenceSampler sampler(o.data, sampler_config(probe, ""));
   auto c = policy::default_low_dim_config(sampler.obs_dim(), sampler.action_dim(), 4);
   const int max_task = max_task_id(sampler);
+  // Room for the suite's tasks, so adapting to another suite task needs no growth (adapt grows
+  // the table for ids beyond it).
   if (o.data.size() > 1 || max_task > 0)
-    c.mutable_encoder()->mutable_low_dim()->set_num_tasks(max_task + 1);
+    c.mutable_encoder()->mutable_low_dim()->set_num_tasks(std::max(max_task + 1, kTaskSlots));
   c.mutable_train()->set_batch_size(64);  // CPU-sized
   c.mutable_train()->mutable_optimizer()->set_total_steps(o.steps);
   return c;
 }
 
 namespace {
+
+// The datasets' (task, seed) pairs go into the checkpoint, so evaluators can tell held-out
+// initial states from trained ones. A PATH:N replay counts its whole file (conservative).
+void record_provenance(policy::Policy& policy, const std::vector<std::string>& files) {
+  const auto seen = data::TrainingSeeds::of_datasets(parse_dataset_specs(files).paths);
+  if (seen.unrecorded() > 0) {
+    log::get("learner")->warn(
+        "{} demos carry no task/seed attributes: evaluations can't check those initial states "
+        "are held out",
+        seen.unrecorded());
+  }
+  policy.add_training_demos(seen.to_proto());
+}
+
+// Task ids in the adaptation data that the base never trained on (by its recorded provenance;
+// a base without any: ids beyond its task table). Replayed old tasks are not new. Foreign demos
+// without task attributes are task 0 to the sampler and are not counted here.
+std::vector<int64_t> new_task_ids(const policy::Policy& base,
+                                  const std::vector<std::string>& data) {
+  const auto seen = data::TrainingSeeds::of_proto(
+      {base.training_demos().begin(), base.training_demos().end()}, "base");
+  const auto ids = data::TrainingSeeds::of_datasets(parse_dataset_specs(data).paths).task_ids();
+  const auto old = seen.task_ids();
+  const int rows = base.config().encoder().low_dim().num_tasks();
+  std::vector<int64_t> out;
+  for (int id : ids) {
+    const bool known = seen.known() ? old.count(id) > 0 : id < rows;
+    if (!known) out.push_back(id);
+  }
+  if (!out.empty())
+    log::get("learner")->info("adapt: new task ids {}: their embedding rows train",
+                              fmt::join(out, ", "));
+  return out;
+}
 
 // The loop shared by training and adaptation: `policy` is ready (normaliser fitted or kept).
 TrainSummary train_loop(policy::Policy& policy, const TrainOptions& o, const std::string& what) {
@@ -134,6 +181,7 @@ TrainSummary run_training(const TrainOptions& o) {
     auto [obs, act] = DatasetBatches(o.data, policy.config(), "train").normaliser_samples(20000);
     policy.fit_normaliser(obs, act);
   }
+  record_provenance(policy, o.data);
   return train_loop(policy, o, "train");
 }
 
@@ -144,11 +192,13 @@ AdaptSummary run_adaptation(const AdaptJobOptions& o) {
   a.source = o.source;
   a.copy_source = o.copy_source;
   a.seed = o.train.seed;
+  a.new_tasks = new_task_ids(policy, o.train.data);
   const auto report = policy.adapt(policy::parse_adapt_mode(o.mode), a);
   AdaptSummary s;
   s.trainable = report.trainable;
   s.total = report.total;
   s.components = policy.num_components();
+  record_provenance(policy, o.train.data);
   TrainOptions t = o.train;
   t.steps = policy.step() + o.train.steps;  // --steps counts the adaptation's own steps
   policy.set_training_length(o.train.steps);

@@ -24,7 +24,7 @@ struct TrainOptions {
   int64_t checkpoint_every = 500;
   std::string metrics;  // JSON lines, one per logged step ('' = none)
   bool resume = false;
-  uint64_t seed = 0;
+  uint64_t seed = 0;  // batches; also initialisation and noise when non-zero
   // Called after every optimisation step with the number of steps done (parameter streaming).
   std::function<void(policy::Policy&, int64_t)> after_step;
 };
@@ -37,8 +37,10 @@ struct TrainSummary {
 };
 
 // The config the job trains: from the file, or the default for the datasets' dimensions (a
-// task embedding when the files hold several task ids).
+// task embedding when the files hold several task ids); a non-zero --seed becomes its
+// train.seed (initialisation and training noise).
 pb::PolicyConfig training_config(const TrainOptions& options);
+pb::PolicyConfig default_training_config(const TrainOptions& options);
 TrainSummary run_training(const TrainOptions& options);
 
 struct AdaptJobOptions {

@@ -2,7 +2,9 @@
 
 #include <ATen/CPUGeneratorImpl.h>
 
+#include <algorithm>
 #include <map>
+#include <set>
 
 #include "common/error.h"
 #include "common/log.h"
@@ -33,9 +35,13 @@ struct Policy::State {
   // Trainable tensors of `m` under the current frozen flags, in a fixed order.
   std::vector<TrainableTensor> trainable(PolicyModel& m) const {
     std::vector<TrainableTensor> out;
-    if (!encoder_frozen) {
-      for (auto& p : m.encoder()->named_parameters()) {
+    for (auto& p : m.encoder()->named_parameters()) {
+      if (!encoder_frozen) {
         out.push_back({p.value(), {}, true, "encoder/" + p.key()});
+      } else if (p.key() == kTaskTable && !new_task_rows.empty()) {
+        auto mask = torch::zeros({p.value().size(0)}, torch::kBool);
+        for (auto r : new_task_rows) mask[r] = true;
+        out.push_back({p.value(), mask, true, "encoder/" + p.key()});
       }
     }
     if (!router_frozen) {
@@ -62,7 +68,10 @@ struct Policy::State {
 
   void rebuild_optimizer() {
     // Frozen parameters also stop taking gradients where a whole tensor is frozen.
-    for (auto& p : model->encoder()->parameters()) p.set_requires_grad(!encoder_frozen);
+    for (auto& p : model->encoder()->named_parameters()) {
+      p.value().set_requires_grad(!encoder_frozen ||
+                                  (p.key() == kTaskTable && !new_task_rows.empty()));
+    }
     for (auto& p : model->router()->parameters()) p.set_requires_grad(!router_frozen);
     for (const auto& g : model->groups()) {
       bool any = false;
@@ -89,7 +98,8 @@ struct Policy::State {
     return mod;
   }
   bool module_frozen(const std::string& name) const {
-    if (name == "encoder") return encoder_frozen;
+    // An encoder frozen but for new tasks' rows still changes (and is streamed).
+    if (name == "encoder") return encoder_frozen && new_task_rows.empty();
     if (name == "router") return router_frozen;
     const int64_t c = component_of_module(name);
     return c >= 0 && frozen[c];
@@ -106,6 +116,10 @@ struct Policy::State {
   std::map<std::string, uint64_t> versions;  // step at which each module last changed
   int64_t step = 0;
   torch::Generator gen;
+  std::vector<pb::DemoProvenance> training_demos;  // what it was trained on (checkpointed)
+  // Rows of the task table that train while the encoder is frozen (adaptation to new tasks).
+  std::vector<int64_t> new_task_rows;
+  static constexpr const char* kTaskTable = "task_embedding.weight";
 };
 
 namespace {
@@ -262,9 +276,10 @@ ActResult Policy::act(const Observation& obs, uint64_t seed, const ActOptions& o
 }
 
 void Policy::fit_normaliser(const torch::Tensor& obs, const torch::Tensor& actions) {
-  const auto mode = s_->config.normaliser().mode();
-  Normaliser n{AffineNormaliser::fit(obs, mode, "observations"),
-               AffineNormaliser::fit(actions, mode, "actions")};
+  const auto& nc = s_->config.normaliser();
+  const std::vector<int64_t> ignore(nc.ignore_obs().begin(), nc.ignore_obs().end());
+  Normaliser n{AffineNormaliser::fit(obs, nc.mode(), "observations", nc.obs_min_range(), ignore),
+               AffineNormaliser::fit(actions, nc.mode(), "actions")};
   s_->model->normaliser() = n;
   if (s_->ema) s_->ema->normaliser() = n.clone();
 }
@@ -401,10 +416,65 @@ std::unique_ptr<PolicyModel> with_old_modules(const PolicyModel& old,
   m->normaliser() = old.normaliser();
   return m;
 }
+
+// `old` in a model for `grown`, whose task table has more rows: old rows copied, new rows the
+// mean of the old ones (a neutral start: no task is favoured).
+std::unique_ptr<PolicyModel> with_more_tasks(const PolicyModel& old,
+                                             const pb::PolicyConfig& grown) {
+  torch::NoGradGuard no_grad;
+  auto m = std::make_unique<PolicyModel>(grown);
+  const int64_t rows = grown.encoder().low_dim().num_tasks();
+  for (const auto& name : old.module_names()) {
+    auto params = old.module_parameters(name);
+    if (name == "encoder") {
+      for (auto& [pname, t] : params) {
+        if (pname != "task_embedding.weight") continue;
+        auto extra = t.mean(0, true).expand({rows - t.size(0), t.size(1)});
+        t = torch::cat({t, extra}, 0);
+      }
+    }
+    m->load_module(name, params, "adapt: grown task table");
+  }
+  m->normaliser() = old.normaliser();
+  return m;
+}
 }  // namespace
+
+void Policy::prepare_new_tasks(const std::vector<int64_t>& ids) {
+  auto& s = *s_;
+  s.new_task_rows.clear();
+  if (ids.empty()) return;
+  const int64_t rows = s.config.encoder().low_dim().num_tasks();
+  if (rows <= 0) {
+    fail(
+        "adapt: new task ids {} but the base policy has no task embedding (num_tasks 0): it "
+        "can't tell tasks apart",
+        fmt::join(ids, ", "));
+  }
+  const int64_t top = *std::max_element(ids.begin(), ids.end());
+  if (*std::min_element(ids.begin(), ids.end()) < 0)
+    fail("adapt: negative task id in {}", fmt::join(ids, ", "));
+  if (top >= rows) {
+    pb::PolicyConfig grown = s.config;
+    grown.mutable_encoder()->mutable_low_dim()->set_num_tasks(static_cast<int32_t>(top + 1));
+    auto model = with_more_tasks(*s.model, grown);
+    std::unique_ptr<PolicyModel> ema;
+    if (s.ema) {
+      ema = with_more_tasks(*s.ema, grown);
+      ema->train(false);
+    }
+    log::get("policy")->info("adapt: task table grows from {} to {} rows for task {}", rows,
+                             top + 1, top);
+    s.config = grown;
+    s.model = std::move(model);
+    s.ema = std::move(ema);
+  }
+  s.new_task_rows = ids;
+}
 
 ParameterReport Policy::adapt(AdaptMode mode, const AdaptOptions& options) {
   auto& s = *s_;
+  prepare_new_tasks(options.new_tasks);
   const int64_t k = num_components();
   if (mode == AdaptMode::kNewComponent) {
     if (options.source < 0 || options.source >= k) {
@@ -496,6 +566,25 @@ void Policy::grow_served(const std::vector<int64_t>& sources, const NamedTensors
   s.rebuild_optimizer();
 }
 
+const std::vector<pb::DemoProvenance>& Policy::training_demos() const { return s_->training_demos; }
+
+void Policy::add_training_demos(const std::vector<pb::DemoProvenance>& demos) {
+  for (const auto& d : demos) {
+    auto same = [&](const pb::DemoProvenance& e) {
+      return e.task() == d.task() && e.dataset() == d.dataset();
+    };
+    auto it = std::find_if(s_->training_demos.begin(), s_->training_demos.end(), same);
+    if (it == s_->training_demos.end()) {
+      s_->training_demos.push_back(d);
+    } else {
+      std::set<uint64_t> seeds(it->seeds().begin(), it->seeds().end());
+      seeds.insert(d.seeds().begin(), d.seeds().end());
+      it->clear_seeds();
+      for (auto v : seeds) it->add_seeds(v);
+    }
+  }
+}
+
 std::vector<std::string> Policy::module_names() const { return s_->model->module_names(); }
 
 checkpoint::Module Policy::inference_module(const std::string& name) const {
@@ -512,6 +601,7 @@ void Policy::save(const std::string& path) const {
   *header.mutable_config() = s.config;
   header.set_param_version(static_cast<uint64_t>(s.step));
   header.set_train_step(s.step);
+  for (const auto& d : s.training_demos) *header.add_training_demos() = d;
   std::vector<checkpoint::Module> modules;
   auto& inf = s.ema ? *s.ema : *s.model;
   auto add = [&](const std::string& name, PolicyModel& m, const std::string& stored) {
@@ -592,6 +682,8 @@ Policy Policy::load(const std::string& path) {
     load_into(*state->model, "");
   }
   state->step = contents.header.train_step();
+  state->training_demos.assign(contents.header.training_demos().begin(),
+                               contents.header.training_demos().end());
   // Older checkpoints have neither: training then resumes with fresh moments and noise.
   if (!contents.modules.count("optimizer") && state->step > 0) {
     log::get("policy")->warn(

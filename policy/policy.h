@@ -64,6 +64,11 @@ struct AdaptOptions {
   bool copy_source = false;
   double noise = 0.01;
   uint64_t seed = 0;
+  // Task ids the adaptation data brings that the base was never trained on. Their rows of the
+  // task embedding train in every mode, even where the encoder is frozen (its other parameters
+  // and the old rows stay unchanged); the table grows when an id is beyond it, new rows
+  // starting as the mean of the old ones.
+  std::vector<int64_t> new_tasks;
 };
 
 struct ParameterReport {
@@ -121,6 +126,10 @@ class Policy {
 
   // --- checkpoints and parameter streaming ---
   void save(const std::string& path) const;  // atomic (temp file + rename)
+  // The (task, seeds, dataset) of every dataset trained or adapted on, saved in the header so
+  // evaluators can check that their initial states are held out (data/provenance.h).
+  const std::vector<pb::DemoProvenance>& training_demos() const;
+  void add_training_demos(const std::vector<pb::DemoProvenance>& demos);
   // "encoder", "router", "component.<i>": the modules a checkpoint stores and the learner
   // streams. inference_module() is one of them as stored (inference weights, architecture hash,
   // version = the step it last changed, frozen flag).
@@ -134,6 +143,8 @@ class Policy {
  private:
   struct State;
   explicit Policy(std::unique_ptr<State> state);
+  // Grows the task table to hold `ids` and lets their rows train (AdaptOptions::new_tasks).
+  void prepare_new_tasks(const std::vector<int64_t>& ids);
   std::unique_ptr<State> s_;
 };
 
