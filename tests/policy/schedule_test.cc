@@ -31,6 +31,28 @@ TEST(NoiseSchedule, CosineBetasMatchClosedForm) {
   EXPECT_DOUBLE_EQ(s.betas()[99], 0.999);  // the cap binds at the last step
 }
 
+// Reference values computed outside this code base (Python 3, math module only, diffusers'
+// betas_for_alpha_bar: alpha_bar(t) = cos((t + 0.008) / 1.008 * pi / 2) ** 2,
+// beta_i = min(1 - alpha_bar((i + 1) / 100) / alpha_bar(i / 100), 0.999), abar = cumprod(1 - b)):
+// a wrong offset, exponent, cap or off-by-one in the C++ schedule shows here even when the
+// closed form above were retyped with the same mistake.
+TEST(NoiseSchedule, CosineScheduleMatchesReferenceValues) {
+  NoiseSchedule s(defaults());
+  const std::pair<int, double> betas[] = {{0, 0.0006312815983416931},
+                                          {1, 0.0011169370373218523},
+                                          {10, 0.00553036971493337},
+                                          {50, 0.03154633936072582},
+                                          {90, 0.18875144486174278},
+                                          {98, 0.7499392803846627},
+                                          {99, 0.999}};
+  for (const auto& [i, want] : betas) EXPECT_NEAR(s.betas()[i], want, 1e-12 * want) << i;
+  const std::pair<int, double> abar[] = {
+      {0, 0.9993687184016583},      {1, 0.9982524864661346},     {10, 0.9667167048805273},
+      {49, 0.49384359044063775},    {50, 0.4782646329454781},    {90, 0.019544376399434123},
+      {98, 0.00024285722793500596}, {99, 2.4285722793500615e-07}};
+  for (const auto& [i, want] : abar) EXPECT_NEAR(s.alphas_cumprod()[i], want, 1e-10 * want) << i;
+}
+
 TEST(NoiseSchedule, LinearBetas) {
   auto c = defaults();
   c.set_beta_schedule("linear");
@@ -89,9 +111,22 @@ TEST(NoiseSchedule, DdpmPosteriorMeanAndVariance) {
   const double var = (1 - a_p) / (1 - a_t) * beta;
   auto expected = c0 * x0 + ct * xt + std::sqrt(var) * z;
   EXPECT_TRUE(torch::allclose(s.ddpm_step(xt, eps, t, t - 1, z), expected, 1e-5, 1e-6));
-  // At t = 0 no noise is added.
-  auto at0 = s.ddpm_step(xt, eps, 0, -1, z);
-  EXPECT_TRUE(torch::isfinite(at0).all().item<bool>());
+}
+
+// The last DDPM step (t = 0, prev_t < 0: abar_prev = 1) is the posterior mean, which there is the
+// predicted x0 itself (c0 = 1, ct = 0), and no noise is added, however large the noise sample:
+// with z = 1e9 even the 1e-20 variance floor would move the result by 0.1.
+TEST(NoiseSchedule, DdpmLastStepIsTheMeanWithoutNoise) {
+  NoiseSchedule s(defaults());
+  const double a0 = s.alphas_cumprod()[0];
+  auto x0 = torch::tensor({0.2f, -0.6f, 0.9f}).view({1, 3, 1});
+  auto eps = torch::tensor({-0.4f, 1.3f, 0.7f}).view({1, 3, 1});
+  auto xt = std::sqrt(a0) * x0 + std::sqrt(1 - a0) * eps;
+  for (float z : {1.5f, -2.0f, 1e9f}) {
+    auto out = s.ddpm_step(xt, eps, 0, -1, torch::full({1, 3, 1}, z));
+    EXPECT_TRUE(torch::allclose(out, x0, 1e-5, 1e-6))
+        << "z " << z << ": got " << out.flatten() << ", expected x0 " << x0.flatten();
+  }
 }
 
 TEST(NoiseSchedule, AddNoisePerSampleTimesteps) {

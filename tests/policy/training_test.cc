@@ -22,6 +22,23 @@ Snapshot snapshot(PolicyModel& m) {
   return s;
 }
 
+// Two snapshots to compare tensor by tensor: non-empty (a loop over an empty one checks
+// nothing), every module of `m` present, and the same tensor names in both.
+::testing::AssertionResult comparable(const Snapshot& a, const Snapshot& b, PolicyModel& m) {
+  if (a.empty()) return ::testing::AssertionFailure() << "empty snapshot";
+  for (const auto& module : m.module_names()) {
+    const auto it = a.lower_bound(module + "/");
+    if (it == a.end() || it->first.rfind(module + "/", 0) != 0)
+      return ::testing::AssertionFailure() << "no tensor of module " << module;
+  }
+  if (a.size() != b.size())
+    return ::testing::AssertionFailure() << a.size() << " vs " << b.size() << " tensors";
+  for (const auto& [name, t] : a) {
+    if (!b.count(name)) return ::testing::AssertionFailure() << name << " missing";
+  }
+  return ::testing::AssertionSuccess();
+}
+
 pb::PolicyConfig small_config(int64_t k) {
   auto c = toy::config(k, 32);
   c.mutable_encoder()->mutable_low_dim()->add_hidden(8);  // give the encoder parameters
@@ -44,10 +61,11 @@ TEST_F(Training, OneStepMovesEveryTrainableTensor) {
   auto before = snapshot(policy.trained_model());
   policy = train(std::move(policy), 1);
   auto after = snapshot(policy.trained_model());
+  ASSERT_TRUE(comparable(before, after, policy.trained_model()));
   for (const auto& [name, t] : before) {
     // Every tensor of every component, the router and the encoder changes. (Router input is
     // detached, so the encoder learns only through the components.)
-    EXPECT_FALSE(torch::equal(t, after[name])) << name << " did not move";
+    EXPECT_FALSE(torch::equal(t, after.at(name))) << name << " did not move";
   }
 }
 
@@ -59,13 +77,15 @@ TEST_F(Training, FrozenComponentIsBitwiseUnchangedAfter50Steps) {
   policy = train(std::move(policy), 50);
   auto live = snapshot(policy.trained_model());
   auto ema = snapshot(policy.inference_model());
+  ASSERT_TRUE(comparable(live0, live, policy.trained_model()));
+  ASSERT_TRUE(comparable(ema0, ema, policy.inference_model()));
   for (const auto& [name, t] : live0) {
     if (name.rfind("component.1/", 0) == 0) {
-      EXPECT_TRUE(torch::equal(t, live[name])) << name << " moved while frozen";
-      EXPECT_TRUE(torch::equal(ema0[name], ema[name]))
+      EXPECT_TRUE(torch::equal(t, live.at(name))) << name << " moved while frozen";
+      EXPECT_TRUE(torch::equal(ema0.at(name), ema.at(name)))
           << "EMA of " << name << " moved while frozen";
     } else {
-      EXPECT_FALSE(torch::equal(t, live[name])) << name;
+      EXPECT_FALSE(torch::equal(t, live.at(name))) << name;
     }
   }
 }
@@ -91,15 +111,16 @@ TEST_F(Training, AdaptationModesTrainExactlyTheirParameters) {
     auto before = snapshot(policy.trained_model());
     policy = train(std::move(policy), 20);
     auto after = snapshot(policy.trained_model());
+    ASSERT_TRUE(comparable(before, after, policy.trained_model())) << adapt_mode_name(c.mode);
     int64_t moved = 0;
     for (const auto& [name, t] : before) {
       bool should = false;
       for (const auto& p : c.moving) should |= name.rfind(p, 0) == 0;
       if (should) {
-        EXPECT_FALSE(torch::equal(t, after[name])) << adapt_mode_name(c.mode) << ": " << name;
+        EXPECT_FALSE(torch::equal(t, after.at(name))) << adapt_mode_name(c.mode) << ": " << name;
         moved += t.numel();
       } else {
-        EXPECT_TRUE(torch::equal(t, after[name]))
+        EXPECT_TRUE(torch::equal(t, after.at(name)))
             << adapt_mode_name(c.mode) << ": " << name << " moved";
       }
     }
@@ -143,16 +164,111 @@ TEST_F(Training, UpcycledComponentIsTheMeanWithinTheNoiseBound) {
   EXPECT_FALSE(policy.component_frozen(3));
 }
 
+// Eight new-component stages in a row (4 -> 12): at every stage exactly the router and the new
+// component train, and every earlier component keeps, bit for bit, the trained and EMA weights
+// it had when its own stage ended.
 TEST_F(Training, ContinualAdaptationGrowsToTwelveComponents) {
-  auto policy = Policy::from_config(small_config(4));
-  for (int k = 4; k < 12; ++k) {
-    policy.adapt(AdaptMode::kNewComponent, {.source = 0, .seed = uint64_t(k)});
+  auto policy = train(Policy::from_config(small_config(4)), 2);
+  Snapshot done_live, done_ema;  // components whose stage has ended, as they ended it
+  auto record = [&](int64_t c) {
+    const auto module = component_module(c);
+    for (const auto& [name, t] : policy.trained_model().module_parameters(module))
+      done_live[module + "/" + name] = t.detach().clone();
+    for (const auto& [name, t] : policy.inference_model().module_parameters(module))
+      done_ema[module + "/" + name] = t.detach().clone();
+  };
+  auto expect_done_unchanged = [&](const std::string& when) {
+    const auto live = snapshot(policy.trained_model()), ema = snapshot(policy.inference_model());
+    ASSERT_FALSE(done_live.empty());
+    ASSERT_EQ(done_live.size(), done_ema.size());
+    for (const auto& [name, t] : done_live) {
+      ASSERT_TRUE(live.count(name)) << name;
+      EXPECT_TRUE(torch::equal(t, live.at(name))) << name << " moved " << when;
+      EXPECT_TRUE(torch::equal(done_ema.at(name), ema.at(name)))
+          << "EMA of " << name << " moved " << when;
+    }
+  };
+  for (int64_t c = 0; c < 4; ++c) record(c);
+  for (int64_t k = 4; k < 12; ++k) {
+    SCOPED_TRACE("stage adding component " + std::to_string(k));
+    const auto report = policy.adapt(AdaptMode::kNewComponent, {.source = 0, .seed = uint64_t(k)});
+    ASSERT_EQ(policy.num_components(), k + 1);
+    expect_done_unchanged("by the adaptation");
+    // The trainable set is exactly the router and the new component.
+    const std::string fresh = component_module(k) + "/";
+    auto trains = [&](const std::string& name) {
+      return name.rfind("router/", 0) == 0 || name.rfind(fresh, 0) == 0;
+    };
+    auto before = snapshot(policy.trained_model());
+    int64_t expected_trainable = 0;
+    for (const auto& [name, t] : before) expected_trainable += trains(name) ? t.numel() : 0;
+    EXPECT_EQ(report.trainable, expected_trainable);
+    for (int64_t c = 0; c <= k; ++c) EXPECT_EQ(policy.component_frozen(c), c < k) << c;
     policy = train(std::move(policy), 2);
+    const auto after = snapshot(policy.trained_model());
+    ASSERT_TRUE(comparable(before, after, policy.trained_model()));
+    for (const auto& [name, t] : before) {
+      if (trains(name)) {
+        EXPECT_FALSE(torch::equal(t, after.at(name))) << name << " did not train";
+      } else {
+        EXPECT_TRUE(torch::equal(t, after.at(name))) << name << " moved while frozen";
+      }
+    }
+    expect_done_unchanged("by training");
+    record(k);
   }
   EXPECT_EQ(policy.num_components(), 12);
   auto r = policy.act(toy::observation(0.5, 4, policy.config()), 3);
+  EXPECT_EQ(r.weights.size(1), 12);
   EXPECT_TRUE(torch::isfinite(r.actions).all().item<bool>());
-  EXPECT_NEAR(r.weights.sum(1).mean().item<float>(), 1.0, 1e-5);
+}
+
+// The training loss is the composed one, MSE(eps, sum_i w_i eps_i), computed here by hand from
+// the same draws (noise, then timesteps) eval_loss makes from its seed. A per-component loss
+// sum_i w_i MSE(eps, eps_i) is larger (Jensen) by the weighted spread of the components, far
+// beyond the tolerance.
+TEST_F(Training, EvalLossIsTheComposedNoiseMse) {
+  auto policy = train(Policy::from_config(small_config(3)), 5);
+  auto gen = at::make_generator<at::CPUGeneratorImpl>(4);
+  const auto batch = toy::sample_batch(policy.config(), 16, gen);
+  const uint64_t seed = 21;
+  const double got = policy.eval_loss(batch, seed);
+
+  torch::NoGradGuard no_grad;
+  auto& m = policy.inference_model();
+  m.train(false);
+  auto g = at::make_generator<at::CPUGeneratorImpl>(seed);
+  const auto cond = m.encode(batch.obs);
+  const auto w = m.router()->forward(cond).to(torch::kDouble);  // [B, K]
+  const auto a0 = m.normaliser().action.normalise(batch.actions);
+  const auto noise = torch::randn(a0.sizes(), g, torch::kFloat32);
+  const int64_t b = a0.size(0), k = w.size(1);
+  const auto t = torch::randint(policy.schedule().train_steps(), {b}, g, torch::kInt64);
+  // Forward process per sample from the schedule's alphas_cumprod.
+  std::vector<torch::Tensor> rows;
+  for (int64_t i = 0; i < b; ++i) {
+    const double abar = policy.schedule().alphas_cumprod().at(t[i].item<int64_t>());
+    rows.push_back(std::sqrt(abar) * a0[i] + std::sqrt(1 - abar) * noise[i]);
+  }
+  const auto noisy = torch::stack(rows);
+  const auto eps = m.eval_components(noisy, t, cond).to(torch::kDouble);  // [K, B, H, A]
+  ASSERT_EQ(eps.size(0), k);
+  const auto n = noise.to(torch::kDouble);
+  double composed = 0, per_component = 0;
+  for (int64_t i = 0; i < b; ++i) {
+    auto mix = torch::zeros_like(n[i]);
+    for (int64_t c = 0; c < k; ++c) {
+      const double wc = w[i][c].item<double>();
+      mix += wc * eps[c][i];
+      per_component += wc * (eps[c][i] - n[i]).pow(2).sum().item<double>();
+    }
+    composed += (mix - n[i]).pow(2).sum().item<double>();
+  }
+  composed /= double(n.numel());
+  per_component /= double(n.numel());
+  EXPECT_NEAR(got, composed, 1e-5 * composed);
+  EXPECT_GT(per_component - composed, 100 * 1e-5 * composed)
+      << "the check above would not tell the composed loss from the per-component one";
 }
 
 // The router service's side of new-component adaptation: it installs the learner's grown
@@ -200,6 +316,7 @@ TEST_F(Training, SaveAndLoadMidRunContinuesBitwise) {
       return ema ? p.inference_model() : p.trained_model();
     };
     const auto a = snapshot(of(straight)), b = snapshot(of(resumed));
+    ASSERT_TRUE(comparable(a, b, of(straight))) << "ema " << ema;
     for (const auto& [name, t] : a) EXPECT_TRUE(torch::equal(t, b.at(name))) << name << ema;
   }
   std::remove(path.c_str());
@@ -217,6 +334,7 @@ TEST_F(Training, FreezeRoundTripKeepsTheOptimiserState) {
   toggled.set_component_frozen(1, false);
   toggled = train(std::move(toggled), 2);
   const auto a = snapshot(straight.trained_model()), b = snapshot(toggled.trained_model());
+  ASSERT_TRUE(comparable(a, b, straight.trained_model()));
   for (const auto& [name, t] : a) EXPECT_TRUE(torch::equal(t, b.at(name))) << name;
 }
 
@@ -242,7 +360,8 @@ TEST(TrainBatchChecks, NonFiniteBatchIsRejectedWithoutUpdating) {
   auto before = snapshot(policy.trained_model());
   EXPECT_THROW(policy.train_step(batch), std::exception);
   auto after = snapshot(policy.trained_model());
-  for (const auto& [name, t] : before) EXPECT_TRUE(torch::equal(t, after[name])) << name;
+  ASSERT_TRUE(comparable(before, after, policy.trained_model()));
+  for (const auto& [name, t] : before) EXPECT_TRUE(torch::equal(t, after.at(name))) << name;
   EXPECT_EQ(policy.step(), 0);
 }
 
