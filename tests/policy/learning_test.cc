@@ -4,6 +4,10 @@
 // with about the same parameter budget).
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <string>
+#include <vector>
+
 #include "common/log.h"
 #include "policy/policy.h"
 #include "policy/toy_task.h"
@@ -15,14 +19,36 @@ constexpr int kSteps = 1500;
 constexpr int kSamples = 1000;
 // Total-variation tolerance: sampling noise alone (1000 samples, 4 modes) has a TV of about
 // 0.02 on average; 0.12 allows for model error while rejecting a collapsed or wrong mixture
-// (a policy that ignores o would be at 0.27 at o = 0.1 and 0.9; one mode lost costs >= 0.07).
+// (a policy that ignores o samples the marginal over o ~ U[0, 1], 0.25 each, which is at TV
+// 0.36 from [0.43, 0.43, 0.07, 0.07] at o = 0.1 and from its mirror at o = 0.9; one mode lost
+// costs >= 0.07).
 // Sampled with DDPM over all 100 training steps: 10-step DDIM flattens the mixture
 // noticeably on this task (TV 0.08 vs 0.05 for the same weights; see docs/policy.md).
 constexpr double kTolerance = 0.12;
+// The DP baseline (K = 1, same budget) is worse at o = 0.1 (TV 0.13 measured, docs/policy.md):
+// its bound only rejects a baseline that did not learn the o-dependence (blind: 0.36).
+constexpr double kBaselineTolerance = 0.2;
+
+// Every mode is sampled at least half as often as expected. Sampling noise alone goes below that
+// with probability < 1e-5 even for the rarest mode (p = 0.07, 1000 samples: sd 0.008, half the
+// share is 4.3 sd below it), so a failure is a mode the model (nearly) lost: a mode drawn once
+// in 1000 where 70 are expected fails, as does one drawn 30 times.
+void expect_every_mode_sampled(const std::vector<double>& empirical,
+                               const std::vector<double>& expected, const std::string& where) {
+  ASSERT_EQ(empirical.size(), size_t(toy::kModes)) << where;
+  ASSERT_EQ(expected.size(), size_t(toy::kModes)) << where;
+  for (int j = 0; j < toy::kModes; ++j) {
+    const double sd = std::sqrt(expected[j] * (1 - expected[j]) / kSamples);
+    EXPECT_GE(empirical[j], expected[j] / 2)
+        << "mode " << j << " at " << where << ": share " << empirical[j] << ", expected "
+        << expected[j] << " (binomial sd " << sd << ")";
+    EXPECT_GE(expected[j] / 2, 4 * sd) << "the bound is within sampling noise";
+  }
+}
 
 struct Result {
   double tv_lo, tv_hi, seconds;
-  std::vector<double> lo, hi;
+  std::vector<double> lo, hi, expected_lo, expected_hi;
 };
 
 Result train_and_measure(int64_t k, int64_t width) {
@@ -41,6 +67,8 @@ Result train_and_measure(int64_t k, int64_t width) {
   r.tv_hi = hi.total_variation;
   r.lo = lo.empirical;
   r.hi = hi.empirical;
+  r.expected_lo = lo.expected;
+  r.expected_hi = hi.expected;
   fdp::log::get("test")->warn(
       "K={} width={}: TV(o=0.1)={:.3f} [{:.2f}] TV(o=0.9)={:.3f} [{:.2f}] expected [{:.2f}] / "
       "[{:.2f}], "
@@ -52,15 +80,23 @@ Result train_and_measure(int64_t k, int64_t width) {
 
 TEST(Learning, FdpSamplesAllModesInTheRightProportions) {
   auto fdp = train_and_measure(4, 64);
+  // The true mixture, independently of toy::evaluate: 0.9 [(1-o)/2, (1-o)/2, o/2, o/2] + 0.025.
+  const std::vector<double> at_lo = {0.43, 0.43, 0.07, 0.07}, at_hi = {0.07, 0.07, 0.43, 0.43};
+  for (int j = 0; j < toy::kModes; ++j) {
+    EXPECT_NEAR(fdp.expected_lo[j], at_lo[j], 1e-6) << j;
+    EXPECT_NEAR(fdp.expected_hi[j], at_hi[j], 1e-6) << j;
+  }
   EXPECT_LT(fdp.tv_lo, kTolerance);
   EXPECT_LT(fdp.tv_hi, kTolerance);
-  for (int j = 0; j < 4; ++j) {
-    EXPECT_GT(fdp.lo[j], 0.0) << "mode " << j << " never sampled at o = 0.1";
-    EXPECT_GT(fdp.hi[j], 0.0) << "mode " << j << " never sampled at o = 0.9";
-  }
-  // DP baseline with the same parameter budget (K = 1, width 160: 137k vs 141k parameters).
-  // Reported, not asserted: it is the comparison.
+  expect_every_mode_sampled(fdp.lo, at_lo, "o = 0.1");
+  expect_every_mode_sampled(fdp.hi, at_hi, "o = 0.9");
+  // DP baseline with the same parameter budget (K = 1, width 160: 137k vs 141k parameters): it
+  // too must learn the o-dependent mixture, within its own (looser) bound.
   auto dp = train_and_measure(1, toy::matched_width(4, 64));
+  EXPECT_LT(dp.tv_lo, kBaselineTolerance);
+  EXPECT_LT(dp.tv_hi, kBaselineTolerance);
+  expect_every_mode_sampled(dp.lo, at_lo, "o = 0.1 (DP)");
+  expect_every_mode_sampled(dp.hi, at_hi, "o = 0.9 (DP)");
   RecordProperty("fdp_tv", std::to_string((fdp.tv_lo + fdp.tv_hi) / 2));
   RecordProperty("dp_tv", std::to_string((dp.tv_lo + dp.tv_hi) / 2));
 }
