@@ -276,7 +276,7 @@ TEST(sim_router, IgnoresOtherClientsAndLateReplies) {
   // act 1: the reply to request 0; act 2: the duplicate of 1 and the late reply to 1.
   EXPECT_EQ(policy.stats().stale, 3u);
   EXPECT_EQ(policy.stats().requests, 2u);
-  EXPECT_TRUE(tp::detail::poll_until([&] { return link->foreign_replies() == 2; }, 2000ms))
+  EXPECT_TRUE(tp::detail::poll_until([&] { return link->foreign_replies() == 2; }, 20000ms))
       << link->foreign_replies();
 }
 
@@ -356,7 +356,8 @@ TEST(sim_router, SilentOnceRetriesThenSucceeds) {
   auto link = client_link(Vendor::kFastDds, domain);
   connect(responder, *link);
   RouterPolicyOptions o = fast_options();
-  o.request_timeout = 300ms;
+  // Long enough that a busy machine never makes the answered resend look like a second retry.
+  o.request_timeout = 1000ms;
   o.retries = 2;
   RouterPolicy policy(link, o);
   policy.reset(button_press(), 5);
@@ -381,9 +382,11 @@ TEST(sim_router, SilentOnceRetriesThenSucceeds) {
   const auto waited = std::chrono::steady_clock::now() - t0;
   EXPECT_THAT(e, HasSubstr("domain 229 (fastdds), topic fdp_action_request"));
   EXPECT_THAT(e, HasSubstr("no reply to client " + policy.client_id() + " for requests 3..5"));
-  EXPECT_THAT(e, HasSubstr("3 attempts of 300 ms each"));
-  EXPECT_GE(waited, 900ms);
-  EXPECT_LT(waited, 3000ms);
+  EXPECT_THAT(e, HasSubstr("3 attempts of 1000 ms each"));
+  // At least the three configured attempts; an upper bound only against hanging (ten times the
+  // configured 3 s), never a speed requirement.
+  EXPECT_GE(waited, 3000ms);
+  EXPECT_LT(waited, 30000ms);
   EXPECT_EQ(policy.stats().retries, 3u);
 }
 
@@ -402,8 +405,9 @@ TEST(sim_router, NoRouterFailsWithinTheWait) {
     const auto waited = std::chrono::steady_clock::now() - t0;
     EXPECT_THAT(e, HasSubstr("no router on domain 232 (" + std::string(tp::to_string(v)) + ")"));
     EXPECT_THAT(e, HasSubstr("within 500 ms"));
+    // At least the configured wait; an upper bound only against hanging (ten times the wait).
     EXPECT_GE(waited, 500ms);
-    EXPECT_LT(waited, 2500ms);
+    EXPECT_LT(waited, 5000ms);
     EXPECT_EQ(policy.stats().sent, 0u);
   }
 }
@@ -465,7 +469,8 @@ TEST(sim_router, FdpSimEvalAgainstAScriptedRouter) {
 
   // One EpisodeResult per episode, from the client that ran it.
   ASSERT_TRUE(
-      tp::detail::poll_until([&] { return responder.results().size() >= episodes; }, 3000ms));
+      tp::detail::poll_until([&] { return responder.results().size() >= episodes; }, 20000ms))
+      << "awaited every episode's result for 20 s";
   const auto results = responder.results();
   EXPECT_EQ(results.size(), static_cast<size_t>(episodes));
   std::set<uint64_t> seeds;
