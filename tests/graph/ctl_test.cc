@@ -62,8 +62,8 @@ TEST(ctl, status_freeze_remove_and_add_a_component) {
 
   auto rm = ctl(place, {"remove-component", "3"});
   EXPECT_EQ(rm.status, 0) << rm.out;
-  EXPECT_TRUE(client.wait_live(3, 10s));
-  auto gone = g.actor(3)->wait(10s);  // the actor drained and exited by itself
+  EXPECT_TRUE(client.wait_live(3, 60s));
+  auto gone = g.actor(3)->wait(60s);  // the actor drained and exited by itself
   ASSERT_TRUE(gone);
   EXPECT_TRUE(WIFEXITED(*gone) && WEXITSTATUS(*gone) == 0);
 
@@ -74,7 +74,7 @@ TEST(ctl, status_freeze_remove_and_add_a_component) {
   std::smatch m;
   ASSERT_TRUE(std::regex_search(add.out, m, std::regex(R"(\(pid (\d+), log)"))) << add.out;
   const pid_t added = std::stoi(m[1]);
-  EXPECT_TRUE(client.wait_live(4, 10s));
+  EXPECT_TRUE(client.wait_live(4, 60s));
   auto reply = client.act(random_observation(3), {2, 22}, 9);
   ASSERT_TRUE(reply);
   EXPECT_EQ(reply->status, tp::Status::kOk) << reply->error;

@@ -7,8 +7,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <regex>
@@ -63,10 +65,15 @@ TEST(graph_sim, router_backed_eval_matches_in_process_eval) {
   auto status = sim.wait(120s);
   ASSERT_TRUE(status) << "fdp_sim eval did not finish";
   ASSERT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0) << "fdp_sim status " << *status;
-  std::this_thread::sleep_for(300ms);
-
-  std::lock_guard<std::mutex> lock(mutex);
-  ASSERT_EQ(remote.size(), size_t(episodes));
+  // The worker has exited; its results may still be on their way to our reader.
+  const auto deadline = std::chrono::steady_clock::now() + 10s;
+  std::unique_lock<std::mutex> lock(mutex);
+  while (remote.size() < size_t(episodes) && std::chrono::steady_clock::now() < deadline) {
+    lock.unlock();
+    std::this_thread::sleep_for(20ms);
+    lock.lock();
+  }
+  ASSERT_EQ(remote.size(), size_t(episodes)) << "awaited every episode's result for 10 s";
   for (const auto& local : report.tasks[0].episodes) {
     ASSERT_TRUE(remote.count(local.seed)) << "no remote episode with seed " << local.seed;
     const auto& r = remote.at(local.seed);
@@ -105,6 +112,15 @@ TEST(graph_sim, ctl_eval_spreads_episodes_and_survives_a_lost_worker) {
     heard.push_back(r);
   };
   auto results = watcher.participant().create_reader<tp::EpisodeResult>(cb);
+  // The episode requests fdp_ctl sends, to kill a worker while it has one in hand.
+  std::vector<tp::EpisodeRequest> sent;
+  tp::ReaderCallbacks<tp::EpisodeRequest> rcb;
+  rcb.on_data = [&](const tp::EpisodeRequest& r, const tp::SampleInfo& info) {
+    if (!info.valid_data) return;
+    std::lock_guard<std::mutex> lock(mutex);
+    sent.push_back(r);
+  };
+  auto requests = watcher.participant().create_reader<tp::EpisodeRequest>(rcb);
   ASSERT_TRUE(watcher.wait_live(4, 60s));
   const std::vector<std::string> dds = {"--dds",          "cyclonedds",
                                         "--domain",       std::to_string(place.domain),
@@ -132,20 +148,48 @@ TEST(graph_sim, ctl_eval_spreads_episodes_and_survives_a_lost_worker) {
   argv.insert(argv.end(), dds.begin(), dds.end());
   ChildProcess ctl(argv);
 
-  // Once a worker has answered, kill it -9 while it runs its next episode.
-  pid_t victim = -1;
-  for (int i = 0; i < 1200 && victim < 0; ++i) {
-    std::this_thread::sleep_for(50ms);
-    std::lock_guard<std::mutex> lock(mutex);
-    if (heard.empty()) continue;
-    const auto& id = heard.front().worker_id;
-    const pid_t pid = std::stoi(id.substr(id.rfind('-') + 1));
-    for (auto& w : workers) {
-      if (w->pid() == pid) victim = pid;
+  // Once a worker has answered, kill it -9 while it runs its next episode: when fdp_ctl has sent
+  // it an episode request it has not answered yet.
+  auto poll = [&](const std::function<bool()>& done, std::chrono::seconds timeout) {
+    const auto until = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < until) {
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        if (done()) return true;
+      }
+      std::this_thread::sleep_for(5ms);
     }
-  }
-  ASSERT_GT(victim, 0) << "no episode result from a worker";
-  std::this_thread::sleep_for(300ms);
+    return false;
+  };
+  pid_t victim = -1;
+  std::string victim_id;
+  ASSERT_TRUE(poll(
+      [&] {
+        if (heard.empty()) return false;
+        victim_id = heard.front().worker_id;
+        const pid_t pid = std::stoi(victim_id.substr(victim_id.rfind('-') + 1));
+        for (auto& w : workers) {
+          if (w->pid() == pid) victim = pid;
+        }
+        return true;
+      },
+      60s))
+      << "awaited a first episode result from a worker for 60 s";
+  ASSERT_GT(victim, 0) << "the first result's worker " << victim_id << " is none of ours";
+  ASSERT_TRUE(poll(
+      [&] {
+        for (const auto& r : sent) {
+          if (r.worker_id != victim_id) continue;
+          const bool answered = std::any_of(heard.begin(), heard.end(), [&](const auto& h) {
+            return h.worker_id == victim_id && h.episode_index == r.episode_index &&
+                   h.attempt == r.attempt;
+          });
+          if (!answered) return true;
+        }
+        return false;
+      },
+      120s))
+      << "awaited an episode request to " << victim_id << " it had not answered, for 120 s";
   for (auto& w : workers) {
     if (w->pid() == victim) w->kill(SIGKILL);
   }

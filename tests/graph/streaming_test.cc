@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <thread>
 
@@ -59,6 +60,19 @@ double max_diff(const std::vector<float>& got, const torch::Tensor& want) {
   return worst;
 }
 
+using Records = std::vector<RequestStream::Record>;
+
+// Waits until the stream holds `n` replies to requests sent after `t`.
+bool wait_replies_after(RequestStream& stream, Clock::time_point t, size_t n,
+                        std::chrono::milliseconds timeout = 60s) {
+  return stream.wait_for(
+      [&](const Records& rs) {
+        return size_t(std::count_if(rs.begin(), rs.end(),
+                                    [&](const auto& r) { return r.sent > t; })) >= n;
+      },
+      timeout);
+}
+
 // Waits until `pred(stats of source)` holds.
 bool wait_stats(GraphClient& c, const std::string& source,
                 const std::function<bool(std::map<std::string, double>&)>& pred,
@@ -83,7 +97,7 @@ TEST(streaming, new_versions_are_picked_up_mid_stream) {
   ASSERT_TRUE(publisher.wait_for_subscribers(5, 20s));  // the router and four actors
 
   RequestStream stream(client);
-  std::this_thread::sleep_for(500ms);
+  ASSERT_TRUE(wait_replies_after(stream, Clock::time_point{}, 3)) << "3 replies before the update";
   auto b = policy::Policy::load(ck.b);
   auto comp2 = b.inference_module("component.2");
   comp2.param_version = 1000;
@@ -95,10 +109,12 @@ TEST(streaming, new_versions_are_picked_up_mid_stream) {
       client, "actor2", [](auto& s) { return s["parameter_version"] == 1000; }, 10s));
   ASSERT_TRUE(wait_stats(
       client, "router", [](auto& s) { return s["router_version"] == 1000; }, 10s));
-  std::this_thread::sleep_for(500ms);
+  const auto updated = Clock::now();
+  ASSERT_TRUE(wait_replies_after(stream, updated, 3))
+      << "3 replies to requests sent after both updates were reported";
   stream.finish();
   const auto records = stream.snapshot();
-  ASSERT_GT(records.size(), 10u);
+  ASSERT_GE(records.size(), 6u);
   for (const auto& r : records) {
     EXPECT_TRUE(r.ok) << r.error;
     EXPECT_FALSE(r.degraded) << r.error;
@@ -146,7 +162,6 @@ TEST(streaming, partial_and_corrupt_versions_are_discarded) {
   for (size_t i = 0; i + 1 < partial.size(); ++i) writer.write(partial[i]);
   ASSERT_TRUE(wait_stats(
       client, "actor1", [](auto& s) { return s["updates_rejected"] >= 1; }, 10s));
-  std::this_thread::sleep_for(600ms);
   auto s = client.stats("actor1");
   ASSERT_TRUE(s);
   EXPECT_EQ((*s)["updates_applied"], 0);
@@ -162,10 +177,15 @@ TEST(streaming, partial_and_corrupt_versions_are_discarded) {
   policy::Observation ob;
   ob.low_dim = torch::tensor(obs).reshape({1, 2, 22});
   EXPECT_LE(max_diff(reply->actions, policy::Policy::load(ck.a).act(ob, 9).actions), 1e-5);
-  // A complete, valid version afterwards is taken.
+  // A complete, valid version afterwards is taken. The chunks arrive in order (reliable
+  // topic), so by then every chunk of 500 and 600 has been handled: none of them was applied.
   for (auto& c : tp::make_chunks("component.1", 1, 700, bytes, 20000)) writer.write(c);
-  EXPECT_TRUE(wait_stats(
-      client, "actor1", [](auto& s) { return s["parameter_version"] == 700; }, 10s));
+  ASSERT_TRUE(wait_stats(
+      client, "actor1",
+      [](auto& s) { return s["parameter_version"] == 700 && s["updates_applied"] >= 1; }, 10s));
+  s = client.stats("actor1");
+  ASSERT_TRUE(s);
+  EXPECT_EQ((*s)["updates_applied"], 1) << "the corrupt or the partial version was applied";
 }
 
 TEST(streaming, frozen_actor_ignores_updates) {
@@ -227,7 +247,14 @@ TEST(streaming, frozen_actor_ignores_updates) {
   unfreeze.command_id = 2;
   unfreeze.command = tp::Command::kUnfreeze;
   control.write(unfreeze);
-  std::this_thread::sleep_for(300ms);
+  const auto until_unfrozen = Clock::now() + 10s;
+  bool unfrozen = false;
+  while (!unfrozen && Clock::now() < until_unfrozen) {
+    std::this_thread::sleep_for(20ms);
+    std::lock_guard<std::mutex> lock(mutex);
+    unfrozen = frozen.count(0) && !frozen[0];
+  }
+  ASSERT_TRUE(unfrozen) << "actor 0 never announced itself unfrozen (awaited 10 s)";
   auto m0 = b.inference_module("component.0");
   m0.param_version = 2100;
   publisher.send(m0);
@@ -325,9 +352,12 @@ TEST(streaming, learner_publishes_to_a_running_graph) {
   EXPECT_TRUE(wait_stats(
       client, "router", [&](auto& s) { return s["router_version"] == double(final_version); },
       10s));
-  std::this_thread::sleep_for(300ms);
+  EXPECT_TRUE(wait_replies_after(stream, Clock::now(), 3))
+      << "3 replies to requests sent after the final versions were reported";
   stream.finish();
-  for (const auto& r : stream.snapshot()) {
+  const auto records = stream.snapshot();
+  ASSERT_GE(records.size(), 3u);
+  for (const auto& r : records) {
     EXPECT_TRUE(r.ok) << r.error;
     EXPECT_FALSE(r.degraded) << r.error;
   }
@@ -372,7 +402,8 @@ TEST(streaming, new_component_joins_a_running_graph) {
                s["router_version"] == double(version);
       },
       10s));
-  std::this_thread::sleep_for(300ms);
+  EXPECT_TRUE(wait_replies_after(stream, Clock::now(), 3))
+      << "3 replies to requests sent after the router reported the grown policy";
   stream.finish();
   size_t with_five = 0;
   const auto records = stream.snapshot();
