@@ -8,14 +8,19 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <memory>
+#include <regex>
 #include <thread>
 
 #include "common/error.h"
 #include "learner/dataset_batches.h"
+#include "learner/sim_policy.h"
 #include "learner/train_job.h"
 #include "policy/checkpoint.h"
 #include "policy/config.h"
 #include "sim_worker/collect.h"
+#include "sim_worker/evaluate.h"
 #include "sim_worker/suite.h"
 
 namespace fdp::learner {
@@ -83,13 +88,71 @@ TEST_F(LearnerTest, TrainingLowersValidationMseAndEvaluates) {
   EXPECT_LT(off.mse_executed, 0.5 * base.mse_executed)
       << off.mse_executed << " vs untrained " << base.mse_executed;
 
+  // Closed loop: `fdp_learner eval` reports, episode by episode, what an evaluation of the same
+  // checkpoint in this process gives for the same seeds, and its counts add up.
+  const int episodes = 3;
+  const uint64_t seed = 40;
   const std::string cmd = std::string(FDP_LEARNER_BIN) + " eval --checkpoint " + o.out +
-                          " --task reach --episodes 2 --json " + (dir_ / "eval.json").string() +
+                          " --task reach --episodes " + std::to_string(episodes) + " --seed " +
+                          std::to_string(seed) + " --json " + (dir_ / "eval.json").string() +
                           " > " + (dir_ / "eval.txt").string() + " 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
   std::ifstream json(dir_ / "eval.json");
-  std::string text((std::istreambuf_iterator<char>(json)), {});
-  EXPECT_NE(text.find("\"reach\""), std::string::npos) << text;
+  const std::string text((std::istreambuf_iterator<char>(json)), {});
+  EXPECT_NE(text.find("\"task\": \"reach\""), std::string::npos) << text;
+
+  auto shared = std::make_shared<policy::Policy>(policy::Policy::load(o.out));
+  sim::EvalOptions eo;
+  eo.episodes = episodes;
+  eo.seed = seed;
+  eo.threads = 1;
+  const auto local = sim::evaluate(
+      {sim::load_task("reach")},
+      [&] { return std::make_unique<InProcessPolicy>(shared, o.out, policy::ActOptions{}); }, eo);
+  ASSERT_EQ(local.tasks.size(), 1u);
+  ASSERT_EQ(local.tasks[0].episodes.size(), size_t(episodes));
+
+  // Episode objects are the flat ones with a "success" key.
+  struct Episode {
+    bool success;
+    int length;
+  };
+  std::map<uint64_t, Episode> reported;
+  int reported_successes = 0;
+  static const std::regex object(R"(\{[^{}]*"success": [^{}]*\})");
+  for (std::sregex_iterator it(text.begin(), text.end(), object), end; it != end; ++it) {
+    const std::string e = it->str();
+    std::smatch m_seed, m_success, m_length;
+    ASSERT_TRUE(std::regex_search(e, m_seed, std::regex(R"("seed": (\d+))"))) << e;
+    ASSERT_TRUE(std::regex_search(e, m_success, std::regex(R"("success": (true|false))"))) << e;
+    ASSERT_TRUE(std::regex_search(e, m_length, std::regex(R"("length": (\d+))"))) << e;
+    const bool success = m_success[1] == "true";
+    EXPECT_TRUE(
+        reported.emplace(std::stoull(m_seed[1]), Episode{success, std::stoi(m_length[1])}).second)
+        << "seed reported twice: " << e;
+    reported_successes += success;
+  }
+  ASSERT_EQ(reported.size(), size_t(episodes)) << text;
+  for (const auto& e : local.tasks[0].episodes) {
+    SCOPED_TRACE("seed " + std::to_string(e.seed));
+    ASSERT_TRUE(reported.count(e.seed)) << text;
+    EXPECT_EQ(reported.at(e.seed).success, e.success);
+    EXPECT_EQ(reported.at(e.seed).length, e.success ? e.first_success_step : e.length);
+  }
+  EXPECT_EQ(reported.begin()->first, seed);
+  EXPECT_EQ(reported.rbegin()->first, seed + episodes - 1);
+  // The task's and the report's totals are the episodes' (one task here).
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(text, m,
+                                std::regex(R"("successes": (\d+), "success_rate": ([0-9.eE+-]+))")))
+      << text;
+  EXPECT_EQ(std::stoi(m[1]), reported_successes);
+  EXPECT_EQ(std::stoi(m[1]), local.tasks[0].successes());
+  EXPECT_NEAR(std::stod(m[2]), double(reported_successes) / episodes, 1e-9);
+  ASSERT_TRUE(std::regex_search(text, m, std::regex(R"("successes": (\d+), "episodes": (\d+))")))
+      << text;
+  EXPECT_EQ(std::stoi(m[1]), reported_successes);
+  EXPECT_EQ(std::stoi(m[2]), episodes);
 }
 
 TEST_F(LearnerTest, NewComponentAdaptationKeepsOldComponentsBitwise) {
