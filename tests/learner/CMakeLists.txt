@@ -9,3 +9,18 @@ target_include_directories(learner_plot_tests PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(learner_plot_tests PRIVATE FDP_LEARNER_BIN="$<TARGET_FILE:fdp_learner>"
   FDP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(learner_plot_tests fdp_learner)
+
+# The README's first-session commands, as written (collect, train, eval, collect a new task,
+# adapt with a new component): a few minutes.
+add_test(NAME learner_readme_first_session
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/readme_first_session.sh ${PROJECT_SOURCE_DIR}/README.md
+    ${PROJECT_BINARY_DIR})
+set_tests_properties(learner_readme_first_session PROPERTIES
+  PASS_REGULAR_EXPRESSION "readme-first-session-ok" ENVIRONMENT "OMP_NUM_THREADS=1" TIMEOUT 1200)
+
+# The experiment scripts (bench/experiments/) at toy scale: files, held-out seeds, tables, cache.
+add_test(NAME learner_experiments_plumbing
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/experiments_plumbing.sh ${PROJECT_SOURCE_DIR}
+    ${PROJECT_BINARY_DIR})
+set_tests_properties(learner_experiments_plumbing PROPERTIES
+  PASS_REGULAR_EXPRESSION "experiments-plumbing-ok" TIMEOUT 900)

@@ -1,0 +1,120 @@
+# Shared by the experiment scripts (sourced): demonstrations, training runs and evaluations,
+# each cached by what defines it, so an interrupted sweep continues where it stopped.
+#
+#   collect_data TASK N            -> path of N demos of TASK (seeds 0.., the collection range)
+#   train_run CONFIG DATA STEPS SEED        -> checkpoint trained on DATA (comma-separated)
+#   adapt_run BASE MODE DATA STEPS SEED [REPLAY]  -> adapted checkpoint
+#   eval_run CKPT TASKS EPISODES [fdp_learner eval flags...]  -> evaluation report (JSON)
+#   in_background CMD...           runs CMD with at most $FDP_EXPERIMENT_JOBS (2) at a time
+#
+# A run's key is a hash of its inputs: the config (comments aside), the datasets' contents, the
+# steps and seed (and the base checkpoint for adaptation; the checkpoint and flags for an
+# evaluation).
+# Training resumes from its last checkpoint (fdp_learner --resume), and a finished run is
+# marked done. Every run uses one thread, so two share the machine's two cores.
+set -euo pipefail
+exp_root=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
+exp_build=${FDP_BUILD_DIR:-$exp_root/build}
+exp_cache=${FDP_EXPERIMENT_CACHE:-$exp_root/out/experiments}
+exp_jobs=${FDP_EXPERIMENT_JOBS:-2}
+export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
+mkdir -p "$exp_cache/data" "$exp_cache/runs" "$exp_cache/evals"
+fdp_sim=$exp_build/sim_worker/fdp_sim
+fdp_learner=$exp_build/learner/fdp_learner
+
+exp_log() { echo "[$(date -u +%T)] $*" >&2; }
+exp_hash() { sha256sum | cut -c1-16; }
+# The contents of comma-separated dataset specs (PATH or PATH:N).
+exp_data_hash() {
+  local spec
+  for spec in ${1//,/ }; do
+    echo "$spec" | sed 's/.*://; t; s/.*/all/'
+    sha256sum "${spec%:[0-9]*}" | cut -c1-64
+  done | exp_hash
+}
+
+# A config without its comments and blank lines: what defines the policy.
+exp_config_text() { sed -e 's/#.*//' -e '/^[[:space:]]*$/d' "$1"; }
+
+collect_data() {  # TASK N
+  local out=$exp_cache/data/$1-$2.hdf5
+  if [ ! -s "$out" ]; then
+    exp_log "collect $1 x $2"
+    "$fdp_sim" collect --task "$1" --episodes "$2" --out "$out" --threads 1 > "$out.log" 2>&1
+  fi
+  echo "$out"
+}
+
+# Runs "$@" once for directory $dir (a lock: concurrent sweeps don't train the same run twice).
+exp_once() {
+  local dir=$1; shift
+  mkdir -p "$dir"
+  [ -e "$dir/done" ] && return 0
+  if ! mkdir "$dir/lock" 2>/dev/null; then
+    exp_log "waiting for $(basename "$dir") (another sweep runs it)"
+    while [ -d "$dir/lock" ] && [ ! -e "$dir/done" ]; do sleep 10; done
+    [ -e "$dir/done" ] && return 0
+    mkdir "$dir/lock"
+  fi
+  trap "rmdir '$dir/lock' 2>/dev/null || true" RETURN
+  local t0=$SECONDS
+  if "$@" >> "$dir/log" 2>&1; then
+    echo $((SECONDS - t0)) > "$dir/seconds"
+    touch "$dir/done"
+  else
+    exp_log "FAILED: $* (log: $dir/log)"
+    return 1
+  fi
+}
+
+train_run() {  # CONFIG DATA STEPS SEED
+  local config=$1 data=$2 steps=$3 seed=$4
+  local key
+  key=$( { exp_config_text "$config"; exp_data_hash "$data"; echo "train $steps $seed"; } | exp_hash)
+  local dir=$exp_cache/runs/$key
+  mkdir -p "$dir"
+  printf 'train\nconfig %s\ndata %s\nsteps %s\nseed %s\n' "$config" "$data" "$steps" "$seed" \
+    > "$dir/spec"
+  [ -e "$dir/done" ] || exp_log "train $(basename "$config") seed $seed, $steps steps -> $dir"
+  exp_once "$dir" "$fdp_learner" train --config "$config" --data "$data" --steps "$steps" \
+    --seed "$seed" --out "$dir/model.pb" --resume --metrics "$dir/metrics.jsonl" \
+    --checkpoint-every 500 --val-every 500
+  echo "$dir/model.pb"
+}
+
+adapt_run() {  # BASE MODE DATA STEPS SEED [REPLAY]
+  local base=$1 mode=$2 data=$3 steps=$4 seed=$5 replay=${6:-}
+  local key
+  key=$( { sha256sum "$base" | cut -c1-64; exp_data_hash "$data";
+           [ -n "$replay" ] && exp_data_hash "$replay"; echo "adapt $mode $steps $seed"; } | exp_hash)
+  local dir=$exp_cache/runs/$key
+  mkdir -p "$dir"
+  printf 'adapt\nbase %s\nmode %s\ndata %s\nreplay %s\nsteps %s\nseed %s\n' "$base" "$mode" \
+    "$data" "$replay" "$steps" "$seed" > "$dir/spec"
+  local args=(adapt --from "$base" --mode "$mode" --data "$data" --steps "$steps"
+              --out "$dir/model.pb" --metrics "$dir/metrics.jsonl")
+  [ -n "$replay" ] && args+=(--replay "$replay")
+  [ -e "$dir/done" ] || exp_log "adapt $mode, $steps steps -> $dir"
+  # Adaptation has no resume: an interrupted one starts again.
+  exp_once "$dir" "$fdp_learner" "${args[@]}"
+  echo "$dir/model.pb"
+}
+
+eval_run() {  # CKPT TASKS EPISODES [flags...]
+  local ckpt=$1 tasks=$2 episodes=$3; shift 3
+  local key
+  key=$( { sha256sum "$ckpt" | cut -c1-64; echo "eval $tasks $episodes $*"; } | exp_hash)
+  local dir=$exp_cache/evals/$key
+  mkdir -p "$dir"
+  printf 'eval\ncheckpoint %s\ntasks %s\nepisodes %s\nflags %s\n' "$ckpt" "$tasks" "$episodes" \
+    "$*" > "$dir/spec"
+  [ -e "$dir/done" ] || exp_log "eval $(basename "$(dirname "$ckpt")") on $tasks $*"
+  exp_once "$dir" "$fdp_learner" eval --checkpoint "$ckpt" --task "$tasks" \
+    --episodes "$episodes" --json "$dir/report.json" "$@"
+  echo "$dir/report.json"
+}
+
+in_background() {
+  while [ "$(jobs -rp | wc -l)" -ge "$exp_jobs" ]; do wait -n || true; done
+  "$@" &
+}

@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# Multitask (the paper's MetaWorld protocol on our suite): 6 tasks x 25 demos, FDP K=4 against a
+# Diffusion Policy with the same parameter count, several training seeds, 40 held-out episodes
+# per task and seed.
+#   bench/experiments/multitask.sh   -> docs/results/multitask.{md,json,png}
+#   SEEDS="1 2 3 4 5" STEPS=8000 EPISODES=40 FDP_CONFIG=... DP_CONFIG=... to change the protocol
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
+tasks=${TASKS:-reach,push,pick-place,drawer-open,door-open,button-press}
+demos=${DEMOS:-25}
+results=${RESULTS_DIR:-$exp_root/docs/results}
+steps=${STEPS:-8000}
+episodes=${EPISODES:-40}
+seeds=${SEEDS:-1 2 3}
+fdp_config=${FDP_CONFIG:-$exp_root/learner/configs/fdp_k4.pbtxt}
+dp_config=${DP_CONFIG:-$exp_root/learner/configs/dp.pbtxt}
+out=$results/multitask
+data=""
+for t in ${tasks//,/ }; do data="$data,$(collect_data "$t" "$demos")"; done
+data=${data#,}
+t0=$SECONDS
+for s in $seeds; do
+  for c in "$fdp_config" "$dp_config"; do in_background train_run "$c" "$data" "$steps" "$s" >/dev/null; done
+done
+wait
+for s in $seeds; do
+  for c in "$fdp_config" "$dp_config"; do
+    in_background eval_run "$(train_run "$c" "$data" "$steps" "$s")" "$tasks" "$episodes" >/dev/null
+  done
+done
+wait
+fdp=() dp=()
+for s in $seeds; do
+  fdp+=("$(eval_run "$(train_run "$fdp_config" "$data" "$steps" "$s")" "$tasks" "$episodes")")
+  dp+=("$(eval_run "$(train_run "$dp_config" "$data" "$steps" "$s")" "$tasks" "$episodes")")
+done
+train_seconds=0
+for s in $seeds; do
+  for c in "$fdp_config" "$dp_config"; do
+    d=$(dirname "$(train_run "$c" "$data" "$steps" "$s")")
+    train_seconds=$((train_seconds + $(cat "$d/seconds")))
+  done
+done
+mkdir -p "$(dirname "$out")"
+n_seeds=$(echo $seeds | wc -w)
+python3 "$exp_root/bench/experiments/results.py" table --md "$out.md" --json "$out.json" \
+  --title "Multitask: FDP K=4 vs DP at the same parameter count" \
+  --note "Commit $(git -C "$exp_root" rev-parse --short HEAD), $(getconf _NPROCESSORS_ONLN) cores ($(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //')), $(date -u +%F); \`bench/experiments/multitask.sh\`: $((SECONDS - t0)) s wall for this invocation, $train_seconds s of one-thread training in all." \
+  --note "Configs: \`${fdp_config#$exp_root/}\`, \`${dp_config#$exp_root/}\`; $steps steps at the configs' batch; $n_seeds training seeds ($seeds); $demos demos per task collected from seeds 0..; evaluation seeds 1000000.. (held out), $episodes episodes per task and seed." \
+  --group "FDP K=4" "${fdp[@]}" --group "DP" "${dp[@]}"
+python3 "$exp_root/bench/experiments/results.py" pool "$out.fdp_pooled.json" "${fdp[@]}"
+python3 "$exp_root/bench/experiments/results.py" pool "$out.dp_pooled.json" "${dp[@]}"
+"$fdp_learner" plot-success --json "$out.fdp_pooled.json,$out.dp_pooled.json" \
+  --labels "FDP K=4,DP" --out "$out.png"
+rm -f "$out.fdp_pooled.json" "$out.dp_pooled.json"

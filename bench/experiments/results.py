@@ -1,0 +1,137 @@
+#!/usr/bin/env python3
+"""Tabulates evaluation reports (fdp_learner eval --json) of the experiment scripts.
+
+  results.py table --md OUT.md --json OUT.json --title T [--note N]... \
+      --group LABEL R1.json R2.json ... [--group LABEL ...]
+      One column per group (a method), one row per task: mean success over the group's reports
+      (one per training seed) +- standard error over seeds, and the episodes behind it; a last
+      row with the mean over tasks. Every report must be on held-out seeds.
+  results.py pool OUT.json R1.json R2.json ...
+      One report whose per-task counts are the sums of the inputs' (for plot-success).
+
+Python's standard library only (Debian's python3)."""
+import json
+import math
+import sys
+
+
+def load(path):
+    with open(path) as f:
+        r = json.load(f)
+    if r.get("held_out") is not True:
+        sys.exit(f"{path}: not a held-out evaluation (held_out = {r.get('held_out')})")
+    return r
+
+
+def rates(report):
+    return {t["task"]: (t["successes"], t["episodes"]) for t in report["tasks"]}
+
+
+def mean_se(values):
+    n = len(values)
+    m = sum(values) / n
+    if n < 2:
+        return m, float("nan")
+    var = sum((v - m) ** 2 for v in values) / (n - 1)
+    return m, math.sqrt(var / n)
+
+
+def fmt(m, se):
+    return f"{100 * m:.1f}" if math.isnan(se) else f"{100 * m:.1f} ± {100 * se:.1f}"
+
+
+def table(argv):
+    md = js = title = None
+    notes, groups = [], []
+    i = 0
+    while i < len(argv):
+        a = argv[i]
+        if a == "--md":
+            md = argv[i + 1]; i += 2
+        elif a == "--json":
+            js = argv[i + 1]; i += 2
+        elif a == "--title":
+            title = argv[i + 1]; i += 2
+        elif a == "--note":
+            notes.append(argv[i + 1]); i += 2
+        elif a == "--group":
+            groups.append((argv[i + 1], [])); i += 2
+        else:
+            if not groups:
+                sys.exit(f"report {a} before any --group")
+            groups[-1][1].append(a); i += 1
+    tasks = []
+    data = {}
+    for label, paths in groups:
+        per_seed = [rates(load(p)) for p in paths]
+        for r in per_seed:
+            for t in r:
+                if t not in tasks:
+                    tasks.append(t)
+        data[label] = per_seed
+    out = {"title": title, "notes": notes, "tasks": tasks, "groups": {}}
+    lines = [f"# {title}", ""] + [n for n in notes] + ([""] if notes else [])
+    lines.append("| task | " + " | ".join(label for label, _ in groups) + " |")
+    lines.append("|---|" + "---|" * len(groups))
+    for t in tasks:
+        row = [t]
+        for label, _ in groups:
+            vals = [r[t][0] / r[t][1] for r in data[label] if t in r]
+            if not vals:
+                row.append("–")
+                continue
+            m, se = mean_se(vals)
+            eps = [r[t][1] for r in data[label] if t in r]
+            row.append(f"{fmt(m, se)} ({len(vals)}×{eps[0]})")
+            out["groups"].setdefault(label, {})[t] = {"mean": m, "se": se, "seeds": len(vals),
+                                                      "episodes_per_seed": eps[0]}
+        lines.append("| " + " | ".join(row) + " |")
+    row = ["**mean over tasks**"]
+    for label, _ in groups:
+        per_seed_means = [sum(r[t][0] / r[t][1] for t in r) / len(r) for r in data[label]]
+        m, se = mean_se(per_seed_means)
+        row.append(f"**{fmt(m, se)}**")
+        out["groups"].setdefault(label, {})["mean"] = {"mean": m, "se": se,
+                                                       "seeds": len(per_seed_means)}
+    lines.append("| " + " | ".join(row) + " |")
+    lines.append("")
+    lines.append("Success rate in % on held-out initial states: mean ± standard error over "
+                 "training seeds (seeds × episodes per task in brackets).")
+    with open(md + ".tmp", "w") as f:
+        f.write("\n".join(lines) + "\n")
+    with open(js + ".tmp", "w") as f:
+        json.dump(out, f, indent=1)
+    import os
+    os.replace(md + ".tmp", md)
+    os.replace(js + ".tmp", js)
+    print("\n".join(lines))
+
+
+def pool(argv):
+    out, paths = argv[0], argv[1:]
+    merged = None
+    for p in paths:
+        r = load(p)
+        if merged is None:
+            merged = r
+            continue
+        by = {t["task"]: t for t in merged["tasks"]}
+        for t in r["tasks"]:
+            m = by.get(t["task"])
+            if m is None:
+                merged["tasks"].append(t)
+                continue
+            m["episodes"] += t["episodes"]
+            m["successes"] += t["successes"]
+            m["success_rate"] = m["successes"] / m["episodes"]
+    merged["policy_detail"] = f"{len(paths)} training seeds pooled"
+    with open(out + ".tmp", "w") as f:
+        json.dump(merged, f)
+    import os
+    os.replace(out + ".tmp", out)
+
+
+if __name__ == "__main__":
+    if len(sys.argv) < 2 or sys.argv[1] not in ("table", "pool"):
+        sys.exit(__doc__)
+    (table if sys.argv[1] == "table" else pool)(sys.argv[2:])
