@@ -4,7 +4,9 @@
 #   2. collects scripted demonstrations for three tasks, and for a fourth, new one;
 #   3. trains a small FDP (K = 4) on the three tasks;
 #   4. launches the one-host graph (router, 4 actors, 4 simulation workers; fdp_launch) and
-#      evaluates it (fdp_ctl eval): success table 1;
+#      evaluates it (fdp_ctl eval) on held-out initial states (seeds from 1000000; the
+#      demonstrations are from 0, and the table says whether any evaluated seed was trained on):
+#      success table 1;
 #   5. while the graph keeps serving, adds a fifth actor for the new task and adapts with
 #      new-component streaming to it (the router switches once the new actor serves);
 #   6. evaluates again on all four tasks: success table 2; prints latency figures and plots.
@@ -65,8 +67,8 @@ done
 
 tasks=$(IFS=,; echo "${old_tasks[*]}")
 step "evaluate the graph: $tasks, $episodes episodes each, spread over the workers"
-"$bin/deploy/ctl/fdp_ctl" eval --tasks "$tasks" --episodes "$episodes" --json eval_before.json \
-  | tee table_before.txt
+"$bin/deploy/ctl/fdp_ctl" eval --tasks "$tasks" --episodes "$episodes" --trained-on fdp.pb \
+  --json eval_before.json | tee table_before.txt
 
 step "add component 4 for $new_task while the graph serves (new-component, streamed)"
 "$bin/deploy/ctl/fdp_ctl" add-component --checkpoint "$out/fdp.pb" --component 4 --await-parameters \
@@ -83,7 +85,7 @@ done
 
 step "evaluate again: $tasks,$new_task"
 "$bin/deploy/ctl/fdp_ctl" eval --tasks "$tasks,$new_task" --episodes "$episodes" \
-  --json eval_after.json | tee table_after.txt
+  --trained-on fdp5.pb --json eval_after.json | tee table_after.txt
 "$bin/learner/fdp_learner" plot-success --json eval_before.json,eval_after.json \
   --labels "FDP K=4,K=5 (+ component 4)" --out success.png
 "$bin/learner/fdp_learner" plot-weights --checkpoint fdp5.pb --task "$new_task" --out weights.png

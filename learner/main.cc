@@ -158,6 +158,9 @@ int main(int argc, char** argv) {
   eval_cmd->add_option("--denoising-steps", act.steps, "inference steps (0: the config's)");
   eval_cmd->add_option("--execute", eval.execute,
                        "actions executed from each chunk before re-planning (0: n_action_steps)");
+  bool trace = false;
+  eval_cmd->add_flag("--trace", trace,
+                     "print each act() of the first episode: observation and actions returned");
   std::string trained_on;
   eval_cmd->add_option("--trained-on", trained_on,
                        "more datasets or checkpoints to check the seeds against (the "
@@ -250,6 +253,23 @@ int main(int argc, char** argv) {
       if (!trained_on.empty())
         eval.trained_on.merge(fdp::data::TrainingSeeds::of_files(fdp::split_list(trained_on)));
       std::mutex latency_mu;
+      // --trace: the first episode's requests (episodes run in seed order on one thread).
+      bool tracing = trace;
+      auto trace_act = [&](const fdp::sim::Observation& o, const std::vector<fdp::sim::Action>& a) {
+        std::lock_guard<std::mutex> lock(latency_mu);
+        if (!tracing) return;
+        const auto& v = o.low_dim;
+        std::printf(
+            "trace t=%3d task %d hand %6.3f %6.3f %6.3f grip %.3f obj0 %6.3f %6.3f %6.3f goal "
+            "%6.3f "
+            "%6.3f %6.3f | a0 %6.3f %6.3f %6.3f %5.2f .. a%zu %6.3f %6.3f %6.3f %5.2f\n",
+            o.step, o.task_id, v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[18], v[19], v[20],
+            a.front()[0], a.front()[1], a.front()[2], a.front()[3], a.size() - 1, a.back()[0],
+            a.back()[1], a.back()[2], a.back()[3]);
+      };
+      eval.on_episode = [&](const fdp::sim::Policy&, const fdp::sim::EpisodeResult&) {
+        tracing = false;
+      };
       fdp::RecentSamples latency(1 << 20);
       auto report = fdp::sim::evaluate(
           tasks,
@@ -259,6 +279,7 @@ int main(int argc, char** argv) {
               std::lock_guard<std::mutex> lock(latency_mu);
               latency.add(s);
             };
+            if (trace) p->on_act = trace_act;
             return p;
           },
           eval);

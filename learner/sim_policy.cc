@@ -49,6 +49,7 @@ std::vector<sim::Action> InProcessPolicy::act(const std::vector<const sim::Obser
   for (int64_t i = 0; i < exec.size(0); ++i) {
     for (int64_t d = 0; d < sim::kActionDim; ++d) out[i][d] = exec[i][d].item<double>();
   }
+  if (on_act) on_act(*history.back(), out);
   return out;
 }
 

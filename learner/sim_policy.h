@@ -23,6 +23,8 @@ class InProcessPolicy : public sim::Policy {
   std::function<void(int step, const std::vector<double>& weights)> on_weights;
   // Called after every act() with its wall time in seconds (evaluation latency figures).
   std::function<void(double seconds)> on_latency;
+  // Called after every act() with the newest observation and the actions returned (traces).
+  std::function<void(const sim::Observation&, const std::vector<sim::Action>&)> on_act;
 
  private:
   std::shared_ptr<policy::Policy> policy_;
