@@ -54,10 +54,19 @@ TEST_F(CheckpointTest, RoundTripIsBitwise) {
   a.save(tmp("ckpt2.pb"));
   EXPECT_EQ(read_bytes(path_), read_bytes(tmp("ckpt2.pb")));
   auto b = Policy::load(tmp("ckpt2.pb"));
-  for (const auto& module : a.inference_model().module_names()) {
+  const auto modules = a.inference_model().module_names();
+  ASSERT_FALSE(modules.empty());
+  EXPECT_EQ(b.inference_model().module_names(), modules);
+  for (const auto& module : modules) {
     auto pa = a.inference_model().module_parameters(module);
     auto pb_ = b.inference_model().module_parameters(module);
-    for (size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i].second, pb_[i].second));
+    // A loop over nothing would check nothing; only this config's encoder has no parameters.
+    if (module != "encoder") ASSERT_FALSE(pa.empty()) << module;
+    ASSERT_EQ(pa.size(), pb_.size()) << module;
+    for (size_t i = 0; i < pa.size(); ++i) {
+      EXPECT_EQ(pa[i].first, pb_[i].first) << module;
+      EXPECT_TRUE(torch::equal(pa[i].second, pb_[i].second)) << module << " " << pa[i].first;
+    }
   }
   auto obs = toy::observation(0.4, 2, a.config());
   EXPECT_TRUE(torch::equal(a.act(obs, 5).actions, b.act(obs, 5).actions));
@@ -72,6 +81,7 @@ TEST_F(CheckpointTest, RoundTripIsBitwise) {
 TEST(ModuleLoading, BadModuleLeavesTheModelUntouched) {
   PolicyModel m(default_low_dim_config(6, 2, 2));
   auto before = m.module_parameters("component.1");
+  ASSERT_GE(before.size(), 2u);  // a tensor before the bad last one, which must stay untouched
   std::vector<torch::Tensor> saved;
   for (auto& [name, t] : before) saved.push_back(t.clone());
   NamedTensors bad;
@@ -79,6 +89,7 @@ TEST(ModuleLoading, BadModuleLeavesTheModelUntouched) {
   bad.back().second = torch::zeros({bad.back().second.numel() + 1});
   EXPECT_THROW(m.load_module("component.1", bad, "test"), InputError);
   auto after = m.module_parameters("component.1");
+  ASSERT_EQ(after.size(), saved.size());
   for (size_t i = 0; i < after.size(); ++i) {
     EXPECT_TRUE(torch::equal(after[i].second, saved[i])) << after[i].first << " was modified";
   }
@@ -88,6 +99,7 @@ TEST(ModuleLoading, BadModuleLeavesTheModelUntouched) {
 TEST(ModuleLoading, EncodeDecodeRoundTrip) {
   PolicyModel m(default_low_dim_config(6, 2, 2));
   checkpoint::Module mod{"component.0", 0x1234, 77, true, m.module_parameters("component.0")};
+  ASSERT_FALSE(mod.tensors.empty());
   auto back = checkpoint::decode_module(checkpoint::encode_module(mod), "test");
   EXPECT_EQ(back.name, "component.0");
   EXPECT_EQ(back.arch_hash, 0x1234u);
