@@ -382,6 +382,11 @@ TEST(streaming, new_component_joins_a_running_graph) {
   ASSERT_TRUE(client.wait_live(4, 60s));
   RequestStream stream(client);
   g.start_actor(4, {"--await-parameters", "--source", "1"});
+  // The fifth actor is up (its statistics reach us) before the learner that feeds it starts: on a
+  // busy machine its start-up could outlast the short adaptation run and miss every version.
+  ASSERT_TRUE(wait_stats(
+      client, "actor4", [](auto&) { return true; }, 60s))
+      << "actor 4 never published statistics (awaited 60 s)";
 
   const std::string adapted = (f.dir / "adapted.pb").string();
   ChildProcess learner_run(
