@@ -180,13 +180,26 @@ TEST_F(LearnerTest, NewComponentAdaptationKeepsOldComponentsBitwise) {
   auto before = policy::checkpoint::read(base.out);
   auto after = policy::checkpoint::read(a.train.out);
   EXPECT_EQ(after.header.config().components_size(), 5);
+  // button-press (task id 9) is new to the base: its row of the task table trains, every
+  // other row and every other encoder tensor stays as it was.
+  const int64_t new_task = 9;
   for (const char* m :
        {"component.0", "component.3", "train/component.1", "encoder", "normaliser"}) {
     const auto& x = before.at(m).tensors;
     const auto& y = after.at(m).tensors;
     ASSERT_EQ(x.size(), y.size()) << m;
-    for (size_t i = 0; i < x.size(); ++i)
+    ASSERT_FALSE(x.empty()) << m;
+    for (size_t i = 0; i < x.size(); ++i) {
+      if (std::string(m) == "encoder" && x[i].first == "task_embedding.weight") {
+        auto keep = torch::ones({x[i].second.size(0)}, torch::kBool);
+        keep[new_task] = false;
+        EXPECT_TRUE(torch::equal(x[i].second.index({keep}), y[i].second.index({keep})));
+        EXPECT_FALSE(torch::equal(x[i].second[new_task], y[i].second[new_task]))
+            << "the new task's embedding row did not train";
+        continue;
+      }
       EXPECT_TRUE(torch::equal(x[i].second, y[i].second)) << m << " " << x[i].first;
+    }
   }
   EXPECT_TRUE(after.at("component.2").frozen);
   EXPECT_FALSE(after.at("component.4").frozen);
