@@ -5,14 +5,7 @@
 # actions per chunk, and with DDPM-100 instead of DDIM-10 (the sampler the config names).
 #   bench/experiments/diagnose.sh   -> docs/results/diagnosis.md (+ .json)
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
-tasks=${TASKS:-reach,push,pick-place,drawer-open,door-open,button-press}
-demos=${DEMOS:-25}
-results=${RESULTS_DIR:-$exp_root/docs/results}
-steps=${STEPS:-8000}
-episodes=${EPISODES:-40}
-data=""
-for t in ${tasks//,/ }; do data="$data,$(collect_data "$t" "$demos")"; done
-data=${data#,}
+exp_protocol
 configs="fdp_k4_baseline fdp_k4_floor_noprogress fdp_k4_floor fdp_k4_noprogress"
 [ -n "${CONFIGS:-}" ] && configs=$CONFIGS
 t0=$SECONDS
@@ -40,6 +33,6 @@ mkdir -p "$results"
 python3 "$exp_root/bench/experiments/results.py" table \
   --md "$results/diagnosis.md" --json "$results/diagnosis.json" \
   --title "Closed-loop diagnosis: observation features and executed actions" \
-  --note "Commit $(git -C "$exp_root" rev-parse --short HEAD), $(getconf _NPROCESSORS_ONLN) cores, $(date -u +%F); \`bench/experiments/diagnose.sh\`, $((SECONDS - t0)) s (cached runs count 0)." \
+  --note "$(exp_machine); \`bench/experiments/diagnose.sh\`, $((SECONDS - t0)) s (cached runs count 0)." \
   --note "FDP K=4 (mlp width 128), $steps steps at batch 256, 1 training seed; $demos demos per task (seeds 0..); evaluation seeds 1000000.. (held out), $episodes per task." \
   "${groups[@]}"

@@ -6,6 +6,7 @@
 #   adapt_run BASE MODE DATA STEPS SEED [REPLAY]  -> adapted checkpoint
 #   eval_run CKPT TASKS EPISODES [fdp_learner eval flags...]  -> evaluation report (JSON)
 #   in_background CMD...           runs CMD with at most $FDP_EXPERIMENT_JOBS (2) at a time
+#   exp_protocol                   the shared protocol's settings and datasets (see below)
 #
 # A run's key is a hash of its inputs: the config (comments aside), the datasets' contents, the
 # steps and seed (and the base checkpoint for adaptation; the checkpoint and flags for an
@@ -112,6 +113,28 @@ eval_run() {  # CKPT TASKS EPISODES [flags...]
   exp_once "$dir" "$fdp_learner" eval --checkpoint "$ckpt" --task "$tasks" \
     --episodes "$episodes" --json "$dir/report.json" "$@"
   echo "$dir/report.json"
+}
+
+# The multitask protocol every experiment shares (docs/results/README.md), each part overridable
+# from the environment: sets tasks, demos, steps, episodes, seeds, results and data (the
+# datasets, collected if needed).
+exp_protocol() {
+  tasks=${TASKS:-reach,push,pick-place,drawer-open,door-open,button-press}
+  demos=${DEMOS:-25}
+  steps=${STEPS:-8000}
+  episodes=${EPISODES:-40}
+  seeds=${SEEDS:-1 2 3}
+  results=${RESULTS_DIR:-$exp_root/docs/results}
+  mkdir -p "$results"
+  data=""
+  local t
+  for t in ${tasks//,/ }; do data="$data,$(collect_data "$t" "$demos")"; done
+  data=${data#,}
+}
+
+# "commit, cores (CPU), date": the first line of every results file.
+exp_machine() {
+  echo "Commit $(git -C "$exp_root" rev-parse --short HEAD), $(getconf _NPROCESSORS_ONLN) cores ($(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //')), $(date -u +%F)"
 }
 
 in_background() {

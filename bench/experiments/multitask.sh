@@ -5,18 +5,10 @@
 #   bench/experiments/multitask.sh   -> docs/results/multitask.{md,json,png}
 #   SEEDS="1 2 3 4 5" STEPS=8000 EPISODES=40 FDP_CONFIG=... DP_CONFIG=... to change the protocol
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
-tasks=${TASKS:-reach,push,pick-place,drawer-open,door-open,button-press}
-demos=${DEMOS:-25}
-results=${RESULTS_DIR:-$exp_root/docs/results}
-steps=${STEPS:-8000}
-episodes=${EPISODES:-40}
-seeds=${SEEDS:-1 2 3}
+exp_protocol
 fdp_config=${FDP_CONFIG:-$exp_root/learner/configs/fdp_k4.pbtxt}
 dp_config=${DP_CONFIG:-$exp_root/learner/configs/dp.pbtxt}
 out=$results/multitask
-data=""
-for t in ${tasks//,/ }; do data="$data,$(collect_data "$t" "$demos")"; done
-data=${data#,}
 t0=$SECONDS
 for s in $seeds; do
   for c in "$fdp_config" "$dp_config"; do in_background train_run "$c" "$data" "$steps" "$s" >/dev/null; done
@@ -40,11 +32,10 @@ for s in $seeds; do
     train_seconds=$((train_seconds + $(cat "$d/seconds")))
   done
 done
-mkdir -p "$(dirname "$out")"
 n_seeds=$(echo $seeds | wc -w)
 python3 "$exp_root/bench/experiments/results.py" table --md "$out.md" --json "$out.json" \
   --title "Multitask: FDP K=4 vs DP at the same parameter count" \
-  --note "Commit $(git -C "$exp_root" rev-parse --short HEAD), $(getconf _NPROCESSORS_ONLN) cores ($(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //')), $(date -u +%F); \`bench/experiments/multitask.sh\`: $((SECONDS - t0)) s wall for this invocation, $train_seconds s of one-thread training in all." \
+  --note "$(exp_machine); \`bench/experiments/multitask.sh\`: $((SECONDS - t0)) s wall for this invocation (cached runs cost nothing); the training runs took $train_seconds s of wall time summed, two at a time on one thread each." \
   --note "Configs: \`${fdp_config#$exp_root/}\`, \`${dp_config#$exp_root/}\`; $steps steps at the configs' batch; $n_seeds training seeds ($seeds); $demos demos per task collected from seeds 0..; evaluation seeds 1000000.. (held out), $episodes episodes per task and seed." \
   --group "FDP K=4" "${fdp[@]}" --group "DP" "${dp[@]}"
 python3 "$exp_root/bench/experiments/results.py" pool "$out.fdp_pooled.json" "${fdp[@]}"

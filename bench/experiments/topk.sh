@@ -4,16 +4,8 @@
 # latency (p50 over every call of the evaluation, one thread) beside the success rate.
 #   bench/experiments/topk.sh   -> docs/results/topk.{md,json}
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
-tasks=${TASKS:-reach,push,pick-place,drawer-open,door-open,button-press}
-demos=${DEMOS:-25}
-results=${RESULTS_DIR:-$exp_root/docs/results}
-steps=${STEPS:-8000}
-episodes=${EPISODES:-40}
-seeds=${SEEDS:-1 2 3}
+exp_protocol
 fdp_config=${FDP_CONFIG:-$exp_root/learner/configs/fdp_k4.pbtxt}
-data=""
-for t in ${tasks//,/ }; do data="$data,$(collect_data "$t" "$demos")"; done
-data=${data#,}
 t0=$SECONDS
 for s in $seeds; do in_background train_run "$fdp_config" "$data" "$steps" "$s" >/dev/null; done
 wait
@@ -39,7 +31,7 @@ done
 out=$results/topk
 python3 "$exp_root/bench/experiments/results.py" table --md "$out.md" --json "$out.json" \
   --title "Top-k of K=4 components at inference" \
-  --note "Commit $(git -C "$exp_root" rev-parse --short HEAD), $(getconf _NPROCESSORS_ONLN) cores, $(date -u +%F); \`bench/experiments/topk.sh\`, $((SECONDS - t0)) s wall (trainings shared with multitask.sh)." \
+  --note "$(exp_machine); \`bench/experiments/topk.sh\`, $((SECONDS - t0)) s wall (trainings shared with multitask.sh)." \
   --note "The multitask FDP K=4 checkpoints ($(echo $seeds | wc -w) training seeds), $episodes held-out episodes per task and seed; top-4 = all components." \
   "${groups[@]}"
 {
