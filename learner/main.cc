@@ -3,13 +3,10 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
-#include <mutex>
 
 #include "common/log.h"
-#include "common/percentiles.h"
 #include "common/runtime_env.h"
 #include "common/strings.h"
-#include "data/provenance.h"
 #include "learner/dataset_batches.h"
 #include "learner/parameter_publisher.h"
 #include "learner/plots.h"
@@ -243,51 +240,8 @@ int main(int argc, char** argv) {
         for (const auto& t : fdp::split_list(task)) tasks.push_back(fdp::sim::load_task(t));
       }
       act.ddpm = eval_sampler == "ddpm";
-      eval.policy_name = "checkpoint";
-      eval.policy_detail = fmt::format("{}{}{}", ckpt, act.ddpm ? ", DDPM" : "",
-                                       act.steps > 0 ? fmt::format(", {} steps", act.steps) : "");
-      eval.threads = 1;  // LibTorch has its own threads
-      auto shared = std::make_shared<fdp::policy::Policy>(fdp::policy::Policy::load(ckpt));
-      eval.trained_on = fdp::data::TrainingSeeds::of_proto(
-          {shared->training_demos().begin(), shared->training_demos().end()}, ckpt);
-      if (!trained_on.empty())
-        eval.trained_on.merge(fdp::data::TrainingSeeds::of_files(fdp::split_list(trained_on)));
-      std::mutex latency_mu;
-      // --trace: the first episode's requests (episodes run in seed order on one thread).
-      bool tracing = trace;
-      auto trace_act = [&](const fdp::sim::Observation& o, const std::vector<fdp::sim::Action>& a) {
-        std::lock_guard<std::mutex> lock(latency_mu);
-        if (!tracing) return;
-        const auto& v = o.low_dim;
-        std::printf(
-            "trace t=%3d task %d hand %6.3f %6.3f %6.3f grip %.3f obj0 %6.3f %6.3f %6.3f goal "
-            "%6.3f "
-            "%6.3f %6.3f | a0 %6.3f %6.3f %6.3f %5.2f .. a%zu %6.3f %6.3f %6.3f %5.2f\n",
-            o.step, o.task_id, v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[18], v[19], v[20],
-            a.front()[0], a.front()[1], a.front()[2], a.front()[3], a.size() - 1, a.back()[0],
-            a.back()[1], a.back()[2], a.back()[3]);
-      };
-      eval.on_episode = [&](const fdp::sim::Policy&, const fdp::sim::EpisodeResult&) {
-        tracing = false;
-      };
-      fdp::RecentSamples latency(1 << 20);
-      auto report = fdp::sim::evaluate(
-          tasks,
-          [&] {
-            auto p = std::make_unique<fdp::learner::InProcessPolicy>(shared, ckpt, act);
-            p->on_latency = [&](double s) {
-              std::lock_guard<std::mutex> lock(latency_mu);
-              latency.add(s);
-            };
-            if (trace) p->on_act = trace_act;
-            return p;
-          },
-          eval);
-      report.metrics = {{"act_calls", double(latency.count())},
-                        {"act_ms_p50", 1e3 * latency.percentile(0.5)},
-                        {"act_ms_p90", 1e3 * latency.percentile(0.9)}};
-      std::printf("act(): %zu calls, p50 %.2f ms, p90 %.2f ms\n", latency.count(),
-                  1e3 * latency.percentile(0.5), 1e3 * latency.percentile(0.9));
+      auto report = fdp::learner::evaluate_checkpoint(ckpt, tasks, eval, act, trace,
+                                                      fdp::split_list(trained_on));
       fdp::sim::print_report(stdout, report);
       if (!json.empty()) fdp::sim::write_report_json(json, report);
     } else if (*loss_plot) {

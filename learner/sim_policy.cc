@@ -1,8 +1,12 @@
 #include "learner/sim_policy.h"
 
 #include <chrono>
+#include <cstdio>
+#include <mutex>
 
 #include "common/error.h"
+#include "common/percentiles.h"
+#include "data/provenance.h"
 
 namespace fdp::learner {
 
@@ -51,6 +55,57 @@ std::vector<sim::Action> InProcessPolicy::act(const std::vector<const sim::Obser
   }
   if (on_act) on_act(*history.back(), out);
   return out;
+}
+
+sim::EvalReport evaluate_checkpoint(const std::string& checkpoint,
+                                    const std::vector<std::shared_ptr<const sim::Task>>& tasks,
+                                    sim::EvalOptions options, const policy::ActOptions& act,
+                                    bool trace, const std::vector<std::string>& trained_on) {
+  options.policy_name = "checkpoint";
+  options.policy_detail = fmt::format("{}{}{}", checkpoint, act.ddpm ? ", DDPM" : "",
+                                      act.steps > 0 ? fmt::format(", {} steps", act.steps) : "");
+  options.threads = 1;  // LibTorch has its own threads
+  auto shared = std::make_shared<policy::Policy>(policy::Policy::load(checkpoint));
+  options.trained_on = data::TrainingSeeds::of_proto(
+      {shared->training_demos().begin(), shared->training_demos().end()}, checkpoint);
+  if (!trained_on.empty()) options.trained_on.merge(data::TrainingSeeds::of_files(trained_on));
+  std::mutex mu;
+  RecentSamples latency(1 << 20);
+  // --trace: the first episode's requests (one thread runs the episodes in seed order).
+  bool tracing = trace;
+  auto trace_act = [&](const sim::Observation& o, const std::vector<sim::Action>& a) {
+    std::lock_guard<std::mutex> lock(mu);
+    if (!tracing) return;
+    const auto& v = o.low_dim;
+    std::printf(
+        "trace t=%3d task %d hand %6.3f %6.3f %6.3f grip %.3f obj0 %6.3f %6.3f %6.3f goal %6.3f "
+        "%6.3f %6.3f | a0 %6.3f %6.3f %6.3f %5.2f .. a%zu %6.3f %6.3f %6.3f %5.2f\n",
+        o.step, o.task_id, v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[18], v[19], v[20],
+        a.front()[0], a.front()[1], a.front()[2], a.front()[3], a.size() - 1, a.back()[0],
+        a.back()[1], a.back()[2], a.back()[3]);
+  };
+  options.on_episode = [&](const sim::Policy&, const sim::EpisodeResult&) {
+    std::lock_guard<std::mutex> lock(mu);
+    tracing = false;
+  };
+  auto report = sim::evaluate(
+      tasks,
+      [&] {
+        auto p = std::make_unique<InProcessPolicy>(shared, checkpoint, act);
+        p->on_latency = [&](double s) {
+          std::lock_guard<std::mutex> lock(mu);
+          latency.add(s);
+        };
+        if (trace) p->on_act = trace_act;
+        return p;
+      },
+      options);
+  report.metrics = {{"act_calls", double(latency.count())},
+                    {"act_ms_p50", 1e3 * latency.percentile(0.5)},
+                    {"act_ms_p90", 1e3 * latency.percentile(0.9)}};
+  std::printf("act(): %zu calls, p50 %.2f ms, p90 %.2f ms\n", latency.count(),
+              1e3 * latency.percentile(0.5), 1e3 * latency.percentile(0.9));
+  return report;
 }
 
 }  // namespace fdp::learner

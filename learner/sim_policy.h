@@ -5,6 +5,7 @@
 #include <string>
 
 #include "policy/policy.h"
+#include "sim_worker/evaluate.h"
 #include "sim_worker/policy.h"
 
 namespace fdp::learner {
@@ -32,5 +33,13 @@ class InProcessPolicy : public sim::Policy {
   policy::ActOptions options_;
   uint64_t seed_ = 0, calls_ = 0;
 };
+
+// `fdp_learner eval`: the checkpoint in process on `tasks`, its seeds checked against the
+// checkpoint's own training data and `trained_on` (datasets or checkpoints), act() latency
+// percentiles in the report's metrics; `trace` prints every act() of the first episode.
+sim::EvalReport evaluate_checkpoint(const std::string& checkpoint,
+                                    const std::vector<std::shared_ptr<const sim::Task>>& tasks,
+                                    sim::EvalOptions options, const policy::ActOptions& act,
+                                    bool trace, const std::vector<std::string>& trained_on);
 
 }  // namespace fdp::learner
