@@ -38,8 +38,8 @@ TrainingSeeds TrainingSeeds::of_datasets(const std::vector<std::string>& files) 
   return out;
 }
 
-TrainingSeeds TrainingSeeds::of_proto(
-    const google::protobuf::RepeatedPtrField<pb::DemoProvenance>& p, const std::string& source) {
+TrainingSeeds TrainingSeeds::of_proto(const std::vector<pb::DemoProvenance>& p,
+                                      const std::string& source) {
   TrainingSeeds out;
   for (const auto& d : p) {
     auto& e = out.entry(d.task(), d.task_id(), d.dataset());
@@ -72,7 +72,7 @@ TrainingSeeds TrainingSeeds::of_checkpoint(const std::string& path) {
       !header.ParseFromString(bytes)) {
     fail("checkpoint {}: no readable header (not a checkpoint, or truncated)", path);
   }
-  return of_proto(header.training_demos(), path);
+  return of_proto({header.training_demos().begin(), header.training_demos().end()}, path);
 }
 
 TrainingSeeds TrainingSeeds::of_files(const std::vector<std::string>& files) {

@@ -34,7 +34,7 @@ class TrainingSeeds {
   static TrainingSeeds of_checkpoint(const std::string& path);
   // Comma-free list of files: datasets (.hdf5, .h5) and checkpoints (anything else).
   static TrainingSeeds of_files(const std::vector<std::string>& files);
-  static TrainingSeeds of_proto(const google::protobuf::RepeatedPtrField<pb::DemoProvenance>& p,
+  static TrainingSeeds of_proto(const std::vector<pb::DemoProvenance>& demos,
                                 const std::string& source);
 
   void merge(const TrainingSeeds& other);

@@ -66,8 +66,7 @@ sim::EvalReport evaluate_checkpoint(const std::string& checkpoint,
                                       act.steps > 0 ? fmt::format(", {} steps", act.steps) : "");
   options.threads = 1;  // LibTorch has its own threads
   auto shared = std::make_shared<policy::Policy>(policy::Policy::load(checkpoint));
-  options.trained_on = data::TrainingSeeds::of_proto(
-      {shared->training_demos().begin(), shared->training_demos().end()}, checkpoint);
+  options.trained_on = data::TrainingSeeds::of_proto(shared->training_demos(), checkpoint);
   if (!trained_on.empty()) options.trained_on.merge(data::TrainingSeeds::of_files(trained_on));
   std::mutex mu;
   RecentSamples latency(1 << 20);

@@ -89,8 +89,7 @@ void record_provenance(policy::Policy& policy, const std::vector<std::string>& f
 // without task attributes are task 0 to the sampler and are not counted here.
 std::vector<int64_t> new_task_ids(const policy::Policy& base,
                                   const std::vector<std::string>& data) {
-  const auto seen = data::TrainingSeeds::of_proto(
-      {base.training_demos().begin(), base.training_demos().end()}, "base");
+  const auto seen = data::TrainingSeeds::of_proto(base.training_demos(), "base");
   const auto ids = data::TrainingSeeds::of_datasets(parse_dataset_specs(data).paths).task_ids();
   const auto old = seen.task_ids();
   const int rows = base.config().encoder().low_dim().num_tasks();
