@@ -14,6 +14,7 @@
 #include "data/provenance.h"
 #include "learner/dataset_batches.h"
 #include "policy/config.h"
+#include "policy/model.h"
 #include "policy/policy.h"
 
 namespace fdp::learner {
@@ -104,6 +105,29 @@ std::vector<int64_t> new_task_ids(const policy::Policy& base,
   return out;
 }
 
+// New-task data outside the base normaliser's range: actions widen the sampler's clip (never
+// clipped silently); observations are named, as the network extrapolates there.
+void report_out_of_range(policy::Policy& policy, const std::vector<std::string>& data) {
+  auto [obs, act] = DatasetBatches(data, policy.config(), "train").normaliser_samples(20000);
+  const double before = policy.config().scheduler().clip_range();
+  const double clip = policy.cover_actions(act);
+  auto log = log::get("learner");
+  if (clip > before) log->info("adapt: action clip {:.3f} -> {:.3f}", before, clip);
+  const auto& n = policy.inference_model().normaliser().obs;
+  auto reach = std::get<0>(n.normalise(obs).abs().max(0));  // [D]
+  std::vector<std::string> outside;
+  for (int64_t d = 0; d < reach.size(0); ++d) {
+    const double r = reach[d].item<double>();
+    if (r > 1.0 + 1e-3) outside.push_back(fmt::format("{} (to {:.2f})", d, r));
+  }
+  if (!outside.empty()) {
+    log->warn(
+        "adapt: observation dims beyond the base normaliser's [-1, 1]: {}; the old "
+        "components' inputs are unchanged, the network extrapolates there",
+        fmt::join(outside, ", "));
+  }
+}
+
 // The loop shared by training and adaptation: `policy` is ready (normaliser fitted or kept).
 TrainSummary train_loop(policy::Policy& policy, const TrainOptions& o, const std::string& what) {
   auto log = log::get("learner");
@@ -192,6 +216,7 @@ AdaptSummary run_adaptation(const AdaptJobOptions& o) {
   a.copy_source = o.copy_source;
   a.seed = o.train.seed;
   a.new_tasks = new_task_ids(policy, o.train.data);
+  report_out_of_range(policy, o.train.data);
   const auto report = policy.adapt(policy::parse_adapt_mode(o.mode), a);
   AdaptSummary s;
   s.trainable = report.trainable;

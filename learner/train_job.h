@@ -45,7 +45,7 @@ TrainSummary run_training(const TrainOptions& options);
 
 struct AdaptJobOptions {
   std::string from;          // base checkpoint
-  std::string mode;          // router | router+encoder | new-component | full
+  std::string mode;          // policy::parse_adapt_mode's names
   TrainOptions train;        // data, out, steps (counted from the base's step), ...
   int64_t source = 0;        // new-component: architecture / upcycling source
   bool copy_source = false;  // new-component: copy `source` instead of the mean

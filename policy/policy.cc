@@ -201,8 +201,16 @@ AdaptMode parse_adapt_mode(const std::string& name) {
   if (name == "router") return AdaptMode::kRouter;
   if (name == "router+encoder") return AdaptMode::kRouterEncoder;
   if (name == "new-component") return AdaptMode::kNewComponent;
+  if (name == "new-component+encoder") return AdaptMode::kNewComponentEncoder;
   if (name == "full") return AdaptMode::kFull;
-  fail("unknown adaptation mode '{}' (expected router, router+encoder, new-component, full)", name);
+  fail(
+      "unknown adaptation mode '{}' (expected router, router+encoder, new-component, "
+      "new-component+encoder, full)",
+      name);
+}
+
+bool adds_component(AdaptMode mode) {
+  return mode == AdaptMode::kNewComponent || mode == AdaptMode::kNewComponentEncoder;
 }
 
 std::string adapt_mode_name(AdaptMode mode) {
@@ -213,6 +221,8 @@ std::string adapt_mode_name(AdaptMode mode) {
       return "router+encoder";
     case AdaptMode::kNewComponent:
       return "new-component";
+    case AdaptMode::kNewComponentEncoder:
+      return "new-component+encoder";
     case AdaptMode::kFull:
       return "full";
   }
@@ -373,6 +383,28 @@ void Policy::set_training_length(int64_t steps) {
   s_->config.mutable_train()->mutable_optimizer()->set_total_steps(steps);
 }
 
+double Policy::cover_actions(const torch::Tensor& actions) {
+  auto& s = *s_;
+  auto* scheduler = s.config.mutable_scheduler();
+  if (!scheduler->clip_sample() || actions.numel() == 0) return scheduler->clip_range();
+  if (actions.dim() != 2 || actions.size(1) != s.config.action_dim()) {
+    fail("cover_actions: expected actions [N, {}], got {}", s.config.action_dim(), actions.sizes());
+  }
+  const double reach =
+      s.model->normaliser().action.normalise(actions.to(torch::kFloat)).abs().max().item<double>();
+  if (!std::isfinite(reach)) fail("cover_actions: non-finite actions");
+  if (reach > scheduler->clip_range()) {
+    log::get("policy")->warn(
+        "actions reach {:.3f} in the normaliser's units, beyond the sampler's clip {:.3f}: the "
+        "clip "
+        "widens to cover them (the normaliser stays)",
+        reach, scheduler->clip_range());
+    scheduler->set_clip_range(reach);
+    s.schedule = NoiseSchedule(*scheduler);
+  }
+  return scheduler->clip_range();
+}
+
 int64_t Policy::optimizer_steps() const { return s_->moments.steps; }
 
 void Policy::set_component_frozen(int64_t component, bool frozen) {
@@ -476,7 +508,7 @@ ParameterReport Policy::adapt(AdaptMode mode, const AdaptOptions& options) {
   auto& s = *s_;
   prepare_new_tasks(options.new_tasks);
   const int64_t k = num_components();
-  if (mode == AdaptMode::kNewComponent) {
+  if (adds_component(mode)) {
     if (options.source < 0 || options.source >= k) {
       fail("adapt new-component: source component {} does not exist (policy has {})",
            options.source, k);
@@ -519,7 +551,7 @@ ParameterReport Policy::adapt(AdaptMode mode, const AdaptOptions& options) {
   }
   const bool freeze_components = mode != AdaptMode::kFull;
   for (int64_t i = 0; i < static_cast<int64_t>(s.frozen.size()); ++i) {
-    s.frozen[i] = freeze_components && !(mode == AdaptMode::kNewComponent && i == k);
+    s.frozen[i] = freeze_components && !(adds_component(mode) && i == k);
   }
   s.encoder_frozen = mode == AdaptMode::kRouter || mode == AdaptMode::kNewComponent;
   s.router_frozen = false;

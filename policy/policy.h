@@ -52,8 +52,13 @@ struct TrainStats {
   double loss = 0, lr = 0, grad_norm = 0;
 };
 
-enum class AdaptMode { kRouter, kRouterEncoder, kNewComponent, kFull };
-AdaptMode parse_adapt_mode(const std::string& name);  // router|router+encoder|new-component|full
+// What trains: the router; the router and the encoder; one new component and the router (the
+// encoder frozen, as the paper's module count reads); the same with the encoder (its 27% fraction
+// implies the encoder trains); everything.
+enum class AdaptMode { kRouter, kRouterEncoder, kNewComponent, kNewComponentEncoder, kFull };
+// router | router+encoder | new-component | new-component+encoder | full
+AdaptMode parse_adapt_mode(const std::string& name);
+bool adds_component(AdaptMode mode);
 std::string adapt_mode_name(AdaptMode mode);
 
 struct AdaptOptions {
@@ -110,6 +115,11 @@ class Policy {
   int64_t optimizer_steps() const;
   // The LR schedule (warm-up, then cosine to 0) spans this many optimiser steps.
   void set_training_length(int64_t steps);
+  // Widens the sampler's clip on normalised actions (scheduler.clip_range) to cover `actions`
+  // [N, A] in environment units, and returns the clip. Adaptation data beyond the base
+  // normaliser's range would otherwise be clipped at every denoising step; the normaliser itself
+  // stays, so the old components see what they saw before.
+  double cover_actions(const torch::Tensor& actions);
 
   // --- adaptation and freezing ---
   // Restructures (new-component adds one) and sets which parameters train.

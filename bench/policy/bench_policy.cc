@@ -139,9 +139,9 @@ int main(int argc, char** argv) {
   }
 
   std::printf("\nadaptation: trainable-parameter fraction (K=4 + 1 new for new-component)\n");
-  std::printf("%-16s %14s %22s\n", "mode", "identity enc.", "encoder MLP [256,256]");
+  std::printf("%-22s %14s %22s\n", "mode", "identity enc.", "encoder MLP [256,256]");
   for (auto mode : {AdaptMode::kRouter, AdaptMode::kRouterEncoder, AdaptMode::kNewComponent,
-                    AdaptMode::kFull}) {
+                    AdaptMode::kNewComponentEncoder, AdaptMode::kFull}) {
     double f[2];
     for (int e = 0; e < 2; ++e) {
       auto c = make_config(4);
@@ -152,7 +152,7 @@ int main(int argc, char** argv) {
       auto p = Policy::from_config(c);
       f[e] = p.adapt(mode).fraction();
     }
-    std::printf("%-16s %13.2f%% %21.2f%%\n", adapt_mode_name(mode).c_str(), 100 * f[0], 100 * f[1]);
+    std::printf("%-22s %13.2f%% %21.2f%%\n", adapt_mode_name(mode).c_str(), 100 * f[0], 100 * f[1]);
   }
   return 0;
 }

@@ -64,6 +64,8 @@ TEST_P(NewTasks, TableGrowsAndOnlyTheNewRowsTrainWhereTheEncoderIsFrozen) {
   EXPECT_FALSE(torch::equal(t[5], table[5])) << "the new task's row did not train";
   const bool frozen_encoder =
       GetParam() == AdaptMode::kRouter || GetParam() == AdaptMode::kNewComponent;
+  // new-component+encoder trains the whole encoder: checked with the other encoder-training
+  // modes by training_test's AdaptationModesTrainExactlyTheirParameters.
   if (frozen_encoder) {
     // Rows 0..4 (old tasks and unused new rows) and every other encoder tensor: bitwise equal,
     // in the trained and in the EMA weights.
@@ -89,7 +91,8 @@ TEST_P(NewTasks, TableGrowsAndOnlyTheNewRowsTrainWhereTheEncoderIsFrozen) {
 
 INSTANTIATE_TEST_SUITE_P(EveryMode, NewTasks,
                          ::testing::Values(AdaptMode::kRouter, AdaptMode::kRouterEncoder,
-                                           AdaptMode::kNewComponent, AdaptMode::kFull));
+                                           AdaptMode::kNewComponent,
+                                           AdaptMode::kNewComponentEncoder, AdaptMode::kFull));
 
 TEST(NewTasksErrors, APolicyWithoutTaskEmbeddingCannotTakeNewTasks) {
   auto policy = Policy::from_config(config_with_tasks(0));
@@ -104,6 +107,33 @@ TEST(NewTasksErrors, KnownIdsInsideTheTableDoNotGrowIt) {
   o.new_tasks = {9};
   policy.adapt(AdaptMode::kRouter, o);
   EXPECT_EQ(policy.config().encoder().low_dim().num_tasks(), 16);
+}
+
+// New-task actions beyond the base normaliser's range widen the sampler's clip instead of being
+// clipped at every denoising step; the normaliser (what the old components see) stays.
+TEST(NewTaskActions, BeyondTheBaseRangeWidenTheClipNotTheNormaliser) {
+  auto policy = Policy::from_config(config_with_tasks(3));
+  const int64_t a = policy.config().action_dim();
+  // Base actions span [-0.5, 0.5] in every dimension: scale 2, offset 0.
+  auto base_actions = torch::stack({torch::full({a}, -0.5), torch::full({a}, 0.5)});
+  policy.fit_normaliser(torch::randn({2, policy.config().obs_dim()}), base_actions);
+  const auto scale = policy.inference_model().normaliser().action.scale.clone();
+  ASSERT_DOUBLE_EQ(policy.config().scheduler().clip_range(), 1.0);
+  // Inside the range: nothing changes.
+  EXPECT_DOUBLE_EQ(policy.cover_actions(torch::full({3, a}, 0.25)), 1.0);
+  // One new value at 0.8 maps to 1.6: the clip becomes 1.6, in the config and the schedule.
+  auto fresh = torch::zeros({4, a});
+  fresh[2][a - 1] = 0.8;
+  EXPECT_NEAR(policy.cover_actions(fresh), 1.6, 1e-6);
+  EXPECT_NEAR(policy.config().scheduler().clip_range(), 1.6, 1e-6);
+  EXPECT_NEAR(policy.schedule().config().clip_range(), 1.6, 1e-6);
+  EXPECT_TRUE(torch::equal(policy.inference_model().normaliser().action.scale, scale));
+  // It never narrows, and it is saved with the checkpoint.
+  EXPECT_NEAR(policy.cover_actions(torch::full({1, a}, 0.1)), 1.6, 1e-6);
+  const auto path = testing::TempDir() + "/cover_actions.pb";
+  policy.save(path);
+  EXPECT_NEAR(Policy::load(path).schedule().config().clip_range(), 1.6, 1e-6);
+  EXPECT_THROW(policy.cover_actions(torch::zeros({2, a + 1})), Error);
 }
 
 }  // namespace

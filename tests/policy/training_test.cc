@@ -101,6 +101,7 @@ TEST_F(Training, AdaptationModesTrainExactlyTheirParameters) {
       {AdaptMode::kRouter, {"router/"}},
       {AdaptMode::kRouterEncoder, {"router/", "encoder/"}},
       {AdaptMode::kNewComponent, {"router/", "component.4/"}},
+      {AdaptMode::kNewComponentEncoder, {"router/", "encoder/", "component.4/"}},
       {AdaptMode::kFull, {"router/", "encoder/", "component."}},
   };
   std::map<AdaptMode, double> fractions;
@@ -130,6 +131,8 @@ TEST_F(Training, AdaptationModesTrainExactlyTheirParameters) {
   EXPECT_LT(fractions[AdaptMode::kRouter], fractions[AdaptMode::kRouterEncoder]);
   EXPECT_LT(fractions[AdaptMode::kNewComponent], 0.5);
   EXPECT_GT(fractions[AdaptMode::kNewComponent], fractions[AdaptMode::kRouterEncoder]);
+  EXPECT_GT(fractions[AdaptMode::kNewComponentEncoder], fractions[AdaptMode::kNewComponent]);
+  EXPECT_LT(fractions[AdaptMode::kNewComponentEncoder], 0.5);
   EXPECT_DOUBLE_EQ(fractions[AdaptMode::kFull], 1.0);
 }
 
