@@ -100,9 +100,12 @@ int main(int argc, char** argv) {
   std::string adapt_data;
   auto* adapt_cmd = app.add_subcommand("adapt", "adapt a trained policy to new demonstrations");
   adapt_cmd->add_option("--from", adapt.from, "base checkpoint")->required();
-  adapt_cmd->add_option("--mode", adapt.mode, "router | router+encoder | new-component | full")
+  adapt_cmd
+      ->add_option("--mode", adapt.mode,
+                   "router | router+encoder | new-component | new-component+encoder | full")
       ->required()
-      ->check(CLI::IsMember({"router", "router+encoder", "new-component", "full"}));
+      ->check(CLI::IsMember(
+          {"router", "router+encoder", "new-component", "new-component+encoder", "full"}));
   adapt_cmd->add_option("--data", adapt_data, "HDF5 datasets of the new task(s), comma-separated")
       ->required();
   adapt_cmd->add_option("--out", adapt.train.out, "adapted checkpoint")->required();
@@ -177,7 +180,11 @@ int main(int argc, char** argv) {
   weights_plot->add_option("--checkpoint", ckpt, "checkpoint")->required();
   weights_plot->add_option("--task", task, "task name or spec path")->required();
   weights_plot->add_option("--seed", eval.seed, "episode seed");
-  for (auto* cmd : {loss_plot, success_plot, weights_plot})
+  auto* router_plot = app.add_subcommand(
+      "plot-router", "task x component heatmap of mean router weights in eval reports as PNG");
+  router_plot->add_option("--json", reports, "fdp_learner eval --json reports, comma-separated")
+      ->required();
+  for (auto* cmd : {loss_plot, success_plot, weights_plot, router_plot})
     cmd->add_option("--out", png, "PNG to write")->required();
 
   CLI11_PARSE(app, argc, argv);
@@ -252,6 +259,9 @@ int main(int argc, char** argv) {
                                                  fdp::learner::split_files(labels)));
     } else if (*weights_plot) {
       write_weights_plot(ckpt, fdp::sim::load_task(task), eval.seed, png);
+    } else if (*router_plot) {
+      fdp::learner::plot::write_heatmap(
+          png, fdp::learner::plot::router_heatmap(fdp::learner::split_files(reports)));
     }
     if (!png.empty()) std::printf("wrote %s\n", png.c_str());
   } catch (const std::exception& e) {

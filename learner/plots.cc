@@ -245,6 +245,31 @@ void write_bar_chart(const std::string& png, const BarChart& chart) {
   write_png(png, img);
 }
 
+void write_heatmap(const std::string& png, const Heatmap& map) {
+  const int cell_w = 72, cell_h = 34, left = 170, top = 78, pad = 20;
+  const int cols = int(map.columns.size()), rows = int(map.rows.size());
+  cv::Mat img(top + rows * cell_h + pad, std::max(left + cols * cell_w + pad, 520), CV_8UC3,
+              kWhite);
+  text(img, map.title, {pad, 28}, 0.6);
+  const auto full = colour(0);
+  for (int c = 0; c < cols; ++c)
+    text(img, map.columns[c], {left + c * cell_w + cell_w / 2, top - 10}, 0.45, kInk, true);
+  for (int r = 0; r < rows; ++r) {
+    text(img, map.rows[r], {pad, top + r * cell_h + cell_h / 2 + 5});
+    for (int c = 0; c < cols; ++c) {
+      const double v = std::clamp(map.values[r][c], 0.0, 1.0);
+      const cv::Scalar shade(255 - v * (255 - full[0]), 255 - v * (255 - full[1]),
+                             255 - v * (255 - full[2]));
+      const cv::Point a(left + c * cell_w, top + r * cell_h);
+      cv::rectangle(img, a, a + cv::Point(cell_w, cell_h), shade, cv::FILLED);
+      cv::rectangle(img, a, a + cv::Point(cell_w, cell_h), kGrid, 1);
+      text(img, fmt::format("{:.2f}", map.values[r][c]), a + cv::Point(cell_w / 2, cell_h / 2 + 5),
+           0.45, v > 0.55 ? kWhite : kInk, true);
+    }
+  }
+  write_png(png, img);
+}
+
 LineChart loss_chart(const std::string& metrics_jsonl) {
   std::ifstream in(metrics_jsonl);
   if (!in) fail("metrics log {}: cannot open", metrics_jsonl);
@@ -315,6 +340,45 @@ BarChart success_chart(const std::vector<std::string>& reports,
     chart.upper.push_back(hi);
   }
   return chart;
+}
+
+Heatmap router_heatmap(const std::vector<std::string>& reports) {
+  static const std::regex weight(
+      R"re("router_weight\.([^"]+)\.(\d+)"\s*:\s*(-?[0-9.]+(?:[eE][-+]?[0-9]+)?))re");
+  std::map<std::string, std::map<int, std::pair<double, int>>> sums;  // task: component: sum, n
+  std::vector<std::string> order;
+  int components = 0;
+  for (const auto& path : reports) {
+    const auto text = read_file(path, "evaluation report");
+    bool any = false;
+    for (std::sregex_iterator it(text.begin(), text.end(), weight), end; it != end; ++it) {
+      const std::string task = (*it)[1];
+      const int c = std::stoi((*it)[2]);
+      if (!sums.count(task)) order.push_back(task);
+      auto& [sum, n] = sums[task][c];
+      sum += std::stod((*it)[3]);
+      ++n;
+      components = std::max(components, c + 1);
+      any = true;
+    }
+    if (!any) {
+      fail("evaluation report {}: no router_weight metrics (written by fdp_learner eval)", path);
+    }
+  }
+  Heatmap map;
+  map.title = fmt::format("mean router weight per task and component ({} report{})", reports.size(),
+                          reports.size() == 1 ? "" : "s");
+  map.rows = order;
+  for (int c = 0; c < components; ++c) map.columns.push_back(fmt::format("comp. {}", c));
+  for (const auto& task : order) {
+    std::vector<double> row;
+    for (int c = 0; c < components; ++c) {
+      auto it = sums[task].find(c);
+      row.push_back(it == sums[task].end() ? 0.0 : it->second.first / it->second.second);
+    }
+    map.values.push_back(std::move(row));
+  }
+  return map;
 }
 
 }  // namespace fdp::learner::plot

@@ -2,7 +2,8 @@
 // PNG plots of what the learner produces, drawn with OpenCV (no plotting package needed):
 //   - training loss and validation MSE against the step (from a --metrics JSON-lines log);
 //   - the router weight of each component over one episode;
-//   - per-task success rates with 95% Wilson intervals, one bar per report (FDP vs DP...).
+//   - per-task success rates with 95% Wilson intervals, one bar per report (FDP vs DP...);
+//   - a task x component heatmap of mean router weights (from evaluation reports).
 // Files are written atomically (temporary file, then rename).
 #include <string>
 #include <vector>
@@ -29,6 +30,13 @@ struct BarChart {
   double y_max = 1.0;
 };
 
+// Cells shaded by value in [0, 1] and labelled with it: [row][column].
+struct Heatmap {
+  std::string title;
+  std::vector<std::string> rows, columns;
+  std::vector<std::vector<double>> values;
+};
+
 // Image geometry: a data value's pixel, shared by drawing and by tests.
 struct Frame {
   int width = 960, height = 540;
@@ -43,6 +51,7 @@ Frame frame_for(const LineChart& chart);
 
 void write_line_chart(const std::string& png, const LineChart& chart);
 void write_bar_chart(const std::string& png, const BarChart& chart);
+void write_heatmap(const std::string& png, const Heatmap& map);
 
 // Colour of the i-th series or group (BGR), so tests can find it in the image.
 std::vector<unsigned char> series_colour(size_t i);
@@ -52,5 +61,8 @@ LineChart loss_chart(const std::string& metrics_jsonl);
 // Per-task success of evaluation reports (fdp_learner eval / fdp_sim eval --json).
 BarChart success_chart(const std::vector<std::string>& report_json,
                        const std::vector<std::string>& labels);
+// Mean router weight of each (task, component) in the reports' "router_weight.TASK.I" metrics
+// (fdp_learner eval), averaged over the reports (training seeds).
+Heatmap router_heatmap(const std::vector<std::string>& report_json);
 
 }  // namespace fdp::learner::plot

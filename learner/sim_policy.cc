@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <map>
 #include <mutex>
 
 #include "common/error.h"
@@ -23,7 +24,8 @@ InProcessPolicy::InProcessPolicy(std::shared_ptr<policy::Policy> policy, std::st
   }
 }
 
-void InProcessPolicy::reset(const sim::Task&, uint64_t seed) {
+void InProcessPolicy::reset(const sim::Task& task, uint64_t seed) {
+  task_ = task.name();
   seed_ = seed;
   calls_ = 0;
 }
@@ -70,6 +72,7 @@ sim::EvalReport evaluate_checkpoint(const std::string& checkpoint,
   if (!trained_on.empty()) options.trained_on.merge(data::TrainingSeeds::of_files(trained_on));
   std::mutex mu;
   RecentSamples latency(1 << 20);
+  std::map<std::string, std::pair<std::vector<double>, int64_t>> weight_sums;  // task: sum, calls
   // --trace: the first episode's requests (one thread runs the episodes in seed order).
   bool tracing = trace;
   auto trace_act = [&](const sim::Observation& o, const std::vector<sim::Action>& a) {
@@ -95,6 +98,13 @@ sim::EvalReport evaluate_checkpoint(const std::string& checkpoint,
           std::lock_guard<std::mutex> lock(mu);
           latency.add(s);
         };
+        p->on_weights = [&, policy = p.get()](int, const std::vector<double>& w) {
+          std::lock_guard<std::mutex> lock(mu);
+          auto& [sum, calls] = weight_sums[policy->task()];
+          sum.resize(std::max(sum.size(), w.size()), 0.0);
+          for (size_t i = 0; i < w.size(); ++i) sum[i] += w[i];
+          ++calls;
+        };
         if (trace) p->on_act = trace_act;
         return p;
       },
@@ -102,6 +112,15 @@ sim::EvalReport evaluate_checkpoint(const std::string& checkpoint,
   report.metrics = {{"act_calls", double(latency.count())},
                     {"act_ms_p50", 1e3 * latency.percentile(0.5)},
                     {"act_ms_p90", 1e3 * latency.percentile(0.9)}};
+  for (const auto& t : report.tasks) {  // in the evaluation's task order
+    auto it = weight_sums.find(t.task);
+    if (it == weight_sums.end()) continue;
+    const auto& [sum, calls] = it->second;
+    for (size_t i = 0; i < sum.size(); ++i) {
+      report.metrics.emplace_back(fmt::format("router_weight.{}.{}", t.task, i),
+                                  sum[i] / double(calls));
+    }
+  }
   std::printf("act(): %zu calls, p50 %.2f ms, p90 %.2f ms\n", latency.count(),
               1e3 * latency.percentile(0.5), 1e3 * latency.percentile(0.9));
   return report;

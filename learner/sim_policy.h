@@ -18,6 +18,7 @@ class InProcessPolicy : public sim::Policy {
   int n_obs_steps() const override { return policy_->config().n_obs_steps(); }
   void reset(const sim::Task& task, uint64_t seed) override;
   std::vector<sim::Action> act(const std::vector<const sim::Observation*>& history) override;
+  const std::string& task() const { return task_; }  // of the episode under way
 
   // Called after every act() with the environment step and the router weights applied [K]
   // (the router-weights plot).
@@ -32,11 +33,14 @@ class InProcessPolicy : public sim::Policy {
   std::string name_;
   policy::ActOptions options_;
   uint64_t seed_ = 0, calls_ = 0;
+  std::string task_;
 };
 
 // `fdp_learner eval`: the checkpoint in process on `tasks`, its seeds checked against the
-// checkpoint's own training data and `trained_on` (datasets or checkpoints), act() latency
-// percentiles in the report's metrics; `trace` prints every act() of the first episode.
+// checkpoint's own training data and `trained_on` (datasets or checkpoints). The report's metrics
+// hold act() latency percentiles and each task's mean applied router weights
+// ("router_weight.TASK.I", over every act() of its episodes: the task x component heatmap);
+// `trace` prints every act() of the first episode.
 sim::EvalReport evaluate_checkpoint(const std::string& checkpoint,
                                     const std::vector<std::shared_ptr<const sim::Task>>& tasks,
                                     sim::EvalOptions options, const policy::ActOptions& act,

@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "common/confidence.h"
+#include "common/error.h"
 #include "learner/plots.h"
 #include "policy/config.h"
 #include "policy/policy.h"
@@ -183,6 +184,72 @@ TEST(Plots, RouterWeightsOfAnEpisodeFromTheCli) {
   }
   fs::remove(ckpt);
   fs::remove(png);
+}
+
+TEST(Plots, RouterHeatmapAveragesTheReportsWeights) {
+  auto report = [](std::vector<std::pair<std::string, double>> metrics) {
+    sim::EvalReport r;
+    r.metrics = std::move(metrics);
+    return r;
+  };
+  const auto a = temp("ha.json").string(), b = temp("hb.json").string();
+  sim::write_report_json(a, report({{"act_ms_p50", 2.0},
+                                    {"router_weight.reach.0", 0.2},
+                                    {"router_weight.reach.1", 0.8},
+                                    {"router_weight.pick-place.0", 1.0},
+                                    {"router_weight.pick-place.1", 0.0}}));
+  sim::write_report_json(b,
+                         report({{"router_weight.reach.0", 0.4}, {"router_weight.reach.1", 0.6}}));
+  const auto map = router_heatmap({a, b});
+  EXPECT_EQ(map.rows, (std::vector<std::string>{"reach", "pick-place"}));
+  ASSERT_EQ(map.columns.size(), 2u);
+  EXPECT_NEAR(map.values[0][0], 0.3, 1e-12);  // (0.2 + 0.4) / 2
+  EXPECT_NEAR(map.values[0][1], 0.7, 1e-12);
+  EXPECT_NEAR(map.values[1][0], 1.0, 1e-12);  // one report only
+  EXPECT_NEAR(map.values[1][1], 0.0, 1e-12);
+  const auto png = temp("heat.png").string();
+  write_heatmap(png, map);
+  const cv::Mat img = cv::imread(png);
+  ASSERT_FALSE(img.empty());
+  // Only the cell of weight 1 is filled with the full colour (72 x 34 px, less its label).
+  const auto c = series_colour(0);
+  cv::Mat mask;
+  cv::inRange(img, cv::Scalar(c[0], c[1], c[2]), cv::Scalar(c[0], c[1], c[2]), mask);
+  EXPECT_GT(cv::countNonZero(mask), 1500);
+  EXPECT_LE(cv::countNonZero(mask), 72 * 34);
+  // A report without router weights is refused, by name.
+  const auto none = temp("none.json").string();
+  sim::write_report_json(none, report({{"act_ms_p50", 1.0}}));
+  try {
+    router_heatmap({a, none});
+    ADD_FAILURE() << "a report without router weights was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(none), std::string::npos) << e.what();
+  }
+  for (const auto& f : {a, b, png, none}) fs::remove(f);
+}
+
+TEST(Plots, EvalReportsCarryRouterWeightsForPlotRouter) {
+  auto config =
+      policy::load_config(std::string(FDP_SOURCE_DIR) + "/learner/configs/fdp_k4_ci.pbtxt");
+  const auto ckpt = temp("k4h.pb").string(), json = temp("eval.json").string(),
+             png = temp("router.png").string();
+  policy::Policy::from_config(config).save(ckpt);
+  const std::string cmd = fmt::format(
+      "{0} eval --checkpoint {1} --task reach,button-press --episodes 1 --json {2} > /dev/null && "
+      "{0} plot-router --json {2} --out {3} > /dev/null",
+      FDP_LEARNER_BIN, ckpt, json, png);
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  const auto map = router_heatmap({json});
+  EXPECT_EQ(map.rows, (std::vector<std::string>{"reach", "button-press"}));  // eval order
+  ASSERT_EQ(map.columns.size(), 4u);
+  for (const auto& row : map.values) {
+    double sum = 0;
+    for (double v : row) sum += v;
+    EXPECT_NEAR(sum, 1.0, 1e-6);  // a mean of weight vectors that each sum to 1
+  }
+  EXPECT_FALSE(cv::imread(png).empty());
+  for (const auto& f : {ckpt, json, png}) fs::remove(f);
 }
 
 }  // namespace
