@@ -8,6 +8,8 @@
       row with the mean over tasks. Every report must be on held-out seeds.
   results.py pool OUT.json R1.json R2.json ...
       One report whose per-task counts are the sums of the inputs' (for plot-success).
+  results.py select OUT.json REPORT.json TASK,TASK,...
+      The report restricted to the named tasks (one table per group of tasks).
 
 Python's standard library only (Debian's python3)."""
 import json
@@ -125,13 +127,29 @@ def pool(argv):
             m["successes"] += t["successes"]
             m["success_rate"] = m["successes"] / m["episodes"]
     merged["policy_detail"] = f"{len(paths)} training seeds pooled"
+    write_json(out, merged)
+
+
+def select(argv):
+    out, path, names = argv[0], argv[1], argv[2].split(",")
+    r = load(path)
+    by = {t["task"]: t for t in r["tasks"]}
+    missing = [n for n in names if n not in by]
+    if missing:
+        sys.exit(f"{path}: no results for task(s) {', '.join(missing)}")
+    r["tasks"] = [by[n] for n in names]
+    write_json(out, r)
+
+
+def write_json(out, value):
     with open(out + ".tmp", "w") as f:
-        json.dump(merged, f)
+        json.dump(value, f)
     import os
     os.replace(out + ".tmp", out)
 
 
 if __name__ == "__main__":
-    if len(sys.argv) < 2 or sys.argv[1] not in ("table", "pool"):
+    commands = {"table": table, "pool": pool, "select": select}
+    if len(sys.argv) < 2 or sys.argv[1] not in commands:
         sys.exit(__doc__)
-    (table if sys.argv[1] == "table" else pool)(sys.argv[2:])
+    commands[sys.argv[1]](sys.argv[2:])

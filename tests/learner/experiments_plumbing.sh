@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The experiment scripts end to end at toy scale (a few dozen steps, a few episodes, CI configs,
-# a private cache): they collect, train two seeds of FDP and DP, evaluate on held-out seeds,
+# a private cache): multitask, top-k, adaptation, component count, training length, continual
+# and the router's picture collect, train (two seeds), adapt, evaluate on held-out seeds,
 # tabulate and plot; a second invocation trains nothing (every run is cached). Checks the
 # plumbing, not the numbers.
 #   experiments_plumbing.sh SOURCE_DIR BUILD_DIR
@@ -11,9 +12,21 @@ trap 'rm -rf "$work"' EXIT
 export FDP_BUILD_DIR=$build FDP_EXPERIMENT_CACHE=$work/cache RESULTS_DIR=$work/results
 export TASKS=reach,button-press DEMOS=4 STEPS=40 EPISODES=2 SEEDS="1 2"
 export FDP_CONFIG=$src/learner/configs/fdp_k4_ci.pbtxt DP_CONFIG=$src/learner/configs/dp_ci.pbtxt
-"$src/bench/experiments/multitask.sh" > "$work/first.log" 2>&1 || { cat "$work/first.log"; exit 1; }
-"$src/bench/experiments/topk.sh" >> "$work/first.log" 2>&1 || { cat "$work/first.log"; exit 1; }
-for f in multitask.md multitask.json multitask.png topk.md topk.json; do
+sed 's/^  batch_size: 64/  batch_size: 64\n  component_dropout: 0.5/' "$FDP_CONFIG" > "$work/dropout_ci.pbtxt"
+export DROPOUT_CONFIG=$work/dropout_ci.pbtxt
+export NEW_TASKS=drawer-close,door-close NEW_DEMOS=3 ADAPT_STEPS=20 KS="2 4"
+export BASE_TASKS=reach,button-press ADDED_TASKS=pick-place,door-open STAGE_STEPS=20 REPLAY_DEMOS=2
+run() { "$src/bench/experiments/$1" >> "$work/first.log" 2>&1 || { cat "$work/first.log"; exit 1; }; }
+run multitask.sh
+run topk.sh
+run adaptation.sh
+run components.sh
+LENGTHS="40 60" SEEDS=1 run length.sh
+run continual.sh
+run router.sh
+for f in multitask.md multitask.json multitask.png topk.md topk.json adaptation.md adaptation.json \
+  components.md components.json length.md length.json continual.md continual.json \
+  continual.replay.md continual.replay.json router_heatmap.png router_weights_reach.png; do
   [ -s "$RESULTS_DIR/$f" ] || { echo "FAIL: $f missing"; exit 1; }
 done
 /usr/bin/python3 - "$RESULTS_DIR" "$FDP_EXPERIMENT_CACHE" <<'PY'
@@ -34,16 +47,41 @@ for r in glob.glob(os.path.join(cache, "evals", "*", "report.json")):
     for t in rep["tasks"]:
         for e in t["episodes_detail"]:
             assert e["seed"] >= 1000000, e
-# Two training seeds: two different FDP checkpoints.
+def spec(d):
+    return dict(l.split(" ", 1) for l in open(d + "/spec").read().splitlines()[1:] if " " in l)
 runs = [d for d in glob.glob(os.path.join(cache, "runs", "*")) if os.path.exists(d + "/done")]
-assert len(runs) == 4, runs
+trains = [d for d in runs if open(d + "/spec").readline().strip() == "train"]
+# multitask: 2 methods x 2 seeds; top-k's dropout arm: 1; K=2: 2 seeds; length 60 steps: 1.
+assert len(trains) == 8, trains
+adapts = [spec(d) for d in runs if open(d + "/spec").readline().strip() == "adapt"]
+# adaptation: 5 modes x 2 seeds; continual: 2 stages x 2 arms x 2 seeds.
+assert len(adapts) == 18, adapts
+assert sorted({a["mode"] for a in adapts}) == sorted(
+    ["router", "router+encoder", "new-component", "new-component+encoder", "full"]), adapts
+assert sum(1 for a in adapts if a["replay"]) == 4, adapts
 t = json.load(open(os.path.join(results, "topk.json")))
-assert sorted(t["groups"]) == ["top-1", "top-2", "top-3", "top-4"], t["groups"].keys()
+assert sorted(t["groups"]) == sorted([f"top-{k}{arm}" for k in range(1, 5)
+                                      for arm in ("", ", dropout 0.5")]), t["groups"].keys()
+a = json.load(open(os.path.join(results, "adaptation.json")))
+assert a["tasks"] == ["drawer-close", "door-close"], a["tasks"]
+assert len(a["groups"]) == 6 and all(g["mean"]["seeds"] == 2 for g in a["groups"].values()), a
+assert "Trainable fraction" in open(os.path.join(results, "adaptation.md")).read()
+c = json.load(open(os.path.join(results, "components.json")))
+assert sorted(c["groups"]) == ["K=2", "K=4"], c["groups"].keys()
+n = json.load(open(os.path.join(results, "length.json")))
+assert len(n["groups"]) == 4, n["groups"].keys()
+for arm in ("continual", "continual.replay"):
+    s = json.load(open(os.path.join(results, arm + ".json")))
+    assert list(s["groups"]) == ["stage 0 (K=4)", "stage 1 (K=5)", "stage 2 (K=6)"], s["groups"]
+    assert s["tasks"] == ["reach", "button-press", "pick-place", "door-open"], s["tasks"]
+    assert "door-open" not in s["groups"]["stage 1 (K=5)"], s["groups"]["stage 1 (K=5)"]
 md = open(os.path.join(results, "multitask.md")).read()
 assert "| **mean over tasks** |" in md and "held-out" in md, md
 print("tables ok")
 PY
 # Everything cached: a second run trains and evaluates nothing.
-"$src/bench/experiments/multitask.sh" > "$work/second.log" 2>&1
+for e in multitask.sh adaptation.sh continual.sh; do
+  "$src/bench/experiments/$e" >> "$work/second.log" 2>&1
+done
 if grep -E "\] (train|eval|collect) " "$work/second.log"; then echo "FAIL: re-ran cached work"; exit 1; fi
 echo "experiments-plumbing-ok"
