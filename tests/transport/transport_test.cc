@@ -1,8 +1,8 @@
 // Transport tests over real DDS between real processes: this test process on one vendor, a
 // fdp_transport_probe child on the other (all four pairs). Each test has its own domain id and
 // topic prefix so that tests never hear each other. Domains used here: 150-153, 160-163,
-// 170-173, 180-187, 190-193, 198, 199, 200-203, 210-213, 220-223 (the unit tests use 231 for a
-// profile check without participants; bench/transport uses 120-134).
+// 170-173, 180-187, 154, 155, 190-193, 198, 199, 200-203, 210-213, 220-223 (the unit tests use 231
+// for a profile check without participants; bench/transport uses 120-134).
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -10,6 +10,7 @@
 
 #include <dirent.h>
 #include <atomic>
+#include <condition_variable>
 #include <cstdio>
 #include <memory>
 #include <mutex>
@@ -484,6 +485,44 @@ TEST(transport_in_process, both_vendors_in_one_process) {
   }
   ASSERT_TRUE(got);
   expect_eq(make_control(), got->data);
+}
+
+// A reader callback that throws does not end the process (the exception would unwind into the
+// middleware's thread: std::terminate); later samples are still delivered. Both vendors' readers.
+TEST(transport_in_process, throwing_callback_is_contained) {
+  for (const auto reader_vendor : {Vendor::kFastDds, Vendor::kCycloneDds}) {
+    const int domain = reader_vendor == Vendor::kFastDds ? 154 : 155;
+    const std::string prefix = unique_prefix("throw");
+    const auto writer_vendor =
+        reader_vendor == Vendor::kFastDds ? Vendor::kCycloneDds : Vendor::kFastDds;
+    auto wp = tp::make_participant(writer_vendor, domain, local_options(prefix));
+    auto rp = tp::make_participant(reader_vendor, domain, local_options(prefix));
+    std::mutex mu;
+    std::condition_variable cv;
+    int calls = 0;
+    tp::ReaderCallbacks<tp::ControlCommand> cb;
+    cb.on_data = [&](const tp::ControlCommand&, const tp::SampleInfo& info) {
+      if (!info.valid_data) return;
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        ++calls;
+      }
+      cv.notify_all();
+      throw std::runtime_error("callback refuses the sample");
+    };
+    auto r = rp->create_reader<tp::ControlCommand>(cb);
+    auto w = wp->create_writer<tp::ControlCommand>();
+    ASSERT_TRUE(w.wait_for_matched(1, 10s));
+    ASSERT_TRUE(r.wait_for_matched(1, 10s));
+    // Three deliveries, each of which threw: the reader outlived every one.
+    bool three = false;
+    for (int i = 0; i < 50 && !three; ++i) {
+      w.write(make_control());
+      std::unique_lock<std::mutex> lock(mu);
+      three = cv.wait_for(lock, 200ms, [&] { return calls >= 3; });
+    }
+    EXPECT_TRUE(three) << tp::to_string(reader_vendor) << " reader: " << calls << " deliveries";
+  }
 }
 
 // Partitions separate graphs on one domain.

@@ -5,9 +5,11 @@
 // the three listener entry points.
 #include <condition_variable>
 #include <deque>
+#include <exception>
 #include <mutex>
 #include <utility>
 
+#include "common/log.h"
 #include "transport/detail/endpoint.h"
 #include "transport/detail/instance_tracker.h"
 #include "transport/topics.h"
@@ -42,7 +44,7 @@ class ReaderCore : public ReaderBase {
     if (hooks_.on_data) {
       Plain p;
       SampleInfo info;
-      while (next(p, info)) hooks_.on_data(&p, info);
+      while (next(p, info)) deliver(p, info);
       return;
     }
     signal();
@@ -61,6 +63,22 @@ class ReaderCore : public ReaderBase {
   }
 
  private:
+  // A callback's exception must not unwind into the middleware's thread: that is
+  // std::terminate (or, through Cyclone's C frames, worse), so one bad sample would end the
+  // process. It is logged and the next sample is delivered as usual.
+  void deliver(const Plain& p, const SampleInfo& info) {
+    try {
+      hooks_.on_data(&p, info);
+    } catch (const std::exception& e) {
+      log::get("transport")
+          ->error("{} reader: a callback failed on a sample: {}", MessageTraits<Plain>::kTypeName,
+                  e.what());
+    } catch (...) {
+      log::get("transport")
+          ->error("{} reader: a callback failed on a sample", MessageTraits<Plain>::kTypeName);
+    }
+  }
+
   void signal() {
     {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -76,7 +94,7 @@ class ReaderCore : public ReaderBase {
       auto lost = tracker_.on_writer_lost(publication);
       if (lost.empty()) return;
       if (hooks_.on_data) {
-        for (const auto& [p, info] : lost) hooks_.on_data(&p, info);
+        for (const auto& [p, info] : lost) deliver(p, info);
         return;
       }
       {
