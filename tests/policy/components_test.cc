@@ -91,10 +91,21 @@ TEST(PolicyModel, HeterogeneousComponentsGroupByArchitecture) {
   ASSERT_EQ(model.groups().size(), 3u);
   EXPECT_EQ(model.groups()[0].members, (std::vector<int64_t>{0, 2}));
   EXPECT_EQ(model.slot(2).row, 1);
-  auto eps =
-      model.eval_components(torch::randn({2, 16, 2}), torch::tensor({3, 9}), torch::randn({2, 6}));
+  torch::manual_seed(5);
+  const auto x = torch::randn({2, 16, 2}), t = torch::tensor({3, 9}), c = torch::randn({2, 6});
+  auto eps = model.eval_components(x, t, c);
   EXPECT_EQ(eps.sizes(), (std::vector<int64_t>{4, 2, 16, 2}));
   EXPECT_NE(architecture_hash(mlp(32), model.shape()), architecture_hash(mlp(64), model.shape()));
+  // Each global index gets its own component's output (independently: a one-row stack of its
+  // architecture loaded with its parameters), not its group's row order.
+  for (int64_t i = 0; i < 4; ++i) {
+    const auto slot = model.slot(i);
+    auto single = make_component_stack(config.components(i), model.shape(), 1);
+    single->load_row(0, model.groups()[slot.group].stack->row_parameters(slot.row), "test");
+    auto alone = single->forward(x, t, c)[0];
+    EXPECT_TRUE(torch::allclose(alone, eps[i], 1e-4, 1e-5))
+        << "component " << i << " max diff " << (alone - eps[i]).abs().max().item<float>();
+  }
 
   auto policy = Policy::from_config(config);
   Observation obs;
@@ -102,6 +113,14 @@ TEST(PolicyModel, HeterogeneousComponentsGroupByArchitecture) {
   auto r = policy.act(obs, 1, {.top_k = 2});
   EXPECT_EQ(r.actions.sizes(), (std::vector<int64_t>{3, 16, 2}));
   EXPECT_TRUE(torch::isfinite(r.actions).all().item<bool>());
+  // Top-2 across the groups: per sample, the two largest router weights, renormalised.
+  for (int64_t b = 0; b < 3; ++b) {
+    auto [top, idx] = r.router_weights[b].topk(2);
+    auto expected = torch::zeros({4});
+    expected.index_put_({idx}, top / top.sum());
+    EXPECT_TRUE(torch::allclose(r.weights[b], expected, 0, 1e-6))
+        << "sample " << b << ": " << r.weights[b] << " vs " << expected;
+  }
 }
 
 TEST(Encoder, ImageEncoderCropsRandomlyInTrainingAndCentredAtInference) {
