@@ -3,14 +3,16 @@
 # seeds) evaluated with only each request's k largest router weights, k = 1..4, with act()
 # latency (p50 over every call of the evaluation, one thread) beside the success rate; and the
 # same for FDP K=4 trained with component dropout 0.5 (configs/fdp_k4_dropout.pbtxt, seeds
-# $DROPOUT_SEEDS, default 1), so that subsets of components were trained as policies.
+# $DROPOUT_SEEDS, default 1; DROPOUT_SEEDS="" leaves that arm out), so that subsets of
+# components were trained as policies.
 #   bench/experiments/topk.sh   -> docs/results/topk.{md,json}
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 exp_protocol
 fdp_config=${FDP_CONFIG:-$exp_root/learner/configs/fdp_k4.pbtxt}
 dropout_config=${DROPOUT_CONFIG:-$exp_root/bench/experiments/configs/fdp_k4_dropout.pbtxt}
-dropout_seeds=${DROPOUT_SEEDS:-1}
-arms=("$fdp_config|$seeds|" "$dropout_config|$dropout_seeds|, dropout 0.5")
+dropout_seeds=${DROPOUT_SEEDS-1}
+arms=("$fdp_config|$seeds|")
+[ -n "$dropout_seeds" ] && arms+=("$dropout_config|$dropout_seeds|, dropout 0.5")
 t0=$SECONDS
 for arm in "${arms[@]}"; do
   IFS='|' read -r config arm_seeds _ <<< "$arm"
@@ -47,7 +49,7 @@ out=$results/topk
 python3 "$exp_root/bench/experiments/results.py" table --md "$out.md" --json "$out.json" \
   --title "Top-k of K=4 components at inference" \
   --note "$(exp_machine); \`bench/experiments/topk.sh\`, $((SECONDS - t0)) s wall (trainings shared with multitask.sh)." \
-  --note "The multitask FDP K=4 checkpoints ($(echo $seeds | wc -w) training seeds) and FDP K=4 trained with component dropout 0.5 ($(echo $dropout_seeds | wc -w) seed(s): $dropout_seeds), $episodes held-out episodes per task and seed; top-4 = all components." \
+  --note "The multitask FDP K=4 checkpoints ($(echo $seeds | wc -w) training seeds) $([ -n "$dropout_seeds" ] && echo "and FDP K=4 trained with component dropout 0.5 (seeds $dropout_seeds)"), $episodes held-out episodes per task and seed; top-4 = all components." \
   "${groups[@]}"
 {
   echo
