@@ -24,3 +24,9 @@ add_test(NAME learner_experiments_plumbing
     ${PROJECT_BINARY_DIR})
 set_tests_properties(learner_experiments_plumbing PROPERTIES
   PASS_REGULAR_EXPRESSION "experiments-plumbing-ok" TIMEOUT 900)
+
+# The adaptation recipe on a user's own task spec loaded from a file (not shipped by the suite).
+add_test(NAME learner_user_task
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/user_task.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(learner_user_task PROPERTIES
+  PASS_REGULAR_EXPRESSION "user-task-ok" TIMEOUT 600)
