@@ -54,17 +54,18 @@ trains = [d for d in runs if open(d + "/spec").readline().strip() == "train"]
 # multitask: 2 methods x 2 seeds; top-k's dropout arm: 1; K=2: 2 seeds; length 60 steps: 1.
 assert len(trains) == 8, trains
 adapts = [spec(d) for d in runs if open(d + "/spec").readline().strip() == "adapt"]
-# adaptation: 5 modes x 2 seeds; continual: 2 stages x 2 arms x 2 seeds.
-assert len(adapts) == 18, adapts
+# adaptation: (5 modes + 2 with replay) x 2 seeds; continual: 2 stages x 2 arms x 2 seeds.
+assert len(adapts) == 22, adapts
 assert sorted({a["mode"] for a in adapts}) == sorted(
     ["router", "router+encoder", "new-component", "new-component+encoder", "full"]), adapts
-assert sum(1 for a in adapts if a["replay"]) == 4, adapts
+assert sum(1 for a in adapts if a["replay"]) == 8, adapts
 t = json.load(open(os.path.join(results, "topk.json")))
 assert sorted(t["groups"]) == sorted([f"top-{k}{arm}" for k in range(1, 5)
                                       for arm in ("", ", dropout 0.5")]), t["groups"].keys()
 a = json.load(open(os.path.join(results, "adaptation.json")))
 assert a["tasks"] == ["drawer-close", "door-close"], a["tasks"]
-assert len(a["groups"]) == 6 and all(g["mean"]["seeds"] == 2 for g in a["groups"].values()), a
+assert len(a["groups"]) == 8 and all(g["mean"]["seeds"] == 2 for g in a["groups"].values()), a
+assert "new-component, replay 2" in a["groups"], a["groups"].keys()
 assert "Trainable fraction" in open(os.path.join(results, "adaptation.md")).read()
 c = json.load(open(os.path.join(results, "components.json")))
 assert sorted(c["groups"]) == ["K=2", "K=4"], c["groups"].keys()
