@@ -204,6 +204,7 @@ void Actor::on_chunk(const tp::ParameterChunk& c) {
     stack->eval();
     pending_stack_ = std::move(stack);
     pending_version_ = module->version;
+    assembler_.accepted(mine, module->version);  // validated: refused versions are not recorded
     // Nothing of a component that never served is in progress: serve at once.
     if (awaiting_) apply_pending_update();
   } catch (const std::exception& e) {

@@ -280,6 +280,10 @@ void RouterService::apply_pending_modules() {
       // load_module checks names and shapes before it copies anything.
       policy_.inference_model().load_module(m.name, m.tensors, where);
       module_versions_[m.name] = m.param_version;
+      {
+        std::lock_guard<std::mutex> lock(modules_mutex_);
+        assembler_.accepted(m.name, m.param_version);  // refused versions are not recorded
+      }
       ++updates_applied_;
       logger()->info("now using {}", where);
     } catch (const std::exception& e) {
@@ -313,6 +317,10 @@ void RouterService::try_grow() {
     policy_.grow_served(sources, m.tensors, where);
     registry_.set_architecture_hashes(architecture_hashes(policy_.config()));
     module_versions_["router"] = m.param_version;
+    {
+      std::lock_guard<std::mutex> lock(modules_mutex_);
+      assembler_.accepted("router", m.param_version);
+    }
     ++updates_applied_;
     ++growths_;
     logger()->info("grew from {} to {} components with {}: component {}", k, outputs, where,

@@ -42,8 +42,20 @@ std::optional<AssembledModule> ChunkAssembler::add(const ParameterChunk& c, std:
   if (c.chunk_count == 0 || c.chunk_index >= c.chunk_count) {
     return reject(fmt::format("chunk {} of {}", c.chunk_index, c.chunk_count));
   }
-  if (auto d = delivered_.find(c.module_name); d != delivered_.end() && c.version <= d->second) {
-    return reject(fmt::format("not newer than the delivered version {}", d->second));
+  if (c.chunk_count > kMaxChunkCount) {
+    return reject(
+        fmt::format("{} chunks announced, at most {} taken", c.chunk_count, kMaxChunkCount));
+  }
+  if (c.total_bytes > kMaxModuleBytes) {
+    return reject(
+        fmt::format("{} bytes announced, at most {} taken", c.total_bytes, kMaxModuleBytes));
+  }
+  if (c.data.size() > c.total_bytes) {
+    return reject(fmt::format("chunk {} holds {} bytes, more than the {} announced in all",
+                              c.chunk_index, c.data.size(), c.total_bytes));
+  }
+  if (auto d = accepted_.find(c.module_name); d != accepted_.end() && c.version <= d->second) {
+    return reject(fmt::format("not newer than the accepted version {}", d->second));
   }
   auto it = partial_.find(c.module_name);
   if (it != partial_.end()) {
@@ -69,8 +81,15 @@ std::optional<AssembledModule> ChunkAssembler::add(const ParameterChunk& c, std:
   }
   auto& p = it->second;
   if (p.have[c.chunk_index]) return reject(fmt::format("duplicate chunk {}", c.chunk_index));
+  if (p.bytes + c.data.size() > p.first.total_bytes) {
+    const auto total = p.first.total_bytes;
+    partial_.erase(it);
+    return reject(
+        fmt::format("chunks carry more than the {} bytes announced; version discarded", total));
+  }
   p.parts[c.chunk_index].assign(c.data.begin(), c.data.end());
   p.have[c.chunk_index] = true;
+  p.bytes += c.data.size();
   ++p.received;
   if (p.received < p.parts.size()) return std::nullopt;
 
@@ -89,8 +108,12 @@ std::optional<AssembledModule> ChunkAssembler::add(const ParameterChunk& c, std:
     return reject(fmt::format("hash {} does not match the announced {} (corrupt)",
                               hash_hex(m.bytes), meta.hash));
   }
-  delivered_[m.module_name] = m.version;
   return m;
+}
+
+void ChunkAssembler::accepted(const std::string& module, uint64_t version) {
+  auto& v = accepted_[module];
+  v = std::max(v, version);
 }
 
 }  // namespace fdp::transport

@@ -15,6 +15,10 @@
 namespace fdp::transport {
 
 inline constexpr size_t kDefaultChunkBytes = 60 * 1024;
+// Bounds on what a chunk header may announce, checked before anything is allocated: a hostile or
+// broken sender cannot make a receiver reserve more than this for one version.
+inline constexpr uint64_t kMaxModuleBytes = uint64_t(1) << 30;  // 1 GiB
+inline constexpr uint32_t kMaxChunkCount = 1 << 16;
 
 std::vector<ParameterChunk> make_chunks(const std::string& module_name, int32_t component_index,
                                         uint64_t version, const std::string& bytes,
@@ -32,10 +36,15 @@ struct AssembledModule {
 // Reassembles chunks per module. Not thread-safe.
 class ChunkAssembler {
  public:
-  // Adds a chunk. Returns the module once its version is complete and verified. A chunk that
-  // cannot belong to a consistent version, or a complete version whose size or hash does not
-  // match, is dropped; *error (when given) then says why.
+  // Adds a chunk. Returns the module once its version is complete and verified (size, hash). A
+  // chunk that cannot belong to a consistent version (counts or sizes beyond the bounds above or
+  // beyond what its header announced, disagreeing headers, duplicates, versions not newer than
+  // the accepted one) is dropped; *error (when given) then says why.
   std::optional<AssembledModule> add(const ParameterChunk& chunk, std::string* error = nullptr);
+  // The receiver validated and took `version` of `module`: older and equal versions are refused
+  // from now on. Versions a receiver refused (wrong shapes, say) are not recorded, so one bad
+  // version cannot lock out the good ones that follow it.
+  void accepted(const std::string& module, uint64_t version);
   // Versions in progress (partial), for diagnostics.
   size_t pending() const { return partial_.size(); }
 
@@ -45,9 +54,10 @@ class ChunkAssembler {
     std::vector<std::string> parts;
     std::vector<bool> have;
     size_t received = 0;
+    uint64_t bytes = 0;
   };
-  std::map<std::string, Partial> partial_;     // by module name: one version at a time
-  std::map<std::string, uint64_t> delivered_;  // newest version delivered per module
+  std::map<std::string, Partial> partial_;    // by module name: one version at a time
+  std::map<std::string, uint64_t> accepted_;  // newest version a receiver took, per module
 };
 
 }  // namespace fdp::transport

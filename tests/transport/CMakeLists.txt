@@ -8,7 +8,7 @@ fdp_executable(fdp_transport_probe
   DEPS fdp::transport fdp::common)
 
 fdp_test(fdp_transport_unit_test
-  SOURCES transport_unit_test.cc
+  SOURCES transport_unit_test.cc parameter_stream_test.cc
   DEPS fdp::transport
   TIMEOUT 60)
 
