@@ -210,6 +210,7 @@ int main(int argc, char** argv) {
       };
       train.after_step = hook;
       adapt.train.after_step = hook;
+      adapt.widen_action_clip = false;  // the running router keeps its clip
     }
     if (*toy_cmd) {
       toy.baseline = !no_baseline;

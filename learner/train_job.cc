@@ -107,17 +107,29 @@ std::vector<int64_t> new_task_ids(const policy::Policy& base,
 
 // New-task data outside the base normaliser's range: actions widen the sampler's clip (never
 // clipped silently); observations are named, as the network extrapolates there.
-void report_out_of_range(policy::Policy& policy, const std::vector<std::string>& data) {
+void report_out_of_range(policy::Policy& policy, const std::vector<std::string>& data,
+                         bool widen_clip) {
   auto [obs, act] = DatasetBatches(data, policy.config(), "train").normaliser_samples(20000);
-  const double before = policy.config().scheduler().clip_range();
-  const double clip = policy.cover_actions(act);
+  const auto& scheduler = policy.config().scheduler();
+  const double before = scheduler.clip_range(), reach = policy.action_reach(act);
   auto log = log::get("learner");
-  if (clip > before) log->info("adapt: action clip {:.3f} -> {:.3f}", before, clip);
+  if (scheduler.clip_sample() && reach > before) {
+    if (widen_clip) {
+      log->info("adapt: action clip {:.3f} -> {:.3f}", before, policy.cover_actions(act));
+    } else {
+      log->warn(
+          "adapt: the new actions reach {:.3f} in the normaliser's units and the sampler clips at "
+          "{:.3f}; a running graph's router cannot change its clip, so with --publish it stays "
+          "and those actions are clipped (adapt without --publish and serve the checkpoint to "
+          "widen it)",
+          reach, before);
+    }
+  }
   const auto& n = policy.inference_model().normaliser().obs;
-  auto reach = std::get<0>(n.normalise(obs).abs().max(0));  // [D]
+  auto obs_reach = std::get<0>(n.normalise(obs).abs().max(0));  // [D]
   std::vector<std::string> outside;
-  for (int64_t d = 0; d < reach.size(0); ++d) {
-    const double r = reach[d].item<double>();
+  for (int64_t d = 0; d < obs_reach.size(0); ++d) {
+    const double r = obs_reach[d].item<double>();
     if (r > 1.0 + 1e-3) outside.push_back(fmt::format("{} (to {:.2f})", d, r));
   }
   if (!outside.empty()) {
@@ -216,7 +228,7 @@ AdaptSummary run_adaptation(const AdaptJobOptions& o) {
   a.copy_source = o.copy_source;
   a.seed = o.train.seed;
   a.new_tasks = new_task_ids(policy, o.train.data);
-  report_out_of_range(policy, o.train.data);
+  report_out_of_range(policy, o.train.data, o.widen_action_clip);
   const auto report = policy.adapt(policy::parse_adapt_mode(o.mode), a);
   AdaptSummary s;
   s.trainable = report.trainable;

@@ -49,6 +49,10 @@ struct AdaptJobOptions {
   TrainOptions train;        // data, out, steps (counted from the base's step), ...
   int64_t source = 0;        // new-component: architecture / upcycling source
   bool copy_source = false;  // new-component: copy `source` instead of the mean
+  // New-task actions beyond the base's sampler clip widen it (policy::Policy::cover_actions).
+  // Off when streaming to a running graph: its router cannot change its clip, and the graph
+  // and the checkpoint would then sample differently; the clipping is reported instead.
+  bool widen_action_clip = true;
 };
 struct AdaptSummary {
   TrainSummary train;

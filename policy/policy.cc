@@ -383,16 +383,23 @@ void Policy::set_training_length(int64_t steps) {
   s_->config.mutable_train()->mutable_optimizer()->set_total_steps(steps);
 }
 
+double Policy::action_reach(const torch::Tensor& actions) const {
+  const auto& s = *s_;
+  if (actions.dim() != 2 || actions.size(1) != s.config.action_dim()) {
+    fail("action_reach: expected actions [N, {}], got {}", s.config.action_dim(), actions.sizes());
+  }
+  if (actions.numel() == 0) return 0.0;
+  const double reach =
+      s.model->normaliser().action.normalise(actions.to(torch::kFloat)).abs().max().item<double>();
+  if (!std::isfinite(reach)) fail("action_reach: non-finite actions");
+  return reach;
+}
+
 double Policy::cover_actions(const torch::Tensor& actions) {
   auto& s = *s_;
   auto* scheduler = s.config.mutable_scheduler();
-  if (!scheduler->clip_sample() || actions.numel() == 0) return scheduler->clip_range();
-  if (actions.dim() != 2 || actions.size(1) != s.config.action_dim()) {
-    fail("cover_actions: expected actions [N, {}], got {}", s.config.action_dim(), actions.sizes());
-  }
-  const double reach =
-      s.model->normaliser().action.normalise(actions.to(torch::kFloat)).abs().max().item<double>();
-  if (!std::isfinite(reach)) fail("cover_actions: non-finite actions");
+  const double reach = action_reach(actions);
+  if (!scheduler->clip_sample()) return scheduler->clip_range();
   if (reach > scheduler->clip_range()) {
     log::get("policy")->warn(
         "actions reach {:.3f} in the normaliser's units, beyond the sampler's clip {:.3f}: the "

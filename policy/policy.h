@@ -120,6 +120,8 @@ class Policy {
   // normaliser's range would otherwise be clipped at every denoising step; the normaliser itself
   // stays, so the old components see what they saw before.
   double cover_actions(const torch::Tensor& actions);
+  // How far `actions` [N, A] (environment units) reach in the normaliser's units: max |y|.
+  double action_reach(const torch::Tensor& actions) const;
 
   // --- adaptation and freezing ---
   // Restructures (new-component adds one) and sets which parameters train.

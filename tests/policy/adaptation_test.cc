@@ -134,6 +134,7 @@ TEST(NewTaskActions, BeyondTheBaseRangeWidenTheClipNotTheNormaliser) {
   policy.save(path);
   EXPECT_NEAR(Policy::load(path).schedule().config().clip_range(), 1.6, 1e-6);
   EXPECT_THROW(policy.cover_actions(torch::zeros({2, a + 1})), Error);
+  EXPECT_NEAR(policy.action_reach(fresh), 1.6, 1e-6);
 }
 
 }  // namespace
