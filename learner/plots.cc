@@ -248,8 +248,10 @@ void write_bar_chart(const std::string& png, const BarChart& chart) {
 void write_heatmap(const std::string& png, const Heatmap& map) {
   const int cell_w = 72, cell_h = 34, left = 170, top = 78, pad = 20;
   const int cols = int(map.columns.size()), rows = int(map.rows.size());
-  cv::Mat img(top + rows * cell_h + pad, std::max(left + cols * cell_w + pad, 520), CV_8UC3,
-              kWhite);
+  int base = 0;
+  const int title_w = cv::getTextSize(map.title, kFont, 0.6, 1, &base).width;
+  cv::Mat img(top + rows * cell_h + pad, std::max(left + cols * cell_w, title_w + pad) + pad,
+              CV_8UC3, kWhite);
   text(img, map.title, {pad, 28}, 0.6);
   const auto full = colour(0);
   for (int c = 0; c < cols; ++c)

@@ -26,7 +26,7 @@ run continual.sh
 run router.sh
 for f in multitask.md multitask.json multitask.png topk.md topk.json adaptation.md adaptation.json \
   components.md components.json length.md length.json continual.md continual.json \
-  continual.replay.md continual.replay.json router_heatmap.png router_weights_reach.png; do
+  continual.replay.md continual.replay.json router_heatmap_seed1.png router_weights_reach.png; do
   [ -s "$RESULTS_DIR/$f" ] || { echo "FAIL: $f missing"; exit 1; }
 done
 /usr/bin/python3 - "$RESULTS_DIR" "$FDP_EXPERIMENT_CACHE" <<'PY'
