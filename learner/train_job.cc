@@ -115,7 +115,7 @@ void report_out_of_range(policy::Policy& policy, const std::vector<std::string>&
   auto log = log::get("learner");
   if (scheduler.clip_sample() && reach > before) {
     if (widen_clip) {
-      log->info("adapt: action clip {:.3f} -> {:.3f}", before, policy.cover_actions(act));
+      policy.cover_actions(act);  // logs the widening
     } else {
       log->warn(
           "adapt: the new actions reach {:.3f} in the normaliser's units and the sampler clips at "

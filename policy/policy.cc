@@ -403,8 +403,7 @@ double Policy::cover_actions(const torch::Tensor& actions) {
   if (reach > scheduler->clip_range()) {
     log::get("policy")->warn(
         "actions reach {:.3f} in the normaliser's units, beyond the sampler's clip {:.3f}: the "
-        "clip "
-        "widens to cover them (the normaliser stays)",
+        "clip widens to cover them (the normaliser stays)",
         reach, scheduler->clip_range());
     scheduler->set_clip_range(reach);
     s.schedule = NoiseSchedule(*scheduler);
