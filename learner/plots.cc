@@ -345,6 +345,7 @@ BarChart success_chart(const std::vector<std::string>& reports,
 }
 
 Heatmap router_heatmap(const std::vector<std::string>& reports) {
+  constexpr int kMaxHeatmapComponents = 1024;
   static const std::regex weight(
       R"re("router_weight\.([^"]+)\.(\d+)"\s*:\s*(-?[0-9.]+(?:[eE][-+]?[0-9]+)?))re");
   std::map<std::string, std::map<int, std::pair<double, int>>> sums;  // task: component: sum, n
@@ -354,8 +355,13 @@ Heatmap router_heatmap(const std::vector<std::string>& reports) {
     const auto text = read_file(path, "evaluation report");
     bool any = false;
     for (std::sregex_iterator it(text.begin(), text.end(), weight), end; it != end; ++it) {
-      const std::string task = (*it)[1];
-      const int c = std::stoi((*it)[2]);
+      const std::string task = (*it)[1], index = (*it)[2];
+      // A report is a file: bound the index before it sizes the columns.
+      if (index.size() > 4 || std::stoi(index) >= kMaxHeatmapComponents) {
+        fail("evaluation report {}: router_weight.{}.{}: component index beyond {}", path, task,
+             index, kMaxHeatmapComponents - 1);
+      }
+      const int c = std::stoi(index);
       if (!sums.count(task)) order.push_back(task);
       auto& [sum, n] = sums[task][c];
       sum += std::stod((*it)[3]);

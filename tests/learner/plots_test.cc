@@ -226,7 +226,11 @@ TEST(Plots, RouterHeatmapAveragesTheReportsWeights) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find(none), std::string::npos) << e.what();
   }
-  for (const auto& f : {a, b, png, none}) fs::remove(f);
+  // A hostile component index is refused before it sizes anything.
+  const auto huge = temp("huge.json").string();
+  sim::write_report_json(huge, report({{"router_weight.reach.99999999999", 0.5}}));
+  EXPECT_THROW(router_heatmap({huge}), Error);
+  for (const auto& f : {a, b, png, none, huge}) fs::remove(f);
 }
 
 TEST(Plots, EvalReportsCarryRouterWeightsForPlotRouter) {
