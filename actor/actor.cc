@@ -91,11 +91,7 @@ void Actor::on_request(const tp::ScoreRequest& r) {
     std::lock_guard<std::mutex> lock(stats_mutex_);
     last_request_ = std::chrono::steady_clock::now();
     if (!draining_) {
-      if (r.step_index == 0) {
-        started_[r.router_id] = r.request_id;
-        // Between requests: a new parameter version takes effect here, never mid-request.
-        if (pending_stack_) apply_pending_update();
-      }
+      if (r.step_index == 0) started_[r.router_id] = r.request_id;
     } else if (auto it = started_.find(r.router_id);
                it == started_.end() || it->second != r.request_id) {
       // A request begun after the drain started: refuse it so the router does not wait.
@@ -202,32 +198,17 @@ void Actor::on_chunk(const tp::ParameterChunk& c) {
     auto stack = policy::make_component_stack(comp.policy.components(comp.index), comp.shape, 1);
     stack->load_row(0, m.tensors, where);
     stack->eval();
-    pending_stack_ = std::move(stack);
-    pending_version_ = module->version;
     assembler_.accepted(mine, module->version);  // validated: refused versions are not recorded
-    // Nothing of a component that never served is in progress: serve at once.
-    if (awaiting_) apply_pending_update();
+    // Current at once: requests in progress keep the version they began with (ScoreServer).
+    server_.replace(std::move(stack), module->version);
+    ++updates_applied_;
+    logger()->info("{}: now serving parameter version {}", id_, module->version);
+    if (awaiting_.exchange(false)) state_ = tp::ComponentState::kServing;
+    announce(state_);
   } catch (const std::exception& e) {
     ++updates_rejected_;
     logger()->warn("{}: discarded a streamed version: {}; version {} keeps serving", id_, e.what(),
                    server_.parameter_version());
-  }
-}
-
-void Actor::apply_pending_update() {
-  server_.replace(std::move(pending_stack_), pending_version_);
-  pending_stack_.reset();
-  ++updates_applied_;
-  logger()->info("{}: now serving parameter version {}", id_, pending_version_);
-  if (awaiting_.exchange(false)) state_ = tp::ComponentState::kServing;
-  announce(state_);
-}
-
-void Actor::apply_pending_update_if_idle() {
-  std::lock_guard<std::mutex> lock(stats_mutex_);
-  // Idle: no score request for a while, so no request of ours is half-way through its steps.
-  if (pending_stack_ && std::chrono::steady_clock::now() - last_request_ > options_.drain_idle) {
-    apply_pending_update();
   }
 }
 
@@ -252,6 +233,7 @@ void Actor::publish_statistics() {
     add("updates_applied", static_cast<double>(updates_applied_));
     add("updates_rejected", static_cast<double>(updates_rejected_));
     add("updates_ignored_frozen", static_cast<double>(updates_ignored_frozen_));
+    add("pinned_requests", static_cast<double>(server_.pinned_requests()));
     add("compute_p50_us", compute_us_.percentile(0.5));
     add("compute_p90_us", compute_us_.percentile(0.9));
   }

@@ -6,8 +6,9 @@
 //     parameter version, frozen flag, host, pid, state;
 //   - obeys ControlCommands (freeze / unfreeze / status / shutdown) addressed to it;
 //   - takes streamed parameter versions of its module (ParameterChunk): a complete, verified
-//     version is swapped in between requests; a partial or corrupt one is discarded and the old
-//     one keeps serving; a frozen actor ignores updates;
+//     version serves every request begun after it arrived, while a request in progress finishes
+//     on the version it began with; a partial or corrupt one is discarded and the old one keeps
+//     serving; a frozen actor ignores updates;
 //   - with await_parameters, serves a component the checkpoint does not hold yet once the
 //     learner streams its first version (new-component adaptation against a running graph);
 //   - drain(): announces kDraining, finishes the requests it has started, refuses new ones,
@@ -52,8 +53,6 @@ class Actor {
   bool shutdown_requested() const { return shutdown_requested_; }
 
   void publish_statistics();
-  // Applies a received parameter version if no request is in progress (call periodically).
-  void apply_pending_update_if_idle();
   void drain();
 
  private:
@@ -63,7 +62,6 @@ class Actor {
   void on_control(const transport::ControlCommand& command);
   void announce(transport::ComponentState state);
   void on_chunk(const transport::ParameterChunk& chunk);
-  void apply_pending_update();  // requires stats_mutex_
 
   ActorOptions options_;
   std::string id_;
@@ -90,8 +88,6 @@ class Actor {
   RecentSamples compute_us_;
   // Parameter streaming (under stats_mutex_).
   transport::ChunkAssembler assembler_;
-  std::shared_ptr<policy::ComponentStack> pending_stack_;
-  uint64_t pending_version_ = 0;
   uint64_t updates_applied_ = 0, updates_rejected_ = 0, updates_ignored_frozen_ = 0;
 };
 

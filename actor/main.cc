@@ -48,7 +48,6 @@ int main(int argc, char** argv) {
         log->info("{}: signal {}, draining", actor.id(), *sig);
         break;
       }
-      actor.apply_pending_update_if_idle();
       if (std::chrono::steady_clock::now() >= next_stats) {
         actor.publish_statistics();
         next_stats += std::chrono::milliseconds(stats_ms);

@@ -20,9 +20,43 @@ uint64_t ScoreServer::parameter_version() const {
 
 void ScoreServer::replace(std::shared_ptr<policy::ComponentStack> stack, uint64_t version) {
   std::lock_guard<std::mutex> lock(mutex_);
-  component_.stack = std::move(stack);
+  component_.stack = std::move(stack);  // pins keep the old weights alive while they need them
   component_.parameter_version = version;
-  cache_.reset();  // derived from the old weights
+}
+
+size_t ScoreServer::pinned_requests() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return pins_.size();
+}
+
+ScoreServer::Pin& ScoreServer::pin_for(const tp::ScoreRequest& r) {
+  const auto now = std::chrono::steady_clock::now();
+  auto it = pins_.find(r.router_id);
+  if (it != pins_.end() && it->second.request_id == r.request_id) {
+    it->second.used = now;
+    return it->second;
+  }
+  if (it == pins_.end()) {
+    // Release pins of routers gone quiet, then the least recently used one if still full.
+    for (auto p = pins_.begin(); p != pins_.end();) {
+      p = now - p->second.used > kPinIdle ? pins_.erase(p) : std::next(p);
+    }
+    if (pins_.size() >= kMaxPins) {
+      pins_.erase(std::min_element(pins_.begin(), pins_.end(), [](const auto& a, const auto& b) {
+        return a.second.used < b.second.used;
+      }));
+    }
+    it = pins_.emplace(r.router_id, Pin{}).first;
+  }
+  // This router's next request: it begins on the current weights.
+  Pin& p = it->second;
+  p.request_id = r.request_id;
+  p.stack = component_.stack;
+  p.version = component_.parameter_version;
+  p.cond.clear();
+  p.cache.reset();
+  p.used = now;
+  return p;
 }
 
 std::string ScoreServer::validate(const tp::ScoreRequest& r) const {
@@ -74,13 +108,15 @@ std::optional<tp::ScoreReply> ScoreServer::handle(const tp::ScoreRequest& r) {
   reply.component_index = me;
 
   std::lock_guard<std::mutex> lock(mutex_);
-  reply.parameter_version = component_.parameter_version;
   if (auto problem = validate(r); !problem.empty()) {
+    reply.parameter_version = component_.parameter_version;
     reply.status = tp::Status::kBadRequest;
     reply.error = fmt::format("component {}: request {} step {}: {}", me, r.request_id,
                               r.step_index, problem);
     return reply;
   }
+  Pin& pin = pin_for(r);
+  reply.parameter_version = pin.version;
   try {
     torch::NoGradGuard no_grad;
     const int64_t b = r.action_dims[0];
@@ -91,16 +127,12 @@ std::optional<tp::ScoreReply> ScoreServer::handle(const tp::ScoreRequest& r) {
     auto cond = torch::from_blob(const_cast<float*>(r.conditioning.data()), {b, s.cond_dim},
                                  torch::kFloat32);
     // c is fixed for a request: prepare its cache once (and again if c differs, to be safe).
-    if (!cache_ || cache_router_ != r.router_id || cache_request_ != r.request_id ||
-        cache_cond_ != r.conditioning) {
-      cache_cond_ = r.conditioning;
-      cache_router_ = r.router_id;
-      cache_request_ = r.request_id;
-      cache_.reset();
-      cache_ = component_.stack->prepare(cond.clone());
+    if (!pin.cache || pin.cond != r.conditioning) {
+      pin.cond = r.conditioning;
+      pin.cache.reset();
+      pin.cache = pin.stack->prepare(cond.clone());
     }
-    auto eps =
-        component_.stack->forward_prepared(x, r.timestep, cond, cache_.get())[0].contiguous();
+    auto eps = pin.stack->forward_prepared(x, r.timestep, cond, pin.cache.get())[0].contiguous();
     reply.eps.assign(eps.data_ptr<float>(), eps.data_ptr<float>() + eps.numel());
     reply.eps_dims = r.action_dims;
   } catch (const std::exception& e) {

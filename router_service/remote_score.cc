@@ -73,6 +73,8 @@ void RemoteScoreFunction::begin(uint64_t batch_id, const std::vector<int64_t>& c
   deadline_ = deadline;
   active_ = std::set<int64_t>(components.begin(), components.end());
   versions_.clear();
+  announced_.clear();
+  for (auto c : components) announced_[c] = registry_.announced_version(c);
   dropped_.clear();
   lost_rows_.clear();
   events_.clear();
@@ -164,7 +166,7 @@ std::map<int64_t, torch::Tensor> RemoteScoreFunction::run_step(const torch::Tens
                        batch_id_, step_, c);
         continue;
       }
-      const uint64_t announced = registry_.announced_version(c);
+      const uint64_t announced = announced_[c];
       auto known = versions_.find(c);
       if (r.parameter_version < announced ||
           (known != versions_.end() && known->second != r.parameter_version)) {

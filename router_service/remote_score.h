@@ -108,6 +108,10 @@ class RemoteScoreFunction : public policy::ScoreFunction {
   std::chrono::steady_clock::time_point deadline_;
   std::set<int64_t> active_;
   std::map<int64_t, uint64_t> versions_;
+  // Each component's announced version when the batch began: a reply older than that comes
+  // from weights the actor had already replaced (a version announced mid-batch does not count:
+  // the actor answers a request in progress on the version it began with).
+  std::map<int64_t, uint64_t> announced_;
   std::set<int64_t> dropped_;
   std::set<int64_t> lost_rows_;
   std::vector<std::string> events_;

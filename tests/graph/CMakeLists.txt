@@ -10,6 +10,12 @@ target_compile_definitions(fdp_graph_test PRIVATE
   FDP_ROUTER_BIN="$<TARGET_FILE:fdp_router>" FDP_ACTOR_BIN="$<TARGET_FILE:fdp_actor>")
 add_dependencies(fdp_graph_test fdp_router fdp_actor)
 
+# The router's reply checks in process, on replies the test hands it.
+fdp_test(fdp_graph_remote_score_test
+  SOURCES remote_score_test.cc
+  DEPS fdp::router_service
+  TIMEOUT 60)
+
 # The in-process reference and fdp_ctl report checks of every distributed-evaluation test.
 if(TARGET fdp::learner)
   fdp_library(eval_test_support
@@ -33,7 +39,7 @@ endif()
 if(TARGET fdp::learner)
   fdp_test(fdp_graph_streaming_test
     SOURCES streaming_test.cc
-    DEPS fdp::graph_test_support fdp::learner
+    DEPS fdp::graph_test_support fdp::learner fdp::actor
     TIMEOUT 240)
   target_compile_definitions(fdp_graph_streaming_test PRIVATE
     FDP_ROUTER_BIN="$<TARGET_FILE:fdp_router>" FDP_ACTOR_BIN="$<TARGET_FILE:fdp_actor>"

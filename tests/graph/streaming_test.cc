@@ -5,11 +5,14 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <condition_variable>
 #include <filesystem>
+#include <mutex>
 #include <thread>
 
 #include <sys/wait.h>
 
+#include "actor/score_server.h"
 #include "learner/parameter_publisher.h"
 #include "learner/train_job.h"
 #include "policy/checkpoint.h"
@@ -135,6 +138,108 @@ TEST(streaming, new_versions_are_picked_up_mid_stream) {
   EXPECT_LE(max_diff(reply->weights, reference.act(ob, 5).weights), 1e-6);
   // ...and no longer like A.
   EXPECT_GT(max_diff(reply->actions, policy::Policy::load(ck.a).act(ob, 5).actions), 1e-3);
+}
+
+// A real actor process, driven step by step by this test (playing a router): a version that
+// arrives between two steps of a request serves the next request, never the rest of this one.
+// The actor used to apply a version once it had been idle for 150 ms, so this test's pause
+// (waiting for the actor to report the new version) made step 1 answer with the new weights, a
+// version change a router refuses (it waited out the step deadline and answered degraded).
+TEST(streaming, a_request_in_progress_finishes_on_the_version_it_began_with) {
+  Checkpoints ck;
+  GraphPlace place{119, fmt::format("p{}_pin_", getpid()), tp::Vendor::kCycloneDds,
+                   tp::Vendor::kFastDds};
+  Graph g(kBin, place, ck.a);
+  g.start_actor(2);
+  auto p = participant(place.domain, place.prefix);
+  auto requests = p->create_writer<tp::ScoreRequest>();
+  std::mutex mutex;
+  std::condition_variable cv;
+  std::vector<tp::ScoreReply> replies;
+  tp::ReaderCallbacks<tp::ScoreReply> cb;
+  cb.on_data = [&](const tp::ScoreReply& r, const tp::SampleInfo& info) {
+    if (!info.valid_data) return;
+    std::lock_guard<std::mutex> lock(mutex);
+    replies.push_back(r);
+    cv.notify_all();
+  };
+  auto reader = p->create_reader<tp::ScoreReply>(cb);
+  ASSERT_TRUE(requests.wait_for_matched(1, 30s)) << "the actor's request reader never matched";
+  GraphClient client(tp::Vendor::kCycloneDds, place.domain, place.prefix);
+  learner::ParameterPublisher publisher(participant(place.domain, place.prefix));
+  ASSERT_TRUE(publisher.wait_for_subscribers(1, 20s));
+
+  const auto component = policy::load_component(ck.a, 2);
+  auto make = [&](uint64_t id, uint32_t step) {
+    torch::manual_seed(100 * id + step);
+    auto x = torch::randn({2, component.shape.horizon, component.shape.action_dim});
+    auto cond = torch::randn({2, component.shape.cond_dim});
+    tp::ScoreRequest r;
+    r.router_id = "test-router";
+    r.request_id = id;
+    r.step_index = step;
+    r.timestep = 50 - step;
+    r.noisy_actions.assign(x.data_ptr<float>(), x.data_ptr<float>() + x.numel());
+    r.action_dims = {2, uint32_t(component.shape.horizon), uint32_t(component.shape.action_dim)};
+    r.conditioning.assign(cond.data_ptr<float>(), cond.data_ptr<float>() + cond.numel());
+    r.conditioning_dims = {2, uint32_t(component.shape.cond_dim)};
+    return r;
+  };
+  // Sends (again, until answered: the actor's reply writer matches us asynchronously) and waits.
+  auto ask = [&](const tp::ScoreRequest& r) -> std::optional<tp::ScoreReply> {
+    const auto until = Clock::now() + 30s;
+    while (Clock::now() < until) {
+      requests.write(r);
+      std::unique_lock<std::mutex> lock(mutex);
+      const bool got = cv.wait_for(lock, 1s, [&] {
+        return std::any_of(replies.begin(), replies.end(), [&](const auto& x) {
+          return x.request_id == r.request_id && x.step_index == r.step_index;
+        });
+      });
+      if (!got) continue;
+      for (const auto& x : replies) {
+        if (x.request_id == r.request_id && x.step_index == r.step_index) return x;
+      }
+    }
+    return std::nullopt;
+  };
+  const uint64_t old_version = component.parameter_version;
+  auto step0 = ask(make(1, 0));
+  ASSERT_TRUE(step0) << "step 0 unanswered";
+  ASSERT_EQ(step0->status, tp::Status::kOk) << step0->error;
+  EXPECT_EQ(step0->parameter_version, old_version);
+
+  auto comp2 = policy::Policy::load(ck.b).inference_module("component.2");
+  comp2.param_version = 1000;
+  publisher.send(comp2);
+  ASSERT_TRUE(wait_stats(
+      client, "actor2", [](auto& s) { return s["parameter_version"] == 1000; }, 20s))
+      << "the actor never reported version 1000";
+
+  const auto r1 = make(1, 1);
+  auto step1 = ask(r1);
+  ASSERT_TRUE(step1) << "step 1 unanswered";
+  ASSERT_EQ(step1->status, tp::Status::kOk) << step1->error;
+  EXPECT_EQ(step1->parameter_version, old_version) << "a request changed version mid-way";
+  auto want_a = actor::ScoreServer(policy::load_component(ck.a, 2)).handle(r1);
+  ASSERT_TRUE(want_a);
+  ASSERT_EQ(step1->eps.size(), want_a->eps.size());
+  for (size_t i = 0; i < step1->eps.size(); ++i) {
+    ASSERT_NEAR(step1->eps[i], want_a->eps[i], 1e-5) << "step 1 eps " << i << " is not A's";
+  }
+
+  const auto r2 = make(2, 0);
+  auto next = ask(r2);
+  ASSERT_TRUE(next) << "the next request unanswered";
+  EXPECT_EQ(next->parameter_version, 1000u);
+  auto component_b = policy::load_component(ck.b, 2);
+  component_b.parameter_version = 1000;
+  auto want_b = actor::ScoreServer(std::move(component_b)).handle(r2);
+  ASSERT_TRUE(want_b);
+  ASSERT_EQ(next->eps.size(), want_b->eps.size());
+  for (size_t i = 0; i < next->eps.size(); ++i) {
+    ASSERT_NEAR(next->eps[i], want_b->eps[i], 1e-5) << "request 2 eps " << i << " is not B's";
+  }
 }
 
 TEST(streaming, partial_and_corrupt_versions_are_discarded) {

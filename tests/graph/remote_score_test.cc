@@ -1,0 +1,97 @@
+// RemoteScoreFunction's reply checks, deterministically: the replies are put in its mailbox by
+// the test (no actor process, so no timing), the score requests go out on a real participant.
+// Domain 121.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include "router_service/component_registry.h"
+#include "router_service/remote_score.h"
+
+namespace fdp::router {
+namespace {
+
+namespace tp = fdp::transport;
+using namespace std::chrono_literals;
+constexpr uint64_t kHash = 0xabcdef;
+const std::string kRouter = "router-test";
+
+tp::ComponentAnnouncement announcement(uint64_t version) {
+  tp::ComponentAnnouncement a;
+  a.component_index = 0;
+  a.architecture_hash = kHash;
+  a.parameter_version = version;
+  a.state = tp::ComponentState::kServing;
+  a.actor_id = "actor0-test";
+  return a;
+}
+
+tp::ScoreReply reply(uint64_t batch, uint32_t step, uint64_t version, const torch::Tensor& x,
+                     float value) {
+  tp::ScoreReply r;
+  r.router_id = kRouter;
+  r.request_id = batch;
+  r.step_index = step;
+  r.component_index = 0;
+  r.parameter_version = version;
+  r.eps.assign(x.numel(), value);
+  r.eps_dims.assign(x.sizes().begin(), x.sizes().end());
+  return r;
+}
+
+struct Fixture {
+  std::shared_ptr<tp::Participant> participant;
+  ReplyMailbox mailbox;
+  ComponentRegistry registry{{kHash}};
+  std::unique_ptr<RemoteScoreFunction> score;
+  torch::Tensor x = torch::zeros({1, 16, 4}), cond = torch::zeros({1, 8});
+  Fixture() {
+    tp::ParticipantOptions o;
+    o.topic_prefix = fmt::format("p{}_remote_score_", getpid());
+    participant = tp::make_participant(tp::Vendor::kCycloneDds, 121, o);
+    score = std::make_unique<RemoteScoreFunction>(
+        kRouter, participant->create_writer<tp::ScoreRequest>(), mailbox, registry, 300ms, true);
+  }
+};
+
+// An actor answers a request in progress on the version it began with, and announces a newer
+// version as soon as it has one: that announcement, arriving mid-batch, must not turn the
+// batch's remaining replies into "stale" ones (the batch would lose the component and wait out
+// every step deadline). Before the fix the step-1 reply was dropped and operator() threw.
+TEST(remote_score, a_version_announced_mid_batch_does_not_drop_the_batch_s_replies) {
+  Fixture f;
+  f.registry.on_announcement(announcement(5), tp::SampleInfo{});
+  f.score->begin(1, {0}, std::chrono::steady_clock::now() + 10s);
+  f.mailbox.push(reply(1, 0, 5, f.x, 0.25f));
+  auto eps0 = (*f.score)(f.x, 10, f.cond, {0});
+  EXPECT_FLOAT_EQ(eps0.flatten()[0].item<float>(), 0.25f);
+
+  f.registry.on_announcement(announcement(6), tp::SampleInfo{});  // swapped in by the actor
+  f.mailbox.push(reply(1, 1, 5, f.x, 0.5f));                      // the batch's own version
+  auto eps1 = (*f.score)(f.x, 9, f.cond, {0});
+  EXPECT_FLOAT_EQ(eps1.flatten()[0].item<float>(), 0.5f);
+  EXPECT_EQ(f.score->drops().stale_version, 0u);
+  EXPECT_TRUE(f.score->dropped().empty());
+  EXPECT_EQ(f.score->versions().at(0), 5u);
+}
+
+// A batch begun after version 6 was announced refuses a version-5 reply (an actor still on
+// weights it had already replaced), and one that changes version mid-batch.
+TEST(remote_score, replies_older_than_announced_or_changing_version_are_stale) {
+  Fixture f;
+  f.registry.on_announcement(announcement(6), tp::SampleInfo{});
+  f.score->begin(2, {0}, std::chrono::steady_clock::now() + 10s);
+  f.mailbox.push(reply(2, 0, 5, f.x, 0.25f));
+  EXPECT_THROW((*f.score)(f.x, 10, f.cond, {0}), std::exception);
+  EXPECT_EQ(f.score->drops().stale_version, 1u);
+  EXPECT_EQ(f.score->dropped().count(0), 1u);
+
+  f.score->begin(3, {0}, std::chrono::steady_clock::now() + 10s);
+  f.mailbox.push(reply(3, 0, 6, f.x, 0.25f));
+  (*f.score)(f.x, 10, f.cond, {0});
+  f.mailbox.push(reply(3, 1, 7, f.x, 0.25f));  // not the version this batch began with
+  EXPECT_THROW((*f.score)(f.x, 9, f.cond, {0}), std::exception);
+  EXPECT_EQ(f.score->drops().stale_version, 2u);
+}
+
+}  // namespace
+}  // namespace fdp::router
