@@ -4,9 +4,11 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <limits>
 #include <mutex>
 #include <numeric>
 #include <random>
@@ -16,6 +18,10 @@
 
 namespace fdp::data {
 namespace {
+
+// Limits on what a file may make this process allocate.
+constexpr uint64_t kMaxArrayBytes = uint64_t(4) << 30;  // one dataset, once read
+constexpr size_t kMaxStringBytes = size_t(1) << 20;     // one fixed-length string
 
 void quiet_hdf5() {
   static std::once_flag once;
@@ -137,12 +143,21 @@ void write_string_list(hid_t loc, const std::string& name, const std::vector<std
     fail("HDF5: cannot write string list {}: {}", name, hdf5_error());
 }
 
-// Reads a string attribute (fixed or variable length); false if absent.
-bool read_string_attr(hid_t loc, const char* name, std::string* out) {
+// An attribute is one value: a file whose attribute holds several (an array) would have
+// H5Aread write them all into room for one.
+void require_scalar_attr(hid_t attr, const char* name, const std::string& where) {
+  Hid space(H5Aget_space(attr), H5Sclose);
+  const hssize_t n = space.ok() ? H5Sget_simple_extent_npoints(space.get()) : -1;
+  if (n != 1) fail("dataset {}: attribute {} holds {} values, expected one", where, name, n);
+}
+
+// Reads a string attribute (fixed or variable length); false if absent or not a string.
+bool read_string_attr(hid_t loc, const char* name, std::string* out, const std::string& where) {
   if (H5Aexists(loc, name) <= 0) return false;
   Hid attr(H5Aopen(loc, name, H5P_DEFAULT), H5Aclose);
   Hid type(H5Aget_type(attr.get()), H5Tclose);
   if (H5Tget_class(type.get()) != H5T_STRING) return false;
+  require_scalar_attr(attr.get(), name, where);
   if (H5Tis_variable_str(type.get()) > 0) {
     Hid mem(H5Tcopy(H5T_C_S1), H5Tclose);
     H5Tset_size(mem.get(), H5T_VARIABLE);
@@ -154,6 +169,9 @@ bool read_string_attr(hid_t loc, const char* name, std::string* out) {
     return true;
   }
   size_t n = H5Tget_size(type.get());
+  if (n == 0 || n > kMaxStringBytes)
+    fail("dataset {}: attribute {} is a string of {} bytes (at most {})", where, name, n,
+         kMaxStringBytes);
   std::vector<char> buf(n + 1, '\0');
   if (H5Aread(attr.get(), type.get(), buf.data()) < 0) return false;
   *out = std::string(buf.data(), strnlen(buf.data(), n));
@@ -161,27 +179,55 @@ bool read_string_attr(hid_t loc, const char* name, std::string* out) {
 }
 
 // Reads a numeric scalar attribute; false if absent or not numeric.
-bool read_int_attr(hid_t loc, const char* name, int64_t* out) {
+bool read_int_attr(hid_t loc, const char* name, int64_t* out, const std::string& where) {
   if (H5Aexists(loc, name) <= 0) return false;
   Hid attr(H5Aopen(loc, name, H5P_DEFAULT), H5Aclose);
   Hid type(H5Aget_type(attr.get()), H5Tclose);
   auto cls = H5Tget_class(type.get());
+  if (cls != H5T_INTEGER && cls != H5T_FLOAT) return false;
+  require_scalar_attr(attr.get(), name, where);
   if (cls == H5T_INTEGER) return H5Aread(attr.get(), H5T_NATIVE_INT64, out) >= 0;
-  if (cls == H5T_FLOAT) {
-    double d;
-    if (H5Aread(attr.get(), H5T_NATIVE_DOUBLE, &d) < 0) return false;
-    *out = static_cast<int64_t>(d);
-    return true;
-  }
-  return false;
+  double d;
+  if (H5Aread(attr.get(), H5T_NATIVE_DOUBLE, &d) < 0) return false;
+  if (!std::isfinite(d) || std::abs(d) > 9.0e18)
+    fail("dataset {}: attribute {} = {} is not an integer", where, name, d);
+  *out = static_cast<int64_t>(d);
+  return true;
 }
 
-std::vector<size_t> dataset_shape(hid_t ds) {
+// The extents of dataset `name`'s dataspace, as the file declares them.
+std::vector<size_t> dataset_shape(hid_t ds, const std::string& where, const std::string& name) {
   Hid space(H5Dget_space(ds), H5Sclose);
-  int rank = H5Sget_simple_extent_ndims(space.get());
-  std::vector<hsize_t> dims(std::max(rank, 0));
-  if (rank > 0) H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
+  const int rank = space.ok() ? H5Sget_simple_extent_ndims(space.get()) : -1;
+  if (rank < 0) fail("dataset {}: cannot read the dataspace of {}: {}", where, name, hdf5_error());
+  std::vector<hsize_t> dims(rank);
+  if (rank > 0 && H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr) < 0)
+    fail("dataset {}: cannot read the extents of {}: {}", where, name, hdf5_error());
   return std::vector<size_t>(dims.begin(), dims.end());
+}
+
+// Bytes per element once read: uint8 stays bytes, every other number is read as a double.
+size_t memory_element_size(hid_t ds) {
+  Hid type(H5Dget_type(ds), H5Tclose);
+  return H5Tget_class(type.get()) == H5T_INTEGER && H5Tget_size(type.get()) == 1 &&
+                 H5Tget_sign(type.get()) == H5T_SGN_NONE
+             ? 1
+             : sizeof(double);
+}
+
+// The element count `shape` declares, refused (before anything is allocated) when it
+// overflows or would take more than kMaxArrayBytes at `element_size` bytes each: extents are
+// the file's claim, and a chunked dataset can claim any extent while storing nothing.
+size_t element_count(const std::vector<size_t>& shape, size_t element_size,
+                     const std::string& where, const std::string& name) {
+  uint64_t n = 1;
+  for (auto d : shape) {
+    if (d != 0 && n > kMaxArrayBytes / element_size / d)
+      fail("dataset {}: {} declares shape [{}]: more than {} bytes to read", where, name,
+           fmt::join(shape, ", "), kMaxArrayBytes);
+    n *= d;
+  }
+  return n;
 }
 
 int64_t demo_number(const std::string& name) {
@@ -365,19 +411,22 @@ DatasetReader::DatasetReader(std::string path) : path_(std::move(path)) {
     if (!exists(g.get(), "actions")) fail("dataset {}: no 'actions' dataset", where);
     Hid act(H5Dopen2(g.get(), "actions", H5P_DEFAULT), H5Dclose);
     if (!act.ok()) fail("dataset {}: cannot open actions: {}", where, hdf5_error());
-    info.action_shape = dataset_shape(act.get());
+    info.action_shape = dataset_shape(act.get(), where, "actions");
+    element_count(info.action_shape, memory_element_size(act.get()), where, "actions");
     if (info.action_shape.size() != 2)
       fail("dataset {}: actions must be 2-D [T, A], has rank {}", where, info.action_shape.size());
     info.num_samples = info.action_shape[0];
     int64_t ns = -1;
-    if (read_int_attr(g.get(), "num_samples", &ns) && ns != static_cast<int64_t>(info.num_samples))
+    if (read_int_attr(g.get(), "num_samples", &ns, where) &&
+        ns != static_cast<int64_t>(info.num_samples))
       fail("dataset {}: attribute num_samples = {} but actions has {} rows", where, ns,
            info.num_samples);
     for (const char* key : {"rewards", "dones", "states"}) {
       if (!exists(g.get(), key)) continue;
       Hid ds(H5Dopen2(g.get(), key, H5P_DEFAULT), H5Dclose);
       if (!ds.ok()) fail("dataset {}: cannot open {}: {}", where, key, hdf5_error());
-      auto shape = dataset_shape(ds.get());
+      auto shape = dataset_shape(ds.get(), where, key);
+      element_count(shape, memory_element_size(ds.get()), where, key);
       if (shape.empty() || shape[0] != info.num_samples)
         fail("dataset {}: {} has {} rows, actions has {}", where, key, shape.empty() ? 0 : shape[0],
              info.num_samples);
@@ -388,7 +437,8 @@ DatasetReader::DatasetReader(std::string path) : path_(std::move(path)) {
       for (const auto& key : list_children(obs.get())) {
         Hid ds(H5Dopen2(obs.get(), key.c_str(), H5P_DEFAULT), H5Dclose);
         if (!ds.ok()) fail("dataset {}/obs: cannot open {}: {}", where, key, hdf5_error());
-        auto shape = dataset_shape(ds.get());
+        auto shape = dataset_shape(ds.get(), where + "/obs", key);
+        element_count(shape, memory_element_size(ds.get()), where + "/obs", key);
         if (shape.empty() || shape[0] != info.num_samples)
           fail("dataset {}/obs: {} has {} rows, actions has {}", where, key,
                shape.empty() ? 0 : shape[0], info.num_samples);
@@ -426,8 +476,13 @@ std::vector<std::string> DatasetReader::mask(const std::string& name) const {
   Hid type(H5Dget_type(ds.get()), H5Tclose);
   if (H5Tget_class(type.get()) != H5T_STRING)
     fail("dataset {}: mask/{} is not strings", where, name);
-  auto shape = dataset_shape(ds.get());
-  size_t n = shape.empty() ? 1 : shape[0];
+  auto shape = dataset_shape(ds.get(), where, "mask/" + name);
+  if (shape.size() > 1)
+    fail("dataset {}: mask/{} has rank {}, expected a list of demo names", where, name,
+         shape.size());
+  const size_t n = shape.empty() ? 1 : shape[0];
+  if (n > infos_.size())
+    fail("dataset {}: mask/{} names {} demos, the file has {}", where, name, n, infos_.size());
   std::vector<std::string> out;
   if (H5Tis_variable_str(type.get()) > 0) {
     Hid mem(H5Tcopy(H5T_C_S1), H5Tclose);
@@ -454,9 +509,9 @@ std::string DatasetReader::env_args() const {
   std::string s;
   if (exists(file_, "data")) {
     Hid data(H5Gopen2(file_, "data", H5P_DEFAULT), H5Gclose);
-    if (read_string_attr(data.get(), "env_args", &s)) return s;
+    if (read_string_attr(data.get(), "env_args", &s, path_ + ", group data")) return s;
   }
-  if (read_string_attr(file_, "env_args", &s)) return s;
+  if (read_string_attr(file_, "env_args", &s, path_)) return s;
   return "";
 }
 
@@ -465,9 +520,8 @@ Array read_array(hid_t loc, const std::string& name, const std::string& where) {
   Hid ds(H5Dopen2(loc, name.c_str(), H5P_DEFAULT), H5Dclose);
   if (!ds.ok()) fail("dataset {}: cannot open {}: {}", where, name, hdf5_error());
   Array a;
-  a.shape = dataset_shape(ds.get());
-  size_t n = 1;
-  for (auto d : a.shape) n *= d;
+  a.shape = dataset_shape(ds.get(), where, name);
+  const size_t n = element_count(a.shape, memory_element_size(ds.get()), where, name);
   Hid type(H5Dget_type(ds.get()), H5Tclose);
   const auto cls = H5Tget_class(type.get());
   herr_t rc;
@@ -491,12 +545,16 @@ Array read_array(hid_t loc, const std::string& name, const std::string& where) {
 }  // namespace
 
 namespace {
-void read_demo_attributes(hid_t g, Demo* d) {
-  read_string_attr(g, "task", &d->task);
-  read_string_attr(g, "strategy", &d->strategy);
+void read_demo_attributes(hid_t g, Demo* d, const std::string& where) {
+  read_string_attr(g, "task", &d->task, where);
+  read_string_attr(g, "strategy", &d->strategy, where);
   int64_t v;
-  if (read_int_attr(g, "seed", &v)) d->seed = v;
-  if (read_int_attr(g, "task_id", &v)) d->task_id = static_cast<int>(v);
+  if (read_int_attr(g, "seed", &v, where)) d->seed = v;
+  if (read_int_attr(g, "task_id", &v, where)) {
+    if (v < -1 || v > std::numeric_limits<int>::max())
+      fail("dataset {}: attribute task_id = {} is not a task id", where, v);
+    d->task_id = static_cast<int>(v);
+  }
 }
 }  // namespace
 
@@ -506,7 +564,7 @@ Demo DatasetReader::attributes(const std::string& demo) const {
   if (!g.ok()) fail("dataset {}, group data/{}: cannot open: {}", path_, demo, hdf5_error());
   Demo d;
   d.name = demo;
-  read_demo_attributes(g.get(), &d);
+  read_demo_attributes(g.get(), &d, path_ + ", group data/" + demo);
   return d;
 }
 
@@ -517,7 +575,7 @@ Demo DatasetReader::read(const std::string& demo, const std::vector<std::string>
   if (!g.ok()) fail("dataset {}: cannot open: {}", where, hdf5_error());
   Demo d;
   d.name = demo;
-  read_demo_attributes(g.get(), &d);
+  read_demo_attributes(g.get(), &d, where);
   d.actions = read_array(g.get(), "actions", where);
   for (const char* key : {"rewards", "dones", "states"}) {
     if (!exists(g.get(), key)) continue;

@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 #include "common/error.h"
 #include "data/dataset.h"
@@ -194,6 +195,36 @@ TEST(data_reader, InconsistentFilesFailWithFileGroupAndReason) {
   expect_error([&] { DatasetReader r(attr); },
                {attr, "data/demo_2", "num_samples = 6 but actions has 5 rows"});
   expect_error([&] { DatasetReader r(mask); }, {mask, "group mask", "mask/valid", "demo_7"});
+}
+
+// Hostile files, written by the independent h5py script: what the file declares (an attribute's
+// element count, a mask's rank, a dataset's extents) is checked before anything is allocated or
+// read. Before, an array attribute or a 2-D mask made H5Aread/H5Dread write past a buffer sized
+// for what was assumed, the overflowing extent read nothing into a [9, 2**61, 16] array, and the
+// huge one asked the allocator for 1.2 TiB.
+TEST(data_reader, DeclaredSizesAreCheckedBeforeReading) {
+  TempDir dir;
+  std::map<std::string, std::string> file;
+  for (const char* kind : {"array_attr", "array_str_attr", "mask_2d", "overflow", "huge"}) {
+    file[kind] = dir.file(std::string(kind) + ".hdf5");
+    run_python(kind, file[kind]);
+  }
+  expect_error([&] { DatasetReader r(file["array_attr"]); },
+               {file["array_attr"], "data/demo_2", "attribute num_samples holds 3 values"});
+  expect_error(
+      [&] {
+        DatasetReader r(file["array_str_attr"]);
+        r.attributes("demo_2");
+      },
+      {file["array_str_attr"], "data/demo_2", "attribute task holds 3 values"});
+  expect_error([&] { DatasetReader r(file["mask_2d"]); },
+               {file["mask_2d"], "mask/train has rank 2"});
+  expect_error(
+      [&] { DatasetReader r(file["overflow"]); },
+      {file["overflow"], "data/demo_1/obs", "object declares shape [9, 2305843009213693952, 16]"});
+  expect_error([&] { DatasetReader r(file["huge"]); },
+               {file["huge"], "data/demo_1/obs", "object declares shape [9, 17179869184]",
+                "more than 4294967296 bytes"});
 }
 
 TEST(data_reader, TruncatedAndForeignFilesFail) {

@@ -6,6 +6,14 @@
     write_robomimic.py bad_rows OUT  obs/robot0_eef_pos of demo_1 one row short
     write_robomimic.py bad_attr OUT  num_samples attribute disagrees with actions
     write_robomimic.py bad_mask OUT  mask/valid names a demo that does not exist
+  hostile files (sizes a reader must check against the file before it allocates or reads):
+    write_robomimic.py array_attr OUT    demo_2's num_samples is an array of 3 values
+    write_robomimic.py array_str_attr OUT  demo_2's task attribute is an array of 3 strings
+    write_robomimic.py mask_2d OUT       mask/train is a 2 x 2 array of strings
+    write_robomimic.py overflow OUT      demo_1's obs/object declares [9, 2**61, 16] (chunked,
+                                         nothing stored): its element count overflows 64 bits
+    write_robomimic.py huge OUT          demo_1's obs/object declares [9, 2**34] float64
+                                         (chunked, nothing stored): 1.2 TiB to read
 
 Values: obs/robot0_eef_pos[t, j] = 100 * i + t + j / 10, obs/object[t, j] = -(i + t * 0.5 + j),
 actions[t, j] = i + t / 100 + j / 1000 for demo_<i>.
@@ -33,17 +41,29 @@ def write(path, kind):
             if kind == "bad_rows" and i == 1:
                 eef = eef[:-1]
             g.create_dataset("obs/robot0_eef_pos", data=eef)
-            g.create_dataset("obs/object", data=obj)
+            if kind == "overflow" and i == 1:
+                g.create_dataset("obs/object", shape=(n, 2**61, 16), chunks=(1, 1, 16), dtype="f8")
+            elif kind == "huge" and i == 1:
+                g.create_dataset("obs/object", shape=(n, 2**34), chunks=(1, 1024), dtype="f8")
+            else:
+                g.create_dataset("obs/object", data=obj)
             g.create_dataset("next_obs/robot0_eef_pos", data=eef)
             g.create_dataset("actions", data=act)
             g.create_dataset("rewards", data=np.zeros(n))
             g.create_dataset("dones", data=np.eye(1, n, n - 1, dtype=np.int64)[0])
             g.attrs["num_samples"] = n + (1 if kind == "bad_attr" and i == 2 else 0)
+            if kind == "array_attr" and i == 2:
+                g.attrs["num_samples"] = np.array([n, n, n], dtype=np.int64)
+            if kind == "array_str_attr" and i == 2:
+                g.attrs["task"] = np.array(["push", "reach", "door-open"], dtype=object)
             total += n
         data.attrs["total"] = total
         strings = h5py.special_dtype(vlen=str)
         valid = ["demo_2"] + (["demo_7"] if kind == "bad_mask" else [])
-        f.create_dataset("mask/train", data=np.array(["demo_1", "demo_10"], dtype=object), dtype=strings)
+        train = np.array(["demo_1", "demo_10"], dtype=object)
+        if kind == "mask_2d":
+            train = np.array([["demo_1", "demo_10"], ["demo_1", "demo_10"]], dtype=object)
+        f.create_dataset("mask/train", data=train, dtype=strings)
         f.create_dataset("mask/valid", data=np.array(valid, dtype=object), dtype=strings)
 
 
