@@ -48,9 +48,16 @@ void to_proto(const std::string& name, const torch::Tensor& t, pb::TensorProto* 
 
 torch::Tensor from_proto(const pb::TensorProto& proto, const std::string& where) {
   std::vector<int64_t> shape(proto.shape().begin(), proto.shape().end());
+  // The element count may not exceed what the data holds: a shape whose product overflows
+  // would otherwise pass the size check and size the tensor by the wrapped value.
+  const int64_t have = static_cast<int64_t>(proto.data().size() / sizeof(float));
   int64_t n = 1;
   for (auto s : shape) {
     if (s < 0) fail("{}: tensor '{}' has negative dimension {}", where, proto.name(), s);
+    if (s != 0 && n > have / s) {
+      fail("{}: tensor '{}' of shape {} needs more than the {} bytes it has", where, proto.name(),
+           fmt::join(shape, "x"), proto.data().size());
+    }
     n *= s;
   }
   if (static_cast<int64_t>(proto.data().size()) != n * int64_t(sizeof(float))) {

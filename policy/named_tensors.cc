@@ -17,6 +17,12 @@ void copy_named(const NamedTensors& dst, const NamedTensors& src, const std::str
       fail("{}: tensor '{}' has shape {}, expected {}", origin, dst[i].first, src[i].second.sizes(),
            dst[i].second.sizes());
     }
+    // Weights with NaN or Inf would answer every request with NaN.
+    const auto bad = (~torch::isfinite(src[i].second)).flatten().nonzero();
+    if (bad.numel() > 0) {
+      fail("{}: tensor '{}' holds {} NaN or Inf values (the first at flat index {})", origin,
+           dst[i].first, bad.size(0), bad[0][0].item<int64_t>());
+    }
   }
   torch::NoGradGuard no_grad;
   for (size_t i = 0; i < dst.size(); ++i) dst[i].second.copy_(src[i].second);

@@ -296,6 +296,31 @@ void Policy::fit_normaliser(const torch::Tensor& obs, const torch::Tensor& actio
 
 namespace {
 
+// The normaliser module of a checkpoint, checked: its four tensors by name, each of the config's
+// dimension, finite, and no zero action scale (actions are divided by it). A zero observation
+// scale is legal: an ignored dimension.
+Normaliser checked_normaliser(const NamedTensors& t, const pb::PolicyConfig& c,
+                              const std::string& where) {
+  const char* names[] = {"obs.scale", "obs.offset", "action.scale", "action.offset"};
+  if (t.size() != 4) fail("{}: expected 4 tensors, got {}", where, t.size());
+  for (size_t i = 0; i < 4; ++i) {
+    const int64_t dim = i < 2 ? c.obs_dim() : c.action_dim();
+    const auto& [name, v] = t[i];
+    if (name != names[i]) fail("{}: tensor {} is '{}', expected '{}'", where, i, name, names[i]);
+    if (v.dim() != 1 || v.size(0) != dim)
+      fail("{}: '{}' has shape [{}], the config's {} dimension is {}", where, name,
+           fmt::join(v.sizes(), ", "), i < 2 ? "observation" : "action", dim);
+    if (!torch::isfinite(v).all().item<bool>())
+      fail("{}: '{}' holds NaN or Inf (at index {})", where, name,
+           (~torch::isfinite(v)).nonzero()[0][0].item<int64_t>());
+  }
+  const auto& action_scale = t[2].second;
+  if ((action_scale == 0).any().item<bool>())
+    fail("{}: 'action.scale' is 0 at index {} (actions are divided by it)", where,
+         (action_scale == 0).nonzero()[0][0].item<int64_t>());
+  return {{t[0].second, t[1].second}, {t[2].second, t[3].second}};
+}
+
 void check_batch(const TrainBatch& b, const pb::PolicyConfig& c) {
   if (!b.actions.defined() || b.actions.dim() != 3 || b.actions.size(1) != c.horizon() ||
       b.actions.size(2) != c.action_dim()) {
@@ -702,10 +727,8 @@ Policy Policy::load(const std::string& path) {
       state->versions[name] = mod.param_version;
       m.load_module(name, mod.tensors, fmt::format("checkpoint {}, module '{}'", path, mod.name));
     }
-    const auto& norm = contents.at("normaliser").tensors;
-    if (norm.size() != 4)
-      fail("checkpoint {}, module 'normaliser': expected 4 tensors, got {}", path, norm.size());
-    m.normaliser() = {{norm[0].second, norm[1].second}, {norm[2].second, norm[3].second}};
+    m.normaliser() = checked_normaliser(contents.at("normaliser").tensors, config,
+                                        fmt::format("checkpoint {}, module 'normaliser'", path));
   };
   if (!contents.modules.count("normaliser"))
     fail("checkpoint {}: module 'normaliser' missing", path);

@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "common/error.h"
+#include "fdp/checkpoint.pb.h"
 #include "policy/checkpoint.h"
 #include "policy/config.h"
 #include "policy/model.h"
@@ -113,6 +114,26 @@ TEST(ModuleLoading, EncodeDecodeRoundTrip) {
   EXPECT_THROW(checkpoint::decode_module("\xff\xff\xff", "garbage"), InputError);
 }
 
+// A tensor whose shape product overflows int64 must not pass the size check by wrapping to the
+// size of the data it carries ([2^33, 2^33] wraps to 4 elements; torch would then be asked for
+// a 2^66-element tensor). Before, the wrapped count matched 16 bytes of data.
+TEST(ModuleLoading, OverflowingTensorShapeIsRefused) {
+  pb::ModuleProto proto;
+  proto.set_name("component.0");
+  auto* t = proto.add_tensors();
+  t->set_name("w");
+  t->add_shape(int64_t(1) << 33);
+  t->add_shape(int64_t(1) << 33);
+  t->set_data(std::string(16, '\0'));
+  std::string bytes;
+  proto.SerializeToString(&bytes);
+  auto err = error_of([&] { checkpoint::decode_module(bytes, "streamed component.0"); });
+  EXPECT_NE(err.find("streamed component.0: tensor 'w' of shape 8589934592x8589934592 needs more "
+                     "than the 16 bytes it has"),
+            std::string::npos)
+      << err;
+}
+
 TEST_F(CheckpointTest, OneModuleLoadsAlone) {
   auto c = checkpoint::read(path_, {"component.1"});
   EXPECT_EQ(c.modules.size(), 1u);
@@ -177,6 +198,69 @@ TEST_F(CheckpointTest, TensorShapeMismatchIsNamed) {
   auto err = error_of([&] { Policy::load(tmp("shape.pb")); });
   EXPECT_NE(err.find("router"), std::string::npos) << err;
   EXPECT_NE(err.find("[3, 3]"), std::string::npos) << err;
+}
+
+// A checkpoint's weights and normaliser are checked, not only their framing: NaN weights would
+// answer every request with NaN, a normaliser of the wrong dimension fails far from the file (or
+// broadcasts silently), a zero action scale divides by zero. Before, all of these loaded.
+TEST_F(CheckpointTest, NonFiniteWeightsAndBadNormalisersAreNamed) {
+  auto c = checkpoint::read(path_);
+  auto write_with = [&](const std::string& name,
+                        const std::function<void(std::vector<checkpoint::Module>&)>& edit) {
+    std::vector<checkpoint::Module> modules;
+    for (const auto& e : c.header.modules()) {
+      auto m = c.modules.at(e.name());
+      for (auto& [n, t] : m.tensors) t = t.clone();  // edits must not reach the other files
+      modules.push_back(std::move(m));
+    }
+    edit(modules);
+    checkpoint::write(tmp(name), c.header, modules);
+    return error_of([&] { Policy::load(tmp(name)); });
+  };
+  auto module = [](std::vector<checkpoint::Module> & ms, const std::string& name) -> auto& {
+    for (auto& m : ms)
+      if (m.name == name) return m;
+    throw std::runtime_error("no module " + name);
+  };
+  auto err = write_with("nan_weight.pb", [&](auto& ms) {
+    module(ms, "component.2").tensors[0].second.flatten()[5] = std::nanf("");
+  });
+  EXPECT_NE(err.find("component.2"), std::string::npos) << err;
+  EXPECT_NE(err.find("1 NaN or Inf values (the first at flat index 5)"), std::string::npos) << err;
+
+  err = write_with("inf_router.pb", [&](auto& ms) {
+    module(ms, "router").tensors.back().second.flatten()[0] = INFINITY;
+  });
+  EXPECT_NE(err.find("router"), std::string::npos) << err;
+  EXPECT_NE(err.find("NaN or Inf"), std::string::npos) << err;
+
+  const int64_t obs_dim = c.header.config().obs_dim();
+  err = write_with("norm_shape.pb", [&](auto& ms) {
+    module(ms, "normaliser").tensors[0].second = torch::ones({obs_dim + 1});
+  });
+  EXPECT_NE(err.find("module 'normaliser'"), std::string::npos) << err;
+  EXPECT_NE(err.find(fmt::format("'obs.scale' has shape [{}], the config's observation dimension "
+                                 "is {}",
+                                 obs_dim + 1, obs_dim)),
+            std::string::npos)
+      << err;
+
+  err = write_with("norm_nan.pb", [&](auto& ms) {
+    module(ms, "normaliser").tensors[3].second[1] = std::nanf("");
+  });
+  EXPECT_NE(err.find("'action.offset' holds NaN or Inf (at index 1)"), std::string::npos) << err;
+
+  err = write_with("norm_zero.pb",
+                   [&](auto& ms) { module(ms, "normaliser").tensors[2].second[0] = 0.f; });
+  EXPECT_NE(err.find("'action.scale' is 0 at index 0"), std::string::npos) << err;
+
+  err = write_with("norm_names.pb", [&](auto& ms) {
+    std::swap(module(ms, "normaliser").tensors[0], module(ms, "normaliser").tensors[1]);
+  });
+  EXPECT_NE(err.find("tensor 0 is 'obs.offset', expected 'obs.scale'"), std::string::npos) << err;
+
+  // The untouched file still loads: the checks refuse only what is wrong.
+  EXPECT_EQ(write_with("fine.pb", [](auto&) {}), "");
 }
 
 TEST_F(CheckpointTest, NotACheckpoint) {
