@@ -33,6 +33,9 @@ int main(int argc, char** argv) {
   app.add_option("--request-deadline-ms", request_deadline_ms,
                  "time budget of a request that sets none")
       ->check(CLI::PositiveNumber);
+  app.add_option("--max-queue", options.max_queue,
+                 "requests waiting beyond this many are refused (unavailable) at once")
+      ->check(CLI::PositiveNumber);
   app.add_option("--steps", options.steps, "denoising steps (0: the checkpoint's config)");
   app.add_flag("--ddpm", options.ddpm, "sample with DDPM instead of the config's sampler");
   app.add_option("--threads", threads, "LibTorch threads")->check(CLI::PositiveNumber);

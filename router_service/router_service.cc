@@ -156,9 +156,18 @@ void RouterService::on_request(const tp::ActionRequest& r) {
     reply_error(r, tp::Status::kUnavailable, id_ + " is shutting down");
     return;
   }
+  size_t depth = 0;
   {
     std::lock_guard<std::mutex> lock(queue_mutex_);
-    queue_.push_back({r, Clock::now()});
+    depth = queue_.size();
+    if (depth < options_.max_queue) queue_.push_back({r, Clock::now()});
+  }
+  if (depth >= options_.max_queue) {
+    ++refused_queue_full_;
+    reply_error(r, tp::Status::kUnavailable,
+                fmt::format("{}: queue full ({} requests waiting, at most {})", id_, depth,
+                            options_.max_queue));
+    return;
   }
   queue_cv_.notify_one();
 }
@@ -341,10 +350,27 @@ void RouterService::serve(std::vector<Pending>& batch) {
   const int64_t k = policy_.num_components();
   requests_total_ += batch.size();
 
-  // Parse; malformed requests are answered at once and leave the batch.
+  // Parse; malformed requests are answered at once and leave the batch, and so do requests
+  // whose deadline passed while they were queued (their client has stopped waiting: computing
+  // them would only delay the others).
+  const auto now = Clock::now();
+  auto deadline_of = [&](const Pending& p) {
+    return p.received + (p.request.deadline_us > 0
+                             ? std::chrono::microseconds(p.request.deadline_us)
+                             : std::chrono::microseconds(options_.request_deadline));
+  };
   std::vector<Pending*> valid;
   std::vector<ParsedRequest> parsed;
   for (auto& p : batch) {
+    if (deadline_of(p) <= now) {
+      ++expired_;
+      reply_error(
+          p.request, tp::Status::kDeadlineExceeded,
+          fmt::format(
+              "deadline of {} us passed before it was served ({} us queued)", p.request.deadline_us,
+              std::chrono::duration_cast<std::chrono::microseconds>(now - p.received).count()));
+      continue;
+    }
     try {
       parsed.push_back(parse_request(p.request, c));
       valid.push_back(&p);
@@ -421,14 +447,11 @@ void RouterService::serve(std::vector<Pending>& batch) {
     row += counts[j];
   }
 
-  // The batch's deadline is its most urgent request's.
-  auto deadline = Clock::time_point::max();
-  for (auto* p : valid) {
-    const auto budget = p->request.deadline_us > 0
-                            ? std::chrono::microseconds(p->request.deadline_us)
-                            : std::chrono::microseconds(options_.request_deadline);
-    deadline = std::min(deadline, p->received + budget);
-  }
+  // The batch waits for actors until its most patient request's deadline: the most urgent
+  // one's would let one client with a tiny budget cut every step short and fail the requests
+  // batched with it. Each step still waits at most the step deadline.
+  auto deadline = Clock::time_point::min();
+  for (auto* p : valid) deadline = std::max(deadline, deadline_of(*p));
   ++batch_id_;
   score_->wait_for_readers(live.size(), std::chrono::milliseconds(1000));
   score_->begin(batch_id_, plan.components, deadline);
@@ -439,7 +462,7 @@ void RouterService::serve(std::vector<Pending>& batch) {
                           ddpm ? policy::SamplerKind::kDdpm : policy::SamplerKind::kDdim, steps,
                           *score_, cond, plan, noise, c.horizon(), c.action_dim());
   auto actions = policy_.inference_model().normaliser().action.unnormalise(x).contiguous();
-  const bool past_deadline = Clock::now() > deadline;
+  const auto done = Clock::now();
 
   batch_sizes_.add(static_cast<double>(valid.size()));
   batch_rows_sum_ += valid.size();
@@ -454,9 +477,11 @@ void RouterService::serve(std::vector<Pending>& batch) {
     bool lost_any = false;
     for (int64_t b = row; b < row + counts[j]; ++b) lost_any |= lost.count(b) > 0;
     if (lost_any) {
-      reply_error(req, past_deadline ? tp::Status::kDeadlineExceeded : tp::Status::kUnavailable,
-                  fmt::format("every component of the request's plan [{}] stopped answering: {}",
-                              fmt::join(plans[j].components, ","), why));
+      reply_error(
+          req,
+          done > deadline_of(*valid[j]) ? tp::Status::kDeadlineExceeded : tp::Status::kUnavailable,
+          fmt::format("every component of the request's plan [{}] stopped answering: {}",
+                      fmt::join(plans[j].components, ","), why));
       ++failed_;
       row += counts[j];
       continue;
@@ -522,6 +547,8 @@ void RouterService::publish_statistics() {
   add("degraded", static_cast<double>(degraded_));
   add("failed", static_cast<double>(failed_));
   add("bad_requests", static_cast<double>(bad_requests_));
+  add("expired_requests", static_cast<double>(expired_));
+  add("refused_queue_full", static_cast<double>(refused_queue_full_.load()));
   add("batches", static_cast<double>(batch_id_));
   add("batch_size_p50", batch_sizes_.percentile(0.5));
   add("batch_size_max", static_cast<double>(batch_max_));

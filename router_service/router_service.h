@@ -40,6 +40,9 @@ struct RouterOptions {
   std::chrono::microseconds batch_window{5000};
   std::chrono::milliseconds step_deadline{250};       // per denoising step, for every actor
   std::chrono::milliseconds request_deadline{10000};  // when a request sets none
+  // Requests waiting to be served beyond this many are refused at once (kUnavailable): a
+  // flood cannot grow the queue without bound, and a client hears why instead of timing out.
+  size_t max_queue = 1024;
   std::chrono::milliseconds stats_period{1000};
   int64_t steps = 0;  // denoising steps; 0: the checkpoint's config
   bool ddpm = false;  // DDPM instead of the config's sampler
@@ -111,6 +114,10 @@ class RouterService {
   uint64_t batch_rows_sum_ = 0, batch_max_ = 0;
   size_t last_batch_ = 0;  // requests in the previous batch
   Clock::duration last_service_{};
+  // Deadline passed before serving (answered without computing); refused with the queue full
+  // (middleware threads).
+  uint64_t expired_ = 0;
+  std::atomic<uint64_t> refused_queue_full_{0};
   RecentSamples latency_us_, batch_sizes_;
 };
 

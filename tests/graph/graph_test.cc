@@ -408,6 +408,89 @@ TEST(graph, malformed_requests_get_error_replies) {
   expect_reply(3, tp::Status::kOk, "");
 }
 
+// A client with a tiny time budget gets kDeadlineExceeded for its own request only. A burst puts
+// it in one batch with others: the batch used to take its most urgent request's deadline, so
+// every step gave the actors no time, every component was dropped and every request batched
+// with it failed.
+TEST(graph, a_tiny_deadline_fails_only_its_own_request) {
+  GraphPlace place{120, prefix("deadline"), Vendor::kCycloneDds, Vendor::kCycloneDds};
+  Graph g(kBin, place, checkpoint_k4());
+  g.start(4);
+  GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix);
+  ASSERT_TRUE(client.wait_live(4, 60s));
+  std::vector<uint64_t> ids;
+  uint64_t tiny = 0;
+  for (uint64_t i = 0; i < 9; ++i) {
+    tp::ActionRequest r;
+    r.observation = random_observation(500 + i);
+    r.observation_dims = {2, 22};
+    r.seed = i;
+    if (i == 3) r.deadline_us = 1;
+    ids.push_back(client.send(r));
+    if (i == 3) tiny = ids.back();
+  }
+  for (auto id : ids) {
+    auto reply = client.wait_reply(id, 60s);
+    ASSERT_TRUE(reply) << "request " << id << " unanswered";
+    if (id == tiny) {
+      EXPECT_EQ(reply->status, tp::Status::kDeadlineExceeded) << reply->error;
+      EXPECT_NE(reply->error.find("deadline of 1 us passed before it was served"),
+                std::string::npos)
+          << reply->error;
+    } else {
+      EXPECT_EQ(reply->status, tp::Status::kOk) << "request " << id << ": " << reply->error;
+      EXPECT_FALSE(reply->degraded) << "request " << id << ": " << reply->error;
+    }
+  }
+  auto s = client.wait_stats(
+      "router", [](const auto& m) { return m.count("expired_requests") && m.at("requests") >= 8; },
+      20s);
+  ASSERT_TRUE(s) << "no router statistics";
+  EXPECT_EQ((*s)["expired_requests"], 1);
+  EXPECT_EQ((*s)["missed_deadlines"], 0);
+}
+
+// A flood larger than --max-queue is refused at once with a named error instead of queueing
+// without bound; everything admitted is served, and every request gets exactly one answer.
+TEST(graph, a_full_queue_refuses_with_a_named_error) {
+  GraphPlace place{123, prefix("queue"), Vendor::kCycloneDds, Vendor::kCycloneDds};
+  Graph g(kBin, place, checkpoint_k4());
+  g.start(4, {"--max-queue", "2"});
+  GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix);
+  ASSERT_TRUE(client.wait_live(4, 60s));
+  std::vector<uint64_t> ids;
+  for (uint64_t i = 0; i < 40; ++i) {
+    tp::ActionRequest r;
+    r.observation = random_observation(600 + i);
+    r.observation_dims = {2, 22};
+    r.seed = i;
+    ids.push_back(client.send(r));
+  }
+  int ok = 0, full = 0;
+  for (auto id : ids) {
+    auto reply = client.wait_reply(id, 60s);
+    ASSERT_TRUE(reply) << "request " << id << " unanswered";
+    if (reply->status == tp::Status::kOk) {
+      ++ok;
+    } else {
+      EXPECT_EQ(reply->status, tp::Status::kUnavailable) << reply->error;
+      EXPECT_NE(reply->error.find("queue full"), std::string::npos) << reply->error;
+      EXPECT_NE(reply->error.find("at most 2"), std::string::npos) << reply->error;
+      ++full;
+    }
+  }
+  EXPECT_GE(ok, 1);
+  EXPECT_GE(full, 1) << "40 requests at once never filled a queue of 2";
+  auto s = client.wait_stats(
+      "router",
+      [&](const auto& m) { return m.count("refused_queue_full") && m.at("replies_ok") >= ok; },
+      20s);
+  ASSERT_TRUE(s) << "no router statistics";
+  EXPECT_EQ((*s)["refused_queue_full"], full);
+  EXPECT_EQ((*s)["replies_ok"], ok);
+  EXPECT_FALSE(client.wait_reply(ids.back(), 500ms)) << "a request was answered twice";
+}
+
 TEST(graph, domains_are_isolated) {
   GraphPlace a{109, prefix("iso"), Vendor::kCycloneDds, Vendor::kCycloneDds};
   GraphPlace b{110, prefix("iso"), Vendor::kFastDds, Vendor::kFastDds};  // same topic names
