@@ -1,6 +1,7 @@
 #include "sim_worker/suite.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cstdlib>
 #include <filesystem>
 #include <map>
@@ -56,6 +57,21 @@ std::shared_ptr<const Task> load_task(const std::string& name_or_path, const std
     fail("no task '{}' in {} (known:{})", name_or_path, dir, known);
   }
   return Task::load(path);
+}
+
+std::shared_ptr<const Task> load_named_task(const std::string& name, const std::string& dir) {
+  constexpr size_t kMaxName = 64;
+  const bool plain = !name.empty() && name.size() <= kMaxName &&
+                     std::all_of(name.begin(), name.end(), [](unsigned char c) {
+                       return std::isalnum(c) || c == '-' || c == '_';
+                     });
+  if (!plain) {
+    fail(
+        "task name '{}' is not a task name (letters, digits, '-' and '_', at most {}): a "
+        "worker loads only the specs in its tasks directory {}",
+        name.substr(0, kMaxName), kMaxName, dir);
+  }
+  return load_task(name, dir);
 }
 
 }  // namespace fdp::sim

@@ -18,4 +18,10 @@ std::vector<std::shared_ptr<const Task>> load_suite(const std::string& dir = def
 std::shared_ptr<const Task> load_task(const std::string& name_or_path,
                                       const std::string& dir = default_tasks_dir());
 
+// A task by name only, for names that come from the network (an EpisodeRequest): letters,
+// digits, '-' and '_', at most 64 characters, so a peer can make a worker load only the specs
+// of its own tasks directory, never a path of its choosing.
+std::shared_ptr<const Task> load_named_task(const std::string& name,
+                                            const std::string& dir = default_tasks_dir());
+
 }  // namespace fdp::sim

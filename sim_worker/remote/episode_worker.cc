@@ -73,8 +73,12 @@ tp::EpisodeResult EpisodeWorker::run(const tp::EpisodeRequest& r) {
   m.policy = "router";
   try {
     link_->wait_for_router(options_.policy.wait_router);  // once; fails without a router
-    auto& task = tasks_[r.task_name];
-    if (!task) task = load_task(r.task_name, options_.tasks_dir);
+    // Cached only once loaded: a peer's unknown names leave nothing behind.
+    auto found = tasks_.find(r.task_name);
+    if (found == tasks_.end()) {
+      found = tasks_.emplace(r.task_name, load_named_task(r.task_name, options_.tasks_dir)).first;
+    }
+    const auto& task = found->second;
     auto& env = envs_[r.task_name];
     if (!env) env = std::make_unique<Env>(task);
     auto po = options_.policy;

@@ -68,6 +68,25 @@ TEST(sim_suite, UnknownTaskNameListsKnownOnes) {
   }
 }
 
+// Names from the network: a path (absolute, relative, or a name climbing out of the tasks
+// directory) is refused before any file is opened, while the same spec loads by name.
+TEST(sim_suite, NamesFromPeersAreNamesNotPaths) {
+  const auto dir = default_tasks_dir();
+  EXPECT_EQ(load_named_task("reach", dir)->name(), "reach");
+  for (const std::string bad :
+       {dir + "/reach.pbtxt", std::string("../tasks/reach"), std::string("reach/../reach"),
+        std::string("/etc/passwd"), std::string(""), std::string(65, 'a')}) {
+    try {
+      load_named_task(bad, dir);
+      ADD_FAILURE() << "'" << bad << "' was loaded";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("is not a task name"), std::string::npos) << e.what();
+    }
+  }
+  // The local CLI still takes a spec path.
+  EXPECT_EQ(load_task(dir + "/reach.pbtxt", dir)->name(), "reach");
+}
+
 TEST(sim_task_spec, MissingSiteNamesFileLineAndName) {
   const auto dir = temp_task_dir("missing_site");
   write_file(dir, "t.xml", kMjcf);
