@@ -25,9 +25,30 @@ std::vector<uint32_t> dims_of(const T& sizes) {
 void ReplyMailbox::push(const tp::ScoreReply& r) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
+    if (items_.size() >= kMaxItems) {
+      items_.pop_front();
+      ++overflowed_;
+    }
     items_.push_back({r, Clock::now()});
   }
   cv_.notify_one();
+}
+
+size_t ReplyMailbox::clear() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const size_t n = items_.size();
+  items_.clear();
+  return n;
+}
+
+size_t ReplyMailbox::size() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return items_.size();
+}
+
+uint64_t ReplyMailbox::overflowed() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return overflowed_;
 }
 
 void ReplyMailbox::wake() {
@@ -70,6 +91,9 @@ void RemoteScoreFunction::begin(uint64_t batch_id, const std::vector<int64_t>& c
                                 Clock::time_point deadline) {
   batch_id_ = batch_id;
   step_ = 0;
+  // Nothing held now answers this batch (its first request is not sent yet): replies to
+  // earlier batches, or traffic received while idle.
+  mailbox_.clear();
   deadline_ = deadline;
   active_ = std::set<int64_t>(components.begin(), components.end());
   versions_.clear();

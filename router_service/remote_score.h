@@ -36,22 +36,30 @@ struct DropCounters {
 };
 
 // Score replies as they arrive (filled from the middleware callback, drained by the loop).
+// Bounded: nobody drains it while the router is idle, and any peer can publish replies; beyond
+// kMaxItems the oldest are discarded (and counted).
 class ReplyMailbox {
  public:
   struct Item {
     transport::ScoreReply reply;
     std::chrono::steady_clock::time_point received;
   };
+  static constexpr size_t kMaxItems = 4096;
   void push(const transport::ScoreReply& r);
   // Waits until an item arrives, `wake()` is called, or `until`; returns what has arrived.
   std::deque<Item> wait(std::chrono::steady_clock::time_point until);
   void wake();
+  // Discards what is held (replies to batches that are over); returns how many.
+  size_t clear();
+  size_t size();
+  uint64_t overflowed();  // discarded because the mailbox was full
 
  private:
   std::mutex mutex_;
   std::condition_variable cv_;
   std::deque<Item> items_;
   bool woken_ = false;
+  uint64_t overflowed_ = 0;
 };
 
 class RemoteScoreFunction : public policy::ScoreFunction {

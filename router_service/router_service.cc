@@ -571,6 +571,7 @@ void RouterService::publish_statistics() {
   add("drops_late", static_cast<double>(d.late));
   add("drops_duplicate", static_cast<double>(d.duplicate));
   add("drops_total", static_cast<double>(d.total()));
+  add("mailbox_overflowed", static_cast<double>(mailbox_.overflowed()));
   add("missed_deadlines", static_cast<double>(d.missed_deadline));
   for (auto& [comp, times] : score_->reply_times()) {
     add(fmt::format("component.{}.reply_p50_us", comp), times.percentile(0.5));

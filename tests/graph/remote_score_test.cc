@@ -93,5 +93,23 @@ TEST(remote_score, replies_older_than_announced_or_changing_version_are_stale) {
   EXPECT_EQ(f.score->drops().stale_version, 2u);
 }
 
+// Replies nobody waits for (an idle router; any peer may publish them) are held up to
+// ReplyMailbox::kMaxItems, oldest discarded first and counted, and a batch begins with an empty
+// mailbox. Before, the mailbox grew without bound between batches.
+TEST(remote_score, the_reply_mailbox_is_bounded_and_emptied_when_a_batch_begins) {
+  Fixture f;
+  const size_t n = ReplyMailbox::kMaxItems + 10;
+  for (size_t i = 0; i < n; ++i) f.mailbox.push(reply(99, 0, 5, f.x, float(i)));
+  EXPECT_EQ(f.mailbox.size(), ReplyMailbox::kMaxItems);
+  EXPECT_EQ(f.mailbox.overflowed(), 10u);
+  auto held = f.mailbox.wait(std::chrono::steady_clock::now());
+  ASSERT_EQ(held.size(), ReplyMailbox::kMaxItems);
+  EXPECT_FLOAT_EQ(held.front().reply.eps[0], 10.f) << "the oldest are the ones discarded";
+  for (size_t i = 0; i < 5; ++i) f.mailbox.push(reply(99, 0, 5, f.x, 0.f));
+  f.registry.on_announcement(announcement(5), tp::SampleInfo{});
+  f.score->begin(100, {0}, std::chrono::steady_clock::now() + 10s);
+  EXPECT_EQ(f.mailbox.size(), 0u);
+}
+
 }  // namespace
 }  // namespace fdp::router
