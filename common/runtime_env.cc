@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <csignal>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
@@ -94,6 +95,9 @@ void prepare_process(char** argv, const StartupOptions& options) {
     setenv("OMP_NUM_THREADS", "1", 1);
   }
   g_threads = std::max(1, std::atoi(std::getenv("OMP_NUM_THREADS")));
+  // A file-size limit (ulimit -f) then fails the write with EFBIG, which the writer reports
+  // and recovers from, instead of killing the process mid-file.
+  std::signal(SIGXFSZ, SIG_IGN);
   if (need_reexec) reexec(argv);
   if (core_type_forced_by_fdp() && !blas_gemm_matches_reference()) {
     reexec_without_forced_core_type(argv);

@@ -1,9 +1,9 @@
 #include "sim_worker/evaluate.h"
 
 #include <algorithm>
-#include <fstream>
 #include <map>
 
+#include "common/atomic_file.h"
 #include "common/confidence.h"
 #include "common/error.h"
 #include "common/json.h"
@@ -152,14 +152,7 @@ std::string report_json(const EvalReport& report) {
 }
 
 void write_report_json(const std::string& path, const EvalReport& report) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp);
-    f << report_json(report) << "\n";
-    if (!f) fail("evaluation report: cannot write {}", tmp);
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0)
-    fail("evaluation report: cannot rename {} to {}", tmp, path);
+  files::write_atomically(path, report_json(report) + "\n", "evaluation report");
 }
 
 }  // namespace fdp::sim

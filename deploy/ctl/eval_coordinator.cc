@@ -3,11 +3,11 @@
 #include <algorithm>
 #include <cstdio>
 #include <deque>
-#include <fstream>
 #include <map>
 #include <mutex>
 #include <set>
 
+#include "common/atomic_file.h"
 #include "common/confidence.h"
 #include "common/error.h"
 #include "common/json.h"
@@ -292,13 +292,7 @@ void write_json(const std::string& path, const EvalOutcome& o) {
   root.add_int("duplicates", static_cast<long long>(o.duplicates));
   o.seed_check.add_to(root);
   root.add_raw("tasks", tasks.str());
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp);
-    f << root.str() << "\n";
-    if (!f) fail("eval: cannot write {}", tmp);
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) fail("eval: cannot rename {} to {}", tmp, path);
+  files::write_atomically(path, root.str() + "\n", "eval report");
 }
 
 }  // namespace fdp::ctl

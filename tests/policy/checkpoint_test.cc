@@ -2,7 +2,9 @@
 #include <gtest/gtest.h>
 
 #include <ATen/CPUGeneratorImpl.h>
+#include <sys/resource.h>
 
+#include <filesystem>
 #include <fstream>
 
 #include "common/error.h"
@@ -261,6 +263,33 @@ TEST_F(CheckpointTest, NonFiniteWeightsAndBadNormalisersAreNamed) {
 
   // The untouched file still loads: the checks refuse only what is wrong.
   EXPECT_EQ(write_with("fine.pb", [](auto&) {}), "");
+}
+
+// A write that cannot finish (here a file-size limit, as a full disk would) leaves the old
+// checkpoint byte for byte and no temporary behind, and says so. test_main's prepare_process
+// ignores SIGXFSZ, so the limit is an EFBIG error rather than the end of the process.
+TEST_F(CheckpointTest, AFailedWriteLeavesTheOldFileAndNoTemporary) {
+  const auto before = read_bytes(path_);
+  ASSERT_GT(before.size(), 8192u);
+  auto policy = Policy::load(path_);
+  rlimit old_limit{};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old_limit), 0);
+  rlimit small = old_limit;
+  small.rlim_cur = 4096;
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
+  const auto err = error_of([&] { policy.save(path_); });
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &old_limit), 0);
+  EXPECT_NE(err.find("checkpoint " + path_), std::string::npos) << err;
+  EXPECT_NE(err.find("File too large"), std::string::npos) << err;
+  EXPECT_NE(err.find("the old file is untouched"), std::string::npos) << err;
+  EXPECT_EQ(read_bytes(path_), before) << "the old checkpoint changed";
+  const auto dir = std::filesystem::path(path_).parent_path();
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    EXPECT_EQ(e.path().filename().string().rfind("ckpt.pb.tmp", 0), std::string::npos)
+        << "temporary left behind: " << e.path();
+  }
+  policy.save(path_);  // without the limit the same save succeeds
+  EXPECT_NO_THROW(Policy::load(path_));
 }
 
 TEST_F(CheckpointTest, NotACheckpoint) {
