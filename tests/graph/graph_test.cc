@@ -408,6 +408,22 @@ TEST(graph, malformed_requests_get_error_replies) {
   expect_reply(3, tp::Status::kOk, "");
 }
 
+// Sends `n` requests at once (observations from `seed0` on); `deadlines` maps a request's
+// position to its deadline_us. Returns the request ids in order.
+std::vector<uint64_t> send_burst(GraphClient& client, int n, uint64_t seed0,
+                                 const std::map<int, uint32_t>& deadlines = {}) {
+  std::vector<uint64_t> ids;
+  for (int i = 0; i < n; ++i) {
+    tp::ActionRequest r;
+    r.observation = random_observation(seed0 + i);
+    r.observation_dims = {2, 22};
+    r.seed = i;
+    if (auto it = deadlines.find(i); it != deadlines.end()) r.deadline_us = it->second;
+    ids.push_back(client.send(r));
+  }
+  return ids;
+}
+
 // A client with a tiny time budget gets kDeadlineExceeded for its own request only. A burst puts
 // it in one batch with others: the batch used to take its most urgent request's deadline, so
 // every step gave the actors no time, every component was dropped and every request batched
@@ -418,17 +434,8 @@ TEST(graph, a_tiny_deadline_fails_only_its_own_request) {
   g.start(4);
   GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix);
   ASSERT_TRUE(client.wait_live(4, 60s));
-  std::vector<uint64_t> ids;
-  uint64_t tiny = 0;
-  for (uint64_t i = 0; i < 9; ++i) {
-    tp::ActionRequest r;
-    r.observation = random_observation(500 + i);
-    r.observation_dims = {2, 22};
-    r.seed = i;
-    if (i == 3) r.deadline_us = 1;
-    ids.push_back(client.send(r));
-    if (i == 3) tiny = ids.back();
-  }
+  const auto ids = send_burst(client, 9, 500, {{3, 1}});
+  const uint64_t tiny = ids[3];
   for (auto id : ids) {
     auto reply = client.wait_reply(id, 60s);
     ASSERT_TRUE(reply) << "request " << id << " unanswered";
@@ -458,14 +465,7 @@ TEST(graph, a_full_queue_refuses_with_a_named_error) {
   g.start(4, {"--max-queue", "2"});
   GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix);
   ASSERT_TRUE(client.wait_live(4, 60s));
-  std::vector<uint64_t> ids;
-  for (uint64_t i = 0; i < 40; ++i) {
-    tp::ActionRequest r;
-    r.observation = random_observation(600 + i);
-    r.observation_dims = {2, 22};
-    r.seed = i;
-    ids.push_back(client.send(r));
-  }
+  const auto ids = send_burst(client, 40, 600);
   int ok = 0, full = 0;
   for (auto id : ids) {
     auto reply = client.wait_reply(id, 60s);

@@ -221,25 +221,23 @@ TEST(streaming, a_request_in_progress_finishes_on_the_version_it_began_with) {
   ASSERT_TRUE(step1) << "step 1 unanswered";
   ASSERT_EQ(step1->status, tp::Status::kOk) << step1->error;
   EXPECT_EQ(step1->parameter_version, old_version) << "a request changed version mid-way";
-  auto want_a = actor::ScoreServer(policy::load_component(ck.a, 2)).handle(r1);
-  ASSERT_TRUE(want_a);
-  ASSERT_EQ(step1->eps.size(), want_a->eps.size());
-  for (size_t i = 0; i < step1->eps.size(); ++i) {
-    ASSERT_NEAR(step1->eps[i], want_a->eps[i], 1e-5) << "step 1 eps " << i << " is not A's";
-  }
+  // What a ScoreServer holding only `component` answers to `r`, value by value.
+  auto expect_answered_by = [](policy::SingleComponent component, const tp::ScoreRequest& r,
+                               const tp::ScoreReply& got, const char* what) {
+    auto want = actor::ScoreServer(std::move(component)).handle(r);
+    ASSERT_TRUE(want);
+    ASSERT_EQ(got.eps.size(), want->eps.size());
+    for (size_t i = 0; i < got.eps.size(); ++i) {
+      ASSERT_NEAR(got.eps[i], want->eps[i], 1e-5) << what << ": eps " << i;
+    }
+  };
+  expect_answered_by(policy::load_component(ck.a, 2), r1, *step1, "step 1 is not A's");
 
   const auto r2 = make(2, 0);
   auto next = ask(r2);
   ASSERT_TRUE(next) << "the next request unanswered";
   EXPECT_EQ(next->parameter_version, 1000u);
-  auto component_b = policy::load_component(ck.b, 2);
-  component_b.parameter_version = 1000;
-  auto want_b = actor::ScoreServer(std::move(component_b)).handle(r2);
-  ASSERT_TRUE(want_b);
-  ASSERT_EQ(next->eps.size(), want_b->eps.size());
-  for (size_t i = 0; i < next->eps.size(); ++i) {
-    ASSERT_NEAR(next->eps[i], want_b->eps[i], 1e-5) << "request 2 eps " << i << " is not B's";
-  }
+  expect_answered_by(policy::load_component(ck.b, 2), r2, *next, "request 2 is not B's");
 }
 
 TEST(streaming, partial_and_corrupt_versions_are_discarded) {
