@@ -354,11 +354,11 @@ void RouterService::serve(std::vector<Pending>& batch) {
   // whose deadline passed while they were queued (their client has stopped waiting: computing
   // them would only delay the others).
   const auto now = Clock::now();
-  auto deadline_of = [&](const Pending& p) {
-    return p.received + (p.request.deadline_us > 0
-                             ? std::chrono::microseconds(p.request.deadline_us)
-                             : std::chrono::microseconds(options_.request_deadline));
+  auto budget_of = [&](const Pending& p) {
+    return p.request.deadline_us > 0 ? std::chrono::microseconds(p.request.deadline_us)
+                                     : std::chrono::microseconds(options_.request_deadline);
   };
+  auto deadline_of = [&](const Pending& p) { return p.received + budget_of(p); };
   std::vector<Pending*> valid;
   std::vector<ParsedRequest> parsed;
   for (auto& p : batch) {
@@ -367,7 +367,7 @@ void RouterService::serve(std::vector<Pending>& batch) {
       reply_error(
           p.request, tp::Status::kDeadlineExceeded,
           fmt::format(
-              "deadline of {} us passed before it was served ({} us queued)", p.request.deadline_us,
+              "deadline of {} us passed before it was served ({} us queued)", budget_of(p).count(),
               std::chrono::duration_cast<std::chrono::microseconds>(now - p.received).count()));
       continue;
     }
