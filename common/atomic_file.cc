@@ -16,8 +16,8 @@ void write_atomically(const std::string& path, std::string_view bytes, std::stri
   const std::string tmp = path + ".tmp." + std::to_string(::getpid());
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) fail("{} {}: cannot create {}: {}", what, path, tmp, std::strerror(errno));
-  auto give_up = [&](const char* doing, int err) {
-    ::close(fd);
+  auto give_up = [&](const char* doing, int err, bool open = true) {
+    if (open) ::close(fd);
     ::unlink(tmp.c_str());
     fail("{} {}: {} {} failed: {}; the old file is untouched", what, path, doing, tmp,
          std::strerror(err));
@@ -30,18 +30,8 @@ void write_atomically(const std::string& path, std::string_view bytes, std::stri
     done += static_cast<size_t>(n);
   }
   if (::fsync(fd) != 0) give_up("flushing", errno);
-  if (::close(fd) != 0) {
-    const int err = errno;
-    ::unlink(tmp.c_str());
-    fail("{} {}: closing {} failed: {}; the old file is untouched", what, path, tmp,
-         std::strerror(err));
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const int err = errno;
-    ::unlink(tmp.c_str());
-    fail("{} {}: renaming {} into place failed: {}; the old file is untouched", what, path, tmp,
-         std::strerror(err));
-  }
+  if (::close(fd) != 0) give_up("closing", errno, false);
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) give_up("renaming into place", errno, false);
   // The rename is durable only once the directory entry is on disk.
   auto dir = std::filesystem::path(path).parent_path();
   if (dir.empty()) dir = ".";

@@ -206,13 +206,16 @@ std::vector<size_t> dataset_shape(hid_t ds, const std::string& where, const std:
   return std::vector<size_t>(dims.begin(), dims.end());
 }
 
-// Bytes per element once read: uint8 stays bytes, every other number is read as a double.
+// uint8 datasets (images) stay bytes when read; every other number is read as a double.
+bool is_uint8(hid_t type) {
+  return H5Tget_class(type) == H5T_INTEGER && H5Tget_size(type) == 1 &&
+         H5Tget_sign(type) == H5T_SGN_NONE;
+}
+
+// Bytes per element once read.
 size_t memory_element_size(hid_t ds) {
   Hid type(H5Dget_type(ds), H5Tclose);
-  return H5Tget_class(type.get()) == H5T_INTEGER && H5Tget_size(type.get()) == 1 &&
-                 H5Tget_sign(type.get()) == H5T_SGN_NONE
-             ? 1
-             : sizeof(double);
+  return is_uint8(type.get()) ? 1 : sizeof(double);
 }
 
 // The element count `shape` declares, refused (before anything is allocated) when it
@@ -525,8 +528,7 @@ Array read_array(hid_t loc, const std::string& name, const std::string& where) {
   Hid type(H5Dget_type(ds.get()), H5Tclose);
   const auto cls = H5Tget_class(type.get());
   herr_t rc;
-  if (cls == H5T_INTEGER && H5Tget_size(type.get()) == 1 &&
-      H5Tget_sign(type.get()) == H5T_SGN_NONE) {
+  if (is_uint8(type.get())) {
     a.dtype = Array::Dtype::kUint8;
     a.u8.resize(n);
     rc = n ? H5Dread(ds.get(), H5T_NATIVE_UINT8, H5S_ALL, H5S_ALL, H5P_DEFAULT, a.u8.data()) : 0;
