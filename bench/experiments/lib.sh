@@ -46,18 +46,28 @@ collect_data() {  # TASK N
   echo "$out"
 }
 
-# Runs "$@" once for directory $dir (a lock: concurrent sweeps don't train the same run twice).
+# Runs "$@" once for directory $dir. A lock (a directory naming its owner's pid) keeps
+# concurrent sweeps from training the same run twice; a lock whose owner is gone (a killed
+# sweep, a stopped session) is taken over, and the run resumes from what it left.
 exp_once() {
   local dir=$1; shift
   mkdir -p "$dir"
   [ -e "$dir/done" ] && return 0
   if ! mkdir "$dir/lock" 2>/dev/null; then
     exp_log "waiting for $(basename "$dir") (another sweep runs it)"
-    while [ -d "$dir/lock" ] && [ ! -e "$dir/done" ]; do sleep 10; done
+    while [ -d "$dir/lock" ] && [ ! -e "$dir/done" ]; do
+      if exp_lock_abandoned "$dir/lock"; then
+        exp_log "taking over $(basename "$dir") from a sweep that is gone"
+        rm -rf "$dir/lock"
+        break
+      fi
+      sleep 10
+    done
     [ -e "$dir/done" ] && return 0
-    mkdir "$dir/lock"
+    if ! mkdir "$dir/lock" 2>/dev/null; then exp_once "$dir" "$@"; return; fi
   fi
-  trap "rmdir '$dir/lock' 2>/dev/null || true" RETURN
+  echo "$BASHPID" > "$dir/lock/owner"
+  trap "rm -rf '$dir/lock'" RETURN
   local t0=$SECONDS
   if "$@" >> "$dir/log" 2>&1; then
     echo $((SECONDS - t0)) > "$dir/seconds"
@@ -66,6 +76,13 @@ exp_once() {
     exp_log "FAILED: $* (log: $dir/log)"
     return 1
   fi
+}
+
+# A lock without an owner file is being taken right now; one whose owner is dead is abandoned.
+exp_lock_abandoned() {
+  local owner
+  owner=$(cat "$1/owner" 2>/dev/null) || return 1
+  [ -n "$owner" ] && ! kill -0 "$owner" 2>/dev/null
 }
 
 train_run() {  # CONFIG DATA STEPS SEED
