@@ -3,7 +3,7 @@
 find_package(Eigen3 REQUIRED NO_MODULE)
 fdp_library(policy
   SOURCES
-    nn/stacked_layers.cc nn/gemv_generic.cc nn/gemv_avx2.cc
+    nn/stacked_layers.cc nn/kernels_generic.cc nn/kernels_avx2.cc
     components/component_stack.cc components/mlp_stack.cc components/unet1d_stack.cc
     encoder/observation_encoder.cc
     router/router.cc
@@ -12,4 +12,4 @@ fdp_library(policy
     named_tensors.cc normaliser.cc model.cc checkpoint.cc config.cc policy.cc toy_task.cc
     single_component.cc
   DEPS fdp::common fdp::proto ${TORCH_LIBRARIES} Eigen3::Eigen)
-set_source_files_properties(nn/gemv_avx2.cc PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
+set_source_files_properties(nn/kernels_avx2.cc PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")

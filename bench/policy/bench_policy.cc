@@ -13,6 +13,7 @@
 #include "common/runtime_env.h"
 #include "policy/config.h"
 #include "policy/model.h"
+#include "policy/nn/kernels.h"
 #include "policy/policy.h"
 
 using namespace fdp::policy;
@@ -30,6 +31,29 @@ double median_ms(int reps, const std::function<void()>& f) {
   }
   std::nth_element(t.begin(), t.begin() + t.size() / 2, t.end());
   return t[t.size() / 2];
+}
+
+// Median over `reps` samples of the mean time of `inner` calls, in microseconds.
+double median_us(int reps, int inner, const std::function<void()>& f) {
+  return 1000.0 / inner * median_ms(reps, [&] {
+           for (int i = 0; i < inner; ++i) f();
+         });
+}
+
+// The same measurement with the inference kernels on and off (the LibTorch baseline),
+// interleaved so machine noise hits both alike; medians of three medians.
+std::pair<double, double> kernels_vs_torch(int reps, const std::function<double()>& measure) {
+  std::vector<double> on, off;
+  for (int r = 0; r < 3; ++r) {
+    nn::enable_kernels(true);
+    on.push_back(measure());
+    nn::enable_kernels(false);
+    off.push_back(measure());
+  }
+  nn::enable_kernels(true);
+  std::sort(on.begin(), on.end());
+  std::sort(off.begin(), off.end());
+  return {on[1], off[1]};
 }
 
 // The baseline: each component is its own network, evaluated one after another.
@@ -94,32 +118,43 @@ int main(int argc, char** argv) {
     }
     return c;
   };
-  std::printf("act() latency, 10 DDIM steps, component mlp(w%ld,d%ld), obs %ld, action %ld, H 16\n",
-              long(width), long(depth), long(obs_dim), long(action_dim));
-  std::printf("%-6s %-3s %12s %12s %14s %14s\n", "batch", "K", "stacked ms", "loop ms",
-              "stacked/K=1", "loop/K=1");
+  std::printf("one component stack's denoising step (forward_prepared), mlp(w%ld,d%ld)\n",
+              long(width), long(depth));
+  std::printf("%-6s %-3s %14s %14s %10s\n", "batch", "K", "kernels us", "LibTorch us", "ratio");
+  for (int64_t batch : {1, 2, 4, 8, 16}) {
+    for (int64_t k : {1, 4}) {
+      auto p = Policy::from_config(make_config(k));
+      auto& stack = *p.inference_model().groups()[0].stack;
+      torch::NoGradGuard ng;
+      auto cond = torch::randn({batch, p.inference_model().shape().cond_dim});
+      auto x = torch::randn({batch, 16, action_dim});
+      auto cache = stack.prepare(cond);
+      auto [on, off] = kernels_vs_torch(reps, [&] {
+        return median_us(reps / 3, 20, [&] { stack.forward_prepared(x, 10, cond, cache.get()); });
+      });
+      std::printf("%-6ld %-3ld %14.1f %14.1f %10.2f\n", long(batch), long(k), on, off, on / off);
+    }
+  }
+
+  std::printf(
+      "\nact() latency, 10 DDIM steps, component mlp(w%ld,d%ld), obs %ld, action %ld, H 16\n",
+      long(width), long(depth), long(obs_dim), long(action_dim));
+  std::printf("%-6s %-3s %11s %11s %11s %12s %12s %10s\n", "batch", "K", "kernels ms",
+              "LibTorch ms", "loop ms", "kernels/K=1", "LibTorch/K=1", "loop/K=1");
   for (int64_t batch : {1, 8}) {
-    double base = 0;
+    double base_on = 0, base_off = 0;
     for (int64_t k : {1, 4}) {
       auto p = Policy::from_config(make_config(k));
       Observation obs;
       obs.low_dim = torch::randn({batch, 2, obs_dim});
       auto stacked = p.score_function();
       LoopScore loop(p.inference_model());
-      double ts = 0, tl = 0;
-      // Interleave the two so machine noise hits both alike.
-      std::vector<double> vs, vl;
-      for (int r = 0; r < 3; ++r) {
-        vs.push_back(median_ms(reps / 3, [&] { act_with(p, *stacked, obs, 1); }));
-        vl.push_back(median_ms(reps / 3, [&] { act_with(p, loop, obs, 1); }));
-      }
-      std::sort(vs.begin(), vs.end());
-      std::sort(vl.begin(), vl.end());
-      ts = vs[1];
-      tl = vl[1];
-      if (k == 1) base = ts;
-      std::printf("%-6ld %-3ld %12.2f %12.2f %14.2f %14.2f\n", long(batch), long(k), ts, tl,
-                  ts / base, tl / base);
+      auto [on, off] = kernels_vs_torch(
+          reps, [&] { return median_ms(reps / 3, [&] { act_with(p, *stacked, obs, 1); }); });
+      const double tl = median_ms(reps, [&] { act_with(p, loop, obs, 1); });
+      if (k == 1) base_on = on, base_off = off;
+      std::printf("%-6ld %-3ld %11.2f %11.2f %11.2f %12.2f %12.2f %10.2f\n", long(batch), long(k),
+                  on, off, tl, on / base_on, off / base_off, tl / base_on);
     }
   }
 

@@ -37,8 +37,9 @@ void ComponentStack::load_row(int64_t row, const NamedTensors& params, const std
 }
 
 int64_t ComponentStack::parameter_version() const {
+  std::call_once(parameter_list_once_, [this] { parameter_list_ = parameters(true); });
   int64_t v = 0;
-  for (const auto& p : parameters(true)) v += static_cast<int64_t>(p._version());
+  for (const auto& p : parameter_list_) v += static_cast<int64_t>(p._version());
   return v;
 }
 

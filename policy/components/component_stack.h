@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -69,6 +70,12 @@ class ComponentStack : public torch::nn::Module {
   pb::ComponentConfig config_;
   ComponentShape shape_;
   int64_t k_;
+
+ private:
+  // Every parameter, collected once (the set is fixed after construction): the version check
+  // runs at every denoising step, and walking the module tree there costs microseconds.
+  mutable std::vector<torch::Tensor> parameter_list_;
+  mutable std::once_flag parameter_list_once_;
 };
 
 // Builds a stack of k components of the configured architecture.

@@ -13,6 +13,7 @@ MlpStack::MlpStack(const pb::ComponentConfig& config, const ComponentShape& shap
          c.depth(), c.step_embed_dim());
   }
   step_dim_ = c.step_embed_dim();
+  width_ = w;
   const int64_t cond_dim = step_dim_ + shape.cond_dim;
   step1_ = register_module("step1", nn::StackedLinear(k, step_dim_, 4 * step_dim_));
   step2_ = register_module("step2", nn::StackedLinear(k, 4 * step_dim_, step_dim_));
@@ -61,6 +62,69 @@ torch::Tensor MlpStack::trunk(const torch::Tensor& x, const std::vector<torch::T
   return out_(nn::mish(out_norm_(h))).view({k_, b, shape_.horizon, shape_.action_dim});
 }
 
+namespace {
+
+// Tensor::contiguous() goes through the dispatcher even when it has nothing to do.
+torch::Tensor contiguous(const torch::Tensor& t) { return t.is_contiguous() ? t : t.contiguous(); }
+
+const float* data(const torch::Tensor& t) {
+  FDP_ASSERT(t.is_contiguous() && t.scalar_type() == torch::kFloat32,
+             "kernel operand must be contiguous float32");
+  return t.data_ptr<float>();
+}
+
+}  // namespace
+
+torch::Tensor MlpStack::trunk_kernels(const torch::Tensor& x,
+                                      const std::vector<torch::Tensor>& step,
+                                      const std::vector<torch::Tensor>& cond) {
+  const int64_t b = x.size(0), w = width_, chunk = shape_.horizon * shape_.action_dim;
+  auto xc = contiguous(x);
+  auto out = torch::empty({k_, b, shape_.horizon, shape_.action_dim}, torch::kFloat32);
+  thread_local std::vector<float> scratch;
+  scratch.resize(static_cast<size_t>(3 * b * w));
+  float *h = scratch.data(), *t = h + b * w, *y = t + b * w;
+  if (packed_.empty()) {
+    for (int64_t k = 0; k < k_; ++k) {
+      auto pack = [&](const nn::StackedLinear& l) {
+        packed_.push_back(nn::pack(data(l->weight) + k * l->weight.size(1) * l->weight.size(2),
+                                   l->weight.size(1), l->weight.size(2)));
+      };
+      pack(in_);
+      for (auto& blk : blocks_) pack(blk.fc1), pack(blk.fc2);
+      pack(out_);
+    }
+  }
+  const size_t layers = 2 + 2 * blocks_.size();
+  for (int64_t k = 0; k < k_; ++k) {
+    // Row k of a stacked parameter [K, ...], and component k's packed matrices.
+    auto row = [k](const torch::Tensor& p) { return data(p) + k * (p.numel() / p.size(0)); };
+    const nn::PackedMatrix* mat = &packed_[k * layers];
+    nn::packed_gemm(data(xc), b, *mat++, row(in_->bias), h);
+    for (size_t i = 0; i < blocks_.size(); ++i) {
+      auto& blk = blocks_[i];
+      for (int64_t r = 0; r < b; ++r)
+        nn::layer_norm(h + r * w, row(blk.norm->weight), row(blk.norm->bias), t + r * w, w);
+      nn::packed_gemm(t, b, *mat++, row(blk.fc1->bias), y);
+      // FiLM: the step term is [K, 1, 2W] (one timestep), the c term [K, B, 2W].
+      const float* s = row(step[i]);
+      for (int64_t r = 0; r < b; ++r) {
+        const float* c = row(cond[i]) + r * 2 * w;
+        float* yr = y + r * w;
+        for (int64_t o = 0; o < w; ++o) yr[o] = yr[o] * (1 + s[o] + c[o]) + s[w + o] + c[w + o];
+      }
+      nn::mish(y, y, b * w);
+      nn::packed_gemm(y, b, *mat++, row(blk.fc2->bias), t);
+      for (int64_t j = 0; j < b * w; ++j) h[j] += t[j];
+    }
+    for (int64_t r = 0; r < b; ++r)
+      nn::layer_norm(h + r * w, row(out_norm_->weight), row(out_norm_->bias), t + r * w, w);
+    nn::mish(t, t, b * w);
+    nn::packed_gemm(t, b, *mat, row(out_->bias), out.data_ptr<float>() + k * b * chunk);
+  }
+  return out;
+}
+
 torch::Tensor MlpStack::forward(const torch::Tensor& x, const torch::Tensor& timesteps,
                                 const torch::Tensor& cond) {
   return trunk(x, step_terms(timesteps), cond_terms(cond));
@@ -83,15 +147,18 @@ torch::Tensor MlpStack::forward_prepared(const torch::Tensor& x, int64_t timeste
   auto* c = dynamic_cast<MlpRequestCache*>(cache);
   if (!c) return ComponentStack::forward_prepared(x, timestep, cond, cache);
   const int64_t version = parameter_version();
-  if (version != step_cache_version_) {
+  if (version != cache_version_) {
     step_cache_.clear();
-    step_cache_version_ = version;
+    packed_.clear();
+    cache_version_ = version;
   }
   auto it = step_cache_.find(timestep);
   if (it == step_cache_.end()) {
     it = step_cache_.emplace(timestep, step_terms(torch::full({1}, timestep, torch::kInt64))).first;
   }
-  return trunk(x, it->second, c->cond);
+  const bool kernels = nn::kernels_enabled() && !torch::GradMode::is_enabled() &&
+                       x.size(0) <= nn::kSmallGemmMaxRows && x.scalar_type() == torch::kFloat32;
+  return kernels ? trunk_kernels(x, it->second, c->cond) : trunk(x, it->second, c->cond);
 }
 
 }  // namespace fdp::policy

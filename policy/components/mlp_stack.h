@@ -2,6 +2,7 @@
 // Residual MLP epsilon-predictor over the flattened action chunk, FiLM-conditioned on the
 // diffusion-step embedding and c. K copies evaluated as batched matmuls.
 #include "policy/components/component_stack.h"
+#include "policy/nn/kernels.h"
 #include "policy/nn/stacked_layers.h"
 
 #include <map>
@@ -24,15 +25,21 @@ class MlpStack : public ComponentStack {
   std::vector<torch::Tensor> cond_terms(const torch::Tensor& cond);       // [K, B, 2W] each
   torch::Tensor trunk(const torch::Tensor& x, const std::vector<torch::Tensor>& step,
                       const std::vector<torch::Tensor>& cond);
+  // The same trunk on nn/kernels.h over the parameters' memory: inference, a few rows.
+  torch::Tensor trunk_kernels(const torch::Tensor& x, const std::vector<torch::Tensor>& step,
+                              const std::vector<torch::Tensor>& cond);
   // Step terms by timestep, valid while the parameters' version counters are unchanged.
   std::map<int64_t, std::vector<torch::Tensor>> step_cache_;
-  int64_t step_cache_version_ = -1;
+  // The trunk's weight matrices packed for nn::packed_gemm, per component:
+  // in, (fc1, fc2) per block, out. Same validity as the step cache.
+  std::vector<nn::PackedMatrix> packed_;
+  int64_t cache_version_ = -1;
 
   struct Block {
     nn::StackedLayerNorm norm{nullptr};
     nn::StackedLinear film{nullptr}, fc1{nullptr}, fc2{nullptr};
   };
-  int64_t step_dim_;
+  int64_t step_dim_, width_;
   nn::StackedLinear step1_{nullptr}, step2_{nullptr}, in_{nullptr}, out_{nullptr};
   nn::StackedLayerNorm out_norm_{nullptr};
   std::vector<Block> blocks_;

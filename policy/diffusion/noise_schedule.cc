@@ -1,8 +1,10 @@
 #include "policy/diffusion/noise_schedule.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "common/error.h"
+#include "policy/nn/kernels.h"
 
 namespace fdp::policy {
 
@@ -63,10 +65,54 @@ torch::Tensor NoiseSchedule::predict_x0(const torch::Tensor& x, const torch::Ten
   return x0;
 }
 
+namespace {
+
+// One reverse step as a single loop: x0 = clip((x - c.e eps) / c.f), then
+// c.x0 x0 + c.x x + c.eps eps + c.noise noise. A step on a chunk costs a dozen LibTorch
+// operators otherwise, each more than the arithmetic of the whole chunk.
+struct StepCoefficients {
+  float e, f, x0, x, eps, noise;
+  bool clip;
+  float clip_range;
+};
+
+bool loop_step_applies(const torch::Tensor& x, const torch::Tensor& eps,
+                       const torch::Tensor& noise) {
+  auto plain = [&](const torch::Tensor& t) {
+    return t.scalar_type() == torch::kFloat32 && t.is_contiguous() && t.sizes() == x.sizes();
+  };
+  return nn::kernels_enabled() && !torch::GradMode::is_enabled() && plain(x) && plain(eps) &&
+         (!noise.defined() || plain(noise));
+}
+
+torch::Tensor loop_step(const torch::Tensor& x, const torch::Tensor& eps,
+                        const torch::Tensor& noise, const StepCoefficients& c) {
+  auto out = torch::empty_like(x);
+  const float *xp = x.data_ptr<float>(), *ep = eps.data_ptr<float>();
+  const float* np = noise.defined() ? noise.data_ptr<float>() : nullptr;
+  float* op = out.data_ptr<float>();
+  for (int64_t i = 0, n = x.numel(); i < n; ++i) {
+    float x0 = (xp[i] - c.e * ep[i]) / c.f;
+    if (c.clip) x0 = std::min(std::max(x0, -c.clip_range), c.clip_range);
+    float v = c.x0 * x0 + c.x * xp[i] + c.eps * ep[i];
+    if (np) v += c.noise * np[i];
+    op[i] = v;
+  }
+  return out;
+}
+
+}  // namespace
+
 torch::Tensor NoiseSchedule::ddim_step(const torch::Tensor& x, const torch::Tensor& eps, int64_t t,
                                        int64_t prev_t) const {
   const double a_t = alphas_cumprod_.at(t);
   const double a_prev = prev_t >= 0 ? alphas_cumprod_.at(prev_t) : final_alpha_cumprod_;
+  if (loop_step_applies(x, eps, {})) {
+    return loop_step(
+        x, eps, {},
+        {float(std::sqrt(1 - a_t)), float(std::sqrt(a_t)), float(std::sqrt(a_prev)), 0.f,
+         float(std::sqrt(1 - a_prev)), 0.f, config_.clip_sample(), float(config_.clip_range())});
+  }
   auto x0 = predict_x0(x, eps, a_t);
   return std::sqrt(a_prev) * x0 + std::sqrt(1 - a_prev) * eps;
 }
@@ -77,12 +123,19 @@ torch::Tensor NoiseSchedule::ddpm_step(const torch::Tensor& x, const torch::Tens
   const double a_prev = prev_t >= 0 ? alphas_cumprod_.at(prev_t) : 1.0;
   const double beta_t = 1 - a_t, beta_prev = 1 - a_prev;
   const double cur_alpha = a_t / a_prev, cur_beta = 1 - cur_alpha;
+  const double c_x0 = std::sqrt(a_prev) * cur_beta / beta_t;
+  const double c_x = std::sqrt(cur_alpha) * beta_prev / beta_t;
+  const double sigma = t == 0 ? 0.0 : std::sqrt(std::max(beta_prev / beta_t * cur_beta, 1e-20));
+  const torch::Tensor z = t == 0 ? torch::Tensor() : noise;
+  if (loop_step_applies(x, eps, z)) {
+    return loop_step(x, eps, z,
+                     {float(std::sqrt(1 - a_t)), float(std::sqrt(a_t)), float(c_x0), float(c_x),
+                      0.f, float(sigma), config_.clip_sample(), float(config_.clip_range())});
+  }
   auto x0 = predict_x0(x, eps, a_t);
-  auto mean = (std::sqrt(a_prev) * cur_beta / beta_t) * x0 +
-              (std::sqrt(cur_alpha) * beta_prev / beta_t) * x;
+  auto mean = c_x0 * x0 + c_x * x;
   if (t == 0) return mean;
-  const double variance = std::max(beta_prev / beta_t * cur_beta, 1e-20);
-  return mean + std::sqrt(variance) * noise;
+  return mean + sigma * noise;
 }
 
 }  // namespace fdp::policy

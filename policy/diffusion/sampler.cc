@@ -6,6 +6,7 @@
 #include <set>
 
 #include "common/error.h"
+#include "policy/nn/kernels.h"
 
 namespace fdp::policy {
 
@@ -44,7 +45,26 @@ torch::Tensor ScoreFunction::compose_step(const torch::Tensor& x, int64_t timest
 
 torch::Tensor compose(const torch::Tensor& eps, const torch::Tensor& weights) {
   // eps [n, B, H, A], weights [B, n]
-  return (eps * weights.t().unsqueeze(-1).unsqueeze(-1)).sum(0);
+  const bool loop = nn::kernels_enabled() && !torch::GradMode::is_enabled() &&
+                    eps.scalar_type() == torch::kFloat32 &&
+                    weights.scalar_type() == torch::kFloat32 && eps.is_contiguous() &&
+                    weights.is_contiguous() && eps.dim() == 4 && weights.dim() == 2 &&
+                    weights.size(0) == eps.size(1) && weights.size(1) == eps.size(0);
+  if (!loop) return (eps * weights.t().unsqueeze(-1).unsqueeze(-1)).sum(0);
+  // The same sum as one loop (four operators otherwise, at every denoising step).
+  const int64_t n = eps.size(0), b = eps.size(1), chunk = eps.size(2) * eps.size(3);
+  auto out = torch::zeros({b, eps.size(2), eps.size(3)}, torch::kFloat32);
+  const float *ep = eps.data_ptr<float>(), *wp = weights.data_ptr<float>();
+  float* op = out.data_ptr<float>();
+  for (int64_t i = 0; i < n; ++i) {
+    for (int64_t r = 0; r < b; ++r) {
+      const float w = wp[r * n + i];
+      const float* e = ep + (i * b + r) * chunk;
+      float* o = op + r * chunk;
+      for (int64_t j = 0; j < chunk; ++j) o[j] += w * e[j];
+    }
+  }
+  return out;
 }
 
 SeededNoise::SeededNoise(const std::vector<uint64_t>& seeds, const std::vector<int64_t>& counts)

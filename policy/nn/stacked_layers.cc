@@ -1,6 +1,6 @@
 #include "policy/nn/stacked_layers.h"
 
-#include "policy/nn/gemv.h"
+#include "policy/nn/kernels.h"
 
 #include <cmath>
 
@@ -32,11 +32,9 @@ StackedLinearImpl::StackedLinearImpl(int64_t k, int64_t in, int64_t out) {
 
 namespace {
 
-constexpr int64_t kGemvMaxRows = 4;
-
-// y[k] = x[k] W[k][begin:begin+len, :] (+ b[k]), one matrix-vector product per row.
-torch::Tensor stacked_gemv(const torch::Tensor& x, const torch::Tensor& weight,
-                           const torch::Tensor& bias, int64_t begin, int64_t len) {
+// y[k] = x[k] W[k][begin:begin+len, :] (+ b[k]), one small GEMM per component.
+torch::Tensor stacked_small_gemm(const torch::Tensor& x, const torch::Tensor& weight,
+                                 const torch::Tensor& bias, int64_t begin, int64_t len) {
   const int64_t k = x.size(0), n = x.size(1), out = weight.size(2);
   auto xc = x.contiguous();
   auto y = torch::empty({k, n, out}, torch::kFloat32);
@@ -45,29 +43,28 @@ torch::Tensor stacked_gemv(const torch::Tensor& x, const torch::Tensor& weight,
   const float* bp = bias.defined() ? bias.data_ptr<float>() : nullptr;
   float* yp = y.data_ptr<float>();
   for (int64_t i = 0; i < k; ++i) {
-    for (int64_t r = 0; r < n; ++r) {
-      gemv_row(xp + (i * n + r) * len, wp + (i * weight.size(1) + begin) * out,
-               bp ? bp + i * out : nullptr, yp + (i * n + r) * out, len, out);
-    }
+    small_gemm(xp + i * n * len, n, wp + (i * weight.size(1) + begin) * out,
+               bp ? bp + i * out : nullptr, yp + i * n * out, len, out);
   }
   return y;
 }
 
-bool use_gemv(const torch::Tensor& x) {
-  return !torch::GradMode::is_enabled() && x.size(1) <= kGemvMaxRows &&
+bool use_small_gemm(const torch::Tensor& x) {
+  return kernels_enabled() && !torch::GradMode::is_enabled() && x.size(1) <= kSmallGemmMaxRows &&
          x.scalar_type() == torch::kFloat32;
 }
 
 }  // namespace
 
 torch::Tensor StackedLinearImpl::forward(const torch::Tensor& x) {
-  if (use_gemv(x)) return stacked_gemv(x, weight, bias, 0, weight.size(1));
+  if (use_small_gemm(x)) return stacked_small_gemm(x, weight, bias, 0, weight.size(1));
   return torch::baddbmm(bias, x, weight);
 }
 
 torch::Tensor StackedLinearImpl::forward_rows(const torch::Tensor& x, int64_t begin, int64_t len,
                                               bool with_bias) {
-  if (use_gemv(x)) return stacked_gemv(x, weight, with_bias ? bias : torch::Tensor(), begin, len);
+  if (use_small_gemm(x))
+    return stacked_small_gemm(x, weight, with_bias ? bias : torch::Tensor(), begin, len);
   auto w = weight.narrow(1, begin, len);
   return with_bias ? torch::baddbmm(bias, x, w) : torch::bmm(x, w);
 }

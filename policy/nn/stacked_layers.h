@@ -12,9 +12,12 @@ torch::Tensor mish(const torch::Tensor& x);
 // Sinusoidal embedding of diffusion timesteps [B] -> [B, dim] (Diffusion Policy's).
 torch::Tensor sinusoidal_embedding(const torch::Tensor& timesteps, int64_t dim);
 
+// Up to this many rows, inference runs on nn::small_gemm instead of LibTorch (measured in
+// bench/policy: OpenBLAS packs the whole weight matrix on every sgemm call).
+inline constexpr int64_t kSmallGemmMaxRows = 8;
+
 // K linear maps: x [K, N, in] -> [K, N, out]. At inference with a few rows (batch 1 is the
-// common case) it runs as K matrix-vector products instead of K packed GEMMs: OpenBLAS packs
-// the whole weight matrix on every sgemm call, which costs ~5x a GEMV at one row.
+// common case) it runs as K small GEMMs on the parameters' memory (nn/kernels.h).
 class StackedLinearImpl : public torch::nn::Module {
  public:
   StackedLinearImpl(int64_t k, int64_t in, int64_t out);

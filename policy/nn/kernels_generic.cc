@@ -1,0 +1,121 @@
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+
+#include "policy/nn/kernels.h"
+
+namespace fdp::policy::nn {
+namespace {
+
+void small_gemm_generic(const float* x, int64_t rows, const float* w, const float* bias, float* y,
+                        int64_t len, int64_t out) {
+  for (int64_t r = 0; r < rows; ++r) {
+    float* yr = y + r * out;
+    const float* xr = x + r * len;
+    if (bias) {
+      std::copy(bias, bias + out, yr);
+    } else {
+      std::fill(yr, yr + out, 0.f);
+    }
+    for (int64_t i = 0; i < len; ++i) {
+      const float xi = xr[i];
+      const float* wr = w + i * out;
+      for (int64_t o = 0; o < out; ++o) yr[o] += xi * wr[o];
+    }
+  }
+}
+
+void mish_generic(const float* x, float* y, int64_t n) {
+  // torch::softplus returns x itself above its threshold of 20.
+  for (int64_t i = 0; i < n; ++i) {
+    const float v = x[i];
+    y[i] = v * std::tanh(v > 20.f ? v : std::log1p(std::exp(v)));
+  }
+}
+
+void packed_gemm_generic(const float* x, int64_t rows, const float* panels, int64_t len,
+                         int64_t out, const float* bias, float* y) {
+  for (int64_t r = 0; r < rows; ++r) {
+    for (int64_t p = 0; p * kPanel < out; ++p) {
+      float acc[kPanel] = {};
+      const float* panel = panels + p * len * kPanel;
+      for (int64_t i = 0; i < len; ++i) {
+        const float xi = x[r * len + i];
+        for (int64_t c = 0; c < kPanel; ++c) acc[c] += xi * panel[i * kPanel + c];
+      }
+      for (int64_t c = 0; c < kPanel && p * kPanel + c < out; ++c)
+        y[r * out + p * kPanel + c] = acc[c] + (bias ? bias[p * kPanel + c] : 0.f);
+    }
+  }
+}
+
+}  // namespace
+
+PackedMatrix pack(const float* w, int64_t len, int64_t out) {
+  PackedMatrix m;
+  m.len = len;
+  m.out = out;
+  const int64_t panels = (out + kPanel - 1) / kPanel;
+  m.panels.assign(static_cast<size_t>(panels * len * kPanel), 0.f);
+  for (int64_t p = 0; p < panels; ++p) {
+    for (int64_t i = 0; i < len; ++i) {
+      for (int64_t c = 0; c < kPanel && p * kPanel + c < out; ++c)
+        m.panels[(p * len + i) * kPanel + c] = w[i * out + p * kPanel + c];
+    }
+  }
+  return m;
+}
+
+void packed_gemm(const float* x, int64_t rows, const PackedMatrix& w, const float* bias, float* y) {
+  detail::kernels().packed_gemm(x, rows, w.panels.data(), w.len, w.out, bias, y);
+}
+
+namespace detail {
+
+Kernels generic_kernels() { return {small_gemm_generic, mish_generic, packed_gemm_generic}; }
+
+const Kernels& kernels() {
+  static const Kernels k = [] {
+    const char* env = std::getenv("FDP_KERNELS");
+    const bool generic = env && std::strcmp(env, "generic") == 0;
+    const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+    return avx2 && !generic ? avx2_kernels() : generic_kernels();
+  }();
+  return k;
+}
+
+}  // namespace detail
+
+namespace {
+std::atomic<bool>& enabled_flag() {
+  static std::atomic<bool> on = [] {
+    const char* env = std::getenv("FDP_KERNELS");
+    return !(env && std::strcmp(env, "off") == 0);
+  }();
+  return on;
+}
+}  // namespace
+
+bool kernels_enabled() { return enabled_flag().load(std::memory_order_relaxed); }
+void enable_kernels(bool on) { enabled_flag().store(on); }
+
+void small_gemm(const float* x, int64_t rows, const float* w, const float* bias, float* y,
+                int64_t len, int64_t out) {
+  detail::kernels().small_gemm(x, rows, w, bias, y, len, out);
+}
+
+void mish(const float* x, float* y, int64_t n) { detail::kernels().mish(x, y, n); }
+
+void layer_norm(const float* x, const float* gamma, const float* beta, float* y, int64_t n) {
+  double sum = 0, sq = 0;
+  for (int64_t i = 0; i < n; ++i) sum += x[i];
+  const double mean = sum / static_cast<double>(n);
+  for (int64_t i = 0; i < n; ++i) sq += (x[i] - mean) * (x[i] - mean);
+  const float m = static_cast<float>(mean);
+  const float inv = static_cast<float>(1.0 / std::sqrt(sq / static_cast<double>(n) + 1e-5));
+  for (int64_t i = 0; i < n; ++i) y[i] = (x[i] - m) * inv * gamma[i] + beta[i];
+}
+
+}  // namespace fdp::policy::nn
