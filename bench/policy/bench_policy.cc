@@ -84,10 +84,11 @@ class LoopScore : public ScoreFunction {
 };
 
 // act() with a given score function: encode, route once, sample.
-torch::Tensor act_with(Policy& p, ScoreFunction& score, const Observation& obs, uint64_t seed) {
+torch::Tensor act_with(Policy& p, ScoreFunction& score, const Observation& obs, uint64_t seed,
+                       int64_t top_k = 0) {
   torch::NoGradGuard ng;
   auto cond = p.encode(obs);
-  auto plan = plan_components(p.route(cond), 0, {}, true);
+  auto plan = plan_components(p.route(cond), top_k, {}, true);
   SeededNoise noise({seed}, {obs.batch()});
   return sample(p.schedule(), SamplerKind::kDdim, 10, score, cond, plan, noise,
                 p.config().horizon(), p.config().action_dim());
@@ -104,6 +105,9 @@ int main(int argc, char** argv) {
   app.add_option("--depth", depth, "residual blocks of each component");
   app.add_option("--train-reps", train_reps);
   app.add_option("--threads", threads);
+  std::vector<int> unet_dims;
+  app.add_option("--unet", unet_dims,
+                 "only the U-Net table, components unet1d with these down_dims (e.g. 64 128 256)");
   CLI11_PARSE(app, argc, argv);
   fdp::runtime::prepare_process(argv, {threads});
   torch::set_num_threads(fdp::runtime::thread_count());
@@ -118,6 +122,39 @@ int main(int argc, char** argv) {
     }
     return c;
   };
+  if (!unet_dims.empty()) {
+    std::string dims;
+    for (int d : unet_dims) dims += (dims.empty() ? "" : ",") + std::to_string(d);
+    std::printf(
+        "act() latency, 10 DDIM steps, batch 1, unet1d(%s) components (kernel 5, 8 groups,"
+        " step embedding 256), obs %ld, action %ld, H 16\n",
+        dims.c_str(), long(obs_dim), long(action_dim));
+    std::printf("%-14s %11s %11s %9s %13s %13s\n", "components", "kernels ms", "LibTorch ms",
+                "ratio", "kernels/K=1", "LibTorch/K=1");
+    double base_on = 0, base_off = 0, all_on = 0, all_off = 0;
+    for (auto [k, top_k] : {std::pair<int64_t, int64_t>{1, 0}, {4, 0}, {4, 2}}) {
+      auto c = default_low_dim_config(obs_dim, action_dim, k);
+      for (auto& comp : *c.mutable_components()) {
+        comp.clear_mlp();
+        for (int d : unet_dims) comp.mutable_unet1d()->add_down_dims(d);
+      }
+      auto p = Policy::from_config(c);
+      Observation obs;
+      obs.low_dim = torch::randn({1, 2, obs_dim});
+      auto stacked = p.score_function();
+      auto [on, off] = kernels_vs_torch(
+          reps, [&] { return median_ms(reps / 3, [&] { act_with(p, *stacked, obs, 1, top_k); }); });
+      if (k == 1) base_on = on, base_off = off;
+      if (k == 4 && top_k == 0) all_on = on, all_off = off;
+      const std::string label = top_k ? "top-2 of K=4" : "K=" + std::to_string(k);
+      std::printf("%-14s %11.2f %11.2f %9.2f %13.2f %13.2f\n", label.c_str(), on, off, on / off,
+                  on / base_on, off / base_off);
+      if (top_k)
+        std::printf("top-2 / all four: kernels %.2f, LibTorch %.2f\n", on / all_on, off / all_off);
+    }
+    return 0;
+  }
+
   std::printf("one component stack's denoising step (forward_prepared), mlp(w%ld,d%ld)\n",
               long(width), long(depth));
   std::printf("%-6s %-3s %14s %14s %10s\n", "batch", "K", "kernels us", "LibTorch us", "ratio");

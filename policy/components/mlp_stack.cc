@@ -62,24 +62,11 @@ torch::Tensor MlpStack::trunk(const torch::Tensor& x, const std::vector<torch::T
   return out_(nn::mish(out_norm_(h))).view({k_, b, shape_.horizon, shape_.action_dim});
 }
 
-namespace {
-
-// Tensor::contiguous() goes through the dispatcher even when it has nothing to do.
-torch::Tensor contiguous(const torch::Tensor& t) { return t.is_contiguous() ? t : t.contiguous(); }
-
-const float* data(const torch::Tensor& t) {
-  FDP_ASSERT(t.is_contiguous() && t.scalar_type() == torch::kFloat32,
-             "kernel operand must be contiguous float32");
-  return t.data_ptr<float>();
-}
-
-}  // namespace
-
 torch::Tensor MlpStack::trunk_kernels(const torch::Tensor& x,
                                       const std::vector<torch::Tensor>& step,
                                       const std::vector<torch::Tensor>& cond) {
   const int64_t b = x.size(0), w = width_, chunk = shape_.horizon * shape_.action_dim;
-  auto xc = contiguous(x);
+  auto xc = x.is_contiguous() ? x : x.contiguous();  // contiguous() dispatches even then
   auto out = torch::empty({k_, b, shape_.horizon, shape_.action_dim}, torch::kFloat32);
   thread_local std::vector<float> scratch;
   scratch.resize(static_cast<size_t>(3 * b * w));
@@ -87,8 +74,8 @@ torch::Tensor MlpStack::trunk_kernels(const torch::Tensor& x,
   if (packed_.empty()) {
     for (int64_t k = 0; k < k_; ++k) {
       auto pack = [&](const nn::StackedLinear& l) {
-        packed_.push_back(nn::pack(data(l->weight) + k * l->weight.size(1) * l->weight.size(2),
-                                   l->weight.size(1), l->weight.size(2)));
+        packed_.push_back(
+            nn::pack(nn::row_data(l->weight, k), l->weight.size(1), l->weight.size(2)));
       };
       pack(in_);
       for (auto& blk : blocks_) pack(blk.fc1), pack(blk.fc2);
@@ -98,9 +85,9 @@ torch::Tensor MlpStack::trunk_kernels(const torch::Tensor& x,
   const size_t layers = 2 + 2 * blocks_.size();
   for (int64_t k = 0; k < k_; ++k) {
     // Row k of a stacked parameter [K, ...], and component k's packed matrices.
-    auto row = [k](const torch::Tensor& p) { return data(p) + k * (p.numel() / p.size(0)); };
+    auto row = [k](const torch::Tensor& p) { return nn::row_data(p, k); };
     const nn::PackedMatrix* mat = &packed_[k * layers];
-    nn::packed_gemm(data(xc), b, *mat++, row(in_->bias), h);
+    nn::packed_gemm(nn::float_data(xc), b, *mat++, row(in_->bias), h);
     for (size_t i = 0; i < blocks_.size(); ++i) {
       auto& blk = blocks_[i];
       for (int64_t r = 0; r < b; ++r)
@@ -114,8 +101,7 @@ torch::Tensor MlpStack::trunk_kernels(const torch::Tensor& x,
         for (int64_t o = 0; o < w; ++o) yr[o] = yr[o] * (1 + s[o] + c[o]) + s[w + o] + c[w + o];
       }
       nn::mish(y, y, b * w);
-      nn::packed_gemm(y, b, *mat++, row(blk.fc2->bias), t);
-      for (int64_t j = 0; j < b * w; ++j) h[j] += t[j];
+      nn::packed_gemm(y, b, *mat++, row(blk.fc2->bias), h, /*accumulate=*/true);
     }
     for (int64_t r = 0; r < b; ++r)
       nn::layer_norm(h + r * w, row(out_norm_->weight), row(out_norm_->bias), t + r * w, w);

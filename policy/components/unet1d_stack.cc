@@ -2,6 +2,8 @@
 
 #include "common/error.h"
 
+#include <algorithm>
+
 namespace fdp::policy {
 
 std::vector<int64_t> unet_down_dims(const pb::Unet1dComponentConfig& config) {
@@ -114,6 +116,180 @@ torch::Tensor Unet1dStack::forward(const torch::Tensor& x, const torch::Tensor& 
   }
   h = final_conv_(final_block_(h));  // [B, K*A, H]
   return h.view({b, k_, shape_.action_dim, shape_.horizon}).permute({1, 0, 3, 2}).contiguous();
+}
+
+namespace {
+
+struct UnetRequestCache : RequestCache {
+  std::vector<torch::Tensor> cond;  // c term of each residual block's FiLM, [K, B, 2C]
+};
+
+using nn::float_data;
+using nn::row_data;
+
+// Component k of a stacked (transposed) convolution, packed.
+template <typename Conv>
+nn::PackedConv1d pack_conv(const Conv& conv, int64_t k, bool transposed) {
+  const auto& w = conv->weight;  // [K, out, in, kernel], transposed [K, in, out, kernel]
+  return nn::pack_conv1d(row_data(w, k), row_data(conv->bias, k),
+                         transposed ? w.size(1) : w.size(2), transposed ? w.size(2) : w.size(1),
+                         w.size(3), conv->stride, conv->padding, transposed);
+}
+
+}  // namespace
+
+std::vector<Unet1dStack::ResBlock*> Unet1dStack::res_blocks() {
+  std::vector<ResBlock*> out;
+  for (auto& d : down_) out.push_back(&d.first), out.push_back(&d.second);
+  for (auto& m : mid_) out.push_back(&m);
+  for (auto& u : up_) out.push_back(&u.first), out.push_back(&u.second);
+  return out;
+}
+
+std::unique_ptr<RequestCache> Unet1dStack::prepare(const torch::Tensor& cond) {
+  auto cache = std::make_unique<UnetRequestCache>();
+  auto c = nn::mish(cond).unsqueeze(0).expand({k_, cond.size(0), -1});
+  for (auto* r : res_blocks())
+    cache->cond.push_back(r->film->forward_rows(c, step_dim_, shape_.cond_dim, false).contiguous());
+  return cache;
+}
+
+std::vector<torch::Tensor> Unet1dStack::step_terms(int64_t timestep) {
+  auto temb = nn::sinusoidal_embedding(torch::full({1}, timestep, torch::kInt64), step_dim_)
+                  .unsqueeze(0)
+                  .expand({k_, 1, -1});
+  // global = mish(cat(step embedding, c)): mish is elementwise, so each part is its own term.
+  auto g = nn::mish(step2_(nn::mish(step1_(temb))));
+  std::vector<torch::Tensor> out;
+  for (auto* r : res_blocks())
+    out.push_back(r->film->forward_rows(g, 0, step_dim_, true).contiguous());
+  return out;
+}
+
+void Unet1dStack::pack_weights() {
+  packed_res_.assign(k_, {});
+  packed_down_.assign(k_, {});
+  packed_up_.assign(k_, {});
+  packed_final_block_.clear();
+  packed_final_conv_.clear();
+  for (int64_t k = 0; k < k_; ++k) {
+    for (auto* r : res_blocks()) {
+      PackedRes p{pack_conv(r->block0.conv, k, false), pack_conv(r->block1.conv, k, false), {}};
+      if (r->residual) p.residual = pack_conv(r->residual, k, false);
+      packed_res_[k].push_back(std::move(p));
+    }
+    for (auto& d : downsample_)
+      packed_down_[k].push_back(d ? pack_conv(d, k, false) : nn::PackedConv1d{});
+    for (auto& u : upsample_) packed_up_[k].push_back(pack_conv(u, k, true));
+    packed_final_block_.push_back(pack_conv(final_block_.conv, k, false));
+    packed_final_conv_.push_back(pack_conv(final_conv_, k, false));
+  }
+}
+
+torch::Tensor Unet1dStack::run_kernels(const torch::Tensor& x,
+                                       const std::vector<torch::Tensor>& step,
+                                       const std::vector<torch::Tensor>& cond) {
+  if (packed_res_.empty()) pack_weights();
+  const int64_t batch = x.size(0), horizon = shape_.horizon, action = shape_.action_dim;
+  auto xc = x.is_contiguous() ? x : x.contiguous();
+  auto out = torch::empty({k_, batch, horizon, action}, torch::kFloat32);
+  const auto blocks = res_blocks();
+  // Activations are position-major, [len, channels], one sample of one component at a time.
+  struct Act {
+    std::vector<float> v;
+    int64_t len = 0, channels = 0;
+  };
+  for (int64_t k = 0; k < k_; ++k) {
+    for (int64_t b = 0; b < batch; ++b) {
+      const float* xb = float_data(xc) + b * horizon * action;
+      Act h{{xb, xb + horizon * action}, horizon, action};
+      auto conv_block = [&](const nn::PackedConv1d& conv, const nn::StackedGroupNorm& norm,
+                            const Act& in) {
+        Act a{std::vector<float>(static_cast<size_t>(conv.out_len(in.len) * conv.out)),
+              conv.out_len(in.len), conv.out};
+        conv.apply(in.v.data(), in.len, a.v.data());
+        nn::group_norm(a.v.data(), a.len, a.channels, groups_, row_data(norm->weight, k),
+                       row_data(norm->bias, k), a.v.data());
+        nn::mish(a.v.data(), a.v.data(), a.len * a.channels);
+        return a;
+      };
+      size_t j = 0;
+      auto res = [&](const Act& in) {
+        const ResBlock& r = *blocks[j];
+        const PackedRes& p = packed_res_[k][j];
+        Act a = conv_block(p.conv0, r.block0.norm, in);
+        const int64_t c = a.channels;
+        const float* s = row_data(step[j], k);
+        const float* f = row_data(cond[j], k) + b * 2 * c;
+        for (int64_t l = 0; l < a.len; ++l) {
+          for (int64_t ch = 0; ch < c; ++ch) {
+            float& v = a.v[l * c + ch];
+            v = (s[ch] + f[ch]) * v + (s[c + ch] + f[c + ch]);
+          }
+        }
+        Act o = conv_block(p.conv1, r.block1.norm, a);
+        if (p.residual.taps.empty()) {
+          for (size_t i = 0; i < o.v.size(); ++i) o.v[i] += in.v[i];
+        } else {
+          std::vector<float> rv(o.v.size());
+          p.residual.apply(in.v.data(), in.len, rv.data());
+          for (size_t i = 0; i < o.v.size(); ++i) o.v[i] += rv[i];
+        }
+        ++j;
+        return o;
+      };
+      auto resample = [](const nn::PackedConv1d& conv, const Act& in) {
+        Act a{std::vector<float>(static_cast<size_t>(conv.out_len(in.len) * conv.out)),
+              conv.out_len(in.len), conv.out};
+        conv.apply(in.v.data(), in.len, a.v.data());
+        return a;
+      };
+      std::vector<Act> skips;
+      for (size_t i = 0; i < down_.size(); ++i) {
+        h = res(h);
+        h = res(h);
+        skips.push_back(h);
+        if (!packed_down_[k][i].taps.empty()) h = resample(packed_down_[k][i], h);
+      }
+      for (size_t m = 0; m < mid_.size(); ++m) h = res(h);
+      for (size_t u = 0; u < up_.size(); ++u) {
+        // Channels of h, then of the skip, at every position (torch::cat along channels).
+        const Act& s = skips[skips.size() - 1 - u];
+        Act cat{std::vector<float>(static_cast<size_t>(h.len * (h.channels + s.channels))), h.len,
+                h.channels + s.channels};
+        for (int64_t l = 0; l < h.len; ++l) {
+          std::copy(h.v.begin() + l * h.channels, h.v.begin() + (l + 1) * h.channels,
+                    cat.v.begin() + l * cat.channels);
+          std::copy(s.v.begin() + l * s.channels, s.v.begin() + (l + 1) * s.channels,
+                    cat.v.begin() + l * cat.channels + h.channels);
+        }
+        h = res(cat);
+        h = res(h);
+        h = resample(packed_up_[k][u], h);
+      }
+      h = conv_block(packed_final_block_[k], final_block_.norm, h);
+      packed_final_conv_[k].apply(h.v.data(), h.len,
+                                  out.data_ptr<float>() + (k * batch + b) * horizon * action);
+    }
+  }
+  return out;
+}
+
+torch::Tensor Unet1dStack::forward_prepared(const torch::Tensor& x, int64_t timestep,
+                                            const torch::Tensor& cond, RequestCache* cache) {
+  auto* c = dynamic_cast<UnetRequestCache*>(cache);
+  const bool kernels = c && nn::kernels_enabled() && !torch::GradMode::is_enabled() &&
+                       x.size(0) <= nn::kSmallGemmMaxRows && x.scalar_type() == torch::kFloat32;
+  if (!kernels) return ComponentStack::forward_prepared(x, timestep, cond, cache);
+  const int64_t version = parameter_version();
+  if (version != cache_version_) {
+    step_cache_.clear();
+    packed_res_.clear();
+    cache_version_ = version;
+  }
+  auto it = step_cache_.find(timestep);
+  if (it == step_cache_.end()) it = step_cache_.emplace(timestep, step_terms(timestep)).first;
+  return run_kernels(x, it->second, c->cond);
 }
 
 }  // namespace fdp::policy

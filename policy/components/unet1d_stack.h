@@ -4,7 +4,10 @@
 // conditioning = concat(step embedding, c); down: 2 residual blocks + Conv1d(k3,s2); up:
 // 2 residual blocks + ConvTranspose1d(k4,s2)). K copies run as grouped convolutions.
 #include "policy/components/component_stack.h"
+#include "policy/nn/kernels.h"
 #include "policy/nn/stacked_layers.h"
+
+#include <map>
 
 namespace fdp::policy {
 
@@ -15,6 +18,11 @@ class Unet1dStack : public ComponentStack {
   Unet1dStack(const pb::ComponentConfig& config, const ComponentShape& shape, int64_t k);
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& timesteps,
                         const torch::Tensor& cond) override;
+  // Inference: the FiLM of every residual block splits into a c term (once per request) and a
+  // step term (once per timestep, cached); at batch <= 8 the network runs on nn/kernels.h.
+  std::unique_ptr<RequestCache> prepare(const torch::Tensor& cond) override;
+  torch::Tensor forward_prepared(const torch::Tensor& x, int64_t timestep,
+                                 const torch::Tensor& cond, RequestCache* cache) override;
 
   // Conv1d -> GroupNorm -> Mish, stacked.
   struct ConvBlock {
@@ -33,6 +41,23 @@ class Unet1dStack : public ComponentStack {
   ResBlock make_res(const std::string& name, int64_t in, int64_t out);
   ConvBlock make_conv(const std::string& name, int64_t in, int64_t out);
   torch::Tensor run_res(ResBlock& r, const torch::Tensor& x, const torch::Tensor& global);
+  // Every residual block in evaluation order: down (two per level), mid, up (two per level).
+  std::vector<ResBlock*> res_blocks();
+  std::vector<torch::Tensor> step_terms(int64_t timestep);  // [K, 1, 2C] per residual block
+  torch::Tensor run_kernels(const torch::Tensor& x, const std::vector<torch::Tensor>& step,
+                            const std::vector<torch::Tensor>& cond);
+
+  struct PackedRes {
+    nn::PackedConv1d conv0, conv1, residual;  // residual.taps empty: identity
+  };
+  void pack_weights();
+  std::vector<std::vector<PackedRes>> packed_res_;
+  // Per component: every residual block, the down/up-sampling convolutions per level (taps
+  // empty on the last down level), the final convolutions. Valid like the step cache.
+  std::vector<std::vector<nn::PackedConv1d>> packed_down_, packed_up_;
+  std::vector<nn::PackedConv1d> packed_final_block_, packed_final_conv_;
+  std::map<int64_t, std::vector<torch::Tensor>> step_cache_;
+  int64_t cache_version_ = -1;
 
   int64_t step_dim_, kernel_, groups_;
   nn::StackedLinear step1_{nullptr}, step2_{nullptr};

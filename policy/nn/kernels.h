@@ -23,8 +23,30 @@ struct PackedMatrix {
 };
 PackedMatrix pack(const float* w, int64_t len, int64_t out);
 
-// y [rows, out] = x [rows, len] W (+ bias [out]), W packed.
-void packed_gemm(const float* x, int64_t rows, const PackedMatrix& w, const float* bias, float* y);
+// y [rows, out] = x [rows, len] W (+ bias [out]), W packed; added to y when `accumulate`.
+void packed_gemm(const float* x, int64_t rows, const PackedMatrix& w, const float* bias, float* y,
+                 bool accumulate = false);
+
+// A 1-D convolution (or transposed convolution) of one sample, one packed [in, out] matrix
+// per tap, applied position-major: x [len, in] -> y [out_len(len), out].
+struct PackedConv1d {
+  std::vector<PackedMatrix> taps;
+  const float* bias = nullptr;  // [out], the layer's own memory
+  int64_t in = 0, out = 0, stride = 1, padding = 0;
+  bool transposed = false;
+  int64_t out_len(int64_t len) const;
+  void apply(const float* x, int64_t len, float* y) const;
+};
+// `weight` is one component's [out, in, kernel] (a convolution, as torch::conv1d) or
+// [in, out, kernel] (transposed, as torch::conv_transpose1d).
+PackedConv1d pack_conv1d(const float* weight, const float* bias, int64_t in, int64_t out,
+                         int64_t kernel, int64_t stride, int64_t padding, bool transposed);
+
+// Group norm of one sample stored position-major, x [len, channels] (channels contiguous):
+// `groups` groups of consecutive channels, statistics over the group's channels at every
+// position, affine gamma, beta [channels] (eps 1e-5, as torch::group_norm); y may be x.
+void group_norm(const float* x, int64_t len, int64_t channels, int64_t groups, const float* gamma,
+                const float* beta, float* y);
 
 // y = x * tanh(softplus(x)), elementwise; y may be x.
 void mish(const float* x, float* y, int64_t n);
@@ -44,7 +66,7 @@ struct Kernels {
   void (*mish)(const float*, float*, int64_t);
   // Raw pointers only: the AVX2 build must not instantiate std::vector's inline members.
   void (*packed_gemm)(const float* x, int64_t rows, const float* panels, int64_t len, int64_t out,
-                      const float* bias, float* y);
+                      const float* bias, float* y, bool accumulate);
 };
 Kernels generic_kernels();
 Kernels avx2_kernels();

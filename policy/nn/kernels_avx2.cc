@@ -73,7 +73,7 @@ void small_gemm_avx2(const float* x, int64_t rows, const float* w, const float* 
 // NP sequential weight streams.
 template <int NB, int NP>
 void packed_tile(const float* x, int64_t len, const float* panels, const float* bias, float* y,
-                 int64_t out, int64_t p0) {
+                 int64_t out, int64_t p0, bool accumulate) {
   // One flat array with constant indices, fully unrolled: GCC keeps it in registers (a nested
   // array is spilled to the stack on every iteration).
   constexpr int kAcc = NB * NP * 2;
@@ -105,7 +105,8 @@ void packed_tile(const float* x, int64_t len, const float* panels, const float* 
       const int64_t o0 = (p0 + p) * kPanel;
       const float* t = tmp + (b * NP + p) * 2 * 8;
       for (int64_t c = 0; c < kPanel && o0 + c < out; ++c)
-        y[b * out + o0 + c] = t[c] + (bias ? bias[o0 + c] : 0.f);
+        y[b * out + o0 + c] =
+            (accumulate ? y[b * out + o0 + c] : 0.f) + t[c] + (bias ? bias[o0 + c] : 0.f);
     }
   }
 }
@@ -113,26 +114,27 @@ void packed_tile(const float* x, int64_t len, const float* panels, const float* 
 // NB rows across every panel: NP panels at a time, then one.
 template <int NB, int NP>
 void packed_rows(const float* x, const float* w, int64_t len, int64_t out, const float* bias,
-                 float* y) {
+                 float* y, bool accumulate) {
   const int64_t panels = (out + kPanel - 1) / kPanel;
   int64_t p = 0;
-  for (; p + NP <= panels; p += NP) packed_tile<NB, NP>(x, len, w, bias, y, out, p);
-  for (; p < panels; ++p) packed_tile<NB, 1>(x, len, w, bias, y, out, p);
+  for (; p + NP <= panels; p += NP) packed_tile<NB, NP>(x, len, w, bias, y, out, p, accumulate);
+  for (; p < panels; ++p) packed_tile<NB, 1>(x, len, w, bias, y, out, p, accumulate);
 }
 
 void packed_gemm_avx2(const float* x, int64_t rows, const float* w, int64_t len, int64_t out,
-                      const float* bias, float* y) {
+                      const float* bias, float* y, bool accumulate) {
   int64_t r = 0;
-  for (; r + 4 <= rows; r += 4) packed_rows<4, 1>(x + r * len, w, len, out, bias, y + r * out);
+  for (; r + 4 <= rows; r += 4)
+    packed_rows<4, 1>(x + r * len, w, len, out, bias, y + r * out, accumulate);
   switch (rows - r) {
     case 3:
-      packed_rows<3, 1>(x + r * len, w, len, out, bias, y + r * out);
+      packed_rows<3, 1>(x + r * len, w, len, out, bias, y + r * out, accumulate);
       break;
     case 2:
-      packed_rows<2, 2>(x + r * len, w, len, out, bias, y + r * out);
+      packed_rows<2, 2>(x + r * len, w, len, out, bias, y + r * out, accumulate);
       break;
     case 1:
-      packed_rows<1, 4>(x + r * len, w, len, out, bias, y + r * out);
+      packed_rows<1, 4>(x + r * len, w, len, out, bias, y + r * out, accumulate);
       break;
     default:
       break;

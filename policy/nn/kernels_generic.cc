@@ -36,7 +36,7 @@ void mish_generic(const float* x, float* y, int64_t n) {
 }
 
 void packed_gemm_generic(const float* x, int64_t rows, const float* panels, int64_t len,
-                         int64_t out, const float* bias, float* y) {
+                         int64_t out, const float* bias, float* y, bool accumulate) {
   for (int64_t r = 0; r < rows; ++r) {
     for (int64_t p = 0; p * kPanel < out; ++p) {
       float acc[kPanel] = {};
@@ -46,7 +46,8 @@ void packed_gemm_generic(const float* x, int64_t rows, const float* panels, int6
         for (int64_t c = 0; c < kPanel; ++c) acc[c] += xi * panel[i * kPanel + c];
       }
       for (int64_t c = 0; c < kPanel && p * kPanel + c < out; ++c)
-        y[r * out + p * kPanel + c] = acc[c] + (bias ? bias[p * kPanel + c] : 0.f);
+        y[r * out + p * kPanel + c] = (accumulate ? y[r * out + p * kPanel + c] : 0.f) + acc[c] +
+                                      (bias ? bias[p * kPanel + c] : 0.f);
     }
   }
 }
@@ -68,8 +69,9 @@ PackedMatrix pack(const float* w, int64_t len, int64_t out) {
   return m;
 }
 
-void packed_gemm(const float* x, int64_t rows, const PackedMatrix& w, const float* bias, float* y) {
-  detail::kernels().packed_gemm(x, rows, w.panels.data(), w.len, w.out, bias, y);
+void packed_gemm(const float* x, int64_t rows, const PackedMatrix& w, const float* bias, float* y,
+                 bool accumulate) {
+  detail::kernels().packed_gemm(x, rows, w.panels.data(), w.len, w.out, bias, y, accumulate);
 }
 
 namespace detail {
@@ -107,6 +109,90 @@ void small_gemm(const float* x, int64_t rows, const float* w, const float* bias,
 }
 
 void mish(const float* x, float* y, int64_t n) { detail::kernels().mish(x, y, n); }
+
+PackedConv1d pack_conv1d(const float* weight, const float* bias, int64_t in, int64_t out,
+                         int64_t kernel, int64_t stride, int64_t padding, bool transposed) {
+  PackedConv1d p;
+  p.bias = bias;
+  p.in = in;
+  p.out = out;
+  p.stride = stride;
+  p.padding = padding;
+  p.transposed = transposed;
+  std::vector<float> tap(static_cast<size_t>(in * out));
+  for (int64_t t = 0; t < kernel; ++t) {
+    for (int64_t i = 0; i < in; ++i) {
+      for (int64_t o = 0; o < out; ++o) {
+        tap[i * out + o] =
+            transposed ? weight[(i * out + o) * kernel + t] : weight[(o * in + i) * kernel + t];
+      }
+    }
+    p.taps.push_back(pack(tap.data(), in, out));
+  }
+  return p;
+}
+
+int64_t PackedConv1d::out_len(int64_t len) const {
+  const int64_t kernel = static_cast<int64_t>(taps.size());
+  return transposed ? (len - 1) * stride - 2 * padding + kernel
+                    : (len + 2 * padding - kernel) / stride + 1;
+}
+
+void PackedConv1d::apply(const float* x, int64_t len, float* y) const {
+  const int64_t lo = out_len(len), kernel = static_cast<int64_t>(taps.size());
+  for (int64_t l = 0; l < lo; ++l) std::copy(bias, bias + out, y + l * out);
+  std::vector<float> tmp;
+  for (int64_t t = 0; t < kernel; ++t) {
+    if (transposed) {
+      // Input position i lands on output position i * stride + t - padding.
+      tmp.resize(static_cast<size_t>(len * out));
+      packed_gemm(x, len, taps[t], nullptr, tmp.data());
+      for (int64_t i = 0; i < len; ++i) {
+        const int64_t o = i * stride + t - padding;
+        if (o < 0 || o >= lo) continue;
+        for (int64_t c = 0; c < out; ++c) y[o * out + c] += tmp[i * out + c];
+      }
+    } else if (stride == 1) {
+      // Output positions whose input position l + t - padding exists: one contiguous block.
+      const int64_t l0 = std::max<int64_t>(0, padding - t);
+      const int64_t l1 = std::min(lo, len + padding - t);
+      if (l1 > l0) {
+        packed_gemm(x + (l0 + t - padding) * in, l1 - l0, taps[t], nullptr, y + l0 * out,
+                    /*accumulate=*/true);
+      }
+    } else {
+      tmp.assign(static_cast<size_t>(lo * in), 0.f);
+      for (int64_t l = 0; l < lo; ++l) {
+        const int64_t src = l * stride + t - padding;
+        if (src >= 0 && src < len) std::copy(x + src * in, x + (src + 1) * in, tmp.data() + l * in);
+      }
+      packed_gemm(tmp.data(), lo, taps[t], nullptr, y, /*accumulate=*/true);
+    }
+  }
+}
+
+void group_norm(const float* x, int64_t len, int64_t channels, int64_t groups, const float* gamma,
+                const float* beta, float* y) {
+  const int64_t per = channels / groups;
+  for (int64_t g = 0; g < groups; ++g) {
+    double sum = 0, sq = 0;
+    for (int64_t l = 0; l < len; ++l)
+      for (int64_t c = g * per; c < (g + 1) * per; ++c) sum += x[l * channels + c];
+    const double n = static_cast<double>(len * per), mean = sum / n;
+    for (int64_t l = 0; l < len; ++l) {
+      for (int64_t c = g * per; c < (g + 1) * per; ++c) {
+        const double d = x[l * channels + c] - mean;
+        sq += d * d;
+      }
+    }
+    const float m = static_cast<float>(mean);
+    const float inv = static_cast<float>(1.0 / std::sqrt(sq / n + 1e-5));
+    for (int64_t l = 0; l < len; ++l) {
+      for (int64_t c = g * per; c < (g + 1) * per; ++c)
+        y[l * channels + c] = (x[l * channels + c] - m) * inv * gamma[c] + beta[c];
+    }
+  }
+}
 
 void layer_norm(const float* x, const float* gamma, const float* beta, float* y, int64_t n) {
   double sum = 0, sq = 0;

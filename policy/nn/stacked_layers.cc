@@ -1,8 +1,9 @@
 #include "policy/nn/stacked_layers.h"
 
-#include "policy/nn/kernels.h"
-
 #include <cmath>
+
+#include "common/error.h"
+#include "policy/nn/kernels.h"
 
 namespace fdp::policy::nn {
 namespace {
@@ -110,6 +111,18 @@ StackedGroupNormImpl::StackedGroupNormImpl(int64_t k_, int64_t groups_, int64_t 
 
 torch::Tensor StackedGroupNormImpl::forward(const torch::Tensor& x) {
   return torch::group_norm(x, k * groups, weight.flatten(), bias.flatten());
+}
+
+const float* float_data(const torch::Tensor& t) {
+  FDP_ASSERT(t.is_contiguous() && t.scalar_type() == torch::kFloat32,
+             "kernel operand must be contiguous float32, got {} ({}contiguous)",
+             std::string(t.dtype().name()), t.is_contiguous() ? "" : "non-");
+  return t.data_ptr<float>();
+}
+
+const float* row_data(const torch::Tensor& stacked, int64_t k) {
+  FDP_ASSERT(k >= 0 && k < stacked.size(0), "row {} of a stack of {}", k, stacked.size(0));
+  return float_data(stacked) + k * (stacked.numel() / stacked.size(0));
 }
 
 torch::Tensor split_components(const torch::Tensor& x, int64_t k) {

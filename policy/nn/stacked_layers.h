@@ -69,6 +69,11 @@ class StackedGroupNormImpl : public torch::nn::Module {
 };
 TORCH_MODULE(StackedGroupNorm);
 
+// The memory the inference kernels read: a contiguous float32 tensor's, and component k's
+// slice of a stacked parameter [K, ...]. Anything else is a programming error (asserted).
+const float* float_data(const torch::Tensor& t);
+const float* row_data(const torch::Tensor& stacked, int64_t k);
+
 // [B, K*C, L] <-> [B, K, C, L] helpers for per-component channel operations.
 torch::Tensor split_components(const torch::Tensor& x, int64_t k);
 torch::Tensor merge_components(const torch::Tensor& x);

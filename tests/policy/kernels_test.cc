@@ -43,11 +43,14 @@ TEST(Kernels, GemmsEqualADoublePrecisionLoop) {
             for (auto& e : *v) e = u(gen);
           const auto packed = nn::pack(w.data(), len, out);
           for (bool bias : {false, true}) {
-            std::vector<float> plain(rows * out, NAN), pk(rows * out, NAN);
+            // The packed product is also checked accumulating onto a y that holds 0.5.
+            std::vector<float> plain(rows * out, NAN), pk(rows * out, NAN), acc(rows * out, 0.5f);
             k.small_gemm(x.data(), rows, w.data(), bias ? b.data() : nullptr, plain.data(), len,
                          out);
             k.packed_gemm(x.data(), rows, packed.panels.data(), len, out, bias ? b.data() : nullptr,
-                          pk.data());
+                          pk.data(), false);
+            k.packed_gemm(x.data(), rows, packed.panels.data(), len, out, bias ? b.data() : nullptr,
+                          acc.data(), true);
             for (int64_t r = 0; r < rows; ++r) {
               for (int64_t o = 0; o < out; ++o) {
                 double ref = bias ? b[o] : 0.0;
@@ -56,8 +59,10 @@ TEST(Kernels, GemmsEqualADoublePrecisionLoop) {
                                    std::to_string(len) + " out " + std::to_string(out) + " bias " +
                                    std::to_string(bias) + " at " + std::to_string(r) + "," +
                                    std::to_string(o);
-                ASSERT_NEAR(plain[r * out + o], ref, 1e-5 * (1 + std::abs(ref))) << where;
-                ASSERT_NEAR(pk[r * out + o], ref, 1e-5 * (1 + std::abs(ref))) << where;
+                const double tol = 1e-5 * (1 + std::abs(ref));
+                ASSERT_NEAR(plain[r * out + o], ref, tol) << where;
+                ASSERT_NEAR(pk[r * out + o], ref, tol) << where;
+                ASSERT_NEAR(acc[r * out + o], ref + 0.5, tol) << where;
               }
             }
           }
@@ -105,37 +110,51 @@ pb::ComponentConfig mlp_component(int width) {
   return c;
 }
 
+pb::ComponentConfig unet_component(int64_t kernel) {
+  pb::ComponentConfig c;
+  auto* u = c.mutable_unet1d();
+  for (int d : {16, 32, 64}) u->add_down_dims(d);
+  u->set_step_embed_dim(16);
+  u->set_kernel_size(kernel);
+  u->set_n_groups(8);
+  return c;
+}
+
+// A stack's prepared inference with the kernels on equals the same with LibTorch, for every
+// batch size the kernels take, before and after its weights change in place.
+void expect_kernels_equal_torch(const pb::ComponentConfig& config, int64_t k) {
+  const ComponentShape shape{16, 3, 10};
+  auto stack = make_component_stack(config, shape, k);
+  torch::NoGradGuard ng;
+  auto check = [&](int64_t b, int64_t timestep) {
+    auto x = torch::randn({b, shape.horizon, shape.action_dim});
+    auto cond = torch::randn({b, shape.cond_dim});
+    auto cache = stack->prepare(cond);
+    auto fast = stack->forward_prepared(x, timestep, cond, cache.get());
+    KernelsOff off;
+    auto c2 = stack->prepare(cond);
+    auto slow = stack->forward_prepared(x, timestep, cond, c2.get());
+    EXPECT_TRUE(torch::allclose(fast, slow, 1e-5, 1e-5))
+        << architecture_name(config) << " K " << k << " batch " << b << ": max diff "
+        << (fast - slow).abs().max().item<float>();
+  };
+  for (int64_t b : {1, 2, 3, 5, 8}) check(b, 37);
+  // Weights changed in place (training, streaming): the packed copies must be rebuilt.
+  for (auto& p : stack->parameters()) p.mul_(0.9);
+  check(2, 37);
+}
+
 TEST(Kernels, MlpComponentsEqualLibTorch) {
   torch::manual_seed(11);
   for (int width : {32, 40}) {
-    for (int64_t k : {1, 3}) {
-      auto stack = make_component_stack(mlp_component(width), {8, 3, 10}, k);
-      torch::NoGradGuard ng;
-      for (int64_t b : {1, 2, 3, 5, 8}) {
-        auto x = torch::randn({b, 8, 3});
-        auto cond = torch::randn({b, 10});
-        auto cache = stack->prepare(cond);
-        auto fast = stack->forward_prepared(x, 37, cond, cache.get());
-        torch::Tensor slow;
-        {
-          KernelsOff off;
-          auto c2 = stack->prepare(cond);
-          slow = stack->forward_prepared(x, 37, cond, c2.get());
-        }
-        EXPECT_TRUE(torch::allclose(fast, slow, 1e-5, 1e-5))
-            << "width " << width << " K " << k << " batch " << b << ": max diff "
-            << (fast - slow).abs().max().item<float>();
-      }
-      // Weights changed in place: the packed copy is stale and must be rebuilt.
-      for (auto& p : stack->parameters()) p.mul_(0.9);
-      auto x = torch::randn({2, 8, 3});
-      auto cond = torch::randn({2, 10});
-      auto cache = stack->prepare(cond);
-      auto fast = stack->forward_prepared(x, 5, cond, cache.get());
-      KernelsOff off;
-      auto c2 = stack->prepare(cond);
-      EXPECT_TRUE(torch::allclose(fast, stack->forward_prepared(x, 5, cond, c2.get()), 1e-5, 1e-5));
-    }
+    for (int64_t k : {1, 3}) expect_kernels_equal_torch(mlp_component(width), k);
+  }
+}
+
+TEST(Kernels, Unet1dComponentsEqualLibTorch) {
+  torch::manual_seed(12);
+  for (int64_t kernel : {3, 5}) {
+    for (int64_t k : {1, 2}) expect_kernels_equal_torch(unet_component(kernel), k);
   }
 }
 
