@@ -124,15 +124,20 @@ struct Policy::State {
 
 namespace {
 
-// Score function over a model's components: selects the requested rows of each stack once
-// per component set, and prepares each stack's per-request cache once per request.
+// Score function over a model's components: prepares each stack's per-request cache once per
+// request. A subset of a stack's rows (top-k, masks) is evaluated in place when the inference
+// kernels take the batch, and from a copy of those rows otherwise (LibTorch computes every row
+// of a stack), made once per component set.
 class LocalScoreFunction : public ScoreFunction {
  public:
   explicit LocalScoreFunction(PolicyModel& model) : model_(model) {}
 
   void prepare(const torch::Tensor& cond, const std::vector<int64_t>& components) override {
-    if (components != prepared_ || weights_changed()) select(components);
-    for (auto& p : parts_) p.cache = p.stack->prepare(cond);
+    const bool in_place = ComponentStack::kernels_take(cond);
+    if (components != prepared_ || in_place != in_place_ || weights_changed())
+      select(components, in_place);
+    for (auto& p : parts_)
+      p.cache = p.rows.empty() ? p.stack->prepare(cond) : p.stack->prepare_rows(cond, p.rows);
     cond_ = cond;
   }
 
@@ -153,6 +158,7 @@ class LocalScoreFunction : public ScoreFunction {
  private:
   struct Part {
     std::shared_ptr<ComponentStack> stack;
+    std::vector<int64_t> rows;      // rows of `stack` to evaluate (empty: all)
     std::vector<size_t> positions;  // where each row goes in the output
     std::unique_ptr<RequestCache> cache;
     const ComponentStack* source;  // the model's stack the part was selected from
@@ -168,7 +174,7 @@ class LocalScoreFunction : public ScoreFunction {
     return false;
   }
 
-  void select(const std::vector<int64_t>& components) {
+  void select(const std::vector<int64_t>& components, bool in_place) {
     parts_.clear();
     const auto& groups = model_.groups();
     std::vector<std::vector<int64_t>> rows(groups.size());
@@ -183,14 +189,22 @@ class LocalScoreFunction : public ScoreFunction {
       const bool whole = static_cast<int64_t>(rows[g].size()) == groups[g].stack->size() &&
                          std::is_sorted(rows[g].begin(), rows[g].end());
       const auto& src = groups[g].stack;
-      parts_.push_back({whole ? src : src->select(rows[g]), pos[g], nullptr, src.get(),
-                        src->parameter_version()});
+      if (whole) {
+        parts_.push_back({src, {}, pos[g], nullptr, src.get(), src->parameter_version()});
+      } else if (in_place) {
+        parts_.push_back({src, rows[g], pos[g], nullptr, src.get(), src->parameter_version()});
+      } else {
+        parts_.push_back(
+            {src->select(rows[g]), {}, pos[g], nullptr, src.get(), src->parameter_version()});
+      }
     }
     prepared_ = components;
+    in_place_ = in_place;
   }
 
   PolicyModel& model_;
   std::vector<int64_t> prepared_;
+  bool in_place_ = false;
   std::vector<Part> parts_;
   torch::Tensor cond_;
 };

@@ -139,11 +139,16 @@ int main(int argc, char** argv) {
         for (int d : unet_dims) comp.mutable_unet1d()->add_down_dims(d);
       }
       auto p = Policy::from_config(c);
-      Observation obs;
-      obs.low_dim = torch::randn({1, 2, obs_dim});
+      // Eight observations in turn, so that top-k's component set changes between requests
+      // as it does in an evaluation.
+      std::vector<Observation> pool(8);
+      for (auto& o : pool) o.low_dim = torch::randn({1, 2, obs_dim});
+      size_t next = 0;
       auto stacked = p.score_function();
-      auto [on, off] = kernels_vs_torch(
-          reps, [&] { return median_ms(reps / 3, [&] { act_with(p, *stacked, obs, 1, top_k); }); });
+      auto [on, off] = kernels_vs_torch(reps, [&] {
+        return median_ms(reps / 3,
+                         [&] { act_with(p, *stacked, pool[next++ % pool.size()], 1, top_k); });
+      });
       if (k == 1) base_on = on, base_off = off;
       if (k == 4 && top_k == 0) all_on = on, all_off = off;
       const std::string label = top_k ? "top-2 of K=4" : "K=" + std::to_string(k);

@@ -19,6 +19,10 @@ export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
     echo '```'
     echo
   done
+  echo '```'
+  "$build/bench/policy/bench_policy" --unet 64 128 256 --reps 15
+  echo '```'
+  echo
 } > "$out.tmp"
 mv "$out.tmp" "$out"
 cat "$out"

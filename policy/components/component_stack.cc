@@ -5,12 +5,40 @@
 #include "policy/components/mlp_stack.h"
 #include "policy/components/unet1d_stack.h"
 #include "policy/format.h"
+#include "policy/nn/kernels.h"
+#include "policy/nn/stacked_layers.h"
 
 namespace fdp::policy {
 
 torch::Tensor ComponentStack::forward_prepared(const torch::Tensor& x, int64_t timestep,
-                                               const torch::Tensor& cond, RequestCache*) {
-  return forward(x, torch::full({x.size(0)}, timestep, torch::kInt64), cond);
+                                               const torch::Tensor& cond, RequestCache* cache) {
+  return select_rows(forward(x, torch::full({x.size(0)}, timestep, torch::kInt64), cond), cache);
+}
+
+std::unique_ptr<RequestCache> ComponentStack::prepare_rows(const torch::Tensor& cond,
+                                                           std::vector<int64_t> rows) {
+  for (auto r : rows) FDP_ASSERT(r >= 0 && r < k_, "row {} of a stack of {}", r, k_);
+  auto cache = prepare(cond);
+  if (!cache) cache = std::make_unique<RequestCache>();
+  cache->rows = std::move(rows);
+  return cache;
+}
+
+bool ComponentStack::kernels_take(const torch::Tensor& x) {
+  return nn::kernels_enabled() && !torch::GradMode::is_enabled() &&
+         x.size(0) <= nn::kSmallGemmMaxRows && x.scalar_type() == torch::kFloat32;
+}
+
+std::vector<int64_t> ComponentStack::rows_to_evaluate(const RequestCache* cache) const {
+  if (cache && !cache->rows.empty()) return cache->rows;
+  std::vector<int64_t> all(k_);
+  for (int64_t k = 0; k < k_; ++k) all[k] = k;
+  return all;
+}
+
+torch::Tensor ComponentStack::select_rows(const torch::Tensor& eps, const RequestCache* cache) {
+  if (!cache || cache->rows.empty()) return eps;
+  return eps.index_select(0, torch::tensor(cache->rows, torch::kInt64));
 }
 
 std::shared_ptr<ComponentStack> ComponentStack::select(const std::vector<int64_t>& rows) const {

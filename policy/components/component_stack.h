@@ -29,6 +29,8 @@ struct ComponentShape {
 // and reused at every denoising step (c is fixed for the whole request).
 struct RequestCache {
   virtual ~RequestCache() = default;
+  // The rows forward_prepared evaluates, in this order (empty: all K); set by prepare_rows.
+  std::vector<int64_t> rows;
 };
 
 class ComponentStack : public torch::nn::Module {
@@ -44,6 +46,13 @@ class ComponentStack : public torch::nn::Module {
   virtual std::unique_ptr<RequestCache> prepare(const torch::Tensor& cond) { return nullptr; }
   virtual torch::Tensor forward_prepared(const torch::Tensor& x, int64_t timestep,
                                          const torch::Tensor& cond, RequestCache* cache);
+
+  // A subset of rows (top-k, masks) without copying weights: forward_prepared then returns
+  // [rows.size(), B, H, A]. Only the inference kernels skip the other rows' work
+  // (kernels_take); on LibTorch every row is computed and the rows selected.
+  std::unique_ptr<RequestCache> prepare_rows(const torch::Tensor& cond, std::vector<int64_t> rows);
+  // Whether inference on x runs on nn/kernels.h (no grad, float32, batch <= kSmallGemmMaxRows).
+  static bool kernels_take(const torch::Tensor& x);
 
   int64_t size() const { return k_; }
   const pb::ComponentConfig& config() const { return config_; }
@@ -67,6 +76,10 @@ class ComponentStack : public torch::nn::Module {
   int64_t row_numel() const;
 
  protected:
+  // The rows a request evaluates (all K when it named none), and eps [K, ...] cut to them.
+  std::vector<int64_t> rows_to_evaluate(const RequestCache* cache) const;
+  static torch::Tensor select_rows(const torch::Tensor& eps, const RequestCache* cache);
+
   pb::ComponentConfig config_;
   ComponentShape shape_;
   int64_t k_;

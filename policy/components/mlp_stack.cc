@@ -64,10 +64,12 @@ torch::Tensor MlpStack::trunk(const torch::Tensor& x, const std::vector<torch::T
 
 torch::Tensor MlpStack::trunk_kernels(const torch::Tensor& x,
                                       const std::vector<torch::Tensor>& step,
-                                      const std::vector<torch::Tensor>& cond) {
+                                      const std::vector<torch::Tensor>& cond,
+                                      const std::vector<int64_t>& rows) {
   const int64_t b = x.size(0), w = width_, chunk = shape_.horizon * shape_.action_dim;
   auto xc = x.is_contiguous() ? x : x.contiguous();  // contiguous() dispatches even then
-  auto out = torch::empty({k_, b, shape_.horizon, shape_.action_dim}, torch::kFloat32);
+  auto out = torch::empty({static_cast<int64_t>(rows.size()), b, shape_.horizon, shape_.action_dim},
+                          torch::kFloat32);
   thread_local std::vector<float> scratch;
   scratch.resize(static_cast<size_t>(3 * b * w));
   float *h = scratch.data(), *t = h + b * w, *y = t + b * w;
@@ -83,7 +85,8 @@ torch::Tensor MlpStack::trunk_kernels(const torch::Tensor& x,
     }
   }
   const size_t layers = 2 + 2 * blocks_.size();
-  for (int64_t k = 0; k < k_; ++k) {
+  for (size_t n = 0; n < rows.size(); ++n) {
+    const int64_t k = rows[n];
     // Row k of a stacked parameter [K, ...], and component k's packed matrices.
     auto row = [k](const torch::Tensor& p) { return nn::row_data(p, k); };
     const nn::PackedMatrix* mat = &packed_[k * layers];
@@ -106,7 +109,7 @@ torch::Tensor MlpStack::trunk_kernels(const torch::Tensor& x,
     for (int64_t r = 0; r < b; ++r)
       nn::layer_norm(h + r * w, row(out_norm_->weight), row(out_norm_->bias), t + r * w, w);
     nn::mish(t, t, b * w);
-    nn::packed_gemm(t, b, *mat, row(out_->bias), out.data_ptr<float>() + k * b * chunk);
+    nn::packed_gemm(t, b, *mat, row(out_->bias), out.data_ptr<float>() + n * b * chunk);
   }
   return out;
 }
@@ -142,9 +145,8 @@ torch::Tensor MlpStack::forward_prepared(const torch::Tensor& x, int64_t timeste
   if (it == step_cache_.end()) {
     it = step_cache_.emplace(timestep, step_terms(torch::full({1}, timestep, torch::kInt64))).first;
   }
-  const bool kernels = nn::kernels_enabled() && !torch::GradMode::is_enabled() &&
-                       x.size(0) <= nn::kSmallGemmMaxRows && x.scalar_type() == torch::kFloat32;
-  return kernels ? trunk_kernels(x, it->second, c->cond) : trunk(x, it->second, c->cond);
+  if (kernels_take(x)) return trunk_kernels(x, it->second, c->cond, rows_to_evaluate(c));
+  return select_rows(trunk(x, it->second, c->cond), c);
 }
 
 }  // namespace fdp::policy

@@ -27,7 +27,8 @@ class MlpStack : public ComponentStack {
                       const std::vector<torch::Tensor>& cond);
   // The same trunk on nn/kernels.h over the parameters' memory: inference, a few rows.
   torch::Tensor trunk_kernels(const torch::Tensor& x, const std::vector<torch::Tensor>& step,
-                              const std::vector<torch::Tensor>& cond);
+                              const std::vector<torch::Tensor>& cond,
+                              const std::vector<int64_t>& rows);
   // Step terms by timestep, valid while the parameters' version counters are unchanged.
   std::map<int64_t, std::vector<torch::Tensor>> step_cache_;
   // The trunk's weight matrices packed for nn::packed_gemm, per component:

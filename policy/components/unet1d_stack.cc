@@ -188,18 +188,21 @@ void Unet1dStack::pack_weights() {
 
 torch::Tensor Unet1dStack::run_kernels(const torch::Tensor& x,
                                        const std::vector<torch::Tensor>& step,
-                                       const std::vector<torch::Tensor>& cond) {
+                                       const std::vector<torch::Tensor>& cond,
+                                       const std::vector<int64_t>& rows) {
   if (packed_res_.empty()) pack_weights();
   const int64_t batch = x.size(0), horizon = shape_.horizon, action = shape_.action_dim;
   auto xc = x.is_contiguous() ? x : x.contiguous();
-  auto out = torch::empty({k_, batch, horizon, action}, torch::kFloat32);
+  auto out =
+      torch::empty({static_cast<int64_t>(rows.size()), batch, horizon, action}, torch::kFloat32);
   const auto blocks = res_blocks();
   // Activations are position-major, [len, channels], one sample of one component at a time.
   struct Act {
     std::vector<float> v;
     int64_t len = 0, channels = 0;
   };
-  for (int64_t k = 0; k < k_; ++k) {
+  for (size_t n = 0; n < rows.size(); ++n) {
+    const int64_t k = rows[n];
     for (int64_t b = 0; b < batch; ++b) {
       const float* xb = float_data(xc) + b * horizon * action;
       Act h{{xb, xb + horizon * action}, horizon, action};
@@ -269,7 +272,7 @@ torch::Tensor Unet1dStack::run_kernels(const torch::Tensor& x,
       }
       h = conv_block(packed_final_block_[k], final_block_.norm, h);
       packed_final_conv_[k].apply(h.v.data(), h.len,
-                                  out.data_ptr<float>() + (k * batch + b) * horizon * action);
+                                  out.data_ptr<float>() + (n * batch + b) * horizon * action);
     }
   }
   return out;
@@ -278,9 +281,7 @@ torch::Tensor Unet1dStack::run_kernels(const torch::Tensor& x,
 torch::Tensor Unet1dStack::forward_prepared(const torch::Tensor& x, int64_t timestep,
                                             const torch::Tensor& cond, RequestCache* cache) {
   auto* c = dynamic_cast<UnetRequestCache*>(cache);
-  const bool kernels = c && nn::kernels_enabled() && !torch::GradMode::is_enabled() &&
-                       x.size(0) <= nn::kSmallGemmMaxRows && x.scalar_type() == torch::kFloat32;
-  if (!kernels) return ComponentStack::forward_prepared(x, timestep, cond, cache);
+  if (!c || !kernels_take(x)) return ComponentStack::forward_prepared(x, timestep, cond, cache);
   const int64_t version = parameter_version();
   if (version != cache_version_) {
     step_cache_.clear();
@@ -289,7 +290,7 @@ torch::Tensor Unet1dStack::forward_prepared(const torch::Tensor& x, int64_t time
   }
   auto it = step_cache_.find(timestep);
   if (it == step_cache_.end()) it = step_cache_.emplace(timestep, step_terms(timestep)).first;
-  return run_kernels(x, it->second, c->cond);
+  return run_kernels(x, it->second, c->cond, rows_to_evaluate(c));
 }
 
 }  // namespace fdp::policy

@@ -45,7 +45,8 @@ class Unet1dStack : public ComponentStack {
   std::vector<ResBlock*> res_blocks();
   std::vector<torch::Tensor> step_terms(int64_t timestep);  // [K, 1, 2C] per residual block
   torch::Tensor run_kernels(const torch::Tensor& x, const std::vector<torch::Tensor>& step,
-                            const std::vector<torch::Tensor>& cond);
+                            const std::vector<torch::Tensor>& cond,
+                            const std::vector<int64_t>& rows);
 
   struct PackedRes {
     nn::PackedConv1d conv0, conv1, residual;  // residual.taps empty: identity

@@ -139,6 +139,26 @@ void expect_kernels_equal_torch(const pb::ComponentConfig& config, int64_t k) {
         << (fast - slow).abs().max().item<float>();
   };
   for (int64_t b : {1, 2, 3, 5, 8}) check(b, 37);
+  // A subset of rows, out of order (top-k, masks): evaluated in place, equal to those rows of
+  // the whole stack's LibTorch evaluation.
+  if (k > 1) {
+    const std::vector<int64_t> rows = {k - 1, 0};
+    for (int64_t b : {1, 4}) {
+      auto x = torch::randn({b, shape.horizon, shape.action_dim});
+      auto cond = torch::randn({b, shape.cond_dim});
+      auto cache = stack->prepare_rows(cond, rows);
+      auto fast = stack->forward_prepared(x, 12, cond, cache.get());
+      KernelsOff off;
+      auto all = stack->prepare(cond);
+      auto slow = stack->forward_prepared(x, 12, cond, all.get())
+                      .index_select(0, torch::tensor(rows, torch::kInt64));
+      EXPECT_TRUE(torch::allclose(fast, slow, 1e-5, 1e-5))
+          << architecture_name(config) << " rows {" << rows[0] << "," << rows[1] << "} batch " << b;
+      auto slow_rows = stack->prepare_rows(cond, rows);
+      EXPECT_TRUE(
+          torch::allclose(stack->forward_prepared(x, 12, cond, slow_rows.get()), slow, 1e-5, 1e-5));
+    }
+  }
   // Weights changed in place (training, streaming): the packed copies must be rebuilt.
   for (auto& p : stack->parameters()) p.mul_(0.9);
   check(2, 37);
