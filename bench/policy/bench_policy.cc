@@ -8,7 +8,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <functional>
+#include <optional>
 
 #include "common/runtime_env.h"
 #include "policy/config.h"
@@ -156,6 +158,38 @@ int main(int argc, char** argv) {
                   on / base_on, off / base_off);
       if (top_k)
         std::printf("top-2 / all four: kernels %.2f, LibTorch %.2f\n", on / all_on, off / all_off);
+    }
+    // Start-up: what a router or an actor does before it serves (load the checkpoint, the
+    // first request packs the weights).
+    {
+      auto c = default_low_dim_config(obs_dim, action_dim, 4);
+      for (auto& comp : *c.mutable_components()) {
+        comp.clear_mlp();
+        for (int d : unet_dims) comp.mutable_unet1d()->add_down_dims(d);
+      }
+      auto p = Policy::from_config(c);
+      TrainBatch b;
+      b.obs.low_dim = torch::randn({8, 2, obs_dim});
+      b.actions = torch::rand({8, 16, action_dim}) * 2 - 1;
+      p.train_step(b);  // a checkpoint as training writes it: EMA, raw weights, moments
+      const std::string path = "/tmp/fdp_bench_policy_unet_k4.pb";
+      auto time_s = [](const std::function<void()>& f) {
+        auto s = Clock::now();
+        f();
+        return std::chrono::duration<double>(Clock::now() - s).count();
+      };
+      const double save = time_s([&] { p.save(path); });
+      std::optional<Policy> loaded;
+      const double load = time_s([&] { loaded.emplace(Policy::load(path)); });
+      Observation obs;
+      obs.low_dim = torch::randn({1, 2, obs_dim});
+      auto score = loaded->score_function();
+      const double first = time_s([&] { act_with(*loaded, *score, obs, 1); });
+      const double second = time_s([&] { act_with(*loaded, *score, obs, 1); });
+      std::printf("\nstart-up, K=4 checkpoint of these components (%.0f MB): save %.2f s, load "
+                  "%.2f s, first act() %.3f s, second %.3f s\n",
+                  std::filesystem::file_size(path) / 1e6, save, load, first, second);
+      std::filesystem::remove(path);
     }
     return 0;
   }
