@@ -66,7 +66,8 @@ torch::Tensor from_proto(const pb::TensorProto& proto, const std::string& where)
          fmt::join(shape, "x"), n * sizeof(float), proto.data().size());
   }
   auto t = torch::empty(shape, torch::kFloat32);
-  std::memcpy(t.data_ptr(), proto.data().data(), proto.data().size());
+  // An empty tensor has no storage: memcpy from or to null is undefined even for 0 bytes.
+  if (n > 0) std::memcpy(t.data_ptr(), proto.data().data(), proto.data().size());
   return t;
 }
 

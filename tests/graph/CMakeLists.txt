@@ -10,6 +10,9 @@ target_compile_definitions(fdp_graph_test PRIVATE
   FDP_ROUTER_BIN="$<TARGET_FILE:fdp_router>" FDP_ACTOR_BIN="$<TARGET_FILE:fdp_actor>")
 add_dependencies(fdp_graph_test fdp_router fdp_actor)
 
+# What the router accepts from a client, in process.
+fdp_test(fdp_graph_request_test SOURCES request_test.cc DEPS fdp::router_service TIMEOUT 60)
+
 # The router's reply checks in process, on replies the test hands it.
 fdp_test(fdp_graph_remote_score_test
   SOURCES remote_score_test.cc

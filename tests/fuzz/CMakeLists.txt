@@ -1,0 +1,30 @@
+# Fuzz targets (see fuzz_target.h). FDP_FUZZ=ON (clang, tests/fuzz/run.sh) builds them as
+# libFuzzer binaries; otherwise each links a replay driver and ctest runs it over its corpus.
+option(FDP_FUZZ "build the fuzz targets as libFuzzer binaries (clang)" OFF)
+
+function(fdp_fuzz_target name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  if(FDP_FUZZ)
+    add_executable(fuzz_${name} ${ARG_SOURCES})
+    target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
+  else()
+    add_executable(fuzz_${name} ${ARG_SOURCES} replay_main.cc)
+    add_test(NAME fuzz.${name}
+             COMMAND fuzz_${name} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
+    set_tests_properties(fuzz.${name} PROPERTIES TIMEOUT 300 ENVIRONMENT "OMP_NUM_THREADS=1")
+  endif()
+  target_link_libraries(fuzz_${name} PRIVATE ${ARG_DEPS})
+  target_include_directories(fuzz_${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  fdp_warnings(fuzz_${name})
+endfunction()
+
+# The assembler's source is compiled in directly: the target needs none of the DDS vendors.
+fdp_fuzz_target(chunk_assembler
+  SOURCES chunk_assembler_fuzz.cc ${PROJECT_SOURCE_DIR}/transport/parameter_stream.cc
+  DEPS fdp::common)
+fdp_fuzz_target(checkpoint_module SOURCES checkpoint_module_fuzz.cc DEPS fdp::policy)
+fdp_fuzz_target(policy_config SOURCES policy_config_fuzz.cc DEPS fdp::policy)
+# The request parser's source is compiled in: the target needs no DDS either.
+fdp_fuzz_target(action_request
+  SOURCES action_request_fuzz.cc ${PROJECT_SOURCE_DIR}/router_service/request.cc
+  DEPS fdp::policy)

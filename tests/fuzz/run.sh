@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# Fuzzes every target in tests/fuzz with libFuzzer under ASan and UBSan (Debian's clang), each
+# for RUNS executions (default 1,000,000) starting from its committed corpus, and writes
+# docs/fuzz.md (executions, time, result, date per target). A crasher is saved under
+# tests/fuzz/crashes/<target>/; once fixed, copy it into tests/fuzz/corpus/<target>/ so ctest
+# replays it (fuzz.<target>) in the default build from then on.
+#   tests/fuzz/run.sh [TARGET...]        RUNS=... BUILD=... (default build-fuzz)
+set -euo pipefail
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
+build=${BUILD:-$here/build-fuzz}
+runs=${RUNS:-1000000}
+targets=("$@")
+[ ${#targets[@]} -gt 0 ] || targets=(chunk_assembler checkpoint_module policy_config action_request)
+if ! command -v clang++ >/dev/null; then
+  sudo=""; [ "$(id -u)" -eq 0 ] || sudo="sudo"
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends clang
+fi
+flags="-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -g"
+cmake -S "$here" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DFDP_ONLY=policy \
+  -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DFDP_FUZZ=ON \
+  -DCMAKE_C_FLAGS="$flags" -DCMAKE_CXX_FLAGS="$flags" > /dev/null
+cmake --build "$build" -j "${FDP_JOBS:-$(nproc)}" --target "${targets[@]/#/fuzz_}"
+export OMP_NUM_THREADS=1 ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1
+report=$here/docs/fuzz.md
+stamp="$(date -u +%F), $(git -C "$here" rev-parse --short HEAD)"
+rows=$build/rows.md
+: > "$rows"
+status=0
+for t in "${targets[@]}"; do
+  work=$build/corpus/$t crashes=$here/tests/fuzz/crashes/$t
+  mkdir -p "$work" "$crashes"
+  log=$build/fuzz_$t.log
+  start=$SECONDS
+  if "$build/tests/fuzz/fuzz_$t" -runs="$runs" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
+       -artifact_prefix="$crashes/" "$work" "$here/tests/fuzz/corpus/$t" > "$log" 2>&1; then
+    result=ok
+  else
+    result="**failed** (see tests/fuzz/crashes/$t)"
+    status=1
+  fi
+  execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
+  echo "| $t | ${execs:-?} | $((SECONDS - start)) | $result | $stamp |" >> "$rows"
+  echo "fuzz $t: ${execs:-?} executions, $result"
+done
+# The table keeps the latest row of every target: targets not run this time keep theirs.
+{
+  echo "# Fuzzing"
+  echo
+  echo "Machine: $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(nproc --all) cores."
+  echo "Produced by \`tests/fuzz/run.sh\`: libFuzzer with ASan (leaks on) and UBSan (no recovery),"
+  echo "RUNS executions per target (default 1,000,000), from the committed corpus."
+  echo
+  echo "| target | executions | seconds | result | date, commit |"
+  echo "|---|---|---|---|---|"
+  if [ -f "$report" ]; then
+    grep '^| [a-z_]* | ' "$report" | grep -v '^| target ' | while IFS= read -r line; do
+      name=$(echo "$line" | cut -d'|' -f2 | tr -d ' ')
+      printf '%s\n' "${targets[@]}" | grep -qx "$name" || echo "$line"
+    done
+  fi
+  cat "$rows"
+} > "$report.tmp"
+mv "$report.tmp" "$report"
+cat "$report"
+exit $status
