@@ -2,7 +2,6 @@
 // (NaN, infinities), task ids and images, against a low-dim policy with a task table and an
 // image policy. parse_request must refuse with a named fdp::Error or return tensors of exactly
 // the announced shape.
-#include <cstring>
 
 #include "common/error.h"
 #include "policy/config.h"
@@ -11,30 +10,11 @@
 
 namespace {
 
-struct Input {
-  const uint8_t* p;
-  size_t n;
-  uint8_t byte() {
-    if (n == 0) return 0;
-    --n;
-    return *p++;
-  }
-  // Mostly small dims, sometimes any 32-bit value. (Reads are sequenced: the same input must
-  // take the same path under every compiler, or a crasher would not replay.)
-  uint32_t dim() {
-    if (byte() % 4 != 0) return byte() % 8;
-    uint32_t v = 0;
-    for (int i = 0; i < 4; ++i) v = v << 8 | byte();
-    return v;
-  }
-  float value() {
-    uint32_t bits = 0;
-    for (int i = 0; i < 4; ++i) bits = bits << 8 | byte();
-    float f;
-    std::memcpy(&f, &bits, sizeof f);
-    return f;
-  }
-};
+// Mostly small dims, sometimes any 32-bit value.
+uint32_t dim(fdp::fuzz::Bytes& in) {
+  if (in.byte() % 4 != 0) return in.byte() % 8;
+  return static_cast<uint32_t>(in.wide(4));
+}
 
 const fdp::pb::PolicyConfig& config(bool image) {
   static const auto low_dim = [] {
@@ -52,23 +32,18 @@ const fdp::pb::PolicyConfig& config(bool image) {
   return image ? with_image : low_dim;
 }
 
-void check(bool ok, const char* what) {
-  if (!ok) {
-    std::fprintf(stderr, "parse_request invariant broken: %s\n", what);
-    std::abort();
-  }
-}
+void check(bool ok, const char* what) { fdp::fuzz::require(ok, "action_request", what); }
 
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  Input in{data, size};
+  fdp::fuzz::Bytes in{data, size};
   const bool image = in.byte() % 2;
   fdp::transport::ActionRequest r;
-  for (int i = in.byte() % 6; i > 0; --i) r.observation_dims.push_back(in.dim());
+  for (int i = in.byte() % 6; i > 0; --i) r.observation_dims.push_back(dim(in));
   for (int i = in.byte() % 64; i > 0 && in.n > 0; --i) r.observation.push_back(in.value());
   r.task_id = in.byte() % 8 == 0 ? uint32_t(in.value()) : in.byte() % 5;
-  for (int i = in.byte() % 7; i > 0; --i) r.image_dims.push_back(in.dim());
+  for (int i = in.byte() % 7; i > 0; --i) r.image_dims.push_back(dim(in));
   for (int i = in.byte(); i > 0 && in.n > 0; --i) r.image.push_back(in.byte());
   try {
     auto p = fdp::router::parse_request(r, config(image));

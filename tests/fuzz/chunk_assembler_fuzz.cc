@@ -2,7 +2,6 @@
 // about counts and sizes, disagreeing versions, duplicates, wrong hashes, interleaved with
 // genuine streams (make_chunks) delivered out of order. Checked: a delivered module is exactly
 // what its header announced (size, hash) and was really sent.
-#include <cstring>
 #include <set>
 
 #include "common/error.h"
@@ -11,49 +10,21 @@
 
 namespace {
 
-// Reads little pieces off the input; past the end everything is zero.
-struct Input {
-  const uint8_t* p;
-  size_t n;
-  uint8_t byte() {
-    if (n == 0) return 0;
-    --n;
-    return *p++;
-  }
-  uint64_t wide(int bytes) {
-    uint64_t v = 0;
-    for (int i = 0; i < bytes; ++i) v = v << 8 | byte();
-    return v;
-  }
-  std::string text(size_t max) {
-    std::string s;
-    for (size_t len = byte() % (max + 1); len > 0 && n > 0; --len) s.push_back(char(byte()));
-    return s;
-  }
-};
-
 const char* kNames[] = {"router", "encoder", "component.0"};
 
-void check(bool ok, const char* what) {
-  if (!ok) {
-    std::fprintf(stderr, "chunk assembler invariant broken: %s\n", what);
-    std::abort();
-  }
-}
+void check(bool ok, const char* what) { fdp::fuzz::require(ok, "chunk_assembler", what); }
 
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using fdp::transport::ParameterChunk;
-  Input in{data, size};
+  fdp::fuzz::Bytes in{data, size};
   fdp::transport::ChunkAssembler assembler;
   std::set<std::string> sent;  // module bytes genuinely streamed, by hash
   for (int op = 0; op < 64 && in.n > 0; ++op) {
     std::vector<ParameterChunk> chunks;
     if (in.byte() % 2 == 0) {
       // A genuine stream of some bytes, then shuffled, cut short or duplicated by the input.
-      // Each read in its own statement: argument evaluation order differs between compilers,
-      // and a crasher found under clang must replay under gcc.
       const std::string bytes = in.text(200);
       const char* name = kNames[in.byte() % 3];
       const uint64_t version = in.byte();
