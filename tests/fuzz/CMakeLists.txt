@@ -28,3 +28,7 @@ fdp_fuzz_target(policy_config SOURCES policy_config_fuzz.cc DEPS fdp::policy)
 fdp_fuzz_target(action_request
   SOURCES action_request_fuzz.cc ${PROJECT_SOURCE_DIR}/router_service/request.cc
   DEPS fdp::policy)
+# The actor's computation, compiled in: no DDS.
+fdp_fuzz_target(score_request
+  SOURCES score_request_fuzz.cc ${PROJECT_SOURCE_DIR}/actor/score_server.cc
+  DEPS fdp::policy)
