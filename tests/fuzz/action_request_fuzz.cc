@@ -42,7 +42,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   fdp::transport::ActionRequest r;
   for (int i = in.byte() % 6; i > 0; --i) r.observation_dims.push_back(dim(in));
   for (int i = in.byte() % 64; i > 0 && in.n > 0; --i) r.observation.push_back(in.value());
-  r.task_id = in.byte() % 8 == 0 ? uint32_t(in.value()) : in.byte() % 5;
+  r.task_id = in.byte() % 8 == 0 ? static_cast<uint32_t>(in.wide(4)) : in.byte() % 5;
   for (int i = in.byte() % 7; i > 0; --i) r.image_dims.push_back(dim(in));
   for (int i = in.byte(); i > 0 && in.n > 0; --i) r.image.push_back(in.byte());
   try {
