@@ -71,6 +71,13 @@ int64_t ComponentStack::parameter_version() const {
   return v;
 }
 
+bool ComponentStack::weights_moved() {
+  const int64_t version = parameter_version();
+  if (version == derived_version_) return false;
+  derived_version_ = version;
+  return true;
+}
+
 int64_t ComponentStack::row_numel() const {
   int64_t n = 0;
   for (const auto& p : parameters(true)) n += p.numel() / k_;

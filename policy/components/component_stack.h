@@ -79,6 +79,9 @@ class ComponentStack : public torch::nn::Module {
   // The rows a request evaluates (all K when it named none), and eps [K, ...] cut to them.
   std::vector<int64_t> rows_to_evaluate(const RequestCache* cache) const;
   static torch::Tensor select_rows(const torch::Tensor& eps, const RequestCache* cache);
+  // True once after any parameter changed in place since the last call: what a stack derived
+  // from its weights (step terms, packed matrices) is then stale.
+  bool weights_moved();
 
   pb::ComponentConfig config_;
   ComponentShape shape_;
@@ -89,6 +92,7 @@ class ComponentStack : public torch::nn::Module {
   // runs at every denoising step, and walking the module tree there costs microseconds.
   mutable std::vector<torch::Tensor> parameter_list_;
   mutable std::once_flag parameter_list_once_;
+  int64_t derived_version_ = -1;
 };
 
 // Builds a stack of k components of the configured architecture.

@@ -135,11 +135,9 @@ torch::Tensor MlpStack::forward_prepared(const torch::Tensor& x, int64_t timeste
                                          const torch::Tensor& cond, RequestCache* cache) {
   auto* c = dynamic_cast<MlpRequestCache*>(cache);
   if (!c) return ComponentStack::forward_prepared(x, timestep, cond, cache);
-  const int64_t version = parameter_version();
-  if (version != cache_version_) {
+  if (weights_moved()) {
     step_cache_.clear();
     packed_.clear();
-    cache_version_ = version;
   }
   auto it = step_cache_.find(timestep);
   if (it == step_cache_.end()) {

@@ -29,12 +29,11 @@ class MlpStack : public ComponentStack {
   torch::Tensor trunk_kernels(const torch::Tensor& x, const std::vector<torch::Tensor>& step,
                               const std::vector<torch::Tensor>& cond,
                               const std::vector<int64_t>& rows);
-  // Step terms by timestep, valid while the parameters' version counters are unchanged.
+  // Step terms by timestep, valid until weights_moved().
   std::map<int64_t, std::vector<torch::Tensor>> step_cache_;
   // The trunk's weight matrices packed for nn::packed_gemm, per component:
   // in, (fc1, fc2) per block, out. Same validity as the step cache.
   std::vector<nn::PackedMatrix> packed_;
-  int64_t cache_version_ = -1;
 
   struct Block {
     nn::StackedLayerNorm norm{nullptr};

@@ -282,11 +282,9 @@ torch::Tensor Unet1dStack::forward_prepared(const torch::Tensor& x, int64_t time
                                             const torch::Tensor& cond, RequestCache* cache) {
   auto* c = dynamic_cast<UnetRequestCache*>(cache);
   if (!c || !kernels_take(x)) return ComponentStack::forward_prepared(x, timestep, cond, cache);
-  const int64_t version = parameter_version();
-  if (version != cache_version_) {
+  if (weights_moved()) {
     step_cache_.clear();
     packed_res_.clear();
-    cache_version_ = version;
   }
   auto it = step_cache_.find(timestep);
   if (it == step_cache_.end()) it = step_cache_.emplace(timestep, step_terms(timestep)).first;

@@ -57,8 +57,7 @@ class Unet1dStack : public ComponentStack {
   // empty on the last down level), the final convolutions. Valid like the step cache.
   std::vector<std::vector<nn::PackedConv1d>> packed_down_, packed_up_;
   std::vector<nn::PackedConv1d> packed_final_block_, packed_final_conv_;
-  std::map<int64_t, std::vector<torch::Tensor>> step_cache_;
-  int64_t cache_version_ = -1;
+  std::map<int64_t, std::vector<torch::Tensor>> step_cache_;  // valid until weights_moved()
 
   int64_t step_dim_, kernel_, groups_;
   nn::StackedLinear step1_{nullptr}, step2_{nullptr};
