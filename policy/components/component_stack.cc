@@ -5,7 +5,6 @@
 #include "policy/components/mlp_stack.h"
 #include "policy/components/unet1d_stack.h"
 #include "policy/format.h"
-#include "policy/nn/kernels.h"
 #include "policy/nn/stacked_layers.h"
 
 namespace fdp::policy {
@@ -25,8 +24,8 @@ std::unique_ptr<RequestCache> ComponentStack::prepare_rows(const torch::Tensor& 
 }
 
 bool ComponentStack::kernels_take(const torch::Tensor& x) {
-  return nn::kernels_enabled() && !torch::GradMode::is_enabled() &&
-         x.size(0) <= nn::kSmallGemmMaxRows && x.scalar_type() == torch::kFloat32;
+  return nn::kernels_apply() && x.size(0) <= nn::kSmallGemmMaxRows &&
+         x.scalar_type() == torch::kFloat32;
 }
 
 std::vector<int64_t> ComponentStack::rows_to_evaluate(const RequestCache* cache) const {

@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "common/error.h"
-#include "policy/nn/kernels.h"
+#include "policy/nn/stacked_layers.h"
 
 namespace fdp::policy {
 
@@ -81,8 +81,7 @@ bool loop_step_applies(const torch::Tensor& x, const torch::Tensor& eps,
   auto plain = [&](const torch::Tensor& t) {
     return t.scalar_type() == torch::kFloat32 && t.is_contiguous() && t.sizes() == x.sizes();
   };
-  return nn::kernels_enabled() && !torch::GradMode::is_enabled() && plain(x) && plain(eps) &&
-         (!noise.defined() || plain(noise));
+  return nn::kernels_apply() && plain(x) && plain(eps) && (!noise.defined() || plain(noise));
 }
 
 torch::Tensor loop_step(const torch::Tensor& x, const torch::Tensor& eps,

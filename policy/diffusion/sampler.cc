@@ -6,7 +6,7 @@
 #include <set>
 
 #include "common/error.h"
-#include "policy/nn/kernels.h"
+#include "policy/nn/stacked_layers.h"
 
 namespace fdp::policy {
 
@@ -45,8 +45,7 @@ torch::Tensor ScoreFunction::compose_step(const torch::Tensor& x, int64_t timest
 
 torch::Tensor compose(const torch::Tensor& eps, const torch::Tensor& weights) {
   // eps [n, B, H, A], weights [B, n]
-  const bool loop = nn::kernels_enabled() && !torch::GradMode::is_enabled() &&
-                    eps.scalar_type() == torch::kFloat32 &&
+  const bool loop = nn::kernels_apply() && eps.scalar_type() == torch::kFloat32 &&
                     weights.scalar_type() == torch::kFloat32 && eps.is_contiguous() &&
                     weights.is_contiguous() && eps.dim() == 4 && weights.dim() == 2 &&
                     weights.size(0) == eps.size(1) && weights.size(1) == eps.size(0);

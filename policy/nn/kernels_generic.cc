@@ -74,16 +74,20 @@ void packed_gemm(const float* x, int64_t rows, const PackedMatrix& w, const floa
   detail::kernels().packed_gemm(x, rows, w.panels.data(), w.len, w.out, bias, y, accumulate);
 }
 
+// FDP_KERNELS: "off" (LibTorch everywhere), "generic" (no AVX2 build), anything else: default.
+static bool kernels_env_is(const char* mode) {
+  const char* env = std::getenv("FDP_KERNELS");
+  return env && std::strcmp(env, mode) == 0;
+}
+
 namespace detail {
 
 Kernels generic_kernels() { return {small_gemm_generic, mish_generic, packed_gemm_generic}; }
 
 const Kernels& kernels() {
   static const Kernels k = [] {
-    const char* env = std::getenv("FDP_KERNELS");
-    const bool generic = env && std::strcmp(env, "generic") == 0;
     const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-    return avx2 && !generic ? avx2_kernels() : generic_kernels();
+    return avx2 && !kernels_env_is("generic") ? avx2_kernels() : generic_kernels();
   }();
   return k;
 }
@@ -92,10 +96,7 @@ const Kernels& kernels() {
 
 namespace {
 std::atomic<bool>& enabled_flag() {
-  static std::atomic<bool> on = [] {
-    const char* env = std::getenv("FDP_KERNELS");
-    return !(env && std::strcmp(env, "off") == 0);
-  }();
+  static std::atomic<bool> on = !kernels_env_is("off");
   return on;
 }
 }  // namespace
@@ -194,14 +195,9 @@ void group_norm(const float* x, int64_t len, int64_t channels, int64_t groups, c
   }
 }
 
+// Layer norm over n features is group norm of one position in one group.
 void layer_norm(const float* x, const float* gamma, const float* beta, float* y, int64_t n) {
-  double sum = 0, sq = 0;
-  for (int64_t i = 0; i < n; ++i) sum += x[i];
-  const double mean = sum / static_cast<double>(n);
-  for (int64_t i = 0; i < n; ++i) sq += (x[i] - mean) * (x[i] - mean);
-  const float m = static_cast<float>(mean);
-  const float inv = static_cast<float>(1.0 / std::sqrt(sq / static_cast<double>(n) + 1e-5));
-  for (int64_t i = 0; i < n; ++i) y[i] = (x[i] - m) * inv * gamma[i] + beta[i];
+  group_norm(x, 1, n, 1, gamma, beta, y);
 }
 
 }  // namespace fdp::policy::nn

@@ -51,8 +51,7 @@ torch::Tensor stacked_small_gemm(const torch::Tensor& x, const torch::Tensor& we
 }
 
 bool use_small_gemm(const torch::Tensor& x) {
-  return kernels_enabled() && !torch::GradMode::is_enabled() && x.size(1) <= kSmallGemmMaxRows &&
-         x.scalar_type() == torch::kFloat32;
+  return kernels_apply() && x.size(1) <= kSmallGemmMaxRows && x.scalar_type() == torch::kFloat32;
 }
 
 }  // namespace
@@ -112,6 +111,8 @@ StackedGroupNormImpl::StackedGroupNormImpl(int64_t k_, int64_t groups_, int64_t 
 torch::Tensor StackedGroupNormImpl::forward(const torch::Tensor& x) {
   return torch::group_norm(x, k * groups, weight.flatten(), bias.flatten());
 }
+
+bool kernels_apply() { return kernels_enabled() && !torch::GradMode::is_enabled(); }
 
 const float* float_data(const torch::Tensor& t) {
   FDP_ASSERT(t.is_contiguous() && t.scalar_type() == torch::kFloat32,

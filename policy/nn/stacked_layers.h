@@ -69,6 +69,10 @@ class StackedGroupNormImpl : public torch::nn::Module {
 };
 TORCH_MODULE(StackedGroupNorm);
 
+// Whether inference may leave LibTorch for nn/kernels.h: the kernels are enabled and no
+// gradient is being recorded (the kernels have no backward). Callers add their own shape checks.
+bool kernels_apply();
+
 // The memory the inference kernels read: a contiguous float32 tensor's, and component k's
 // slice of a stacked parameter [K, ...]. Anything else is a programming error (asserted).
 const float* float_data(const torch::Tensor& t);
