@@ -25,6 +25,9 @@ Actor::Actor(const ActorOptions& options, std::shared_ptr<tp::Participant> parti
                   ? policy::new_component(options.checkpoint, options.component, options.source)
                   : policy::load_component(options.checkpoint, options.component)),
       participant_(std::move(participant)) {
+  if (!options.learner_key.empty()) {
+    assembler_ = tp::ChunkAssembler(tp::ModuleVerifier::load(options.learner_key));
+  }
   frozen_ = server_.component().frozen;
   awaiting_ = options.await_parameters;
   replies_ = participant_->create_writer<tp::ScoreReply>();
@@ -122,8 +125,16 @@ void Actor::on_request(const tp::ScoreRequest& r) {
 
 void Actor::on_control(const tp::ControlCommand& c) {
   if (!c.target_id.empty() && c.target_id != id_) return;
-  const bool mine = c.component_index < 0 || c.component_index == server_.component_index();
-  if (!mine) return;
+  const bool named = c.target_id == id_ || c.component_index == server_.component_index();
+  if (!named && c.component_index >= 0) return;
+  // What changes an actor's state must name it (its component or its id): one command without
+  // a target must not freeze or stop every actor of a graph. Status requests may go to all.
+  if (!named && c.command != tp::Command::kStatus) {
+    logger()->warn("{}: refused command {} ({}) from {}: it names no component or actor", id_,
+                   c.command_id, static_cast<int>(c.command), c.sender_id);
+    ++control_refused_;
+    return;
+  }
   switch (c.command) {
     case tp::Command::kFreeze:
     case tp::Command::kUnfreeze: {
@@ -233,6 +244,7 @@ void Actor::publish_statistics() {
     add("updates_applied", static_cast<double>(updates_applied_));
     add("updates_rejected", static_cast<double>(updates_rejected_));
     add("updates_ignored_frozen", static_cast<double>(updates_ignored_frozen_));
+    add("control_refused", static_cast<double>(control_refused_));
     add("pinned_requests", static_cast<double>(server_.pinned_requests()));
     add("compute_p50_us", compute_us_.percentile(0.5));
     add("compute_p90_us", compute_us_.percentile(0.9));

@@ -37,6 +37,9 @@ struct ActorOptions {
   int64_t source = 0;
   std::chrono::milliseconds drain_timeout{2000};  // longest wait for started requests
   std::chrono::milliseconds drain_idle{150};      // drained once no started request for this long
+  // Ed25519 public key (PEM) of the learner: only streamed versions it signed are taken.
+  // Empty: unsigned versions are taken too.
+  std::string learner_key;
 };
 
 class Actor {
@@ -89,6 +92,7 @@ class Actor {
   // Parameter streaming (under stats_mutex_).
   transport::ChunkAssembler assembler_;
   uint64_t updates_applied_ = 0, updates_rejected_ = 0, updates_ignored_frozen_ = 0;
+  std::atomic<uint64_t> control_refused_{0};  // commands that named no target
 };
 
 }  // namespace fdp::actor

@@ -27,6 +27,8 @@ int main(int argc, char** argv) {
   app.add_option("--source", options.source,
                  "with --await-parameters: the component whose architecture it has")
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--learner-key", options.learner_key,
+                 "Ed25519 public key (PEM) of the learner: take only streamed versions it signed");
   app.add_option("--threads", threads, "LibTorch threads")->check(CLI::PositiveNumber);
   app.add_option("--stats-period-ms", stats_ms, "statistics period")->check(CLI::PositiveNumber);
   fdp::transport::TransportFlags dds;
@@ -38,7 +40,7 @@ int main(int argc, char** argv) {
   fdp::signals::block_termination_signals();
   auto log = fdp::log::get("actor");
   try {
-    auto participant = dds.make_participant("actor-" + std::to_string(options.component));
+    auto participant = dds.make_participant("actor", "actor-" + std::to_string(options.component));
     fdp::actor::Actor actor(options, participant);
     std::printf("ready %s\n", actor.id().c_str());
     std::fflush(stdout);

@@ -124,11 +124,14 @@ int main(int argc, char** argv) {
   // Parameter streaming to a running graph (train and adapt).
   bool publish = false;
   int64_t publish_every = 50;
+  std::string sign_key;
   fdp::transport::TransportFlags dds;
   for (auto* cmd : {train_cmd, adapt_cmd}) {
     cmd->add_flag("--publish", publish, "stream parameter versions to the graph over DDS");
     cmd->add_option("--publish-every", publish_every, "publish every N steps")
         ->check(CLI::PositiveNumber);
+    cmd->add_option("--sign-key", sign_key,
+                    "Ed25519 private key (PEM) that signs every published version");
     fdp::transport::add_transport_flags(*cmd, dds);
   }
 
@@ -195,8 +198,10 @@ int main(int argc, char** argv) {
   try {
     std::unique_ptr<fdp::learner::ParameterPublisher> publisher;
     if (publish && (*train_cmd || *adapt_cmd)) {
-      publisher =
-          std::make_unique<fdp::learner::ParameterPublisher>(dds.make_participant("learner"));
+      std::optional<fdp::transport::ModuleSigner> signer;
+      if (!sign_key.empty()) signer = fdp::transport::ModuleSigner::load(sign_key);
+      publisher = std::make_unique<fdp::learner::ParameterPublisher>(
+          dds.make_participant("learner", "learner"), std::move(signer));
       auto hook = [&, waited = false](fdp::policy::Policy& p, int64_t done) mutable {
         const int64_t last = *train_cmd ? train.steps : adapt.train.steps;
         if (done % publish_every != 0 && done != last) return;

@@ -11,8 +11,11 @@ namespace {
 auto logger() { return log::get("learner"); }
 }  // namespace
 
-ParameterPublisher::ParameterPublisher(std::shared_ptr<tp::Participant> participant)
-    : id_(process::make_id("learner")), participant_(std::move(participant)) {
+ParameterPublisher::ParameterPublisher(std::shared_ptr<tp::Participant> participant,
+                                       std::optional<tp::ModuleSigner> signer)
+    : id_(process::make_id("learner")),
+      participant_(std::move(participant)),
+      signer_(std::move(signer)) {
   chunks_ = participant_->create_writer<tp::ParameterChunk>();
   tp::ReaderCallbacks<tp::ControlCommand> cb;
   cb.on_data = [this](const tp::ControlCommand& c, const tp::SampleInfo& info) {
@@ -31,8 +34,11 @@ bool ParameterPublisher::wait_for_subscribers(int n, std::chrono::milliseconds t
 
 void ParameterPublisher::send(const policy::checkpoint::Module& m) {
   const int32_t component = static_cast<int32_t>(policy::component_of_module(m.name));
-  for (const auto& c :
-       tp::make_chunks(m.name, component, m.param_version, policy::checkpoint::encode_module(m))) {
+  const std::string bytes = policy::checkpoint::encode_module(m);
+  const std::vector<uint8_t> signature =
+      signer_ ? signer_->sign(m.name, component, m.param_version, bytes) : std::vector<uint8_t>{};
+  for (const auto& c : tp::make_chunks(m.name, component, m.param_version, bytes,
+                                       tp::kDefaultChunkBytes, signature)) {
     chunks_.write(c);
   }
   sent_[m.name] = m.param_version;

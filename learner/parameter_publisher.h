@@ -8,17 +8,22 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "policy/policy.h"
+#include "transport/module_signature.h"
 #include "transport/participant.h"
 
 namespace fdp::learner {
 
 class ParameterPublisher {
  public:
-  explicit ParameterPublisher(std::shared_ptr<transport::Participant> participant);
+  // With `signer`, every version goes out signed (receivers started with --learner-key take
+  // only signed versions).
+  explicit ParameterPublisher(std::shared_ptr<transport::Participant> participant,
+                              std::optional<transport::ModuleSigner> signer = std::nullopt);
 
   // Applies received freeze/unfreeze commands to `policy`, then publishes what changed.
   // Returns the modules sent.
@@ -32,6 +37,7 @@ class ParameterPublisher {
  private:
   std::string id_;
   std::shared_ptr<transport::Participant> participant_;
+  std::optional<transport::ModuleSigner> signer_;
   transport::Writer<transport::ParameterChunk> chunks_;
   transport::Reader<transport::ControlCommand> control_;
   std::mutex mutex_;

@@ -38,6 +38,8 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   app.add_option("--steps", options.steps, "denoising steps (0: the checkpoint's config)");
   app.add_flag("--ddpm", options.ddpm, "sample with DDPM instead of the config's sampler");
+  app.add_option("--learner-key", options.learner_key,
+                 "Ed25519 public key (PEM) of the learner: take only streamed versions it signed");
   app.add_option("--threads", threads, "LibTorch threads")->check(CLI::PositiveNumber);
   app.add_option("--stats-period-ms", stats_ms, "statistics period")->check(CLI::PositiveNumber);
   fdp::transport::TransportFlags dds;
@@ -53,7 +55,7 @@ int main(int argc, char** argv) {
   fdp::signals::block_termination_signals();
   auto log = fdp::log::get("router");
   try {
-    auto participant = dds.make_participant("router");
+    auto participant = dds.make_participant("router", "router");
     fdp::router::RouterService service(options, participant);
     std::atomic<bool> done{false};
     std::thread signals([&] {

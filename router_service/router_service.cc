@@ -44,6 +44,9 @@ RouterService::RouterService(const RouterOptions& options,
     fail("--steps {}: expected 0 (config) or 1..{}", options_.steps,
          policy_.schedule().train_steps());
   }
+  if (!options_.learner_key.empty()) {
+    assembler_ = tp::ChunkAssembler(tp::ModuleVerifier::load(options_.learner_key));
+  }
   registry_.set_on_change([this] { mailbox_.wake(); });
   replies_ = participant_->create_writer<tp::ActionReply>();
   statistics_ = participant_->create_writer<tp::Statistics>();

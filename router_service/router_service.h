@@ -46,6 +46,9 @@ struct RouterOptions {
   std::chrono::milliseconds stats_period{1000};
   int64_t steps = 0;  // denoising steps; 0: the checkpoint's config
   bool ddpm = false;  // DDPM instead of the config's sampler
+  // Ed25519 public key (PEM) of the learner: only streamed versions it signed are taken.
+  // Empty: unsigned versions are taken too.
+  std::string learner_key;
 };
 
 class RouterService {

@@ -199,7 +199,7 @@ int main(int argc, char** argv) {
       fdp::sim::remote::EpisodeWorkerOptions wo;
       wo.policy = router_flags.resolved();
       wo.tasks_dir = tasks_dir;
-      fdp::sim::remote::EpisodeWorker worker(dds.make_participant("sim"), wo);
+      fdp::sim::remote::EpisodeWorker worker(dds.make_participant("sim", "sim"), wo);
       std::printf("ready %s\n", worker.id().c_str());
       std::fflush(stdout);
       while (!fdp::signals::wait_for_termination(std::chrono::milliseconds(0)))
@@ -317,7 +317,7 @@ int main(int argc, char** argv) {
 #ifdef FDP_SIM_HAS_ROUTER
         namespace rm = fdp::sim::remote;
         eo_all.policy_detail.clear();
-        auto link = std::make_shared<rm::RouterLink>(dds.make_participant("sim"));
+        auto link = std::make_shared<rm::RouterLink>(dds.make_participant("sim", "sim"));
         auto run = rm::evaluate_with_router(link, tasks, eo_all, router_flags.resolved());
         print_report(stdout, run.report);
         rm::print_router_stats(stdout, run.stats);

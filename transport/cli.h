@@ -4,12 +4,13 @@
 //   --domain D                 (default: env FDP_DDS_DOMAIN, else 0)
 //   --topic-prefix P, --partition NAME, --dds-profile loopback|multi-interface,
 //   --dds-interface ADDR (repeatable), --dds-peer ADDR (repeatable)
+//   --secure DIR               DDS-Security with the graph's PKI (default: env FDP_DDS_SECURE)
 //
 //   CLI::App app{"fdp_actor"};
 //   fdp::transport::TransportFlags dds;
 //   fdp::transport::add_transport_flags(app, dds);
 //   CLI11_PARSE(app, argc, argv);
-//   auto participant = dds.make_participant("actor-3");
+//   auto participant = dds.make_participant("actor", "actor-3");   // role, name
 #include <CLI/CLI.hpp>
 
 #include <cstdlib>
@@ -29,6 +30,7 @@ struct TransportFlags {
   std::string profile = "loopback";
   std::vector<std::string> interfaces;
   std::vector<std::string> peers;
+  std::string secure;  // empty: FDP_DDS_SECURE, else plain DDS
 
   Vendor vendor() const { return resolve_vendor(dds); }
   int domain_id() const {
@@ -42,9 +44,17 @@ struct TransportFlags {
     }
     return 0;
   }
-  ParticipantOptions options(const std::string& name) const {
+  std::string secure_dir() const {
+    if (!secure.empty()) return secure;
+    const char* env = std::getenv("FDP_DDS_SECURE");
+    return env ? env : "";
+  }
+  // `role` (transport/security.h) picks the identity and grant in secure mode.
+  ParticipantOptions options(const std::string& role, const std::string& name) const {
     ParticipantOptions o;
     o.name = name;
+    o.security_dir = secure_dir();
+    o.security_role = role;
     o.topic_prefix = topic_prefix;
     o.partition = partition;
     if (profile == "loopback") {
@@ -58,8 +68,9 @@ struct TransportFlags {
     o.peers = peers;
     return o;
   }
-  std::shared_ptr<Participant> make_participant(const std::string& name) const {
-    return fdp::transport::make_participant(vendor(), domain_id(), options(name));
+  std::shared_ptr<Participant> make_participant(const std::string& role,
+                                                const std::string& name) const {
+    return fdp::transport::make_participant(vendor(), domain_id(), options(role, name));
   }
 };
 
@@ -75,6 +86,8 @@ inline void add_transport_flags(CLI::App& app, TransportFlags& f) {
       ->check(CLI::IsMember({"loopback", "multi-interface"}));
   app.add_option("--dds-interface", f.interfaces, "interface for the multi-interface profile");
   app.add_option("--dds-peer", f.peers, "unicast discovery peer for the multi-interface profile");
+  app.add_option("--secure", f.secure,
+                 "DDS-Security folder (deploy/security/make_pki.sh; default: FDP_DDS_SECURE)");
 }
 
 }  // namespace fdp::transport

@@ -155,6 +155,7 @@ struct ParameterChunk {
   uint64_t total_bytes = 0;
   std::vector<uint8_t> data;
   std::string hash;
+  std::vector<uint8_t> signature;  // the learner's, the same in every chunk; empty: unsigned
 };
 
 }  // namespace fdp::transport

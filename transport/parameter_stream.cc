@@ -13,7 +13,7 @@ std::string hash_hex(const std::string& bytes) { return fmt::format("{:016x}", f
 
 std::vector<ParameterChunk> make_chunks(const std::string& module_name, int32_t component_index,
                                         uint64_t version, const std::string& bytes,
-                                        size_t chunk_bytes) {
+                                        size_t chunk_bytes, const std::vector<uint8_t>& signature) {
   FDP_ASSERT(chunk_bytes > 0, "chunk size must be positive");
   const size_t count = std::max<size_t>(1, (bytes.size() + chunk_bytes - 1) / chunk_bytes);
   const std::string hash = hash_hex(bytes);
@@ -27,6 +27,7 @@ std::vector<ParameterChunk> make_chunks(const std::string& module_name, int32_t 
     c.chunk_count = static_cast<uint32_t>(count);
     c.total_bytes = bytes.size();
     c.hash = hash;
+    c.signature = signature;
     const size_t begin = std::min(bytes.size(), i * chunk_bytes);
     const size_t end = std::min(bytes.size(), begin + chunk_bytes);
     c.data.assign(bytes.begin() + begin, bytes.begin() + end);
@@ -50,6 +51,10 @@ std::optional<AssembledModule> ChunkAssembler::add(const ParameterChunk& c, std:
     return reject(
         fmt::format("{} bytes announced, at most {} taken", c.total_bytes, kMaxModuleBytes));
   }
+  if (c.signature.size() > kSignatureBytes) {
+    return reject(
+        fmt::format("a {}-byte signature, at most {}", c.signature.size(), kSignatureBytes));
+  }
   if (c.data.size() > c.total_bytes) {
     return reject(fmt::format("chunk {} holds {} bytes, more than the {} announced in all",
                               c.chunk_index, c.data.size(), c.total_bytes));
@@ -66,9 +71,11 @@ std::optional<AssembledModule> ChunkAssembler::add(const ParameterChunk& c, std:
       partial_.erase(it);  // a newer version supersedes the partial one
       it = partial_.end();
     } else if (c.chunk_count != f.chunk_count || c.total_bytes != f.total_bytes ||
-               c.hash != f.hash || c.component_index != f.component_index) {
+               c.hash != f.hash || c.component_index != f.component_index ||
+               c.signature != f.signature) {
       partial_.erase(it);
-      return reject("chunks disagree on count, size, hash or component; version discarded");
+      return reject(
+          "chunks disagree on count, size, hash, component or signature; version discarded");
     }
   }
   if (it == partial_.end()) {
@@ -107,6 +114,16 @@ std::optional<AssembledModule> ChunkAssembler::add(const ParameterChunk& c, std:
   if (hash_hex(m.bytes) != meta.hash) {
     return reject(fmt::format("hash {} does not match the announced {} (corrupt)",
                               hash_hex(m.bytes), meta.hash));
+  }
+  if (verifier_) {
+    if (meta.signature.empty()) {
+      return reject(fmt::format("unsigned; this receiver takes only versions signed by {}",
+                                verifier_->key_path()));
+    }
+    if (!verifier_->verify(m.module_name, m.component_index, m.version, m.bytes, meta.signature)) {
+      return reject(fmt::format("the signature does not verify with {} (forged or re-labelled)",
+                                verifier_->key_path()));
+    }
   }
   return m;
 }

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "transport/messages.h"
+#include "transport/module_signature.h"
 
 namespace fdp::transport {
 
@@ -20,9 +21,11 @@ inline constexpr size_t kDefaultChunkBytes = 60 * 1024;
 inline constexpr uint64_t kMaxModuleBytes = uint64_t(1) << 30;  // 1 GiB
 inline constexpr uint32_t kMaxChunkCount = 1 << 16;
 
+// `signature` (module_signature.h; empty: unsigned) goes into every chunk.
 std::vector<ParameterChunk> make_chunks(const std::string& module_name, int32_t component_index,
                                         uint64_t version, const std::string& bytes,
-                                        size_t chunk_bytes = kDefaultChunkBytes);
+                                        size_t chunk_bytes = kDefaultChunkBytes,
+                                        const std::vector<uint8_t>& signature = {});
 
 std::string hash_hex(const std::string& bytes);
 
@@ -36,6 +39,11 @@ struct AssembledModule {
 // Reassembles chunks per module. Not thread-safe.
 class ChunkAssembler {
  public:
+  ChunkAssembler() = default;
+  // Only versions signed by the key of `verifier` are delivered: unsigned ones and ones whose
+  // signature does not verify are dropped with a reason.
+  explicit ChunkAssembler(ModuleVerifier verifier) : verifier_(std::move(verifier)) {}
+
   // Adds a chunk. Returns the module once its version is complete and verified (size, hash). A
   // chunk that cannot belong to a consistent version (counts or sizes beyond the bounds above or
   // beyond what its header announced, disagreeing headers, duplicates, versions not newer than
@@ -58,6 +66,7 @@ class ChunkAssembler {
   };
   std::map<std::string, Partial> partial_;    // by module name: one version at a time
   std::map<std::string, uint64_t> accepted_;  // newest version a receiver took, per module
+  std::optional<ModuleVerifier> verifier_;
 };
 
 }  // namespace fdp::transport

@@ -1,4 +1,5 @@
 #include "transport/participant.h"
+#include "transport/security.h"
 
 #include <arpa/inet.h>
 
@@ -52,6 +53,14 @@ std::shared_ptr<Participant> make_participant(Vendor vendor, int domain,
   }
   if (options.participant_lease.count() <= 0) {
     fail("participant lease must be positive, got {} ms", options.participant_lease.count());
+  }
+  // Fails closed before any vendor code runs: a named missing file, never a plain participant.
+  if (!options.security_dir.empty()) {
+    security_files(options.security_dir, options.security_role);
+    if (domain > kMaxSecureDomain) {
+      fail("--secure {}: domain {} is beyond 0..{}, the domains secure graphs use",
+           options.security_dir, domain, kMaxSecureDomain);
+    }
   }
   switch (vendor) {
     case Vendor::kFastDds:

@@ -58,6 +58,11 @@ struct ParticipantOptions {
   // Fast DDS only: add the shared-memory transport for Fast<->Fast on one host (stale segments
   // of crashed processes are cleaned at start-up). Off by default: UDP only.
   bool fastdds_shared_memory = false;
+  // DDS-Security (transport/security.h): the graph's PKI folder (deploy/security/make_pki.sh)
+  // and this process's role, which picks its identity and its permission grant. Empty folder:
+  // plain DDS.
+  std::string security_dir;
+  std::string security_role;
 };
 
 template <typename T>

@@ -5,7 +5,9 @@
 //      width-8 checkpoint; target <= 150 us median), beside a plain round trip to one actor;
 //   3. throughput with 8 concurrent clients: batched router vs one request at a time
 //      (target >= 4x);
-//   4. peak resident memory of the router and actors while serving.
+//   4. peak resident memory of the router and actors while serving;
+//   and each of these for Cyclone and Fast DDS in secure mode (DDS-Security: authenticated,
+//   access-controlled, AES-GCM on every topic; PKI from deploy/security/make_pki.sh).
 // Domains 135-149. Prints markdown; docs/bench_graph.md holds the latest output.
 #include <torch/torch.h>
 #include <unistd.h>
@@ -15,6 +17,7 @@
 #include <atomic>
 #include <condition_variable>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -37,7 +40,21 @@ using tp::Vendor;
 struct Mix {
   std::string key, name;
   Vendor router, actors;
+  bool secure = false;
 };
+
+// A participant of this process on the graph's topics; in secure mode with `role`'s identity
+// (each role's grant carries different topics).
+std::shared_ptr<tp::Participant> bench_participant(Vendor v, const GraphPlace& place,
+                                                   const std::string& secure_dir,
+                                                   const std::string& role) {
+  tp::ParticipantOptions o;
+  o.name = "bench-" + role;
+  o.topic_prefix = place.prefix;
+  o.security_dir = secure_dir;
+  o.security_role = role;
+  return tp::make_participant(v, place.domain, o);
+}
 
 double us_since(Clock::time_point t) {
   return std::chrono::duration<double, std::micro>(Clock::now() - t).count();
@@ -143,8 +160,10 @@ void latency(Row& row, GraphClient& client, fdp::policy::Policy& local, int iter
 }
 
 // Plain round trip: one ScoreRequest to one actor, straight from this process.
-double actor_round_trip(GraphClient& client, const std::string& checkpoint, int iterations) {
-  auto& p = client.participant();
+double actor_round_trip(const GraphPlace& place, const std::string& secure_dir, Vendor vendor,
+                        const std::string& checkpoint, int iterations) {
+  auto participant = bench_participant(vendor, place, secure_dir, "router");  // a router's grant
+  auto& p = *participant;
   auto w = p.create_writer<tp::ScoreRequest>();
   auto r = p.create_reader<tp::ScoreReply>();
   w.wait_for_matched(4, 10s);
@@ -228,17 +247,18 @@ double component_forward_alone(const std::string& checkpoint, int iterations) {
 }
 
 Row run_mix(const Mix& mix, int domain, const std::string& ckpt, const std::string& tiny,
-            const Options& o) {
+            const std::string& pki, const Options& o) {
   Row row;
   row.mix = mix.name;
   const GraphBinaries bin{FDP_ROUTER_BIN, FDP_ACTOR_BIN};
   const std::string prefix = "bg" + std::to_string(getpid()) + "_";
   auto local = fdp::policy::Policy::load(ckpt);
+  const std::string secure = mix.secure ? pki : "";
   {
     GraphPlace place{domain, prefix, mix.router, mix.actors};
-    Graph g(bin, place, ckpt);
+    Graph g(bin, place, ckpt, secure);
     g.start(4, {"--step-deadline-ms", "2000"});
-    GraphClient client(mix.actors, place.domain, place.prefix);
+    GraphClient client(mix.actors, place.domain, place.prefix, "bench-client", secure);
     if (!client.wait_live(4, 60s)) throw std::runtime_error(mix.name + ": graph not live");
     latency(row, client, local, o.iterations);
 
@@ -261,26 +281,33 @@ Row run_mix(const Mix& mix, int domain, const std::string& ckpt, const std::stri
     std::this_thread::sleep_for(500ms);  // its reply writer matches our reader too
     row.tput_single = throughput(client, mix.name, o.clients, o.throughput_seconds);
     // Cyclone: two Fast DDS participants in one process can deadlock (see throughput()).
-    publish_and_apply(row, client, ckpt, place, tp::Vendor::kCycloneDds, 9);
+    // Secure: not measured. The publisher would need a second, learner identity in this
+    // process (Cyclone takes one per domain and process) on the graph's vendor (the vendors do
+    // not interoperate in secure mode), which leaves only two Fast DDS participants.
+    if (!mix.secure) publish_and_apply(row, client, ckpt, place, tp::Vendor::kCycloneDds, 9);
   }
   {
     GraphPlace place{domain + 1, prefix + "tiny_", mix.router, mix.actors};
-    Graph g(bin, place, tiny);
+    Graph g(bin, place, tiny, secure);
     g.start(4, {"--step-deadline-ms", "2000"});
-    GraphClient client(mix.actors, place.domain, place.prefix);
-    if (!client.wait_live(4, 60s)) throw std::runtime_error(mix.name + ": tiny graph not live");
-    for (int i = 0; i < o.iterations; ++i) client.act(random_observation(i), {2, 22}, i);
-    std::this_thread::sleep_for(400ms);
-    if (auto s = client.stats("router")) {
-      row.step = (*s)["step_p50_us"];
-      row.step90 = (*s)["step_p90_us"];
-    }
-    for (int i = 0; i < 4; ++i) {
-      if (auto s = client.stats("actor" + std::to_string(i))) {
-        row.compute_tiny = std::max(row.compute_tiny, (*s)["compute_p50_us"]);
+    {
+      GraphClient client(mix.actors, place.domain, place.prefix, "bench-client", secure);
+      if (!client.wait_live(4, 60s)) throw std::runtime_error(mix.name + ": tiny graph not live");
+      for (int i = 0; i < o.iterations; ++i) client.act(random_observation(i), {2, 22}, i);
+      std::this_thread::sleep_for(400ms);
+      if (auto s = client.stats("router")) {
+        row.step = (*s)["step_p50_us"];
+        row.step90 = (*s)["step_p90_us"];
+      }
+      for (int i = 0; i < 4; ++i) {
+        if (auto s = client.stats("actor" + std::to_string(i))) {
+          row.compute_tiny = std::max(row.compute_tiny, (*s)["compute_p50_us"]);
+        }
       }
     }
-    row.rtt = actor_round_trip(client, tiny, o.iterations * 2);
+    // After the client is gone: the ping speaks as a router, and Cyclone takes one identity per
+    // domain and process.
+    row.rtt = actor_round_trip(place, secure, mix.actors, tiny, o.iterations * 2);
   }
   return row;
 }
@@ -293,7 +320,9 @@ int main(int argc, char** argv) {
   app.add_option("--iterations", o.iterations, "requests per latency measurement");
   app.add_option("--seconds", o.throughput_seconds, "throughput measurement length");
   app.add_option("--clients", o.clients, "concurrent clients for throughput");
-  app.add_option("--only", o.only, "run only this mix: cyclone, fast, mixed-fc, mixed-cf");
+  app.add_option("--only", o.only,
+                 "run only these mixes, comma-separated: cyclone, fast, mixed-fc, mixed-cf, "
+                 "cyclone-secure, fast-secure");
   CLI11_PARSE(app, argc, argv);
   fdp::runtime::prepare_process(argv, {1});
   torch::set_num_threads(1);
@@ -309,7 +338,16 @@ int main(int argc, char** argv) {
       {"fast", "Fast DDS", Vendor::kFastDds, Vendor::kFastDds},
       {"mixed-fc", "mixed (router Fast, actors Cyclone)", Vendor::kFastDds, Vendor::kCycloneDds},
       {"mixed-cf", "mixed (router Cyclone, actors Fast)", Vendor::kCycloneDds, Vendor::kFastDds},
+      {"cyclone-secure", "Cyclone, secure", Vendor::kCycloneDds, Vendor::kCycloneDds, true},
+      {"fast-secure", "Fast DDS, secure", Vendor::kFastDds, Vendor::kFastDds, true},
   };
+  // One PKI for the secure mixes, made by the script users run.
+  const std::string pki = (dir / ("fdp_bench_graph_pki_" + std::to_string(getpid()))).string();
+  if (std::system(
+          (std::string(FDP_SOURCE_DIR) + "/deploy/security/make_pki.sh " + pki + " > /dev/null")
+              .c_str()) != 0) {
+    std::fprintf(stderr, "make_pki.sh failed; secure mixes will fail\n");
+  }
   std::printf("load average at start: %s; %d iterations per latency cell, %d clients, %.0f s\n\n",
               load_average().c_str(), o.iterations, o.clients, o.throughput_seconds);
   std::printf(
@@ -319,10 +357,12 @@ int main(int argc, char** argv) {
   std::vector<Row> rows;
   int domain = 135;
   for (const auto& m : mixes) {
-    if (!o.only.empty() && m.key != o.only) continue;
+    if (!o.only.empty() && ("," + o.only + ",").find("," + m.key + ",") == std::string::npos) {
+      continue;
+    }
     std::fprintf(stderr, "running %s\n", m.name.c_str());
     std::fflush(stdout);
-    rows.push_back(run_mix(m, domain, ckpt, tiny, o));
+    rows.push_back(run_mix(m, domain, ckpt, tiny, pki, o));
     domain += 2;
   }
   std::printf("## Latency at batch 1, K=4 mlp(w128,d3), 10 DDIM steps (median µs)\n\n");
@@ -366,10 +406,15 @@ int main(int argc, char** argv) {
       "| vendors | publish (write every chunk) | published → applied by all actors |\n"
       "|---|---|---|\n");
   for (const auto& r : rows) {
-    std::printf("| %s | %.1f | %.1f |\n", r.mix.c_str(), r.publish_ms, r.apply_ms);
+    if (r.publish_ms == 0) {
+      std::printf("| %s | not measured (secure) | not measured (secure) |\n", r.mix.c_str());
+    } else {
+      std::printf("| %s | %.1f | %.1f |\n", r.mix.c_str(), r.publish_ms, r.apply_ms);
+    }
   }
   std::printf("\nload average at end: %s\n", load_average().c_str());
   std::filesystem::remove(ckpt);
   std::filesystem::remove(tiny);
+  std::filesystem::remove_all(pki);
   return 0;
 }

@@ -64,7 +64,7 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   auto log = fdp::log::get("ctl");
   try {
-    fdp::ctl::GraphMonitor monitor(dds.make_participant("ctl"));
+    fdp::ctl::GraphMonitor monitor(dds.make_participant("ctl", "ctl"));
     const std::chrono::milliseconds timeout(timeout_ms);
     if (*status)
       return fdp::ctl::print_status(monitor, stdout, std::chrono::milliseconds(listen_ms));

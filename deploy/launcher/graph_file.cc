@@ -337,6 +337,7 @@ class Builder {
                                  fmt::format("{}: {}: dds.{}", at(l.line(field, k)), who, field)));
       return out;
     };
+    d.secure = pick(own.has_secure(), own.secure(), top.has_secure(), top.secure(), "secure");
     d.interfaces = list(own.interface(), top.interface(), "interface");
     d.peers = list(own.peer(), top.peer(), "peer");
     return d;
@@ -423,13 +424,14 @@ std::vector<std::string> DdsPlace::flags() const {
   if (!profile.empty()) f.insert(f.end(), {"--dds-profile", profile});
   for (const auto& i : interfaces) f.insert(f.end(), {"--dds-interface", i});
   for (const auto& p : peers) f.insert(f.end(), {"--dds-peer", p});
+  if (!secure.empty()) f.insert(f.end(), {"--secure", secure});
   return f;
 }
 
 bool DdsPlace::operator<(const DdsPlace& o) const {
-  return std::tie(vendor, domain, topic_prefix, partition, profile, interfaces, peers) <
-         std::tie(o.vendor, o.domain, o.topic_prefix, o.partition, o.profile, o.interfaces,
-                  o.peers);
+  return std::tie(vendor, domain, topic_prefix, partition, profile, interfaces, peers, secure) <
+         std::tie(o.vendor, o.domain, o.topic_prefix, o.partition, o.profile, o.interfaces, o.peers,
+                  o.secure);
 }
 
 GraphFile GraphFile::load(const std::string& path, const Overrides& overrides) {
@@ -462,6 +464,25 @@ GraphFile GraphFile::parse(const std::string& text, const std::string& origin,
            it->second);
     lines[s.name] = s.line;
     out.processes_.push_back(std::move(s));
+  }
+
+  // Secure mode on one vendor: Fast DDS 2.9 and Cyclone DDS 0.10 fail each other's DDS-Security
+  // handshake (key agreement encoding, eProsima/Fast-DDS#3802), so a mixed secure graph would
+  // start and then never match.
+  const Instance* first_secure = nullptr;
+  for (const auto& s : out.processes_) {
+    for (const auto& in : s.instances) {
+      if (in.dds.secure.empty() || !s.dds_flags) continue;
+      if (!first_secure) {
+        first_secure = &in;
+      } else if (in.dds.vendor != first_secure->dds.vendor) {
+        fail(
+            "{}: process {}: a secure graph must use one DDS vendor: {} uses {}, {} uses {} (Fast "
+            "DDS 2.9 and Cyclone DDS 0.10 do not complete each other's DDS-Security handshake)",
+            b.at(s.line), s.name, first_secure->label, first_secure->dds.vendor, in.label,
+            in.dds.vendor);
+      }
+    }
   }
 
   // Gates: every name known, none of them the process itself, no cycle.

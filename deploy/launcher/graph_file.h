@@ -45,9 +45,10 @@ struct DdsPlace {
   std::string profile;  // empty: the child's default (loopback)
   std::vector<std::string> interfaces;
   std::vector<std::string> peers;
+  std::string secure;  // DDS-Security folder; empty: plain DDS
 
   // --dds V --domain D [--topic-prefix P] [--partition ..] [--dds-profile ..] [--dds-interface
-  // ..]... [--dds-peer ..]... (transport/cli.h).
+  // ..]... [--dds-peer ..]... [--secure DIR] (transport/cli.h).
   std::vector<std::string> flags() const;
   bool operator<(const DdsPlace& o) const;  // to share one participant per place
 };

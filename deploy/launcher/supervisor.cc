@@ -343,6 +343,8 @@ struct Supervisor::State {
                                                      : transport::Profile::kLoopback;
       o.interfaces = place.interfaces;
       o.peers = place.peers;
+      o.security_dir = place.secure;
+      o.security_role = "launcher";
       auto w = std::make_unique<Watcher>();
       w->participant =
           transport::make_participant(transport::parse_vendor(place.vendor), place.domain, o);

@@ -2,7 +2,7 @@
 // `fdp_sim eval --policy router`: closed-loop evaluation with actions from the router service.
 //
 //   RouterEvalFlags flags;  add_router_eval_flags(*eval_cmd, flags);   // + transport flags
-//   auto link = std::make_shared<RouterLink>(dds.make_participant("sim"));
+//   auto link = std::make_shared<RouterLink>(dds.make_participant("sim", "sim"));
 //   auto run = evaluate_with_router(link, tasks, eval_options, flags.policy);
 //   print_report(stdout, run.report);  print_router_stats(stdout, run.stats);
 #include <CLI/CLI.hpp>

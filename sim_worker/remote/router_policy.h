@@ -2,7 +2,7 @@
 // RouterPolicy: a Policy whose action chunks come from the router service (fdp_router) over DDS
 // (DESIGN.md §3). No LibTorch: only fdp::sim and fdp::transport.
 //
-//   auto link = std::make_shared<RouterLink>(flags.make_participant("sim"));
+//   auto link = std::make_shared<RouterLink>(flags.make_participant("sim", "sim"));
 //   RouterPolicy policy(link, {});        // one per environment / thread
 //   policy.reset(task, seed);
 //   auto chunk = policy.act(history);     // one ActionRequest, its ActionReply's rows

@@ -19,13 +19,16 @@ target_compile_definitions(fdp_launch_test PRIVATE FDP_LAUNCH_BIN="$<TARGET_FILE
 add_dependencies(fdp_launch_test fdp_launch)
 
 # A real graph: fdp_router and fdp_actor started by fdp_launch.
-if(TARGET fdp_router AND TARGET fdp_actor AND TARGET fdp::graph_test_support)
+if(TARGET fdp_router AND TARGET fdp_actor AND TARGET fdp_ctl AND TARGET fdp_sim
+   AND TARGET fdp::graph_test_support)
   fdp_test(fdp_launch_graph_test
     SOURCES launch_graph_test.cc
     DEPS fdp::launch_test_support fdp::graph_test_support
-    TIMEOUT 120)
+    TIMEOUT 300
+    SERIAL)
   target_compile_definitions(fdp_launch_graph_test PRIVATE
     FDP_LAUNCH_BIN="$<TARGET_FILE:fdp_launch>" FDP_ROUTER_BIN="$<TARGET_FILE:fdp_router>"
-    FDP_ACTOR_BIN="$<TARGET_FILE:fdp_actor>")
-  add_dependencies(fdp_launch_graph_test fdp_launch fdp_router fdp_actor)
+    FDP_ACTOR_BIN="$<TARGET_FILE:fdp_actor>" FDP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    FDP_CTL_BIN="$<TARGET_FILE:fdp_ctl>")
+  add_dependencies(fdp_launch_graph_test fdp_launch fdp_router fdp_actor fdp_ctl fdp_sim)
 endif()

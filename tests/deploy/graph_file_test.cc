@@ -1,6 +1,7 @@
 // Graph files: the shipped graphs parse; every bad input names the file, the line and the value.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <string>
 
 #include "common/error.h"
@@ -78,6 +79,40 @@ TEST(launch_graph_file, MixedVendorsOverridePerProcess) {
   EXPECT_EQ(g.find("router")->instances[0].dds.vendor, "cyclonedds");
   EXPECT_EQ(g.find("actor")->instances[0].dds.vendor, "fastdds");
   EXPECT_EQ(g.find("actor")->instances[0].dds.topic_prefix, "mixed_");
+}
+
+TEST(launch_graph_file, SecureModeReachesEveryProcessOnOneVendor) {
+  const auto g = fl::GraphFile::parse(R"(
+parameter { name: "pki" value: "/etc/fdp/pki" }
+dds { vendor: "cyclonedds" secure: "${pki}" }
+process { name: "a" role: ROUTER binary: "/bin/sh" }
+process { name: "b" role: ACTOR binary: "/bin/sh" dds { topic_prefix: "x_" } }
+)",
+                                      "g.pbtxt");
+  for (const char* name : {"a", "b"}) {
+    const auto& in = g.find(name)->instances[0];
+    EXPECT_EQ(in.dds.secure, "/etc/fdp/pki");
+    const auto flag = std::find(in.args.begin(), in.args.end(), "--secure");
+    ASSERT_NE(flag, in.args.end()) << name;
+    EXPECT_EQ(*(flag + 1), "/etc/fdp/pki");
+  }
+  // Mixing vendors under DDS-Security is refused by name (the vendors' handshakes do not meet).
+  const std::string mixed = error_of(R"(
+dds { vendor: "cyclonedds" secure: "/etc/fdp/pki" }
+process { name: "a" role: ROUTER binary: "/bin/sh" }
+process { name: "b" role: ACTOR binary: "/bin/sh" dds { vendor: "fastdds" } }
+)");
+  EXPECT_NE(mixed.find("a secure graph must use one DDS vendor: a.0 uses cyclonedds, b.0 uses "
+                       "fastdds"),
+            std::string::npos)
+      << mixed;
+  // The same graph without security is fine.
+  EXPECT_EQ(error_of(R"(
+dds { vendor: "cyclonedds" }
+process { name: "a" role: ROUTER binary: "/bin/sh" }
+process { name: "b" role: ACTOR binary: "/bin/sh" dds { vendor: "fastdds" } }
+)"),
+            "");
 }
 
 TEST(launch_graph_file, SubstitutesParametersAndIndex) {

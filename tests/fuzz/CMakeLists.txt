@@ -19,9 +19,11 @@ function(fdp_fuzz_target name)
 endfunction()
 
 # The assembler's source is compiled in directly: the target needs none of the DDS vendors.
+find_package(OpenSSL REQUIRED)
 fdp_fuzz_target(chunk_assembler
   SOURCES chunk_assembler_fuzz.cc ${PROJECT_SOURCE_DIR}/transport/parameter_stream.cc
-  DEPS fdp::common)
+          ${PROJECT_SOURCE_DIR}/transport/module_signature.cc
+  DEPS fdp::common OpenSSL::Crypto)
 fdp_fuzz_target(checkpoint_module SOURCES checkpoint_module_fuzz.cc DEPS fdp::policy)
 fdp_fuzz_target(policy_config SOURCES policy_config_fuzz.cc DEPS fdp::policy)
 # The request parser's source is compiled in: the target needs no DDS either.

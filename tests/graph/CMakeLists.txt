@@ -48,6 +48,17 @@ if(TARGET fdp::learner)
     FDP_ROUTER_BIN="$<TARGET_FILE:fdp_router>" FDP_ACTOR_BIN="$<TARGET_FILE:fdp_actor>"
     FDP_LEARNER_BIN="$<TARGET_FILE:fdp_learner>" FDP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(fdp_graph_streaming_test fdp_router fdp_actor fdp_learner)
+
+  # A secure graph: DDS-Security identities and permissions, signed parameter versions.
+  fdp_test(fdp_graph_secure_test
+    SOURCES secure_graph_test.cc
+    DEPS fdp::graph_test_support fdp::learner
+    TIMEOUT 300
+    SERIAL)
+  target_compile_definitions(fdp_graph_secure_test PRIVATE
+    FDP_ROUTER_BIN="$<TARGET_FILE:fdp_router>" FDP_ACTOR_BIN="$<TARGET_FILE:fdp_actor>"
+    FDP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(fdp_graph_secure_test fdp_router fdp_actor)
 endif()
 
 # fdp_ctl's commands against a real graph.

@@ -40,15 +40,20 @@ std::vector<float> random_observation(uint64_t seed) {
   return v;
 }
 
-Graph::Graph(GraphBinaries bin, GraphPlace place, std::string checkpoint)
-    : bin_(std::move(bin)), place_(std::move(place)), checkpoint_(std::move(checkpoint)) {}
+Graph::Graph(GraphBinaries bin, GraphPlace place, std::string checkpoint, std::string secure_dir)
+    : bin_(std::move(bin)),
+      place_(std::move(place)),
+      checkpoint_(std::move(checkpoint)),
+      secure_dir_(std::move(secure_dir)) {}
 
 Graph::~Graph() { stop_all(); }
 
 std::vector<std::string> Graph::common_args(tp::Vendor v) const {
-  return {"--checkpoint",   checkpoint_,  "--dds",
-          tp::to_string(v), "--domain",   std::to_string(place_.domain),
-          "--topic-prefix", place_.prefix};
+  std::vector<std::string> args = {"--checkpoint",   checkpoint_,  "--dds",
+                                   tp::to_string(v), "--domain",   std::to_string(place_.domain),
+                                   "--topic-prefix", place_.prefix};
+  if (!secure_dir_.empty()) args.insert(args.end(), {"--secure", secure_dir_});
+  return args;
 }
 
 void Graph::start(int actors, std::vector<std::string> router_extra) {
@@ -102,11 +107,13 @@ void Graph::stop_all() {
 }
 
 GraphClient::GraphClient(tp::Vendor vendor, int domain, const std::string& prefix,
-                         const std::string& client_id)
+                         const std::string& client_id, const std::string& secure_dir)
     : client_id_(client_id) {
   tp::ParticipantOptions o;
   o.name = client_id;
   o.topic_prefix = prefix;
+  o.security_dir = secure_dir;
+  o.security_role = "sim";
   participant_ = tp::make_participant(vendor, domain, o);
   requests_ = participant_->create_writer<tp::ActionRequest>();
   tp::ReaderCallbacks<tp::ActionReply> rcb;

@@ -38,7 +38,8 @@ struct GraphPlace {
 
 class Graph {
  public:
-  Graph(GraphBinaries bin, GraphPlace place, std::string checkpoint);
+  // `secure_dir`: every process gets --secure with it (DDS-Security PKI from make_pki.sh).
+  Graph(GraphBinaries bin, GraphPlace place, std::string checkpoint, std::string secure_dir = "");
   ~Graph();
 
   // The router, then actors 0..actors-1.
@@ -57,6 +58,7 @@ class Graph {
   GraphBinaries bin_;
   GraphPlace place_;
   std::string checkpoint_;
+  std::string secure_dir_;
   std::unique_ptr<ChildProcess> router_;
   std::map<int64_t, std::unique_ptr<ChildProcess>> actors_;
 };
@@ -64,8 +66,10 @@ class Graph {
 // A client of the router service (what a simulation worker does), plus a statistics listener.
 class GraphClient {
  public:
+  // `secure_dir`: DDS-Security as the sim role (a client's grant: requests out, replies and
+  // statistics in).
   GraphClient(tp::Vendor vendor, int domain, const std::string& prefix,
-              const std::string& client_id = "test-client");
+              const std::string& client_id = "test-client", const std::string& secure_dir = "");
 
   // Sends one request and waits for its reply; nullopt on timeout.
   std::optional<tp::ActionReply> act(const std::vector<float>& observation,

@@ -314,6 +314,24 @@ TEST(streaming, frozen_actor_ignores_updates) {
   learner::ParameterPublisher publisher(p);
   ASSERT_TRUE(publisher.wait_for_subscribers(5, 20s));
 
+  // A freeze and a shutdown that name no component or actor are refused by every actor.
+  for (auto command : {tp::Command::kFreeze, tp::Command::kShutdown}) {
+    tp::ControlCommand wildcard;
+    wildcard.command_id = 100 + static_cast<int>(command);
+    wildcard.sender_id = "test";
+    wildcard.command = command;
+    wildcard.component_index = -1;
+    control.write(wildcard);
+  }
+  for (int c = 0; c < 4; ++c) {
+    const std::string source = "actor" + std::to_string(c);
+    ASSERT_TRUE(wait_stats(
+        client, source, [](auto& s) { return s["control_refused"] >= 2; }, 10s))
+        << source << " did not refuse the wildcard commands";
+    EXPECT_EQ((*client.stats(source))["frozen"], 0) << source;
+  }
+  ASSERT_TRUE(client.wait_live(4, 5s)) << "a wildcard shutdown stopped an actor";
+
   tp::ControlCommand freeze;
   freeze.command_id = 1;
   freeze.sender_id = "test";

@@ -28,7 +28,7 @@ int main(int argc, char** argv) {
     std::fputs((line + "\n").c_str(), stdout);
     std::fflush(stdout);
   };
-  auto participant = dds.make_participant("listener");
+  auto participant = dds.make_participant("ctl", "listener");
   tp::ReaderCallbacks<tp::EpisodeRequest> req_cb;
   req_cb.on_data = [&](const tp::EpisodeRequest& r, const tp::SampleInfo& info) {
     if (info.valid_data)

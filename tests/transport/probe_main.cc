@@ -13,6 +13,7 @@
 //   --fastdds-shm: add Fast DDS's shared-memory transport (benchmark).
 //   --participant-lease-ms L: the probe's participant lease (how long its peers keep it matched
 //       after it dies), instead of the transport's default.
+//   --secure DIR --role R: DDS-Security with role R's identity from DIR (make_pki.sh).
 #include <unistd.h>
 
 #include <cstdio>
@@ -40,6 +41,8 @@ struct Args {
   int echo_id = -1;
   bool shm = false;
   int participant_lease_ms = 0;  // 0: the transport's default
+  std::string secure_dir;
+  std::string role;
 };
 
 Args parse(int argc, char** argv) {
@@ -67,6 +70,10 @@ Args parse(int argc, char** argv) {
       a.echo_id = std::stoi(value());
     } else if (k == "--participant-lease-ms") {
       a.participant_lease_ms = std::stoi(value());
+    } else if (k == "--secure") {
+      a.secure_dir = value();
+    } else if (k == "--role") {
+      a.role = value();
     } else {
       fdp::fail("unknown argument {}", k);
     }
@@ -117,6 +124,8 @@ int run(const Args& a) {
   o.name = "probe-" + a.mode;
   o.topic_prefix = a.prefix;
   o.fastdds_shared_memory = a.shm;
+  o.security_dir = a.secure_dir;
+  o.security_role = a.role;
   if (a.participant_lease_ms > 0)
     o.participant_lease = std::chrono::milliseconds(a.participant_lease_ms);
   auto p = tp::make_participant(a.vendor, a.domain, o);

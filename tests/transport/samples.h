@@ -243,6 +243,7 @@ inline tp::ParameterChunk make_chunk() {
   m.total_bytes = 5 * 1000;
   for (int i = 0; i < 1000; ++i) m.data.push_back(static_cast<uint8_t>(255 - i % 256));
   m.hash = "9f86d081884c7d659a2feaa0c55ad015";
+  for (int k = 0; k < 64; ++k) m.signature.push_back(static_cast<uint8_t>(255 - k));
   return m;
 }
 inline void expect_eq(const tp::ParameterChunk& a, const tp::ParameterChunk& b) {
@@ -254,6 +255,7 @@ inline void expect_eq(const tp::ParameterChunk& a, const tp::ParameterChunk& b) 
   EXPECT_EQ(a.total_bytes, b.total_bytes);
   EXPECT_EQ(a.data, b.data);
   EXPECT_EQ(a.hash, b.hash);
+  EXPECT_EQ(a.signature, b.signature);
 }
 
 }  // namespace fdp::testing

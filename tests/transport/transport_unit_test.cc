@@ -168,7 +168,7 @@ TEST(transport_unit, cli_flags) {
     app.parse(9, argv);
     EXPECT_EQ(f.vendor(), Vendor::kCycloneDds);
     EXPECT_EQ(f.domain_id(), 17);
-    auto o = f.options("actor-1");
+    auto o = f.options("actor", "actor-1");
     EXPECT_EQ(o.name, "actor-1");
     EXPECT_EQ(o.topic_prefix, "g1_");
     EXPECT_EQ(o.partition, "lab");

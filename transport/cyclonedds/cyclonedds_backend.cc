@@ -1,9 +1,11 @@
 // Cyclone DDS 0.10 backend (C API). Vendor types and return codes stay in this file.
 #include <dds/dds.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
 #include <condition_variable>
+#include <cstdlib>
 #include <deque>
 #include <map>
 #include <mutex>
@@ -14,6 +16,7 @@
 #include "transport/detail/backends.h"
 #include "transport/detail/fields.h"
 #include "transport/detail/reader_core.h"
+#include "transport/security.h"
 
 namespace fdp::transport {
 namespace detail {
@@ -34,6 +37,16 @@ void cyclone_log_sink(void*, const dds_log_data_t* d) {
     log->error("cyclonedds {}", msg);
   } else if (d->priority & DDS_LC_WARNING) {
     log->warn("cyclonedds {}", msg);
+    // What this warning means in an fdp graph, once per process.
+    static std::once_flag hint;
+    if (msg.find("Failed to convert octet sequence to ASN1 integer") != std::string::npos) {
+      std::call_once(hint, [&] {
+        log->error(
+            "cyclonedds: a Fast DDS peer failed the secure handshake: Fast DDS 2.9 and Cyclone "
+            "DDS 0.10 encode the key agreement differently (eProsima/Fast-DDS#3802), so a secure "
+            "graph must use one vendor");
+      });
+    }
   } else {
     log->debug("cyclonedds {}", msg);
   }
@@ -139,16 +152,29 @@ void apply_qos(dds_qos_t* q, const TopicQos& t) {
 }
 
 // Domains are created once per process with our configuration and shared by participants.
+// Cyclone DDS keeps one security configuration per domain and process: every participant of a
+// domain gets the first one's identity and permissions, and a plain participant cannot join a
+// secure domain. `identity` (empty: plain) says which one a domain has; another is refused.
 class Domains {
  public:
   static Domains& get() {
     static Domains d;
     return d;
   }
-  void acquire(int domain, const std::string& xml) {
+  void acquire(int domain, const std::string& xml, const std::string& identity) {
     route_cyclone_log_once();
     std::lock_guard<std::mutex> lock(mutex_);
     auto& e = domains_[domain];
+    if (e.count > 0 && e.identity != identity) {
+      const auto what = [](const std::string& id) {
+        return id.empty() ? std::string("without security") : "secure as " + id;
+      };
+      fail(
+          "cyclonedds: domain {} already has a participant {} in this process, this one would be "
+          "{}; Cyclone DDS takes one identity per domain and process (use one role per process, "
+          "or Fast DDS)",
+          domain, what(e.identity), what(identity));
+    }
     if (e.count++ > 0) {
       if (e.xml != xml) {
         fdp::log::get("transport")
@@ -160,6 +186,7 @@ class Domains {
       return;
     }
     e.xml = xml;
+    e.identity = identity;
     dds_entity_t h = dds_create_domain(static_cast<dds_domainid_t>(domain), xml.c_str());
     if (h == DDS_RETCODE_PRECONDITION_NOT_MET) {
       fdp::log::get("transport")
@@ -186,10 +213,45 @@ class Domains {
     dds_entity_t handle = 0;
     int count = 0;
     std::string xml;
+    std::string identity;
   };
   std::mutex mutex_;
   std::map<int, Entry> domains_;
 };
+
+// The builtin DDS-Security plugins (Debian keeps them in libddsc0debian/; FDP_CYCLONE_SECURITY_DIR
+// overrides) on the files of transport/security.h, as participant QoS properties.
+void add_security(dds_qos_t* q, const SecurityFiles& f) {
+  const char* env = std::getenv("FDP_CYCLONE_SECURITY_DIR");
+  const std::string lib_dir = env && *env ? env : FDP_CYCLONE_SECURITY_DIR;
+  const struct {
+    const char* plugin;
+    const char* library;
+    const char* init;
+    const char* finalize;
+  } plugins[] = {
+      {"auth", "libdds_security_auth.so", "init_authentication", "finalize_authentication"},
+      {"access", "libdds_security_ac.so", "init_access_control", "finalize_access_control"},
+      {"crypto", "libdds_security_crypto.so", "init_crypto", "finalize_crypto"},
+  };
+  for (const auto& p : plugins) {
+    const std::string path = lib_dir + "/" + p.library;
+    if (access(path.c_str(), R_OK) != 0) {
+      fail("cyclonedds: security plugin {} not found (set FDP_CYCLONE_SECURITY_DIR)", path);
+    }
+    const std::string prefix = std::string("dds.sec.") + p.plugin + ".library.";
+    dds_qset_prop(q, (prefix + "path").c_str(), path.c_str());
+    dds_qset_prop(q, (prefix + "init").c_str(), p.init);
+    dds_qset_prop(q, (prefix + "finalize").c_str(), p.finalize);
+  }
+  const auto file_uri = [](const std::string& path) { return "file:" + path; };
+  dds_qset_prop(q, "dds.sec.auth.identity_ca", file_uri(f.identity_ca).c_str());
+  dds_qset_prop(q, "dds.sec.auth.identity_certificate", file_uri(f.certificate).c_str());
+  dds_qset_prop(q, "dds.sec.auth.private_key", file_uri(f.private_key).c_str());
+  dds_qset_prop(q, "dds.sec.access.permissions_ca", file_uri(f.permissions_ca).c_str());
+  dds_qset_prop(q, "dds.sec.access.governance", file_uri(f.governance).c_str());
+  dds_qset_prop(q, "dds.sec.access.permissions", file_uri(f.permissions).c_str());
+}
 
 class CycloneParticipant : public Participant {
  public:
@@ -200,12 +262,19 @@ class CycloneParticipant : public Participant {
     if (acquired_) Domains::get().release(domain_);
   }
   void init() {
-    Domains::get().acquire(domain_, load_profile(Vendor::kCycloneDds, options_, "fdp"));
+    const std::string identity =
+        options_.security_dir.empty()
+            ? ""
+            : "'" + options_.security_role + "' (" + options_.security_dir + ")";
+    Domains::get().acquire(domain_, load_profile(Vendor::kCycloneDds, options_, "fdp"), identity);
     acquired_ = true;
     Qos q;
     dds_qset_entity_name(q.q, options_.name.c_str());
     // Cyclone takes the participant lease from the participant's liveliness QoS.
     dds_qset_liveliness(q.q, DDS_LIVELINESS_AUTOMATIC, to_dds(options_.participant_lease));
+    if (!options_.security_dir.empty()) {
+      add_security(q.q, security_files(options_.security_dir, options_.security_role));
+    }
     participant_ = check(dds_create_participant(static_cast<dds_domainid_t>(domain_), q.q, nullptr),
                          "dds_create_participant", context(""));
     Qos pq;
@@ -222,7 +291,8 @@ class CycloneParticipant : public Participant {
   dds_entity_t publisher() const { return publisher_; }
   dds_entity_t subscriber() const { return subscriber_; }
   std::string context(const std::string& topic) const {
-    return fmt::format("domain {} participant '{}' topic '{}'", domain_, options_.name, topic);
+    return fmt::format("domain {} participant '{}' topic '{}'{}", domain_, options_.name, topic,
+                       security_context(options_));
   }
   dds_entity_t topic(const std::string& name, const dds_topic_descriptor_t* desc) {
     std::lock_guard<std::mutex> lock(mutex_);

@@ -22,6 +22,13 @@ std::string load_profile(Vendor vendor, const ParticipantOptions& options,
 void validate_fastdds_profile(const ParticipantOptions& options);
 void validate_cyclonedds_profile(const ParticipantOptions& options, int scratch_domain);
 
+// ", secure as 'actor' (DIR)" when the options ask for DDS-Security, else "": every error of a
+// secure participant says which identity it used.
+inline std::string security_context(const ParticipantOptions& o) {
+  if (o.security_dir.empty()) return "";
+  return ", secure as '" + o.security_role + "' (" + o.security_dir + ")";
+}
+
 // Folder the profiles are read from (options.profile_dir, FDP_DDS_PROFILE_DIR, source tree).
 std::string profile_dir(const ParticipantOptions& options);
 

@@ -112,7 +112,8 @@
   F(chunk_count) \
   F(total_bytes) \
   F(data) \
-  F(hash)
+  F(hash)                              \
+  F(signature)
 
 // Applies M(Name) to every message type.
 #define FDP_FOR_EACH_MESSAGE(M) \

@@ -31,6 +31,7 @@
 #include "transport/detail/fields.h"
 #include "transport/detail/reader_core.h"
 #include "transport/fastdds_shm.h"
+#include "transport/security.h"
 
 namespace fdp::transport {
 namespace detail {
@@ -97,7 +98,10 @@ class SpdlogConsumer : public dds::LogConsumer {
       case dds::Log::Warning:
         // Cyclone writers of keyless topics send a key-only unregister when deleted; Fast DDS
         // ignores it (it drops the writer on unmatch anyway): expected, not worth a warning.
-        if (e.message.find("too large key-only data") != std::string::npos) {
+        // "No key material yet": a secure writer's first samples before the peer's keys
+        // arrived in the handshake; reliable delivery resends them.
+        if (e.message.find("too large key-only data") != std::string::npos ||
+            e.message.find("No key material yet") != std::string::npos) {
           log->debug("fastdds [{}] {}", cat, e.message);
         } else {
           log->warn("fastdds [{}] {}", cat, e.message);
@@ -232,6 +236,23 @@ dds::DomainParticipantQos participant_qos_from_profile(const ParticipantOptions&
   return pqos;
 }
 
+// The builtin DDS-Security plugins on the files of transport/security.h.
+void add_security(dds::DomainParticipantQos& pqos, const SecurityFiles& f) {
+  // Fast DDS takes "file://" + path (an absolute path gives three slashes).
+  const auto file_uri = [](const std::string& path) { return "file://" + path; };
+  auto& props = pqos.properties().properties();
+  auto add = [&](const char* name, const std::string& value) { props.emplace_back(name, value); };
+  add("dds.sec.auth.plugin", "builtin.PKI-DH");
+  add("dds.sec.auth.builtin.PKI-DH.identity_ca", file_uri(f.identity_ca));
+  add("dds.sec.auth.builtin.PKI-DH.identity_certificate", file_uri(f.certificate));
+  add("dds.sec.auth.builtin.PKI-DH.private_key", file_uri(f.private_key));
+  add("dds.sec.access.plugin", "builtin.Access-Permissions");
+  add("dds.sec.access.builtin.Access-Permissions.permissions_ca", file_uri(f.permissions_ca));
+  add("dds.sec.access.builtin.Access-Permissions.governance", file_uri(f.governance));
+  add("dds.sec.access.builtin.Access-Permissions.permissions", file_uri(f.permissions));
+  add("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
+}
+
 class FastParticipant : public Participant {
  public:
   FastParticipant(int domain, const ParticipantOptions& options)
@@ -248,7 +269,8 @@ class FastParticipant : public Participant {
   dds::Publisher* publisher() { return publisher_; }
   dds::Subscriber* subscriber() { return subscriber_; }
   std::string context(const std::string& topic) const {
-    return fmt::format("domain {} participant '{}' topic '{}'", domain_, options_.name, topic);
+    return fmt::format("domain {} participant '{}' topic '{}'{}", domain_, options_.name, topic,
+                       security_context(options_));
   }
   std::shared_ptr<FastParticipant> self() {
     return std::static_pointer_cast<FastParticipant>(shared_from_this());
@@ -286,6 +308,9 @@ void FastParticipant::init() {
     }
     pqos.transport().user_transports.push_back(
         std::make_shared<eprosima::fastdds::rtps::SharedMemTransportDescriptor>());
+  }
+  if (!options_.security_dir.empty()) {
+    add_security(pqos, security_files(options_.security_dir, options_.security_role));
   }
   participant_ =
       check_ptr(factory->create_participant(domain_, pqos, nullptr, dds::StatusMask::none()),
