@@ -110,11 +110,18 @@ void Actor::on_request(const tp::ScoreRequest& r) {
     if (reply->status == tp::Status::kOk) {
       ++served_;
       compute_us_.add(reply->compute_us);
+    } else if (reply->status == tp::Status::kDeadlineExceeded) {
+      ++expired_;
     } else {
       ++bad_requests_;
     }
   }
-  if (reply->status != tp::Status::kOk) {
+  if (const long delay = inject_delay_ms_; delay > 0 && reply->status == tp::Status::kOk) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(delay));
+  }
+  if (reply->status == tp::Status::kDeadlineExceeded) {
+    logger()->debug("{}: {}", id_, reply->error);  // routine after a stall; counted
+  } else if (reply->status != tp::Status::kOk) {
     logger()->warn("{}: {}", id_, reply->error);
   }
   // Just after start-up the router's reply reader may not be matched yet (discovery is
@@ -159,6 +166,23 @@ void Actor::on_control(const tp::ControlCommand& c) {
       logger()->info("{}: shutdown requested by {}", id_, c.sender_id);
       shutdown_requested_ = true;
       break;
+    case tp::Command::kCustom: {
+      // Fault injection for tests and drills: "inject-delay-ms=N" holds every computed reply N
+      // ms (an actor that is alive but slow), 0 ends it.
+      const std::string key = "inject-delay-ms=";
+      if (c.argument.rfind(key, 0) != 0) break;
+      try {
+        const long ms = std::stol(c.argument.substr(key.size()));
+        if (ms < 0 || ms > 600000) throw std::out_of_range("delay");
+        inject_delay_ms_ = ms;
+        logger()->warn("{}: replies held {} ms from now (command {} from {})", id_, ms,
+                       c.command_id, c.sender_id);
+      } catch (const std::exception&) {
+        logger()->warn("{}: refused '{}' from {}: expected inject-delay-ms=0..600000", id_,
+                       c.argument, c.sender_id);
+      }
+      break;
+    }
     default:
       break;
   }
@@ -240,6 +264,7 @@ void Actor::publish_statistics() {
     add("frozen", frozen_ ? 1 : 0);
     add("score_requests", static_cast<double>(served_));
     add("bad_requests", static_cast<double>(bad_requests_));
+    add("expired_requests", static_cast<double>(expired_));
     add("refused_while_draining", static_cast<double>(refused_));
     add("updates_applied", static_cast<double>(updates_applied_));
     add("updates_rejected", static_cast<double>(updates_rejected_));

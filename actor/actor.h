@@ -88,11 +88,13 @@ class Actor {
   std::map<std::string, uint64_t> started_;
   std::chrono::steady_clock::time_point last_request_;
   uint64_t served_ = 0, bad_requests_ = 0, refused_ = 0;
+  uint64_t expired_ = 0;  // steps that arrived past their deadline, not computed
   RecentSamples compute_us_;
   // Parameter streaming (under stats_mutex_).
   transport::ChunkAssembler assembler_;
   uint64_t updates_applied_ = 0, updates_rejected_ = 0, updates_ignored_frozen_ = 0;
   std::atomic<uint64_t> control_refused_{0};  // commands that named no target
+  std::atomic<long> inject_delay_ms_{0};        // fault injection (kCustom "inject-delay-ms=N")
 };
 
 }  // namespace fdp::actor

@@ -106,6 +106,22 @@ std::optional<tp::ScoreReply> ScoreServer::handle(const tp::ScoreRequest& r) {
   reply.request_id = r.request_id;
   reply.step_index = r.step_index;
   reply.component_index = me;
+  if (r.deadline_ns != 0) {
+    const auto now = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                         std::chrono::system_clock::now().time_since_epoch())
+                         .count();
+    const auto slack = std::chrono::nanoseconds(kExpirySlack).count();
+    if (now > 0 && static_cast<uint64_t>(now) > r.deadline_ns + static_cast<uint64_t>(slack)) {
+      reply.status = tp::Status::kDeadlineExceeded;
+      reply.error = fmt::format(
+          "component {}: request {} step {} arrived {} ms after its deadline; "
+          "not computed",
+          me, r.request_id, r.step_index, (static_cast<uint64_t>(now) - r.deadline_ns) / 1000000);
+      std::lock_guard<std::mutex> lock(mutex_);
+      reply.parameter_version = component_.parameter_version;
+      return reply;
+    }
+  }
 
   std::lock_guard<std::mutex> lock(mutex_);
   if (auto problem = validate(r); !problem.empty()) {

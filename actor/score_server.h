@@ -44,6 +44,10 @@ class ScoreServer {
   size_t pinned_requests() const;
 
   static constexpr size_t kMaxPins = 256;
+  // A step that arrives this long after its deadline (ScoreRequest::deadline_ns) is not
+  // computed: the router has moved on (a stopped or starved actor wakes up to a queue of them).
+  // The slack absorbs clock offsets between hosts.
+  static constexpr std::chrono::milliseconds kExpirySlack{500};
   // A pin nobody used for this long belongs to a router that went away.
   static constexpr std::chrono::seconds kPinIdle{60};
 

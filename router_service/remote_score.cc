@@ -88,7 +88,7 @@ void RemoteScoreFunction::wait_for_readers(size_t n, std::chrono::milliseconds t
 }
 
 void RemoteScoreFunction::begin(uint64_t batch_id, const std::vector<int64_t>& components,
-                                Clock::time_point deadline) {
+                                Clock::time_point deadline, const std::vector<int64_t>& live) {
   batch_id_ = batch_id;
   step_ = 0;
   // Nothing held now answers this batch (its first request is not sent yet): replies to
@@ -96,12 +96,32 @@ void RemoteScoreFunction::begin(uint64_t batch_id, const std::vector<int64_t>& c
   mailbox_.clear();
   deadline_ = deadline;
   active_ = std::set<int64_t>(components.begin(), components.end());
+  probes_.clear();
+  for (auto c : live) {
+    if (quarantined_.count(c) && !active_.count(c)) probes_.insert(c);
+  }
+  step_sent_.clear();
   versions_.clear();
   announced_.clear();
   for (auto c : components) announced_[c] = registry_.announced_version(c);
   dropped_.clear();
   lost_rows_.clear();
   events_.clear();
+}
+
+const std::map<int64_t, std::string>& RemoteScoreFunction::quarantined() {
+  for (auto q = quarantined_.begin(); q != quarantined_.end();) {
+    const auto now = registry_.serving(q->first);
+    if (now && now->actor_id != q->second) {
+      // A restarted or replaced actor is a new process: it starts with a clean record.
+      logger()->info("component {} is served by {} now, not {}: out of quarantine", q->first,
+                     now->actor_id, q->second);
+      q = quarantined_.erase(q);
+    } else {
+      ++q;
+    }
+  }
+  return quarantined_;
 }
 
 void RemoteScoreFunction::drop(int64_t component, const std::string& why) {
@@ -124,7 +144,9 @@ std::map<int64_t, torch::Tensor> RemoteScoreFunction::run_step(const torch::Tens
   req.action_dims = dims_of(x.sizes());
   req.conditioning = to_vector(cond);
   req.conditioning_dims = dims_of(cond.sizes());
-  req.target_components.assign(active_.begin(), active_.end());
+  std::set<int64_t> targets = active_;
+  targets.insert(probes_.begin(), probes_.end());
+  req.target_components.assign(targets.begin(), targets.end());
   const size_t numel = req.noisy_actions.size();
 
   std::map<int64_t, torch::Tensor> got;
@@ -133,8 +155,13 @@ std::map<int64_t, torch::Tensor> RemoteScoreFunction::run_step(const torch::Tens
     return got;
   }
   const auto sent = Clock::now();
-  requests_.write(req);
   const auto until = std::min(sent + step_deadline_, deadline_);
+  req.deadline_ns = static_cast<uint64_t>(
+      std::chrono::duration_cast<std::chrono::nanoseconds>(
+          (std::chrono::system_clock::now() + (until - sent)).time_since_epoch())
+          .count());
+  step_sent_.push_back(sent);
+  requests_.write(req);
   auto last_received = sent;
   while (got.size() < active_.size()) {
     // An actor whose liveliness was lost (or which began draining) will not answer.
@@ -150,6 +177,10 @@ std::map<int64_t, torch::Tensor> RemoteScoreFunction::run_step(const torch::Tens
     for (auto& item : mailbox_.wait(until)) {
       const auto& r = item.reply;
       if (r.router_id != router_id_) continue;  // another router's traffic
+      if (probes_.count(r.component_index) && r.request_id == batch_id_) {
+        probe_reply(r, item.received, numel);
+        continue;
+      }
       if (r.request_id != batch_id_ || r.step_index != step_) {
         ++drops_.late;
         continue;
@@ -219,12 +250,49 @@ std::map<int64_t, torch::Tensor> RemoteScoreFunction::run_step(const torch::Tens
   }
   for (auto c : missed) {
     ++drops_.missed_deadline;
+    const auto who = registry_.serving(c);
+    quarantined_[c] = who ? who->actor_id : "";
     drop(c,
-         fmt::format("component {} missed the step {} deadline ({} ms)", c, step_,
+         fmt::format("component {} missed the step {} deadline ({} ms); quarantined until it "
+                     "answers a probe in time",
+                     c, step_,
                      std::chrono::duration_cast<std::chrono::milliseconds>(until - sent).count()));
   }
   ++step_;
   return got;
+}
+
+void RemoteScoreFunction::probe_reply(const tp::ScoreReply& r, Clock::time_point received,
+                                      size_t numel) {
+  ++drops_.probe_replies;
+  const int64_t c = r.component_index;
+  // Counted as any reply would be; only a valid one can readmit.
+  if (r.status != tp::Status::kOk) {
+    if (r.status != tp::Status::kDeadlineExceeded) ++drops_.error_status;
+    return;
+  }
+  if (r.step_index >= step_sent_.size()) {
+    ++drops_.late;
+    return;
+  }
+  if (r.eps.size() != numel) {
+    ++drops_.wrong_length;
+    return;
+  }
+  if (!std::all_of(r.eps.begin(), r.eps.end(), [](float v) { return std::isfinite(v); })) {
+    ++drops_.non_finite;
+    return;
+  }
+  if (r.parameter_version < registry_.announced_version(c)) {
+    ++drops_.stale_version;
+    return;
+  }
+  const auto took = received - step_sent_[r.step_index];
+  if (took > step_deadline_ || !quarantined_.erase(c)) return;
+  logger()->info(
+      "batch {}: quarantined component {} answered step {} in {:.1f} ms; readmitted "
+      "from the next batch",
+      batch_id_, c, r.step_index, std::chrono::duration<double, std::milli>(took).count());
 }
 
 torch::Tensor RemoteScoreFunction::compose_step(const torch::Tensor& x, int64_t timestep,

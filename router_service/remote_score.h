@@ -6,6 +6,12 @@
 // others are rescaled to keep each sample's total weight (softmax: renormalised to 1).
 // Invalid replies (wrong length, NaN/Inf, unknown component, stale parameter version) are
 // dropped and counted; they never reach the composition.
+//
+// Quarantine: a component that misses a step deadline is also left out of the batches that
+// follow (the router masks it, as if it were not live), so a slow or stopped actor costs one
+// missed step, not one per batch. It stays a probe: every batch still sends it its steps
+// without waiting for it, and a valid reply within the step deadline readmits it from the next
+// batch. Each step carries its deadline, so an actor that wakes up late skips expired work.
 #include <torch/torch.h>
 
 #include <chrono>
@@ -28,7 +34,7 @@ namespace fdp::router {
 // Why replies were discarded; published in the router's statistics.
 struct DropCounters {
   uint64_t wrong_length = 0, non_finite = 0, unknown_component = 0, stale_version = 0,
-           error_status = 0, late = 0, duplicate = 0, missed_deadline = 0;
+           error_status = 0, late = 0, duplicate = 0, missed_deadline = 0, probe_replies = 0;
   uint64_t total() const {
     return wrong_length + non_finite + unknown_component + stale_version + error_status + late +
            duplicate;
@@ -72,9 +78,13 @@ class RemoteScoreFunction : public policy::ScoreFunction {
   // request writer has matched the actor's reader, and a request written then would not reach
   // it. Waits (bounded) until at least `n` readers are matched.
   void wait_for_readers(size_t n, std::chrono::milliseconds timeout);
-  // Starts a batch: ask `components` (live at its start) until `deadline` at the latest.
+  // Starts a batch: ask `components` (live at its start) until `deadline` at the latest, and
+  // probe the quarantined components among `live` (sent every step, never waited for).
   void begin(uint64_t batch_id, const std::vector<int64_t>& components,
-             std::chrono::steady_clock::time_point deadline);
+             std::chrono::steady_clock::time_point deadline, const std::vector<int64_t>& live = {});
+  // Components left out of batches since they missed a step deadline (until a probe answers in
+  // time, or another actor serves the component: checked here), with the actor that missed it.
+  const std::map<int64_t, std::string>& quarantined();
 
   torch::Tensor compose_step(const torch::Tensor& x, int64_t timestep, const torch::Tensor& cond,
                              const policy::ComponentPlan& plan) override;
@@ -100,9 +110,10 @@ class RemoteScoreFunction : public policy::ScoreFunction {
   // Publishes the step and collects valid eps per component until all answered or deadline.
   std::map<int64_t, torch::Tensor> run_step(const torch::Tensor& x, int64_t timestep,
                                             const torch::Tensor& cond);
-  // The reply's problem ("" when valid) for the current step.
-  std::string check(const transport::ScoreReply& r, int64_t numel, int64_t* counter_slot);
   void drop(int64_t component, const std::string& why);
+  // A quarantined component's reply: readmits it when valid and within the step deadline.
+  void probe_reply(const transport::ScoreReply& r, std::chrono::steady_clock::time_point received,
+                   size_t numel);
 
   std::string router_id_;
   transport::Writer<transport::ScoreRequest> requests_;
@@ -115,6 +126,9 @@ class RemoteScoreFunction : public policy::ScoreFunction {
   uint32_t step_ = 0;
   std::chrono::steady_clock::time_point deadline_;
   std::set<int64_t> active_;
+  std::set<int64_t> probes_;  // quarantined components asked this batch, not awaited
+  std::map<int64_t, std::string> quarantined_;  // across batches: component -> actor id
+  std::vector<std::chrono::steady_clock::time_point> step_sent_;
   std::map<int64_t, uint64_t> versions_;
   // Each component's announced version when the batch began: a reply older than that comes
   // from weights the actor had already replaced (a version announced mid-batch does not count:

@@ -334,12 +334,22 @@ void RouterService::serve(std::vector<Pending>& batch) {
     failed_ += valid.size();
     return;
   }
-  std::vector<int64_t> mask;
+  // Not live, or quarantined after missing a step deadline: left out of the plan (the others'
+  // weights renormalised), as if not live; quarantined ones are still probed.
+  std::vector<int64_t> mask, live_indices, quarantined;
   {
     std::set<int64_t> up;
-    for (const auto& l : live) up.insert(l.index);
+    for (const auto& l : live) {
+      up.insert(l.index);
+      live_indices.push_back(l.index);
+    }
     for (int64_t i = 0; i < k; ++i) {
-      if (!up.count(i)) mask.push_back(i);
+      if (!up.count(i)) {
+        mask.push_back(i);
+      } else if (score_->quarantined().count(i)) {
+        mask.push_back(i);
+        quarantined.push_back(i);
+      }
     }
   }
 
@@ -396,7 +406,7 @@ void RouterService::serve(std::vector<Pending>& batch) {
   for (auto* p : valid) deadline = std::max(deadline, deadline_of(*p));
   ++batch_id_;
   score_->wait_for_readers(live.size(), std::chrono::milliseconds(1000));
-  score_->begin(batch_id_, plan.components, deadline);
+  score_->begin(batch_id_, plan.components, deadline, live_indices);
   policy::SeededNoise noise(seeds, counts);
   const int64_t steps = options_.steps > 0 ? options_.steps : c.scheduler().inference_steps();
   const bool ddpm = options_.ddpm || c.scheduler().kind() == pb::SchedulerConfig::DDPM;
@@ -458,8 +468,14 @@ void RouterService::serve(std::vector<Pending>& batch) {
     const std::vector<int64_t> got(reply.components_used.begin(), reply.components_used.end());
     reply.degraded = got != ideal[j];
     if (reply.degraded) {
-      reply.error =
-          why.empty() ? fmt::format("components [{}] not live", fmt::join(mask, ",")) : why;
+      if (why.empty()) {
+        why = quarantined.empty() ? fmt::format("components [{}] not live", fmt::join(mask, ","))
+                                  : fmt::format(
+                                        "components [{}] not live or quarantined ([{}] "
+                                        "missed a step deadline; probed every batch)",
+                                        fmt::join(mask, ","), fmt::join(quarantined, ","));
+      }
+      reply.error = why;
       ++degraded_;
     }
     ++ok_;
@@ -515,6 +531,8 @@ void RouterService::publish_statistics() {
   add("drops_total", static_cast<double>(d.total()));
   add("mailbox_overflowed", static_cast<double>(mailbox_.overflowed()));
   add("missed_deadlines", static_cast<double>(d.missed_deadline));
+  add("quarantined", static_cast<double>(score_->quarantined().size()));
+  add("probe_replies", static_cast<double>(d.probe_replies));
   for (auto& [comp, times] : score_->reply_times()) {
     add(fmt::format("component.{}.reply_p50_us", comp), times.percentile(0.5));
     add(fmt::format("component.{}.reply_p90_us", comp), times.percentile(0.9));

@@ -77,6 +77,9 @@ struct ScoreRequest {
   std::vector<float> conditioning;
   std::vector<uint32_t> conditioning_dims;
   std::vector<uint32_t> target_components;
+  // When the router stops waiting for this step (system clock, ns since the epoch; 0: no
+  // deadline). An actor that receives it later skips the work.
+  uint64_t deadline_ns = 0;
 };
 
 struct ScoreReply {

@@ -1,5 +1,5 @@
 // The distributed graph over real DDS: fdp_router and fdp_actor processes, this process as the
-// client. Each test has its own domain id and topic prefix. Domains used here: 100-111.
+// client. Each test has its own domain id and topic prefix. Domains used here: 100-111, 207.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
@@ -212,6 +212,73 @@ TEST(graph, actor_killed_then_restarted) {
   EXPECT_GE(before, 5u);
   EXPECT_GE(after_kill, 5u);
   EXPECT_EQ(full_after_restart, 3u);
+}
+
+TEST(graph, a_slow_actor_costs_one_missed_step_then_is_probed_and_readmitted) {
+  GraphPlace place{207, prefix("slow"), Vendor::kCycloneDds, Vendor::kCycloneDds};
+  Graph g(kBin, place, checkpoint_k4());
+  g.start(4, {"--step-deadline-ms", "400"});
+  GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix);
+  ASSERT_TRUE(client.wait_live(4, 60s));
+  auto control = client.participant().create_writer<tp::ControlCommand>();
+  ASSERT_TRUE(control.wait_for_matched(4, 20s));
+  auto delay_actor_2 = [&](int ms, uint64_t id) {
+    tp::ControlCommand c;
+    c.command_id = id;
+    c.sender_id = "test";
+    c.command = tp::Command::kCustom;
+    c.component_index = 2;
+    c.argument = fmt::format("inject-delay-ms={}", ms);
+    control.write(c);
+  };
+  RequestStream stream(client);
+  ASSERT_TRUE(stream.wait_for([](const Records& rs) { return rs.size() >= 3; }, 60s));
+
+  // Actor 2 stays alive (its liveliness holds) but answers 2 s late.
+  delay_actor_2(2000, 1);
+  const auto slow = Clock::now();
+  ASSERT_TRUE(stream.wait_for(
+      [&](const Records& rs) {
+        return count_of(rs, [&](const auto& r) { return r.sent > slow + 1s; }) >= 10;
+      },
+      60s));
+  // One missed step, then the quarantine keeps every later batch from waiting for it.
+  auto s = client.wait_stats(
+      "router", [](const auto& s) { return s.count("quarantined") && s.at("quarantined") == 1; },
+      10s);
+  ASSERT_TRUE(s) << "no router statistics";
+  EXPECT_EQ(s->at("quarantined"), 1);
+  EXPECT_EQ(s->at("missed_deadlines"), 1) << "a slow actor cost more than one missed step";
+  for (const auto& r : stream.snapshot()) {
+    if (r.sent < slow + 1s) continue;
+    EXPECT_TRUE(r.ok) << r.error;
+    EXPECT_TRUE(r.degraded);
+    EXPECT_EQ(r.used, 3u);
+    EXPECT_NE(r.error.find("quarantined"), std::string::npos) << r.error;
+  }
+  // Fast again: a probe answers in time and the component is used again.
+  delay_actor_2(0, 2);
+  const auto fast = Clock::now();
+  ASSERT_TRUE(stream.wait_for(
+      [&](const Records& rs) {
+        return count_of(rs, [&](const auto& r) { return r.sent > fast && r.used == 4; }) >= 3;
+      },
+      60s))
+      << "the readmitted component was not used again";
+  stream.finish();
+  // What it received while held was not computed: those steps had expired.
+  auto a2 = client.wait_stats(
+      "actor2",
+      [](const auto& s) { return s.count("expired_requests") && s.at("expired_requests") > 0; },
+      10s);
+  ASSERT_TRUE(a2);
+  EXPECT_GT(a2->at("expired_requests"), 0);
+  auto back = client.wait_stats(
+      "router", [](const auto& s) { return s.count("quarantined") && s.at("quarantined") == 0; },
+      10s);
+  ASSERT_TRUE(back);
+  EXPECT_EQ(back->at("quarantined"), 0);
+  EXPECT_EQ(back->at("missed_deadlines"), 1);
 }
 
 TEST(graph, actor_added_while_streaming) {

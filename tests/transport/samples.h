@@ -82,6 +82,7 @@ inline tp::ScoreRequest make_score_request() {
   m.conditioning = {1.f, 2.f, 3.f, 4.f, 5.f, 6.f};
   m.conditioning_dims = {2, 3};
   m.target_components = {0, 2, 3};
+  m.deadline_ns = 1765000000123456789ull;
   return m;
 }
 inline void expect_eq(const tp::ScoreRequest& a, const tp::ScoreRequest& b) {
@@ -94,6 +95,7 @@ inline void expect_eq(const tp::ScoreRequest& a, const tp::ScoreRequest& b) {
   EXPECT_EQ(a.conditioning, b.conditioning);
   EXPECT_EQ(a.conditioning_dims, b.conditioning_dims);
   EXPECT_EQ(a.target_components, b.target_components);
+  EXPECT_EQ(a.deadline_ns, b.deadline_ns);
 }
 
 inline tp::ScoreReply make_score_reply() {

@@ -42,7 +42,8 @@
   F(action_dims) \
   F(conditioning) \
   F(conditioning_dims) \
-  F(target_components)
+  F(target_components) \
+  F(deadline_ns)
 
 #define FDP_FIELDS_ScoreReply(F) \
   F(router_id) \
