@@ -233,23 +233,24 @@ std::vector<Action> RouterPolicy::act(const std::vector<const Observation*>& his
   const uint64_t first_id = next_request_id_;
   std::vector<Clock::time_point> sent_at;  // per attempt, index = request_id - first_id
   const auto t_start = Clock::now();
-  for (int attempt = 0; attempt <= options_.retries; ++attempt) {
+  // kUnavailable (a router that is restarting, or has no live component yet) is retried with
+  // back-off within the same total budget as timeouts: (retries + 1) request timeouts.
+  const auto budget_end = t_start + (options_.retries + 1) * options_.request_timeout;
+  int timeouts = 0, unavailable = 0;
+  std::string last_unavailable;
+  while (true) {
     req.request_id = next_request_id_++;
     req.sent_time_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
                            std::chrono::system_clock::now().time_since_epoch())
                            .count();
-    if (attempt > 0) {
-      ++stats_.retries;
-      log->warn("router policy {}: no reply within {} ms, resending as request {} ({} of {})",
-                client_id_, options_.request_timeout.count(), req.request_id, attempt,
-                options_.retries);
-    }
+    if (req.request_id > first_id) ++stats_.retries;
     sent_at.push_back(Clock::now());
     link_->send(req);
     ++stats_.sent;
     const auto deadline = sent_at.back() + options_.request_timeout;
+    bool retry_unavailable = false;
     std::unique_lock<std::mutex> lock(mailbox_->mu);
-    while (true) {
+    while (!retry_unavailable) {
       while (!mailbox_->replies.empty()) {
         tp::ActionReply reply = std::move(mailbox_->replies.front());
         mailbox_->replies.pop_front();
@@ -258,6 +259,12 @@ std::vector<Action> RouterPolicy::act(const std::vector<const Observation*>& his
           log->debug("router policy {}: ignoring reply to request {} (waiting for {}..{})",
                      client_id_, reply.request_id, first_id, req.request_id);
           continue;
+        }
+        if (reply.status == tp::Status::kUnavailable) {
+          ++unavailable;
+          last_unavailable = reply.error;
+          retry_unavailable = true;
+          break;
         }
         lock.unlock();
         const auto now = Clock::now();
@@ -277,16 +284,36 @@ std::vector<Action> RouterPolicy::act(const std::vector<const Observation*>& his
                 .count());
         return rows;
       }
+      if (retry_unavailable) break;
       if (mailbox_->cv.wait_until(lock, deadline) == std::cv_status::timeout &&
           mailbox_->replies.empty())
         break;
     }
+    lock.unlock();
+    if (retry_unavailable) {
+      const auto backoff = std::min<std::chrono::milliseconds>(
+          std::chrono::milliseconds(100) * (1 << std::min(unavailable, 4)),
+          options_.request_timeout);
+      if (Clock::now() + backoff >= budget_end) {
+        fail("router on {}: client {} was answered unavailable {} times in {:.0f} ms: {}",
+             link_->where(), client_id_, unavailable,
+             std::chrono::duration<double, std::milli>(Clock::now() - t_start).count(),
+             last_unavailable);
+      }
+      log->warn("router policy {}: router unavailable ({}); retrying in {} ms", client_id_,
+                last_unavailable, backoff.count());
+      std::this_thread::sleep_for(backoff);
+      continue;
+    }
+    if (++timeouts > options_.retries) break;
+    log->warn("router policy {}: no reply within {} ms, resending ({} of {})", client_id_,
+              options_.request_timeout.count(), timeouts, options_.retries);
   }
   const double waited = std::chrono::duration<double, std::milli>(Clock::now() - t_start).count();
   fail(
       "router on {}: no reply to client {} for requests {}..{} ({} attempts of {} ms each, "
       "{:.0f} ms in all)",
-      link_->where(), client_id_, first_id, next_request_id_ - 1, options_.retries + 1,
+      link_->where(), client_id_, first_id, next_request_id_ - 1, timeouts,
       options_.request_timeout.count(), waited);
 }
 

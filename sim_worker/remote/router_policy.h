@@ -19,6 +19,9 @@
 //   act() calls are late or duplicates: ignored and counted (RouterStats::stale).
 //   status kOk: rows [execute_from, execute_from + execute_count) of the chunk
 //   [horizon, kActionDim] are executed in order; degraded replies are valid (counted).
+//   kUnavailable (a router restarting, or without live components yet) is asked again with
+//   back-off (100 ms doubling, at most request_timeout) within the total budget of
+//   (retries + 1) request timeouts, then an error with the router's reason.
 //   Any other status, or a malformed chunk, is an fdp::InputError naming the values.
 // - no reply within request_timeout: the request is sent again with a new request id, up to
 //   `retries` times, then an error naming the domain, topic and the time waited.

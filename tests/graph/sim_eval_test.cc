@@ -2,8 +2,9 @@
 // real fdp_router with four fdp_actor processes gives the same episodes (success, length,
 // total reward) as the same checkpoint evaluated in process, for the same seeds. Domain 112.
 // `fdp_ctl eval` over two `fdp_sim worker`s, one of them killed mid-evaluation, counts every
-// episode once with the same results. Domain 118.
+// episode once with the same results. Domain 118. A router killed -9 mid-evaluation: domain 209.
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -27,6 +28,23 @@ namespace fdp::testing {
 namespace {
 
 using namespace std::chrono_literals;
+
+// Router-backed episodes (by seed) against the in-process report of the same checkpoint.
+void expect_episodes_match(const sim::EvalReport& report,
+                           const std::map<uint64_t, tp::EpisodeResult>& remote,
+                           const std::string& task) {
+  for (const auto& local : report.tasks[0].episodes) {
+    ASSERT_TRUE(remote.count(local.seed)) << "no remote episode with seed " << local.seed;
+    const auto& r = remote.at(local.seed);
+    EXPECT_EQ(r.task_name, task);
+    EXPECT_EQ(r.policy, "router");
+    EXPECT_EQ(r.success, local.success) << "seed " << local.seed;
+    EXPECT_EQ(int(r.steps), local.success ? local.first_success_step : local.length)
+        << "seed " << local.seed;
+    EXPECT_NEAR(r.total_reward, local.total_reward, 1e-3 * (1 + std::abs(local.total_reward)))
+        << "seed " << local.seed;
+  }
+}
 
 TEST(graph_sim, router_backed_eval_matches_in_process_eval) {
   const auto ckpt = (std::filesystem::temp_directory_path() /
@@ -74,17 +92,71 @@ TEST(graph_sim, router_backed_eval_matches_in_process_eval) {
     lock.lock();
   }
   ASSERT_EQ(remote.size(), size_t(episodes)) << "awaited every episode's result for 10 s";
-  for (const auto& local : report.tasks[0].episodes) {
-    ASSERT_TRUE(remote.count(local.seed)) << "no remote episode with seed " << local.seed;
-    const auto& r = remote.at(local.seed);
-    EXPECT_EQ(r.task_name, task);
-    EXPECT_EQ(r.policy, "router");
-    EXPECT_EQ(r.success, local.success) << "seed " << local.seed;
-    EXPECT_EQ(int(r.steps), local.success ? local.first_success_step : local.length)
-        << "seed " << local.seed;
-    EXPECT_NEAR(r.total_reward, local.total_reward, 1e-3 * (1 + std::abs(local.total_reward)))
-        << "seed " << local.seed;
+  expect_episodes_match(report, remote, task);
+  std::filesystem::remove(ckpt);
+}
+
+// fdp_sim eval --policy router while the router is killed -9 and started again (what fdp_launch's
+// restart policy does): requests lost with the router and those answered unavailable while it
+// re-discovers the actors are asked again with the same observation and seed, so every episode
+// runs once and equals the in-process one. Domain 209.
+TEST(graph_sim, router_backed_eval_continues_across_a_router_kill) {
+  const auto ckpt = (std::filesystem::temp_directory_path() /
+                     ("fdp_sim_eval_kill_" + std::to_string(getpid()) + ".pb"))
+                        .string();
+  write_test_checkpoint(ckpt, 4, 3);
+  const std::string task = "reach";
+  const int episodes = 3;
+  const uint64_t seed = 31;
+  const auto report = in_process_eval(ckpt, task, episodes, seed);
+
+  GraphPlace place{209, fmt::format("k{}_", getpid()), tp::Vendor::kCycloneDds,
+                   tp::Vendor::kCycloneDds};
+  Graph g({FDP_ROUTER_BIN, FDP_ACTOR_BIN}, place, ckpt);
+  g.start(4, {"--step-deadline-ms", "5000"});
+  GraphClient watcher(tp::Vendor::kCycloneDds, place.domain, place.prefix, "watcher");
+  std::mutex mutex;
+  std::map<uint64_t, tp::EpisodeResult> remote;
+  size_t heard = 0;
+  tp::ReaderCallbacks<tp::EpisodeResult> cb;
+  cb.on_data = [&](const tp::EpisodeResult& r, const tp::SampleInfo& info) {
+    if (!info.valid_data) return;
+    std::lock_guard<std::mutex> lock(mutex);
+    remote[r.seed] = r;
+    ++heard;
+  };
+  auto results = watcher.participant().create_reader<tp::EpisodeResult>(cb);
+  ASSERT_TRUE(watcher.wait_live(4, 60s));
+
+  ChildProcess sim({FDP_SIM_BIN, "eval", "--task", task, "--episodes", std::to_string(episodes),
+                    "--seed", std::to_string(seed), "--threads", "1", "--policy", "router", "--dds",
+                    "cyclonedds", "--domain", std::to_string(place.domain), "--topic-prefix",
+                    place.prefix});
+  // Mid-evaluation: once the router has answered some of the worker's requests.
+  ASSERT_TRUE(watcher.wait_stats(
+      "router", [](const auto& s) { return s.count("replies_ok") && s.at("replies_ok") >= 20; },
+      120s))
+      << "the router never answered 20 requests";
+  g.router()->kill(SIGKILL);
+  g.router()->wait(10s);
+  g.start_router({"--step-deadline-ms", "5000"});
+  auto status = sim.wait(240s);
+  ASSERT_TRUE(status) << "fdp_sim eval did not finish";
+  ASSERT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0) << "fdp_sim status " << *status;
+  const auto deadline = std::chrono::steady_clock::now() + 10s;
+  std::unique_lock<std::mutex> lock(mutex);
+  while (remote.size() < size_t(episodes) && std::chrono::steady_clock::now() < deadline) {
+    lock.unlock();
+    std::this_thread::sleep_for(20ms);
+    lock.lock();
   }
+  ASSERT_EQ(remote.size(), size_t(episodes)) << "awaited every episode's result for 10 s";
+  EXPECT_EQ(heard, size_t(episodes)) << "an episode was reported twice";
+  expect_episodes_match(report, remote, task);
+  // The restarted router served the rest of the evaluation.
+  auto s = watcher.wait_stats(
+      "router", [](const auto& s) { return s.count("replies_ok") && s.at("replies_ok") > 0; }, 10s);
+  ASSERT_TRUE(s);
   std::filesystem::remove(ckpt);
 }
 

@@ -2,7 +2,7 @@
 // process on a real DDS participant: the request it writes, the rows it executes, replies it
 // must ignore or refuse, retries, and the missing router. The last test runs `fdp_sim eval
 // --policy router` as a child process against the responder.
-// Domains used here: 224-230 and 232, one per test (other domains belong to other tests).
+// Domains used here: 208, 224-230 and 232, one per test (other domains belong to other tests).
 // Never two Fast DDS participants in this process at once: Fast DDS 2.9.1 deadlocks here when
 // one of them deletes a reader while the other's liveliness (WLP) timer delivers intraprocess
 // (seen as a hang in ~DataReaderImpl / ResourceEvent::unregister_timer; cf. eProsima/Fast-DDS
@@ -330,8 +330,8 @@ TEST(sim_router, StatusNotOkSurfacesTheErrorText) {
     tp::ActionReply a;
     a.client_id = r.client_id;
     a.request_id = r.request_id;
-    a.status = tp::Status::kUnavailable;
-    a.error = "no live component: actors 0 and 1 missed their deadline";
+    a.status = tp::Status::kInternal;
+    a.error = "the denoising loop threw: out of memory";
     w.write(a);
   });
   auto link = client_link(Vendor::kCycloneDds, domain);
@@ -340,9 +340,55 @@ TEST(sim_router, StatusNotOkSurfacesTheErrorText) {
   policy.reset(button_press(), 1);
   History h(button_press().task_id());
   const std::string e = error_of([&] { policy.act(h.ptrs); });
-  EXPECT_THAT(e, HasSubstr("status 3 (unavailable)"));
-  EXPECT_THAT(e, HasSubstr("no live component: actors 0 and 1 missed their deadline"));
+  EXPECT_THAT(e, HasSubstr("status 5 (internal)"));
+  EXPECT_THAT(e, HasSubstr("the denoising loop threw: out of memory"));
   EXPECT_THAT(e, HasSubstr("domain 228 (cyclonedds)"));
+}
+
+// A router that answers unavailable (restarting, no live component yet) is asked again with
+// back-off, within the budget of (retries + 1) request timeouts; then the error names why.
+TEST(sim_router, UnavailableIsRetriedWithinTheBudget) {
+  const int domain = 208;
+  std::atomic<int> seen{0};
+  std::atomic<int> unavailable_for{2};
+  Responder responder(Vendor::kCycloneDds, domain, [&](const tp::ActionRequest& r, auto& w) {
+    if (seen++ < unavailable_for) {
+      tp::ActionReply a;
+      a.client_id = r.client_id;
+      a.request_id = r.request_id;
+      a.status = tp::Status::kUnavailable;
+      a.error = "no live component: none of this router's 4 components is announced";
+      w.write(a);
+      return;
+    }
+    w.write(chunk_reply(r, 8, 0, 8));
+  });
+  auto link = client_link(Vendor::kCycloneDds, domain);
+  connect(responder, *link);
+  RouterPolicyOptions o = fast_options();
+  o.request_timeout = 1000ms;
+  o.retries = 1;
+  RouterPolicy policy(link, o);
+  policy.reset(button_press(), 5);
+  History h(button_press().task_id());
+  auto rows = policy.act(h.ptrs);
+  ASSERT_EQ(rows.size(), 8u);
+  EXPECT_EQ(policy.stats().requests, 1u);
+  EXPECT_EQ(policy.stats().sent, 3u);
+  EXPECT_EQ(policy.stats().retries, 2u);
+  auto reqs = responder.requests();
+  ASSERT_EQ(reqs.size(), 3u);
+  EXPECT_EQ(reqs[0].seed, reqs[2].seed);  // the same question each time
+  EXPECT_EQ(reqs[0].observation, reqs[2].observation);
+
+  // Unavailable for good: an error within the budget (2 x 1000 ms), naming the router's reason.
+  unavailable_for = 1000000;
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string e = error_of([&] { policy.act(h.ptrs); });
+  const auto waited = std::chrono::steady_clock::now() - t0;
+  EXPECT_THAT(e, HasSubstr("answered unavailable"));
+  EXPECT_THAT(e, HasSubstr("none of this router's 4 components is announced"));
+  EXPECT_LT(waited, 20000ms);  // only against hanging
 }
 
 TEST(sim_router, SilentOnceRetriesThenSucceeds) {
