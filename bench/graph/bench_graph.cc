@@ -30,6 +30,7 @@
 #include "policy/policy.h"
 #include "policy/single_component.h"
 #include "tests/graph/graph_harness.h"
+#include "tests/transport/pki.h"
 
 namespace {
 using namespace fdp::testing;
@@ -42,19 +43,6 @@ struct Mix {
   Vendor router, actors;
   bool secure = false;
 };
-
-// A participant of this process on the graph's topics; in secure mode with `role`'s identity
-// (each role's grant carries different topics).
-std::shared_ptr<tp::Participant> bench_participant(Vendor v, const GraphPlace& place,
-                                                   const std::string& secure_dir,
-                                                   const std::string& role) {
-  tp::ParticipantOptions o;
-  o.name = "bench-" + role;
-  o.topic_prefix = place.prefix;
-  o.security_dir = secure_dir;
-  o.security_role = role;
-  return tp::make_participant(v, place.domain, o);
-}
 
 double us_since(Clock::time_point t) {
   return std::chrono::duration<double, std::micro>(Clock::now() - t).count();
@@ -162,7 +150,7 @@ void latency(Row& row, GraphClient& client, fdp::policy::Policy& local, int iter
 // Plain round trip: one ScoreRequest to one actor, straight from this process.
 double actor_round_trip(const GraphPlace& place, const std::string& secure_dir, Vendor vendor,
                         const std::string& checkpoint, int iterations) {
-  auto participant = bench_participant(vendor, place, secure_dir, "router");  // a router's grant
+  auto participant = graph_participant(vendor, place, secure_dir, "router");  // a router's grant
   auto& p = *participant;
   auto w = p.create_writer<tp::ScoreRequest>();
   auto r = p.create_reader<tp::ScoreReply>();
@@ -343,11 +331,7 @@ int main(int argc, char** argv) {
   };
   // One PKI for the secure mixes, made by the script users run.
   const std::string pki = (dir / ("fdp_bench_graph_pki_" + std::to_string(getpid()))).string();
-  if (std::system(
-          (std::string(FDP_SOURCE_DIR) + "/deploy/security/make_pki.sh " + pki + " > /dev/null")
-              .c_str()) != 0) {
-    std::fprintf(stderr, "make_pki.sh failed; secure mixes will fail\n");
-  }
+  if (!make_pki(pki)) std::fprintf(stderr, "make_pki.sh failed; secure mixes will fail\n");
   std::printf("load average at start: %s; %d iterations per latency cell, %d clients, %.0f s\n\n",
               load_average().c_str(), o.iterations, o.clients, o.throughput_seconds);
   std::printf(

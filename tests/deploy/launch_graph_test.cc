@@ -12,6 +12,7 @@
 
 #include "tests/deploy/launch_harness.h"
 #include "tests/graph/graph_harness.h"
+#include "tests/transport/pki.h"
 
 namespace fdp::testing {
 namespace {
@@ -69,10 +70,7 @@ TEST(launch_graph, TheShippedGraphInSecureModeAsTheReadmeRunsIt) {
   become_subreaper();
   ScratchDir dir;
   const std::string pki = dir.path() + "/pki";
-  ASSERT_EQ(std::system((std::string(FDP_SOURCE_DIR) + "/deploy/security/make_pki.sh " + pki +
-                         " > /dev/null")
-                            .c_str()),
-            0);
+  ASSERT_TRUE(make_pki(pki));
   const std::string checkpoint = dir.path() + "/k2.pb";
   write_test_checkpoint(checkpoint, 2);
   const int domain = 206;  // one_host.pbtxt takes its domain from FDP_DDS_DOMAIN

@@ -56,8 +56,7 @@ if(TARGET fdp::learner)
     TIMEOUT 300
     SERIAL)
   target_compile_definitions(fdp_graph_secure_test PRIVATE
-    FDP_ROUTER_BIN="$<TARGET_FILE:fdp_router>" FDP_ACTOR_BIN="$<TARGET_FILE:fdp_actor>"
-    FDP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    FDP_ROUTER_BIN="$<TARGET_FILE:fdp_router>" FDP_ACTOR_BIN="$<TARGET_FILE:fdp_actor>")
   add_dependencies(fdp_graph_secure_test fdp_router fdp_actor)
 endif()
 

@@ -106,6 +106,17 @@ void Graph::stop_all() {
   router_.reset();
 }
 
+std::shared_ptr<tp::Participant> graph_participant(tp::Vendor vendor, const GraphPlace& place,
+                                                   const std::string& secure_dir,
+                                                   const std::string& role) {
+  tp::ParticipantOptions o;
+  o.name = role.empty() ? "graph-test" : "graph-test-" + role;
+  o.topic_prefix = place.prefix;
+  o.security_dir = secure_dir;
+  o.security_role = role;
+  return tp::make_participant(vendor, place.domain, o);
+}
+
 GraphClient::GraphClient(tp::Vendor vendor, int domain, const std::string& prefix,
                          const std::string& client_id, const std::string& secure_dir)
     : client_id_(client_id) {

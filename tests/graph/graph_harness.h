@@ -63,6 +63,13 @@ class Graph {
   std::map<int64_t, std::unique_ptr<ChildProcess>> actors_;
 };
 
+// A participant of this process on the graph's topics; with `secure_dir`, secure as `role`
+// (each role's grant carries different topics; Cyclone takes one identity per domain and
+// process).
+std::shared_ptr<tp::Participant> graph_participant(tp::Vendor vendor, const GraphPlace& place,
+                                                   const std::string& secure_dir = "",
+                                                   const std::string& role = "");
+
 // A client of the router service (what a simulation worker does), plus a statistics listener.
 class GraphClient {
  public:

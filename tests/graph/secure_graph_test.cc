@@ -15,6 +15,7 @@
 #include "policy/model.h"
 #include "policy/policy.h"
 #include "tests/graph/graph_harness.h"
+#include "tests/transport/pki.h"
 #include "transport/module_signature.h"
 
 #ifndef FDP_ROUTER_BIN
@@ -38,9 +39,7 @@ struct Fixture {
   Fixture() {
     fs::remove_all(dir);
     fs::create_directories(dir);
-    const std::string cmd =
-        std::string(FDP_SOURCE_DIR) + "/deploy/security/make_pki.sh " + pki + " > /dev/null";
-    if (std::system(cmd.c_str()) != 0) ADD_FAILURE() << cmd;
+    if (!make_pki(pki)) ADD_FAILURE() << "make_pki.sh failed for " << pki;
     write_test_checkpoint(checkpoint, 4, 1);
     write_test_checkpoint(other, 4, 2);  // same architecture, other weights
   }
@@ -54,17 +53,6 @@ double max_diff(const std::vector<float>& got, const torch::Tensor& want) {
     worst = std::max(worst, std::abs(double(got[i]) - double(w.data_ptr<float>()[i])));
   }
   return worst;
-}
-
-std::shared_ptr<tp::Participant> secure_participant(Vendor v, const GraphPlace& place,
-                                                    const std::string& dir,
-                                                    const std::string& role) {
-  tp::ParticipantOptions o;
-  o.name = "secure-test-" + role;
-  o.topic_prefix = place.prefix;
-  o.security_dir = dir;
-  o.security_role = role;
-  return tp::make_participant(v, place.domain, o);
 }
 
 struct Mix {
@@ -108,7 +96,7 @@ TEST_P(secure_graph, answers_equal_act_and_only_signed_versions_are_taken) {
   update.param_version = 2000;
   {
     // The learner role streams component 3: unsigned first (refused), then signed (taken).
-    auto p = secure_participant(mix.actors, place, f.pki, "learner");
+    auto p = graph_participant(mix.actors, place, f.pki, "learner");
     std::mutex mutex;
     std::condition_variable cv;
     uint64_t announced = 0;

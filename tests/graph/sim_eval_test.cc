@@ -29,6 +29,18 @@ namespace {
 
 using namespace std::chrono_literals;
 
+// Waits (up to 10 s) until `remote` holds `n` episodes; the worker may have exited while its
+// results are still on their way to our reader.
+void wait_results(std::unique_lock<std::mutex>& lock,
+                  const std::map<uint64_t, tp::EpisodeResult>& remote, int n) {
+  const auto deadline = std::chrono::steady_clock::now() + 10s;
+  while (remote.size() < size_t(n) && std::chrono::steady_clock::now() < deadline) {
+    lock.unlock();
+    std::this_thread::sleep_for(20ms);
+    lock.lock();
+  }
+}
+
 // Router-backed episodes (by seed) against the in-process report of the same checkpoint.
 void expect_episodes_match(const sim::EvalReport& report,
                            const std::map<uint64_t, tp::EpisodeResult>& remote,
@@ -83,14 +95,8 @@ TEST(graph_sim, router_backed_eval_matches_in_process_eval) {
   auto status = sim.wait(120s);
   ASSERT_TRUE(status) << "fdp_sim eval did not finish";
   ASSERT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0) << "fdp_sim status " << *status;
-  // The worker has exited; its results may still be on their way to our reader.
-  const auto deadline = std::chrono::steady_clock::now() + 10s;
   std::unique_lock<std::mutex> lock(mutex);
-  while (remote.size() < size_t(episodes) && std::chrono::steady_clock::now() < deadline) {
-    lock.unlock();
-    std::this_thread::sleep_for(20ms);
-    lock.lock();
-  }
+  wait_results(lock, remote, episodes);
   ASSERT_EQ(remote.size(), size_t(episodes)) << "awaited every episode's result for 10 s";
   expect_episodes_match(report, remote, task);
   std::filesystem::remove(ckpt);
@@ -143,13 +149,8 @@ TEST(graph_sim, router_backed_eval_continues_across_a_router_kill) {
   auto status = sim.wait(240s);
   ASSERT_TRUE(status) << "fdp_sim eval did not finish";
   ASSERT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0) << "fdp_sim status " << *status;
-  const auto deadline = std::chrono::steady_clock::now() + 10s;
   std::unique_lock<std::mutex> lock(mutex);
-  while (remote.size() < size_t(episodes) && std::chrono::steady_clock::now() < deadline) {
-    lock.unlock();
-    std::this_thread::sleep_for(20ms);
-    lock.lock();
-  }
+  wait_results(lock, remote, episodes);
   ASSERT_EQ(remote.size(), size_t(episodes)) << "awaited every episode's result for 10 s";
   EXPECT_EQ(heard, size_t(episodes)) << "an episode was reported twice";
   expect_episodes_match(report, remote, task);

@@ -1,7 +1,9 @@
 # Transport tests: real DDS participants on both vendors, real processes (fdp_transport_probe).
 fdp_library(transport_test_support
-  SOURCES child_process.cc
+  SOURCES child_process.cc pki.cc
   DEPS fdp::common)
+target_compile_definitions(fdp_transport_test_support_lib PRIVATE
+  FDP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 fdp_executable(fdp_transport_probe
   SOURCES probe_main.cc
@@ -25,6 +27,5 @@ fdp_test(fdp_transport_security_test
   DEPS fdp::transport fdp::transport_test_support
   TIMEOUT 120)
 target_compile_definitions(fdp_transport_security_test PRIVATE
-  FDP_TRANSPORT_PROBE="$<TARGET_FILE:fdp_transport_probe>"
-  FDP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  FDP_TRANSPORT_PROBE="$<TARGET_FILE:fdp_transport_probe>")
 add_dependencies(fdp_transport_security_test fdp_transport_probe)

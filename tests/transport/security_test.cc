@@ -11,6 +11,7 @@
 #include <set>
 
 #include "tests/transport/child_process.h"
+#include "tests/transport/pki.h"
 #include "tests/transport/samples.h"
 #include "transport/participant.h"
 #include "transport/security.h"
@@ -38,18 +39,12 @@ class Pki {
     static Pki pki("foreign");
     return pki.dir_;
   }
-  static std::string make(const std::string& dir) {
-    const std::string cmd =
-        std::string(FDP_SOURCE_DIR) + "/deploy/security/make_pki.sh " + dir + " > /dev/null";
-    if (std::system(cmd.c_str()) != 0) ADD_FAILURE() << "make_pki.sh failed: " << cmd;
-    return dir;
-  }
 
  private:
   explicit Pki(const std::string& what) {
     dir_ = fs::temp_directory_path() / fmt::format("fdp_pki_{}_{}", getpid(), what);
     fs::remove_all(dir_);
-    make(dir_);
+    if (!make_pki(dir_)) ADD_FAILURE() << "make_pki.sh failed for " << dir_;
   }
   ~Pki() { fs::remove_all(dir_); }
   std::string dir_;
