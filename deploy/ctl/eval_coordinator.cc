@@ -78,7 +78,18 @@ EvalOutcome run_evaluation(GraphMonitor& monitor, const EvalPlan& plan,
   const auto start = Clock::now();
   auto none_since = start;
   auto requeue = [&](uint64_t index, const std::string& why) {
-    if (out.episodes[index].done) return;
+    auto& e = out.episodes[index];
+    if (e.done) return;
+    // An episode that keeps losing its worker (one that crashes it, or hangs) is not run
+    // forever: after max_attempts it is counted as a failure that never ran, with the reason.
+    if (e.attempts >= static_cast<uint32_t>(settings.max_attempts)) {
+      e.done = true;
+      e.error = fmt::format("gave up after {} attempts: {}", e.attempts, why);
+      ++counted;
+      logger()->error("episode {} ({} seed {}): {}", index, e.task, e.seed, e.error);
+      if (settings.progress) settings.progress(counted, out.episodes.size());
+      return;
+    }
     out.episodes[index].rerun = true;
     ++out.reassigned;
     pending.push_front(index);

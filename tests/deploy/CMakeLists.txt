@@ -32,3 +32,9 @@ if(TARGET fdp_router AND TARGET fdp_actor AND TARGET fdp_ctl AND TARGET fdp_sim
     FDP_CTL_BIN="$<TARGET_FILE:fdp_ctl>")
   add_dependencies(fdp_launch_graph_test fdp_launch fdp_router fdp_actor fdp_ctl fdp_sim)
 endif()
+
+# fdp_ctl eval's coordinator against scripted simulation workers over real DDS.
+if(TARGET fdp::ctl)
+  fdp_test(fdp_ctl_eval_test SOURCES eval_coordinator_test.cc DEPS fdp::ctl fdp::transport
+    TIMEOUT 120)
+endif()
