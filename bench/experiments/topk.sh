@@ -53,7 +53,10 @@ python3 "$exp_root/bench/experiments/results.py" table --md "$out.md" --json "$o
   "${groups[@]}"
 {
   echo
-  echo "act() latency in process (one thread, batch 1, DDIM-10, while the other core evaluates too):"
+  echo "act() latency in process (one thread, batch 1, DDIM-10, while the other core evaluates too)."
+  echo "Each figure comes from its evaluation's own (cached) run, with the build of that day: arms"
+  echo "evaluated on different days are not comparable (docs/results/README.md §4 has a same-build"
+  echo "comparison):"
   echo
   echo "| k | act() p50 |"
   echo "|---|---|"
