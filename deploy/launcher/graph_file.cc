@@ -152,6 +152,13 @@ class Builder {
         fail("{}: {}: count must be >= 1, got {}", at(loc.line("count")), who, p.count());
       s.count = p.count();
     }
+    // Every instance is expanded (and later started): a count from a hostile or mistyped file
+    // must not make the launcher expand millions of them.
+    if (s.count > kMaxInstances) {
+      fail("{}: {}: count {} is more than the {} instances a process may have",
+           at(loc.line(p.has_count_param() ? "count_param" : "count")), who, s.count,
+           kMaxInstances);
+    }
     s.dds_flags = p.has_dds_flags() ? p.dds_flags() : s.role != Role::kOther;
     s.restart = restart(p.restart(), loc.nested("restart"), who);
     s.gate = gate(p.start_after(), loc.nested("start_after"), who, params);

@@ -74,6 +74,9 @@ struct Instance {
   std::vector<std::pair<std::string, std::string>> env;  // the graph's, then the process's
 };
 
+// Instances one process block may expand into (count, or its count_param's value).
+inline constexpr int kMaxInstances = 1024;
+
 struct ProcessSpec {
   std::string name;
   Role role = Role::kOther;

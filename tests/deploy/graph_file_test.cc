@@ -151,6 +151,17 @@ TEST(launch_graph_file, BadCountNamesLineAndValue) {
   EXPECT_NE(p.find("'four'"), std::string::npos) << p;
 }
 
+TEST(launch_graph_file, ACountBeyondTheBoundIsRefusedBeforeExpanding) {
+  // Found by fuzzing (tests/fuzz/corpus/graph_file/timeout-*): a count_param of 538721567 was
+  // expanded instance by instance.
+  const std::string e = error_of(R"(parameter { name: "K" value: "538721567" }
+process { name: "a" role: ACTOR count_param: "K" })");
+  EXPECT_NE(e.find("count 538721567 is more than the 1024 instances"), std::string::npos) << e;
+  EXPECT_NE(e.find("g.pbtxt:2"), std::string::npos) << e;
+  EXPECT_NE(error_of(proc("b", "count: 1025")).find("count 1025"), std::string::npos);
+  EXPECT_EQ(error_of(proc("c", "count: 1024")), "");
+}
+
 TEST(launch_graph_file, UnknownParameterNamesLineAndValue) {
   const std::string e = error_of("parameter { name: \"ckpt\" value: \"x\" }\n" + proc("a") +
                                  "process {\n name: \"b\"\n role: ACTOR\n arg: \"--checkpoint\"\n "

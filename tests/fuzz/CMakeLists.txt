@@ -34,3 +34,11 @@ fdp_fuzz_target(action_request
 fdp_fuzz_target(score_request
   SOURCES score_request_fuzz.cc ${PROJECT_SOURCE_DIR}/actor/score_server.cc
   DEPS fdp::policy)
+# A graph file through the launcher's parser; its sources (and the vendor names it checks
+# against) compiled in: no DDS.
+fdp_fuzz_target(graph_file
+  SOURCES graph_file_fuzz.cc ${PROJECT_SOURCE_DIR}/deploy/launcher/graph_file.cc
+          ${PROJECT_SOURCE_DIR}/deploy/launcher/substitute.cc
+          ${PROJECT_SOURCE_DIR}/transport/vendor.cc
+  DEPS fdp::proto fdp::common)
+target_compile_definitions(fuzz_graph_file PRIVATE FDP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
