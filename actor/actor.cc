@@ -126,7 +126,7 @@ void Actor::on_request(const tp::ScoreRequest& r) {
   }
   // Just after start-up the router's reply reader may not be matched yet (discovery is
   // asynchronous); a reply written now would be lost.
-  if (replies_.matched_count() == 0) replies_.wait_for_matched(1, std::chrono::milliseconds(500));
+  if (replies_.matched_count() == 0) replies_.wait_for_matched(1, std::chrono::milliseconds(2000));
   replies_.write(*reply);
 }
 

@@ -250,13 +250,21 @@ std::map<int64_t, torch::Tensor> RemoteScoreFunction::run_step(const torch::Tens
   }
   for (auto c : missed) {
     ++drops_.missed_deadline;
-    const auto who = registry_.serving(c);
-    quarantined_[c] = who ? who->actor_id : "";
-    drop(c,
-         fmt::format("component {} missed the step {} deadline ({} ms); quarantined until it "
-                     "answers a probe in time",
-                     c, step_,
-                     std::chrono::duration_cast<std::chrono::milliseconds>(until - sent).count()));
+    const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(until - sent).count();
+    // Only an actor that has answered this router before is quarantined: a new one's first
+    // replies can be lost while discovery completes (its reply writer not yet matched to our
+    // reader), which says nothing about its speed.
+    if (reply_times_.count(c) && reply_times_[c].count() > 0) {
+      const auto who = registry_.serving(c);
+      quarantined_[c] = who ? who->actor_id : "";
+      drop(c, fmt::format("component {} missed the step {} deadline ({} ms); quarantined until "
+                          "it answers a probe in time",
+                          c, step_, ms));
+    } else {
+      drop(c, fmt::format("component {} missed the step {} deadline ({} ms) before ever "
+                          "answering",
+                          c, step_, ms));
+    }
   }
   ++step_;
   return got;

@@ -7,8 +7,8 @@
 // Invalid replies (wrong length, NaN/Inf, unknown component, stale parameter version) are
 // dropped and counted; they never reach the composition.
 //
-// Quarantine: a component that misses a step deadline is also left out of the batches that
-// follow (the router masks it, as if it were not live), so a slow or stopped actor costs one
+// Quarantine: a component that misses a step deadline (having answered before) is also left out
+// of the batches that follow (the router masks it, as if it were not live), so a slow or stopped actor costs one
 // missed step, not one per batch. It stays a probe: every batch still sends it its steps
 // without waiting for it, and a valid reply within the step deadline readmits it from the next
 // batch. Each step carries its deadline, so an actor that wakes up late skips expired work.

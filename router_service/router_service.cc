@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numeric>
 #include <set>
+#include <thread>
 
 #include "common/error.h"
 #include "common/log.h"
@@ -36,6 +37,7 @@ RouterService::RouterService(const RouterOptions& options,
                              std::shared_ptr<tp::Participant> participant)
     : options_(options),
       id_(process::make_id("router")),
+      other_routers_(participant->create_reader<tp::ActionReply>()),
       policy_(policy::Policy::load(options.checkpoint)),
       participant_(std::move(participant)),
       registry_(architecture_hashes(policy_.config())) {
@@ -44,6 +46,7 @@ RouterService::RouterService(const RouterOptions& options,
     fail("--steps {}: expected 0 (config) or 1..{}", options_.steps,
          policy_.schedule().train_steps());
   }
+  refuse_if_another_router();
   if (!options_.learner_key.empty()) {
     assembler_ = tp::ChunkAssembler(tp::ModuleVerifier::load(options_.learner_key));
   }
@@ -87,6 +90,25 @@ RouterService::RouterService(const RouterOptions& options,
 }
 
 RouterService::~RouterService() { stop(); }
+
+void RouterService::refuse_if_another_router() {
+  // A predecessor killed -9 stays matched until its participant lease runs out: wait that long
+  // before calling it a second router.
+  const auto lease = participant_->options().participant_lease + std::chrono::seconds(1);
+  const auto until = Clock::now() + lease;
+  while (other_routers_.matched_count() > 0 && Clock::now() < until) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  if (const int n = other_routers_.matched_count(); n > 0) {
+    fail(
+        "another router already serves domain {} topic prefix '{}' ({} action-reply writer{} "
+        "matched for {} ms): one router per domain and prefix (use another --domain or "
+        "--topic-prefix)",
+        participant_->domain(), participant_->options().topic_prefix, n, n == 1 ? "" : "s",
+        std::chrono::duration_cast<std::chrono::milliseconds>(lease).count());
+  }
+  other_routers_ = {};
+}
 
 void RouterService::stop() {
   stopping_ = true;

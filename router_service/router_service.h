@@ -83,8 +83,14 @@ class RouterService {
   // an actor serving that version or a newer one; between batches, so the switch is atomic.
   void try_grow();
 
+  // One router per domain and topic prefix: the other routers' action-reply writers, discovered
+  // while the checkpoint loads (declared before policy_ so it exists first). A second router
+  // would answer every request too (duplicated work, first reply wins), so it refuses to start.
+  void refuse_if_another_router();
+
   RouterOptions options_;
   std::string id_;
+  transport::Reader<transport::ActionReply> other_routers_;
   policy::Policy policy_;
   std::shared_ptr<transport::Participant> participant_;
   ComponentRegistry registry_;

@@ -39,7 +39,7 @@ roles=(router actor learner sim ctl launcher)
 # DDS takes one identity per domain and process, so a client cannot hold a second, ctl identity.
 declare -A publish subscribe
 publish[router]="fdp_action_reply fdp_score_request fdp_statistics"
-subscribe[router]="fdp_action_request fdp_score_reply fdp_component_announcement fdp_parameter_chunk"
+subscribe[router]="fdp_action_request fdp_score_reply fdp_component_announcement fdp_parameter_chunk fdp_action_reply"
 publish[actor]="fdp_score_reply fdp_component_announcement fdp_statistics"
 subscribe[actor]="fdp_score_request fdp_control fdp_parameter_chunk"
 publish[learner]="fdp_parameter_chunk fdp_statistics"

@@ -1,5 +1,5 @@
 // The distributed graph over real DDS: fdp_router and fdp_actor processes, this process as the
-// client. Each test has its own domain id and topic prefix. Domains used here: 100-111, 207.
+// client. Each test has its own domain id and topic prefix. Domains used here: 100-111, 207, 211.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
@@ -281,6 +281,35 @@ TEST(graph, a_slow_actor_costs_one_missed_step_then_is_probed_and_readmitted) {
   EXPECT_EQ(back->at("missed_deadlines"), 1);
 }
 
+TEST(graph, a_second_router_on_the_same_domain_and_prefix_refuses_to_start) {
+  GraphPlace place{211, prefix("tworouters"), Vendor::kCycloneDds, Vendor::kCycloneDds};
+  Graph g(kBin, place, checkpoint_k4());
+  g.start(2);
+  GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix);
+  ASSERT_TRUE(client.wait_live(2, 60s));
+  ChildProcess second({FDP_ROUTER_BIN, "--checkpoint", checkpoint_k4(), "--dds", "cyclonedds",
+                       "--domain", std::to_string(place.domain), "--topic-prefix", place.prefix});
+  auto status = second.wait(30s);
+  ASSERT_TRUE(status) << "the second router did not exit";
+  EXPECT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 2) << "status " << *status;
+  // The first one keeps serving; on another prefix a router starts as usual.
+  auto reply = client.act(random_observation(9), {2, 22}, 9);
+  ASSERT_TRUE(reply);
+  EXPECT_EQ(reply->status, tp::Status::kOk) << reply->error;
+  ChildProcess other({FDP_ROUTER_BIN, "--checkpoint", checkpoint_k4(), "--dds", "cyclonedds",
+                      "--domain", std::to_string(place.domain), "--topic-prefix",
+                      place.prefix + "other_"});
+  const auto until = Clock::now() + 60s;
+  bool ready = false;
+  while (!ready && Clock::now() < until) {
+    auto line = other.read_line(1s);
+    ready = line && line->rfind("ready ", 0) == 0;
+  }
+  EXPECT_TRUE(ready) << "a router on another prefix did not start";
+  other.kill(SIGTERM);
+  other.wait(20s);
+}
+
 TEST(graph, actor_added_while_streaming) {
   GraphPlace place{106, prefix("hotadd"), Vendor::kCycloneDds, Vendor::kFastDds};
   Graph g(kBin, place, checkpoint_k4());
@@ -322,7 +351,9 @@ TEST(graph, actor_added_while_streaming) {
 TEST(graph, malformed_replies_are_dropped_and_counted) {
   GraphPlace place{107, prefix("rogue"), Vendor::kFastDds, Vendor::kCycloneDds};
   Graph g(kBin, place, checkpoint_k4());
-  g.start(3, {"--step-deadline-ms", "150"});
+  // The rogue never answers validly, so every request waits this long once; long enough that a
+  // genuine actor on a loaded 2-core machine never misses it (a miss would degrade the reply).
+  g.start(3, {"--step-deadline-ms", "1000"});
 
   auto component = policy::load_component(checkpoint_k4(), 3);
   tp::ParticipantOptions o;
