@@ -118,6 +118,8 @@ TEST_P(secure_graph, answers_equal_act_and_only_signed_versions_are_taken) {
     }
     learner::ParameterPublisher publisher(p,
                                           tp::ModuleSigner::load(f.pki + "/learner_signing.key"));
+    // A new chunk writer: volatile, so wait until the router and actors match it.
+    ASSERT_TRUE(publisher.wait_for_subscribers(5, 30s));
     publisher.send(update);
     std::unique_lock<std::mutex> lock(mutex);
     EXPECT_TRUE(cv.wait_for(lock, 15s, [&] { return announced == 2000; }))
