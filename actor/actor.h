@@ -94,7 +94,7 @@ class Actor {
   transport::ChunkAssembler assembler_;
   uint64_t updates_applied_ = 0, updates_rejected_ = 0, updates_ignored_frozen_ = 0;
   std::atomic<uint64_t> control_refused_{0};  // commands that named no target
-  std::atomic<long> inject_delay_ms_{0};        // fault injection (kCustom "inject-delay-ms=N")
+  std::atomic<long> inject_delay_ms_{0};      // fault injection (kCustom "inject-delay-ms=N")
 };
 
 }  // namespace fdp::actor

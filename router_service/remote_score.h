@@ -8,10 +8,10 @@
 // dropped and counted; they never reach the composition.
 //
 // Quarantine: a component that misses a step deadline (having answered before) is also left out
-// of the batches that follow (the router masks it, as if it were not live), so a slow or stopped actor costs one
-// missed step, not one per batch. It stays a probe: every batch still sends it its steps
-// without waiting for it, and a valid reply within the step deadline readmits it from the next
-// batch. Each step carries its deadline, so an actor that wakes up late skips expired work.
+// of the batches that follow (the router masks it, as if it were not live), so a slow or stopped
+// actor costs one missed step, not one per batch. It stays a probe: every batch still sends it its
+// steps without waiting for it, and a valid reply within the step deadline readmits it from the
+// next batch. Each step carries its deadline, so an actor that wakes up late skips expired work.
 #include <torch/torch.h>
 
 #include <chrono>
