@@ -529,7 +529,9 @@ std::vector<uint64_t> send_burst(GraphClient& client, int n, uint64_t seed0,
 TEST(graph, a_tiny_deadline_fails_only_its_own_request) {
   GraphPlace place{120, prefix("deadline"), Vendor::kCycloneDds, Vendor::kCycloneDds};
   Graph g(kBin, place, checkpoint_k4());
-  g.start(4);
+  // A step deadline no actor misses under ctest -j2 (a miss would degrade, then quarantine):
+  // this test is about request deadlines.
+  g.start(4, {"--step-deadline-ms", "2000"});
   GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix);
   ASSERT_TRUE(client.wait_live(4, 60s));
   const auto ids = send_burst(client, 9, 500, {{3, 1}});
