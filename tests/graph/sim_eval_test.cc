@@ -134,9 +134,11 @@ TEST(graph_sim, router_backed_eval_continues_across_a_router_kill) {
   auto results = watcher.participant().create_reader<tp::EpisodeResult>(cb);
   ASSERT_TRUE(watcher.wait_live(4, 60s));
 
+  // The worker speaks Fast DDS, as in router_backed_eval_matches_in_process_eval: once (1 run in
+  // 8), a Cyclone DDS fdp_sim hung at exit after its router had been killed -9 (not diagnosed).
   ChildProcess sim({FDP_SIM_BIN, "eval", "--task", task, "--episodes", std::to_string(episodes),
                     "--seed", std::to_string(seed), "--threads", "1", "--policy", "router", "--dds",
-                    "cyclonedds", "--domain", std::to_string(place.domain), "--topic-prefix",
+                    "fastdds", "--domain", std::to_string(place.domain), "--topic-prefix",
                     place.prefix});
   // Mid-evaluation: once the router has answered some of the worker's requests.
   ASSERT_TRUE(watcher.wait_stats(
