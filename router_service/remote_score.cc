@@ -161,6 +161,7 @@ std::map<int64_t, torch::Tensor> RemoteScoreFunction::run_step(const torch::Tens
           (std::chrono::system_clock::now() + (until - sent)).time_since_epoch())
           .count());
   step_sent_.push_back(sent);
+  step_dims_ = req.action_dims;
   requests_.write(req);
   auto last_received = sent;
   while (got.size() < active_.size()) {
@@ -283,7 +284,7 @@ void RemoteScoreFunction::probe_reply(const tp::ScoreReply& r, Clock::time_point
     ++drops_.late;
     return;
   }
-  if (r.eps.size() != numel) {
+  if (r.eps.size() != numel || r.eps_dims != step_dims_) {
     ++drops_.wrong_length;
     return;
   }

@@ -129,6 +129,7 @@ class RemoteScoreFunction : public policy::ScoreFunction {
   std::set<int64_t> probes_;  // quarantined components asked this batch, not awaited
   std::map<int64_t, std::string> quarantined_;  // across batches: component -> actor id
   std::vector<std::chrono::steady_clock::time_point> step_sent_;
+  std::vector<uint32_t> step_dims_;  // of this batch's steps (the same for every step)
   std::map<int64_t, uint64_t> versions_;
   // Each component's announced version when the batch began: a reply older than that comes
   // from weights the actor had already replaced (a version announced mid-batch does not count:

@@ -359,6 +359,8 @@ void RouterService::serve(std::vector<Pending>& batch) {
   // Not live, or quarantined after missing a step deadline: left out of the plan (the others'
   // weights renormalised), as if not live; quarantined ones are still probed.
   std::vector<int64_t> mask, live_indices, quarantined;
+  // Once per batch: quarantined() also releases components a new actor now serves.
+  const auto& held_out = score_->quarantined();
   {
     std::set<int64_t> up;
     for (const auto& l : live) {
@@ -368,7 +370,7 @@ void RouterService::serve(std::vector<Pending>& batch) {
     for (int64_t i = 0; i < k; ++i) {
       if (!up.count(i)) {
         mask.push_back(i);
-      } else if (score_->quarantined().count(i)) {
+      } else if (held_out.count(i)) {
         mask.push_back(i);
         quarantined.push_back(i);
       }
