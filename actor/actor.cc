@@ -94,7 +94,7 @@ void Actor::on_request(const tp::ScoreRequest& r) {
     std::lock_guard<std::mutex> lock(stats_mutex_);
     last_request_ = std::chrono::steady_clock::now();
     if (!draining_) {
-      if (r.step_index == 0) started_[r.router_id] = r.request_id;
+      if (r.step_index == 0 && !tp::is_readiness_ping(r)) started_[r.router_id] = r.request_id;
     } else if (auto it = started_.find(r.router_id);
                it == started_.end() || it->second != r.request_id) {
       // A request begun after the drain started: refuse it so the router does not wait.
@@ -107,7 +107,9 @@ void Actor::on_request(const tp::ScoreRequest& r) {
   if (!reply) return;
   {
     std::lock_guard<std::mutex> lock(stats_mutex_);
-    if (reply->status == tp::Status::kOk) {
+    if (tp::is_readiness_ping(r)) {
+      ++pings_;
+    } else if (reply->status == tp::Status::kOk) {
       ++served_;
       compute_us_.add(reply->compute_us);
     } else if (reply->status == tp::Status::kDeadlineExceeded) {
@@ -264,6 +266,7 @@ void Actor::publish_statistics() {
     add("frozen", frozen_ ? 1 : 0);
     add("score_requests", static_cast<double>(served_));
     add("bad_requests", static_cast<double>(bad_requests_));
+    add("readiness_pings", static_cast<double>(pings_));
     add("expired_requests", static_cast<double>(expired_));
     add("refused_while_draining", static_cast<double>(refused_));
     add("updates_applied", static_cast<double>(updates_applied_));

@@ -87,7 +87,7 @@ class Actor {
   // finish.
   std::map<std::string, uint64_t> started_;
   std::chrono::steady_clock::time_point last_request_;
-  uint64_t served_ = 0, bad_requests_ = 0, refused_ = 0;
+  uint64_t served_ = 0, bad_requests_ = 0, refused_ = 0, pings_ = 0;
   uint64_t expired_ = 0;  // steps that arrived past their deadline, not computed
   RecentSamples compute_us_;
   // Parameter streaming (under stats_mutex_).

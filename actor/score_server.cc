@@ -106,6 +106,11 @@ std::optional<tp::ScoreReply> ScoreServer::handle(const tp::ScoreRequest& r) {
   reply.request_id = r.request_id;
   reply.step_index = r.step_index;
   reply.component_index = me;
+  if (tp::is_readiness_ping(r)) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    reply.parameter_version = component_.parameter_version;
+    return reply;
+  }
   if (r.deadline_ns != 0) {
     const auto now = std::chrono::duration_cast<std::chrono::nanoseconds>(
                          std::chrono::system_clock::now().time_since_epoch())

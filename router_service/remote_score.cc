@@ -79,12 +79,58 @@ RemoteScoreFunction::RemoteScoreFunction(std::string router_id,
       step_deadline_(step_deadline),
       renormalise_(renormalise) {}
 
-void RemoteScoreFunction::wait_for_readers(size_t n, std::chrono::milliseconds timeout) {
-  if (static_cast<size_t>(requests_.matched_count()) >= n) return;
-  if (!requests_.wait_for_matched(static_cast<int>(n), timeout)) {
-    logger()->warn("{} live components but only {} score-request readers matched after {} ms", n,
-                   requests_.matched_count(), timeout.count());
+void RemoteScoreFunction::wait_until_ready(const std::vector<int64_t>& live,
+                                           std::chrono::milliseconds timeout) {
+  // Often enough that a lost ping costs little, seldom enough to be no load.
+  constexpr auto kPingInterval = std::chrono::milliseconds(20);
+  auto pending = [&] {
+    std::vector<uint32_t> out;
+    const auto now = Clock::now();
+    for (auto c : live) {
+      const auto who = registry_.serving(c);
+      if (!who) continue;
+      if (auto r = ready_.find(c); r != ready_.end() && r->second == who->actor_id) continue;
+      auto& p = pinging_[c];
+      if (p.actor_id != who->actor_id) p = Pinging{who->actor_id, now, false};
+      if (now - p.since < timeout) {
+        out.push_back(static_cast<uint32_t>(c));
+      } else if (!p.gave_up) {
+        p.gave_up = true;
+        logger()->warn("component {} ({}) has not answered readiness pings for {} ms; asked "
+                       "without them",
+                       c, p.actor_id, timeout.count());
+      }
+    }
+    return out;
+  };
+  auto next_ping = Clock::now();
+  for (auto targets = pending(); !targets.empty(); targets = pending()) {
+    if (Clock::now() >= next_ping) {
+      tp::ScoreRequest ping;
+      ping.router_id = router_id_;
+      ping.request_id = tp::kPingRequestId;
+      ping.target_components = targets;
+      requests_.write(ping);
+      next_ping = Clock::now() + kPingInterval;
+    }
+    // No batch is in progress: whatever else arrives is for batches that are over.
+    for (auto& item : mailbox_.wait(next_ping)) ping_reply(item.reply);
   }
+}
+
+void RemoteScoreFunction::ping_reply(const tp::ScoreReply& r) {
+  if (r.router_id != router_id_ || r.request_id != tp::kPingRequestId) return;
+  const int64_t c = r.component_index;
+  auto p = pinging_.find(c);
+  const auto who = registry_.serving(c);
+  if (!who || p == pinging_.end() || p->second.actor_id != who->actor_id) return;
+  ready_[c] = who->actor_id;
+  logger()->info("component {} ready ({} answered a readiness ping after {} ms)", c,
+                 who->actor_id,
+                 std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() -
+                                                                       p->second.since)
+                     .count());
+  pinging_.erase(p);
 }
 
 void RemoteScoreFunction::begin(uint64_t batch_id, const std::vector<int64_t>& components,
@@ -178,6 +224,10 @@ std::map<int64_t, torch::Tensor> RemoteScoreFunction::run_step(const torch::Tens
     for (auto& item : mailbox_.wait(until)) {
       const auto& r = item.reply;
       if (r.router_id != router_id_) continue;  // another router's traffic
+      if (r.request_id == tp::kPingRequestId) {
+        ping_reply(r);
+        continue;
+      }
       if (probes_.count(r.component_index) && r.request_id == batch_id_) {
         probe_reply(r, item.received, numel);
         continue;

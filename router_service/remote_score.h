@@ -74,10 +74,13 @@ class RemoteScoreFunction : public policy::ScoreFunction {
                       ReplyMailbox& mailbox, const ComponentRegistry& registry,
                       std::chrono::milliseconds step_deadline, bool renormalise);
 
-  // Discovery is asynchronous: an actor's announcement can arrive before this router's score
-  // request writer has matched the actor's reader, and a request written then would not reach
-  // it. Waits (bounded) until at least `n` readers are matched.
-  void wait_for_readers(size_t n, std::chrono::milliseconds timeout);
+  // Discovery is asynchronous and runs per endpoint pair: an actor's announcement can arrive
+  // before this router's request writer has matched the actor's request reader, or the actor's
+  // reply writer our reply reader, and a step sent then is lost (the actor would be dropped from
+  // its first batch). So before a batch, every live component whose actor has not yet answered
+  // this router gets readiness pings until it answers; waits for that at most `timeout` per
+  // actor, over all batches (one that never answers is asked anyway, and may miss the step).
+  void wait_until_ready(const std::vector<int64_t>& live, std::chrono::milliseconds timeout);
   // Starts a batch: ask `components` (live at its start) until `deadline` at the latest, and
   // probe the quarantined components among `live` (sent every step, never waited for).
   void begin(uint64_t batch_id, const std::vector<int64_t>& components,
@@ -111,6 +114,8 @@ class RemoteScoreFunction : public policy::ScoreFunction {
   std::map<int64_t, torch::Tensor> run_step(const torch::Tensor& x, int64_t timestep,
                                             const torch::Tensor& cond);
   void drop(int64_t component, const std::string& why);
+  // A reply to a readiness ping: its actor is ready.
+  void ping_reply(const transport::ScoreReply& r);
   // A quarantined component's reply: readmits it when valid and within the step deadline.
   void probe_reply(const transport::ScoreReply& r, std::chrono::steady_clock::time_point received,
                    size_t numel);
@@ -128,6 +133,13 @@ class RemoteScoreFunction : public policy::ScoreFunction {
   std::set<int64_t> active_;
   std::set<int64_t> probes_;  // quarantined components asked this batch, not awaited
   std::map<int64_t, std::string> quarantined_;  // across batches: component -> actor id
+  std::map<int64_t, std::string> ready_;        // answered a ping: component -> actor id
+  struct Pinging {
+    std::string actor_id;
+    std::chrono::steady_clock::time_point since;
+    bool gave_up = false;
+  };
+  std::map<int64_t, Pinging> pinging_;  // not ready yet
   std::vector<std::chrono::steady_clock::time_point> step_sent_;
   std::vector<uint32_t> step_dims_;  // of this batch's steps (the same for every step)
   std::map<int64_t, uint64_t> versions_;

@@ -429,7 +429,7 @@ void RouterService::serve(std::vector<Pending>& batch) {
   auto deadline = Clock::time_point::min();
   for (auto* p : valid) deadline = std::max(deadline, deadline_of(*p));
   ++batch_id_;
-  score_->wait_for_readers(live.size(), std::chrono::milliseconds(1000));
+  score_->wait_until_ready(live_indices, std::chrono::milliseconds(1000));
   score_->begin(batch_id_, plan.components, deadline, live_indices);
   policy::SeededNoise noise(seeds, counts);
   const int64_t steps = options_.steps > 0 ? options_.steps : c.scheduler().inference_steps();

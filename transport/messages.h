@@ -82,6 +82,15 @@ struct ScoreRequest {
   uint64_t deadline_ns = 0;
 };
 
+// A ScoreRequest without data is a readiness ping: the router sends it to an actor it has just
+// discovered until the actor answers (status ok, no eps), which proves both directions of the
+// request/reply path matched. Its request_id is kPingRequestId, never a batch id.
+constexpr uint64_t kPingRequestId = 0;
+inline bool is_readiness_ping(const ScoreRequest& r) {
+  return r.noisy_actions.empty() && r.action_dims.empty() && r.conditioning.empty() &&
+         r.conditioning_dims.empty();
+}
+
 struct ScoreReply {
   std::string router_id;
   uint64_t request_id = 0;

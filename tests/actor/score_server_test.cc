@@ -143,5 +143,32 @@ TEST(score_server, malformed_requests_pin_nothing) {
   EXPECT_EQ(server.pinned_requests(), 0u);
 }
 
+// A request without data is a router's readiness ping: answered ok with the current version and
+// no eps, before any validation or pin (it used to be a kBadRequest, logged as a warning).
+TEST(score_server, a_readiness_ping_is_answered_ok_without_computing) {
+  const auto& ck = checkpoints();
+  ScoreServer server(policy::load_component(ck.a, 2));
+  tp::ScoreRequest ping;
+  ping.router_id = "router-ping";
+  ping.request_id = tp::kPingRequestId;
+  ping.target_components = {2};
+  ASSERT_TRUE(tp::is_readiness_ping(ping));
+  auto reply = server.handle(ping);
+  ASSERT_TRUE(reply);
+  EXPECT_EQ(reply->status, tp::Status::kOk) << reply->error;
+  EXPECT_EQ(reply->request_id, tp::kPingRequestId);
+  EXPECT_EQ(reply->component_index, 2u);
+  EXPECT_EQ(reply->parameter_version, server.parameter_version());
+  EXPECT_TRUE(reply->eps.empty());
+  EXPECT_EQ(server.pinned_requests(), 0u);
+  ping.target_components = {1};
+  EXPECT_FALSE(server.handle(ping)) << "a ping for another component";
+  // One field of data makes it a request (and a malformed one).
+  ping.target_components = {2};
+  ping.action_dims = {1, 16, 4};
+  EXPECT_FALSE(tp::is_readiness_ping(ping));
+  EXPECT_EQ(server.handle(ping)->status, tp::Status::kBadRequest);
+}
+
 }  // namespace
 }  // namespace fdp::actor

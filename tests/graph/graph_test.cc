@@ -375,6 +375,10 @@ TEST(graph, malformed_replies_are_dropped_and_counted) {
     reply.step_index = r.step_index;
     reply.component_index = 3;
     reply.parameter_version = 5;
+    if (tp::is_readiness_ping(r)) {  // answered as an actor does: the path works
+      replies.write(reply);
+      return;
+    }
     reply.eps.assign(r.noisy_actions.size(), 0.1f);
     reply.eps_dims = r.action_dims;
     switch (kind++ % 4) {

@@ -4,6 +4,9 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <atomic>
+#include <thread>
+
 #include "router_service/component_registry.h"
 #include "router_service/remote_score.h"
 
@@ -15,13 +18,13 @@ using namespace std::chrono_literals;
 constexpr uint64_t kHash = 0xabcdef;
 const std::string kRouter = "router-test";
 
-tp::ComponentAnnouncement announcement(uint64_t version) {
+tp::ComponentAnnouncement announcement(uint64_t version, const std::string& actor = "actor0-test") {
   tp::ComponentAnnouncement a;
   a.component_index = 0;
   a.architecture_hash = kHash;
   a.parameter_version = version;
   a.state = tp::ComponentState::kServing;
-  a.actor_id = "actor0-test";
+  a.actor_id = actor;
   return a;
 }
 
@@ -109,6 +112,57 @@ TEST(remote_score, the_reply_mailbox_is_bounded_and_emptied_when_a_batch_begins)
   f.registry.on_announcement(announcement(5), tp::SampleInfo{});
   f.score->begin(100, {0}, std::chrono::steady_clock::now() + 10s);
   EXPECT_EQ(f.mailbox.size(), 0u);
+}
+
+// An actor announced but not yet reachable (its request reader not matched to our writer, or
+// its reply writer to our reader) would lose the first step of the first batch, and be dropped
+// from it. Before a batch the router pings each live actor that has not answered it yet until
+// it does: once per actor, bounded by the timeout, again for a new actor of the component.
+// Before, the router waited only for a count of matched readers, and a graph's first reply
+// came back degraded now and then.
+TEST(remote_score, a_new_actor_is_pinged_until_it_answers_once) {
+  Fixture f;
+  std::atomic<int> pings{0};
+  std::atomic<bool> answer{false};
+  tp::ReaderCallbacks<tp::ScoreRequest> cb;
+  cb.on_data = [&](const tp::ScoreRequest& r, const tp::SampleInfo&) {
+    if (!tp::is_readiness_ping(r) || r.request_id != tp::kPingRequestId) return;
+    if (r.target_components != std::vector<uint32_t>{0}) return;
+    if (++pings > 2 && answer) {  // the first pings are "lost"
+      tp::ScoreReply rep;
+      rep.router_id = r.router_id;
+      rep.request_id = r.request_id;
+      rep.component_index = 0;
+      rep.parameter_version = 5;
+      f.mailbox.push(rep);
+    }
+  };
+  auto reader = f.participant->create_reader<tp::ScoreRequest>(cb);
+  ASSERT_TRUE(reader.wait_for_matched(1, 10s));
+
+  // Nobody answers: the wait ends at the timeout, and is not repeated for the same actor.
+  f.registry.on_announcement(announcement(5), tp::SampleInfo{});
+  auto t0 = std::chrono::steady_clock::now();
+  f.score->wait_until_ready({0}, 300ms);
+  EXPECT_GE(std::chrono::steady_clock::now() - t0, 300ms);
+  EXPECT_GE(pings.load(), 3);
+  t0 = std::chrono::steady_clock::now();
+  f.score->wait_until_ready({0}, 300ms);
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, 100ms);
+
+  // A new actor for the component is pinged until its answer, which ends the wait.
+  answer = true;
+  pings = 0;
+  f.registry.on_announcement(announcement(5, "actor0-restarted"), tp::SampleInfo{});
+  t0 = std::chrono::steady_clock::now();
+  f.score->wait_until_ready({0}, 10s);
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, 5s);
+  EXPECT_GE(pings.load(), 3);
+  std::this_thread::sleep_for(100ms);  // pings in flight arrive
+  const int after = pings;
+  f.score->wait_until_ready({0}, 10s);  // ready: no more pings
+  std::this_thread::sleep_for(100ms);
+  EXPECT_EQ(pings.load(), after);
 }
 
 }  // namespace
