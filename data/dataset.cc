@@ -607,4 +607,38 @@ Demo DatasetReader::read(const std::string& demo, const std::vector<std::string>
   return d;
 }
 
+std::vector<uint8_t> DatasetReader::read_rows_u8(const std::string& demo, const std::string& key,
+                                                 size_t first, size_t count) const {
+  const DemoInfo& inf = info(demo);
+  const std::string where = path_ + ", group data/" + demo + "/obs";
+  auto shape_it = inf.obs_shapes.find(key);
+  if (shape_it == inf.obs_shapes.end()) fail("dataset {}: no obs/{}", where, key);
+  const auto& shape = shape_it->second;
+  if (count == 0 || first > shape[0] || count > shape[0] - first)
+    fail("dataset {}: rows [{}, {}) of {} are outside its {} rows", where, first, first + count,
+         key, shape[0]);
+  Hid ds(H5Dopen2(file_, ("data/" + demo + "/obs/" + key).c_str(), H5P_DEFAULT), H5Dclose);
+  if (!ds.ok()) fail("dataset {}: cannot open {}: {}", where, key, hdf5_error());
+  Hid type(H5Dget_type(ds.get()), H5Tclose);
+  if (!is_uint8(type.get())) fail("dataset {}: {} is not uint8", where, key);
+  size_t row = 1;
+  for (size_t i = 1; i < shape.size(); ++i) row *= shape[i];  // bounded by the open's check
+  std::vector<hsize_t> start(shape.size(), 0), extent(shape.begin(), shape.end());
+  start[0] = first;
+  extent[0] = count;
+  Hid file_space(H5Dget_space(ds.get()), H5Sclose);
+  Hid mem_space(H5Screate_simple(static_cast<int>(extent.size()), extent.data(), nullptr),
+                H5Sclose);
+  if (!file_space.ok() || !mem_space.ok() ||
+      H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, extent.data(),
+                          nullptr) < 0)
+    fail("dataset {}: cannot select rows of {}: {}", where, key, hdf5_error());
+  std::vector<uint8_t> out(row * count);
+  if (H5Dread(ds.get(), H5T_NATIVE_UINT8, mem_space.get(), file_space.get(), H5P_DEFAULT,
+              out.data()) < 0)
+    fail("dataset {}: reading rows [{}, {}) of {} failed (truncated file?): {}", where, first,
+         first + count, key, hdf5_error());
+  return out;
+}
+
 }  // namespace fdp::data

@@ -99,6 +99,10 @@ class DatasetReader {
   Demo attributes(const std::string& demo) const;
   // Reads one demo; obs_keys empty = every key.
   Demo read(const std::string& demo, const std::vector<std::string>& obs_keys = {}) const;
+  // Rows [first, first + count) of the uint8 obs/<key> of one demo (images: count x H x W x C
+  // bytes), read as a hyperslab: a whole image sequence is never loaded for a few frames.
+  std::vector<uint8_t> read_rows_u8(const std::string& demo, const std::string& key, size_t first,
+                                    size_t count) const;
 
  private:
   std::string path_;

@@ -15,6 +15,7 @@ data::SamplerConfig sampler_config(const pb::PolicyConfig& config, const std::st
   s.n_obs_steps = config.n_obs_steps();
   s.n_action_steps = config.n_action_steps();
   s.split = split;
+  if (config.encoder().has_image()) s.image_key = config.encoder().image().key();
   return s;
 }
 
@@ -69,21 +70,65 @@ DatasetBatches::DatasetBatches(const std::vector<std::string>& files,
          config.action_dim());
   }
   task_ids_ = config.encoder().low_dim().num_tasks() > 0;
+  if (config.encoder().has_image()) {
+    const auto& im = config.encoder().image();
+    if (sampler_->image_height() != im.height() || sampler_->image_width() != im.width()) {
+      fail("datasets {}: obs/{} frames are {}x{}, the policy config expects {}x{}",
+           fmt::join(files, ","), im.key(), sampler_->image_width(), sampler_->image_height(),
+           im.width(), im.height());
+    }
+    if (im.crop_height() < 1 || im.crop_height() > im.height() || im.crop_width() < 1 ||
+        im.crop_width() > im.width()) {
+      fail("policy config: image crop {}x{} must be within the frame {}x{}", im.crop_width(),
+           im.crop_height(), im.width(), im.height());
+    }
+    images_ = true;
+    crop_h_ = im.crop_height();
+    crop_w_ = im.crop_width();
+  }
 }
 
 policy::TrainBatch DatasetBatches::gather(const std::vector<size_t>& indices) const {
+  return assemble(indices, images_ ? Frames::kWhole : Frames::kNone);
+}
+
+policy::TrainBatch DatasetBatches::assemble(const std::vector<size_t>& indices, Frames mode,
+                                            torch::Generator* gen) const {
+  const bool images = images_ && mode != Frames::kNone;
   const int64_t n = static_cast<int64_t>(indices.size());
   const int64_t to = sampler_->config().n_obs_steps, h = sampler_->config().horizon;
   auto obs = torch::empty({n, to, obs_dim()});
   auto act = torch::empty({n, h, action_dim()});
   auto task = torch::empty({n}, torch::kInt64);
+  const int64_t ih = sampler_->image_height(), iw = sampler_->image_width();
+  torch::Tensor frames;  // [n, To, H, W, 3] as stored
+  if (images) frames = torch::empty({n, to, ih, iw, 3}, torch::kUInt8);
   for (int64_t i = 0; i < n; ++i) {
     auto w = sampler_->get(indices[i]);
     std::copy(w.obs.begin(), w.obs.end(), obs[i].data_ptr<float>());
     std::copy(w.actions.begin(), w.actions.end(), act[i].data_ptr<float>());
+    if (images) std::copy(w.images.begin(), w.images.end(), frames[i].data_ptr<uint8_t>());
     task[i] = w.task_id;
   }
   policy::TrainBatch b;
+  if (images) {
+    auto chw = frames.permute({0, 1, 4, 2, 3});  // [n, To, 3, H, W]
+    if (mode == Frames::kRandomCrop) {
+      auto ys = torch::randint(ih - crop_h_ + 1, {n, to}, *gen, torch::kInt64);
+      auto xs = torch::randint(iw - crop_w_ + 1, {n, to}, *gen, torch::kInt64);
+      auto out = torch::empty({n, to, 3, crop_h_, crop_w_}, torch::kUInt8);
+      for (int64_t i = 0; i < n; ++i) {
+        for (int64_t t = 0; t < to; ++t) {
+          out[i][t].copy_(chw[i][t]
+                              .narrow(1, ys[i][t].item<int64_t>(), crop_h_)
+                              .narrow(2, xs[i][t].item<int64_t>(), crop_w_));
+        }
+      }
+      b.obs.image = out;
+    } else {
+      b.obs.image = chw.contiguous();  // whole frames: the encoder centre-crops
+    }
+  }
   b.obs.low_dim = obs;
   if (task_ids_) b.obs.task_id = task;
   b.actions = act;
@@ -93,7 +138,7 @@ policy::TrainBatch DatasetBatches::gather(const std::vector<size_t>& indices) co
 policy::TrainBatch DatasetBatches::sample(int64_t n, torch::Generator& gen) const {
   auto idx = torch::randint(static_cast<int64_t>(size()), {n}, gen, torch::kInt64);
   std::vector<size_t> indices(idx.data_ptr<int64_t>(), idx.data_ptr<int64_t>() + n);
-  return gather(indices);
+  return assemble(indices, images_ ? Frames::kRandomCrop : Frames::kNone, &gen);
 }
 
 policy::TrainBatch DatasetBatches::range(size_t begin, size_t n) const {
@@ -107,7 +152,7 @@ std::pair<torch::Tensor, torch::Tensor> DatasetBatches::normaliser_samples(
   const size_t stride = std::max<size_t>(1, size() / max_windows);
   std::vector<size_t> indices;
   for (size_t i = 0; i < size(); i += stride) indices.push_back(i);
-  auto b = gather(indices);
+  auto b = assemble(indices, Frames::kNone);  // the normaliser is low-dim only
   return {b.obs.low_dim.flatten(0, 1), b.actions.flatten(0, 1)};
 }
 

@@ -6,6 +6,7 @@
 #include <mutex>
 
 #include "common/error.h"
+#include "common/log.h"
 #include "common/percentiles.h"
 #include "data/provenance.h"
 
@@ -41,6 +42,20 @@ std::vector<sim::Action> InProcessPolicy::act(const std::vector<const sim::Obser
   if (policy_->config().encoder().low_dim().num_tasks() > 0) {
     obs.task_id = torch::full({1}, history.back()->task_id, torch::kInt64);
   }
+  if (wants_images()) {
+    const auto& im = policy_->config().encoder().image();
+    auto frames = torch::empty({1, to, im.height(), im.width(), 3}, torch::kUInt8);
+    for (int64_t t = 0; t < to; ++t) {
+      const auto& o = *history[t];
+      if (o.width != im.width() || o.height != im.height() ||
+          o.rgb.size() != size_t(o.width) * o.height * 3) {
+        fail("policy {} sees {}x{} RGB frames; observation {} of step {} has {}x{} ({} bytes)",
+             name_, im.width(), im.height(), t, o.step, o.width, o.height, o.rgb.size());
+      }
+      std::copy(o.rgb.begin(), o.rgb.end(), frames[0][t].data_ptr<uint8_t>());
+    }
+    obs.image = frames.permute({0, 1, 4, 2, 3});
+  }
   const auto t0 = std::chrono::steady_clock::now();
   auto r = policy_->act(obs, sim::action_request_seed(seed_, calls_++), options_);
   if (on_latency)
@@ -68,6 +83,15 @@ sim::EvalReport evaluate_checkpoint(const std::string& checkpoint,
                                       act.steps > 0 ? fmt::format(", {} steps", act.steps) : "");
   options.threads = 1;  // LibTorch has its own threads
   auto shared = std::make_shared<policy::Policy>(policy::Policy::load(checkpoint));
+  if (shared->config().encoder().has_image()) {
+    const auto& im = shared->config().encoder().image();
+    if (options.width <= 0) options.width = im.width(), options.height = im.height();
+    if (options.camera.empty()) options.camera = im.camera();
+    options.policy_detail += fmt::format(", {}x{} frames", options.width, options.height);
+    log::get("learner")->info("{} sees images: rendering {}x{} frames from camera '{}'", checkpoint,
+                              options.width, options.height,
+                              options.camera.empty() ? "(the task's)" : options.camera);
+  }
   options.trained_on = data::TrainingSeeds::of_proto(shared->training_demos(), checkpoint);
   if (!trained_on.empty()) options.trained_on.merge(data::TrainingSeeds::of_files(trained_on));
   std::mutex mu;

@@ -16,6 +16,7 @@ class InProcessPolicy : public sim::Policy {
                   policy::ActOptions options);
   std::string name() const override { return name_; }
   int n_obs_steps() const override { return policy_->config().n_obs_steps(); }
+  bool wants_images() const override { return policy_->config().encoder().has_image(); }
   void reset(const sim::Task& task, uint64_t seed) override;
   std::vector<sim::Action> act(const std::vector<const sim::Observation*>& history) override;
   const std::string& task() const { return task_; }  // of the episode under way
@@ -40,7 +41,8 @@ class InProcessPolicy : public sim::Policy {
 // checkpoint's own training data and `trained_on` (datasets or checkpoints). The report's metrics
 // hold act() latency percentiles and each task's mean applied router weights
 // ("router_weight.TASK.I", over every act() of its episodes: the task x component heatmap);
-// `trace` prints every act() of the first episode.
+// `trace` prints every act() of the first episode. An image policy's episodes are rendered at
+// its config's frame size from its config's camera (unless `options` names them).
 sim::EvalReport evaluate_checkpoint(const std::string& checkpoint,
                                     const std::vector<std::shared_ptr<const sim::Task>>& tasks,
                                     sim::EvalOptions options, const policy::ActOptions& act,

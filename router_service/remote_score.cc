@@ -96,9 +96,10 @@ void RemoteScoreFunction::wait_until_ready(const std::vector<int64_t>& live,
         out.push_back(static_cast<uint32_t>(c));
       } else if (!p.gave_up) {
         p.gave_up = true;
-        logger()->warn("component {} ({}) has not answered readiness pings for {} ms; asked "
-                       "without them",
-                       c, p.actor_id, timeout.count());
+        logger()->warn(
+            "component {} ({}) has not answered readiness pings for {} ms; asked "
+            "without them",
+            c, p.actor_id, timeout.count());
       }
     }
     return out;
@@ -125,11 +126,10 @@ void RemoteScoreFunction::ping_reply(const tp::ScoreReply& r) {
   const auto who = registry_.serving(c);
   if (!who || p == pinging_.end() || p->second.actor_id != who->actor_id) return;
   ready_[c] = who->actor_id;
-  logger()->info("component {} ready ({} answered a readiness ping after {} ms)", c,
-                 who->actor_id,
-                 std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() -
-                                                                       p->second.since)
-                     .count());
+  logger()->info(
+      "component {} ready ({} answered a readiness ping after {} ms)", c, who->actor_id,
+      std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - p->second.since)
+          .count());
   pinging_.erase(p);
 }
 

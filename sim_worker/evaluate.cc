@@ -59,6 +59,9 @@ EvalReport evaluate(const std::vector<std::shared_ptr<const Task>>& tasks,
     BatchOptions bo;
     bo.threads = options.threads;
     bo.on_result = options.on_episode;
+    bo.width = options.width;
+    bo.height = options.height;
+    bo.camera = options.camera;
     TaskReport tr;
     tr.task = task->name();
     tr.task_id = task->task_id();

@@ -26,6 +26,10 @@ struct EvalOptions {
   // a diffusion policy's n_action_steps); sim_worker/chunking.h.
   int execute = 0;
   int threads = 0;                       // OpenMP threads (0: OMP_NUM_THREADS)
+  // > 0: render every observation at width x height from `camera` ("": the task's camera), for
+  // policies that see images.
+  int width = 0, height = 0;
+  std::string camera;
   std::string policy_name = "scripted";  // recorded in the report
   std::string policy_detail;             // e.g. the scripted strategy, a checkpoint path
   // Called (serialised) after each episode with the policy that ran it (e.g. to publish it).

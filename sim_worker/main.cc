@@ -39,12 +39,6 @@ namespace {
 
 using namespace fdp::sim;
 
-void parse_size(const std::string& s, int* w, int* h) {
-  if (s.empty()) return;
-  if (std::sscanf(s.c_str(), "%dx%d", w, h) != 2 || *w <= 0 || *h <= 0)
-    fdp::fail("image size must be WxH (e.g. 84x84), got '{}'", s);
-}
-
 class ProgressBar {
  public:
   explicit ProgressBar(std::string label) : label_(std::move(label)) {}
@@ -174,7 +168,8 @@ int main(int argc, char** argv) {
   eval_cmd->add_option("--video", video, "write an mp4 of the first episode");
   eval_cmd->add_option("--sheet", sheet, "write a contact-sheet PNG of the first episode");
   eval_cmd->add_option("--video-size", video_size, "WxH of --video/--sheet");
-  eval_cmd->add_option("--camera", camera, "camera for --video/--sheet (default: the task's)");
+  eval_cmd->add_option("--camera", camera,
+                       "camera for --video/--sheet/--images (default: the task's)");
   int trace_every = 0;
   eval_cmd->add_option("--trace", trace_every, "print every k-th observation of the first episode");
 #ifdef FDP_SIM_HAS_ROUTER
@@ -187,6 +182,7 @@ int main(int argc, char** argv) {
       "serve episodes for distributed evaluation (fdp_ctl eval) with actions from the router");
   fdp::transport::add_transport_flags(*worker_cmd, dds);
   fdp::sim::remote::add_router_eval_flags(*worker_cmd, router_flags);
+  worker_cmd->add_option("--camera", camera, "camera for --images (default: the task's)");
 #endif
 
   CLI11_PARSE(app, argc, argv);
@@ -199,6 +195,8 @@ int main(int argc, char** argv) {
       fdp::sim::remote::EpisodeWorkerOptions wo;
       wo.policy = router_flags.resolved();
       wo.tasks_dir = tasks_dir;
+      parse_image_size(router_flags.images, &wo.width, &wo.height);
+      wo.camera = camera;
       fdp::sim::remote::EpisodeWorker worker(dds.make_participant("sim", "sim"), wo);
       std::printf("ready %s\n", worker.id().c_str());
       std::fflush(stdout);
@@ -228,7 +226,7 @@ int main(int argc, char** argv) {
         o.keep_failures = keep_failures;
         o.valid_fraction = valid_fraction;
         o.camera = camera;
-        parse_size(images, &o.width, &o.height);
+        parse_image_size(images, &o.width, &o.height);
         ProgressBar bar("collect " + task->name());
         o.progress = [&bar](int d, int n) { bar.update(d, n); };
         auto s = collect(task, path, o);
@@ -273,7 +271,7 @@ int main(int argc, char** argv) {
           rep.success ? "yes" : "no");
       if (!video.empty() || !sheet.empty()) {
         int w = 0, h = 0;
-        parse_size(video_size, &w, &h);
+        parse_image_size(video_size, &w, &h);
         Renderer renderer(task->model(), w, h);
         std::vector<uint8_t> frames, frame;
         env.reset(0);
@@ -317,6 +315,8 @@ int main(int argc, char** argv) {
 #ifdef FDP_SIM_HAS_ROUTER
         namespace rm = fdp::sim::remote;
         eo_all.policy_detail.clear();
+        parse_image_size(router_flags.images, &eo_all.width, &eo_all.height);
+        eo_all.camera = camera;
         auto link = std::make_shared<rm::RouterLink>(dds.make_participant("sim", "sim"));
         auto run = rm::evaluate_with_router(link, tasks, eo_all, router_flags.resolved());
         print_report(stdout, run.report);
@@ -363,7 +363,7 @@ int main(int argc, char** argv) {
         }
         if (&task == &tasks.front() && (!video.empty() || !sheet.empty())) {
           int w = 0, h = 0;
-          parse_size(video_size, &w, &h);
+          parse_image_size(video_size, &w, &h);
           Renderer renderer(task->model(), w, h);
           Env env(task);
           ScriptedPolicy p(strategy);

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 namespace fdp::sim {
@@ -15,6 +16,9 @@ struct RenderOptions {
   // Shadow map resolution; 0: 4 x the larger image side, clamped to [256, 2048].
   int shadow_size = 0;
 };
+
+// "WxH" (e.g. "84x84") into *w, *h; "" leaves them as they are; anything else is an InputError.
+void parse_image_size(const std::string& s, int* w, int* h);
 
 class Renderer {
  public:

@@ -1,7 +1,7 @@
 # Shared by the experiment scripts (sourced): demonstrations, training runs and evaluations,
 # each cached by what defines it, so an interrupted sweep continues where it stopped.
 #
-#   collect_data TASK N            -> path of N demos of TASK (seeds 0.., the collection range)
+#   collect_data TASK N [FLAGS]    -> path of N demos of TASK (seeds 0.., the collection range)
 #   train_run CONFIG DATA STEPS SEED        -> checkpoint trained on DATA (comma-separated)
 #   adapt_run BASE MODE DATA STEPS SEED [REPLAY]  -> adapted checkpoint
 #   eval_run CKPT TASKS EPISODES [fdp_learner eval flags...]  -> evaluation report (JSON)
@@ -37,11 +37,14 @@ exp_data_hash() {
 # A config without its comments and blank lines: what defines the policy.
 exp_config_text() { sed -e 's/#.*//' -e '/^[[:space:]]*$/d' "$1"; }
 
-collect_data() {  # TASK N
-  local out=$exp_cache/data/$1-$2.hdf5
+collect_data() {  # TASK N [fdp_sim collect flags, e.g. --images 48x48]
+  local task=$1 n=$2; shift 2
+  local tag=""
+  [ $# -gt 0 ] && tag=-$(echo "$*" | tr -c 'a-zA-Z0-9\n' '_')
+  local out=$exp_cache/data/$task-$n$tag.hdf5
   if [ ! -s "$out" ]; then
-    exp_log "collect $1 x $2"
-    "$fdp_sim" collect --task "$1" --episodes "$2" --out "$out" --threads 1 > "$out.log" 2>&1
+    exp_log "collect $task x $n $*"
+    "$fdp_sim" collect --task "$task" --episodes "$n" --out "$out" --threads 1 "$@" > "$out.log" 2>&1
   fi
   echo "$out"
 }

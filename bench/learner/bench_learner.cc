@@ -2,6 +2,8 @@
 // sampling from an HDF5 dataset, forward, backward, AdamW, EMA):
 //   - training steps/s of the shipped DP (K = 1, width 330) and FDP K = 4 (width 128) configs
 //     at batch 64 and 256, FDP against DP in the same run (median over windows of steps);
+//   - the same for the shipped image configs (fdp_k4_image, dp_image: 64x64 frames), against
+//     the low-dim FDP K=4 at batch 64 in the same run, with the image run's peak memory;
 //   - peak resident memory of the learner, and its drift over a long run with validation and
 //     periodic checkpoints (resident size after warm-up against the end).
 #include <torch/torch.h>
@@ -112,6 +114,28 @@ int main(int argc, char** argv) {
     }
   }
   std::printf("%-30s %12s %11.2fx %11.2fx\n\n", "FDP K=4 / DP (speed)", "", ratio[0], ratio[1]);
+
+  // Image policies: the same tasks with 64x64 agent-view frames (the shipped configs' size).
+  std::vector<std::string> image_data;
+  for (const char* task : {"reach", "push", "door-open"}) {
+    sim::CollectOptions co;
+    co.episodes = 10;
+    co.threads = 1;
+    co.width = co.height = 64;
+    image_data.push_back((dir / (std::string(task) + "_images.hdf5")).string());
+    sim::collect(sim::load_task(task), image_data.back(), co);
+  }
+  std::printf("image policies (64x64 frames, crop 58x58), batch 64, against low-dim FDP K=4:\n");
+  std::printf("%-30s %12s %12s %12s %12s\n", "config", "parameters", "batch 64", "vs low-dim",
+              "process peak MB");
+  const double low_dim = dp[0] > 0 ? dp[0] * ratio[0] : 0;  // FDP K=4 at batch 64
+  for (const auto& [name, file] : {std::pair{"DP images (K=1)", "dp_image.pbtxt"},
+                                   std::pair{"FDP K=4 images", "fdp_k4_image.pbtxt"}}) {
+    Rate r = training_rate(image_data, configs + file, 64, window, windows, window, dir);
+    std::printf("%-30s %12ld %12.1f %11.3fx %12.0f\n", name, long(r.parameters), r.steps_per_s,
+                low_dim > 0 ? r.steps_per_s / low_dim : 0.0, process::peak_rss_bytes() / 1048576.0);
+  }
+  std::printf("\n");
 
   // Memory over a long run: FDP K=4, batch 64, validation every 250 and a checkpoint every 500
   // steps, as `fdp_learner train` runs it.

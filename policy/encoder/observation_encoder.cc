@@ -27,11 +27,16 @@ ObservationEncoderImpl::ObservationEncoderImpl(const pb::EncoderConfig& config, 
     const auto& im = config.image();
     std::vector<int64_t> chans(im.conv_channels().begin(), im.conv_channels().end());
     if (chans.empty()) chans = {32, 64, 64};
+    if (im.conv_strides_size() > 0 && im.conv_strides_size() != static_cast<int>(chans.size()))
+      fail("image encoder: {} conv strides for {} conv layers", im.conv_strides_size(),
+           chans.size());
     cnn_ = tnn::Sequential();
     int64_t in = 3;
     for (size_t i = 0; i < chans.size(); ++i) {
-      cnn_->push_back(
-          tnn::Conv2d(tnn::Conv2dOptions(in, chans[i], 3).stride(i == 0 ? 2 : 1).padding(1)));
+      const int64_t stride = im.conv_strides_size() > 0 ? im.conv_strides(i) : (i == 0 ? 2 : 1);
+      if (stride < 1 || stride > 4 || chans[i] < 1)
+        fail("image encoder: conv layer {}: {} channels, stride {}", i, chans[i], stride);
+      cnn_->push_back(tnn::Conv2d(tnn::Conv2dOptions(in, chans[i], 3).stride(stride).padding(1)));
       cnn_->push_back(
           tnn::GroupNorm(tnn::GroupNormOptions(std::min<int64_t>(8, chans[i]), chans[i])));
       cnn_->push_back(tnn::ReLU());
@@ -53,30 +58,22 @@ ObservationEncoderImpl::ObservationEncoderImpl(const pb::EncoderConfig& config, 
 
 torch::Tensor ObservationEncoderImpl::encode_images(const torch::Tensor& image) {
   const auto& im = config_.image();
-  const int64_t b = image.size(0), to = image.size(1);
-  if (image.dim() != 5 || image.size(2) != 3 || image.size(3) != im.height() ||
-      image.size(4) != im.width()) {
-    fail("image observation: expected [B, {}, 3, {}, {}], got {}", n_obs_steps_, im.height(),
-         im.width(), image.sizes());
+  const int64_t ch = im.crop_height(), cw = im.crop_width();
+  // Whole frames are centre-cropped; frames of the crop size are taken as they are (training
+  // batches, randomly cropped by the data pipeline from the training generator, so a resumed
+  // run draws the same crops).
+  const bool whole =
+      image.dim() == 5 && image.size(3) == im.height() && image.size(4) == im.width();
+  const bool cropped = image.dim() == 5 && image.size(3) == ch && image.size(4) == cw;
+  if (image.dim() != 5 || image.size(1) != n_obs_steps_ || image.size(2) != 3 ||
+      !(whole || cropped)) {
+    fail("image observation: expected [B, {}, 3, {}, {}] (or the crop, {}x{}), got {}",
+         n_obs_steps_, im.height(), im.width(), ch, cw, image.sizes());
   }
+  const int64_t b = image.size(0), to = image.size(1);
   auto x = image.flatten(0, 1);
   x = x.scalar_type() == torch::kUInt8 ? x.to(torch::kFloat32) / 255.0 : x.to(torch::kFloat32);
-  const int64_t ch = im.crop_height(), cw = im.crop_width();
-  const int64_t max_y = im.height() - ch, max_x = im.width() - cw;
-  if (is_training() && (max_y > 0 || max_x > 0)) {
-    // Random crop per frame (Diffusion Policy's augmentation).
-    auto ys = torch::randint(max_y + 1, {x.size(0)}, torch::kInt64);
-    auto xs = torch::randint(max_x + 1, {x.size(0)}, torch::kInt64);
-    std::vector<torch::Tensor> crops;
-    crops.reserve(x.size(0));
-    for (int64_t i = 0; i < x.size(0); ++i) {
-      crops.push_back(
-          x[i].narrow(1, ys[i].item<int64_t>(), ch).narrow(2, xs[i].item<int64_t>(), cw));
-    }
-    x = torch::stack(crops);
-  } else {
-    x = x.narrow(2, max_y / 2, ch).narrow(3, max_x / 2, cw);
-  }
+  if (!cropped) x = x.narrow(2, (im.height() - ch) / 2, ch).narrow(3, (im.width() - cw) / 2, cw);
   auto feat = keypoints_(cnn_->forward(x));  // [N, P, h, w]
   const int64_t n = feat.size(0), p = feat.size(1), h = feat.size(2), w = feat.size(3);
   auto attn = torch::softmax(feat.view({n, p, h * w}), -1);

@@ -2,8 +2,9 @@
 // Observation encoder: normalised observation history -> conditioning vector c [B, cond_dim].
 //  - low-dim: the normalised state of each step, optionally through an MLP, flattened over
 //    the observation steps; optionally a learned task-id embedding appended;
-//  - image (optional): a small CNN with GroupNorm and spatial softmax per frame (random crop
-//    in training, centre crop at inference), fused with the low-dim state of the same step.
+//  - image (optional): a small CNN with GroupNorm and spatial softmax per frame, fused with the
+//    low-dim state of the same step. Whole frames are centre-cropped; training batches come
+//    randomly cropped (learner::DatasetBatches, from the training generator).
 #include <torch/torch.h>
 
 #include "fdp/policy_config.pb.h"
@@ -13,7 +14,7 @@ namespace fdp::policy {
 // One batch of observation histories, in the units the environment reports.
 struct Observation {
   torch::Tensor low_dim;  // [B, To, D] float32
-  torch::Tensor image;    // [B, To, 3, H, W] uint8 or float in [0, 1]; undefined: none
+  torch::Tensor image;    // [B, To, 3, H, W] (or the crop size) uint8 or float in [0, 1]
   torch::Tensor task_id;  // [B] int64; undefined: none
   int64_t batch() const { return low_dim.size(0); }
 };

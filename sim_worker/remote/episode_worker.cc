@@ -87,6 +87,13 @@ tp::EpisodeResult EpisodeWorker::run(const tp::EpisodeRequest& r) {
     EpisodeOptions eo;
     eo.seed = r.seed;
     eo.steps_after_success = BatchOptions{}.steps_after_success;  // as fdp_sim eval runs them
+    if (options_.width > 0) {
+      auto& renderer = renderers_[r.task_name];
+      if (!renderer)
+        renderer = std::make_unique<Renderer>(task->model(), options_.width, options_.height);
+      eo.renderer = renderer.get();
+      eo.camera_id = task->camera(options_.camera);
+    }
     const auto res = run_episode(*env, policy, eo);
     m.task_id = static_cast<uint32_t>(res.task_id);
     m.success = res.success;

@@ -18,6 +18,7 @@
 #include <thread>
 
 #include "sim_worker/remote/router_policy.h"
+#include "sim_worker/renderer.h"
 #include "transport/participant.h"
 
 namespace fdp::sim {
@@ -31,6 +32,10 @@ struct EpisodeWorkerOptions {
   RouterPolicyOptions policy;  // top_k comes from each request
   std::chrono::milliseconds heartbeat{1000};
   std::string tasks_dir;  // "" = the shipped task suite
+  // > 0: every observation is rendered at width x height from `camera` ("": the task's) and
+  // sent with the request (image policies).
+  int width = 0, height = 0;
+  std::string camera;
 };
 
 class EpisodeWorker {
@@ -63,6 +68,8 @@ class EpisodeWorker {
   uint64_t done_ = 0, failed_ = 0;
   std::map<std::string, std::shared_ptr<const Task>> tasks_;  // serving thread only
   std::map<std::string, std::unique_ptr<Env>> envs_;          // serving thread only
+  // Per task, bound to its model (so declared after tasks_: destroyed before it).
+  std::map<std::string, std::unique_ptr<Renderer>> renderers_;  // serving thread only
 
   std::atomic<bool> stopping_{false};
   std::thread heartbeat_;

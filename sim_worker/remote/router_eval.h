@@ -9,6 +9,7 @@
 
 #include <cstdio>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "sim_worker/evaluate.h"
@@ -20,6 +21,7 @@ struct RouterEvalFlags {
   RouterPolicyOptions policy;
   int request_timeout_ms = 5000;
   int wait_router_ms = 10000;
+  std::string images;  // WxH: render every observation and send the frames (image policies)
   RouterPolicyOptions resolved() const {
     RouterPolicyOptions o = policy;
     o.request_timeout = std::chrono::milliseconds(request_timeout_ms);
@@ -39,6 +41,9 @@ inline void add_router_eval_flags(CLI::App& app, RouterEvalFlags& f) {
       ->check(CLI::PositiveNumber);
   app.add_option("--retries", f.policy.retries, "router policy: resends after a timeout")
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--images", f.images,
+                 "router policy: render WxH RGB frames (the --camera's, default the task's) every "
+                 "step and send them, for a policy that sees images (e.g. 48x48)");
   app.add_option("--wait-router-ms", f.wait_router_ms,
                  "router policy: wait this long for a router before the first request")
       ->check(CLI::NonNegativeNumber);

@@ -4,6 +4,8 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <set>
+#include <utility>
 
 #include "common/error.h"
 #include "data/dataset.h"
@@ -126,6 +128,112 @@ TEST(data_sampler, BadConfigurationsFailClearly) {
   cfg.n_obs_steps = 2;
   cfg.split = "test";
   EXPECT_THROW(SequenceSampler({p}, cfg), InputError);
+  fs::remove(p);
+}
+
+// Demo i of length T with low-dim a[t] = 100 i + t and frames img[t] (H x W x 3) whose every byte
+// is (7 i + t) mod 256 but for pixel (0, 0, c) = c: the frame's identity is in its bytes, its
+// layout in its corner.
+std::string write_image_file(const std::string& name, const std::vector<int>& lengths, int h,
+                             int w) {
+  const auto path =
+      (fs::temp_directory_path() / (name + std::to_string(::getpid()) + ".hdf5")).string();
+  DatasetWriter wr(path, "{}");
+  for (size_t i = 0; i < lengths.size(); ++i) {
+    const size_t T = lengths[i];
+    Demo d;
+    std::vector<double> a, act;
+    std::vector<uint8_t> img;
+    for (size_t t = 0; t < T; ++t) {
+      a.push_back(100 * i + t);
+      act.push_back(t);
+      for (int k = 0; k < h * w * 3; ++k) img.push_back(k < 3 ? k : uint8_t(7 * i + t));
+    }
+    d.obs.emplace_back("a", Array::float64({T, 1}, a));
+    d.obs.emplace_back("cam", Array::bytes({T, size_t(h), size_t(w), 3}, img));
+    d.actions = Array::float64({T, 1}, act);
+    wr.add(d);
+  }
+  wr.commit(0, 0);
+  return path;
+}
+
+// Image windows carry the same (edge-padded) frames as their low-dim rows, read as windows need
+// them and held in a bounded cache.
+TEST(data_sampler, ImageWindowsFollowTheLowDimRowsAndTheCacheIsBounded) {
+  const int h = 6, w = 5;
+  const auto p = write_image_file("img_", {9, 12}, h, w);
+  SamplerConfig cfg;
+  cfg.obs_keys = {"a"};
+  cfg.image_key = "cam";
+  SequenceSampler s({p}, cfg);
+  EXPECT_EQ(s.image_height(), h);
+  EXPECT_EQ(s.image_width(), w);
+  EXPECT_EQ(s.frames_read(), 0u) << "frames are read when a window needs them";
+  const size_t frame = size_t(h) * w * 3;
+  std::set<std::pair<int, int>> needed;  // (demo, t) of every frame some window holds
+  for (size_t i = 0; i < s.size(); ++i) {
+    const auto win = s.get(i);
+    ASSERT_EQ(win.images.size(), cfg.n_obs_steps * frame);
+    for (int k = 0; k < cfg.n_obs_steps; ++k) {
+      const int demo = static_cast<int>(win.obs[k]) / 100, t = static_cast<int>(win.obs[k]) % 100;
+      const uint8_t* f = win.images.data() + k * frame;
+      EXPECT_EQ(f[0], 0);
+      EXPECT_EQ(f[2], 2);
+      EXPECT_EQ(f[3], uint8_t(7 * demo + t)) << "window " << i << " step " << k;
+      EXPECT_EQ(f[frame - 1], uint8_t(7 * demo + t));
+      needed.emplace(demo, t);
+    }
+  }
+  const uint64_t all = s.frames_read();
+  EXPECT_EQ(all, needed.size()) << "each frame read once when the cache holds them all";
+  for (size_t i = 0; i < s.size(); ++i) s.get(i);
+  EXPECT_EQ(s.frames_read(), all);
+
+  cfg.image_cache_bytes = 3 * frame;  // three frames
+  SequenceSampler small({p}, cfg);
+  for (int pass = 0; pass < 2; ++pass)
+    for (size_t i = 0; i < small.size(); ++i) small.get(i);
+  EXPECT_GT(small.frames_read(), needed.size()) << "an evicted frame is read again";
+  fs::remove(p);
+}
+
+TEST(data_sampler, ImageKeysAreNamedWhenMissingMisusedOrMismatched) {
+  const auto p = write_image_file("imgbad_", {9}, 6, 5);
+  const auto q = write_image_file("imgbad2_", {9}, 4, 5);
+  SamplerConfig cfg;
+  cfg.obs_keys = {"a", "cam"};
+  auto expect_error = [&](const std::vector<std::string>& files, const std::string& needle) {
+    try {
+      SequenceSampler s(files, cfg);
+      ADD_FAILURE() << "no error, wanted '" << needle << "'";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  };
+  expect_error({p}, "name it as the image key");
+  cfg.obs_keys = {"a"};
+  cfg.image_key = "nope";
+  expect_error({p}, "no obs/nope (the image key)");
+  cfg.image_key = "a";
+  expect_error({p}, "expected RGB frames [T, H, W, 3]");
+  cfg.image_key = "cam";
+  expect_error({p, q}, "frames are 5x4, earlier demos' 5x6");
+  fs::remove(p);
+  fs::remove(q);
+}
+
+// Rows of a uint8 dataset read as a hyperslab, and out-of-range rows refused by name.
+TEST(data_reader, ImageRowsAreReadAsHyperslabsAndBoundsAreChecked) {
+  const auto p = write_image_file("rows_", {9}, 2, 2);
+  DatasetReader r(p);
+  auto rows = r.read_rows_u8("demo_0", "cam", 3, 2);
+  ASSERT_EQ(rows.size(), 2u * 12);
+  EXPECT_EQ(rows[3], 3);
+  EXPECT_EQ(rows[12 + 3], 4);
+  EXPECT_THROW(r.read_rows_u8("demo_0", "cam", 8, 2), InputError);
+  EXPECT_THROW(r.read_rows_u8("demo_0", "a", 0, 1), InputError);
+  EXPECT_THROW(r.read_rows_u8("demo_0", "zzz", 0, 1), InputError);
   fs::remove(p);
 }
 

@@ -13,10 +13,21 @@
 namespace fdp::testing {
 
 void write_test_checkpoint(const std::string& path, int64_t components, uint64_t seed,
-                           int64_t width) {
+                           int64_t width, int64_t image_side) {
   auto config = policy::default_low_dim_config(22, 4, components);
   config.mutable_train()->set_seed(seed);
   for (auto& c : *config.mutable_components()) c.mutable_mlp()->set_width(width);
+  if (image_side > 0) {
+    auto* im = config.mutable_encoder()->mutable_image();
+    im->set_height(static_cast<int>(image_side));
+    im->set_width(static_cast<int>(image_side));
+    im->set_crop_height(static_cast<int>(image_side) - 2);
+    im->set_crop_width(static_cast<int>(image_side) - 2);
+    im->add_conv_channels(8);
+    im->add_conv_channels(8);
+    im->set_keypoints(4);
+    im->set_feature_dim(8);
+  }
   auto p = policy::Policy::from_config(config);
   torch::manual_seed(seed);
   const int64_t n = 256;
@@ -27,6 +38,11 @@ void write_test_checkpoint(const std::string& path, int64_t components, uint64_t
     policy::TrainBatch b;
     b.obs.low_dim = torch::randn({32, config.n_obs_steps(), 22});
     b.actions = torch::rand({32, config.horizon(), 4}) * 3 - 1;
+    if (image_side > 0) {
+      b.obs.image =
+          torch::randint(256, {32, config.n_obs_steps(), 3, image_side - 2, image_side - 2})
+              .to(torch::kUInt8);
+    }
     p.train_step(b);
   }
   p.save(path);

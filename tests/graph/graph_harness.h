@@ -24,9 +24,10 @@ struct GraphBinaries {
 };
 
 // Writes a K-component low-dim checkpoint (obs 22, action 4) with a fitted normaliser and a few
-// training steps, so that weights, EMA and normaliser are all non-trivial.
+// training steps, so that weights, EMA and normaliser are all non-trivial. `image_side` > 0:
+// an image policy that also sees RGB frames of that side (cropped by 2 pixels).
 void write_test_checkpoint(const std::string& path, int64_t components, uint64_t seed = 1,
-                           int64_t width = 128);
+                           int64_t width = 128, int64_t image_side = 0);
 
 // Where a graph lives: vendor per process, domain, topic prefix.
 struct GraphPlace {

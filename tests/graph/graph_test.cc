@@ -1,5 +1,6 @@
 // The distributed graph over real DDS: fdp_router and fdp_actor processes, this process as the
-// client. Each test has its own domain id and topic prefix. Domains used here: 100-111, 207, 211.
+// client. Each test has its own domain id and topic prefix. Domains used here: 100-111, 140-141,
+// 207, 211.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
@@ -9,6 +10,7 @@
 #include <cmath>
 #include <filesystem>
 #include <functional>
+#include <random>
 #include <thread>
 
 #include "policy/checkpoint.h"
@@ -146,6 +148,64 @@ TEST_P(graph_vendors, distributed_equals_in_process) {
     expect_close(reply->actions, reference(obs, 3, 5).actions, 1e-5, "batched actions");
   }
 }
+
+// An image policy through the graph: the request carries the RGB history, the router encodes it
+// once and the actors see only the conditioning; the answer is the in-process one. A frame of
+// the wrong size is refused by name.
+class graph_images : public ::testing::TestWithParam<Vendor> {};
+
+TEST_P(graph_images, an_image_policy_answers_as_in_process) {
+  const Vendor vendor = GetParam();
+  constexpr int64_t kSide = 12;
+  static const std::string ckpt = [] {
+    auto p = std::filesystem::temp_directory_path() /
+             ("fdp_graph_test_" + std::to_string(getpid()) + "_image.pb");
+    write_test_checkpoint(p.string(), 2, 3, 32, kSide);
+    return p.string();
+  }();
+  GraphPlace place{vendor == Vendor::kFastDds ? 140 : 141, prefix("img"), vendor, vendor};
+  Graph g(kBin, place, ckpt);
+  g.start(2, {"--step-deadline-ms", "5000"});
+  GraphClient client(vendor, place.domain, place.prefix);
+  ASSERT_TRUE(client.wait_live(2, 60s));
+  auto in_process = policy::Policy::load(ckpt);
+  for (uint64_t r = 0; r < 2; ++r) {
+    tp::ActionRequest req;
+    req.observation = random_observation(500 + r);
+    req.observation_dims = {2, 22};
+    std::mt19937 gen(static_cast<unsigned>(r));
+    req.image.resize(2 * kSide * kSide * 3);
+    for (auto& b : req.image) b = static_cast<uint8_t>(gen());
+    req.image_dims = {2, kSide, kSide, 3};
+    req.seed = 21 + r;
+    const uint64_t id = client.send(req);
+    auto reply = client.wait_reply(id, 20s);
+    ASSERT_TRUE(reply) << "request " << r << " unanswered";
+    ASSERT_EQ(reply->status, tp::Status::kOk) << reply->error;
+    EXPECT_FALSE(reply->degraded) << reply->error;
+    policy::Observation ob;
+    ob.low_dim = torch::tensor(req.observation).reshape({1, 2, 22});
+    ob.image = torch::tensor(std::vector<uint8_t>(req.image.begin(), req.image.end()))
+                   .reshape({1, 2, kSide, kSide, 3})
+                   .permute({0, 1, 4, 2, 3});
+    expect_close(reply->actions, in_process.act(ob, req.seed).actions, 1e-5, "image actions");
+  }
+  tp::ActionRequest bad;
+  bad.observation = random_observation(600);
+  bad.observation_dims = {2, 22};
+  bad.image.assign(2 * 10 * 10 * 3, 0);
+  bad.image_dims = {2, 10, 10, 3};
+  auto reply = client.wait_reply(client.send(bad), 20s);
+  ASSERT_TRUE(reply);
+  EXPECT_EQ(reply->status, tp::Status::kBadRequest);
+  EXPECT_NE(reply->error.find("image_dims [2,10,10,3]"), std::string::npos) << reply->error;
+}
+
+INSTANTIATE_TEST_SUITE_P(vendors, graph_images,
+                         ::testing::Values(Vendor::kFastDds, Vendor::kCycloneDds),
+                         [](const ::testing::TestParamInfo<Vendor>& info) {
+                           return std::string(info.param == Vendor::kFastDds ? "fast" : "cyclone");
+                         });
 
 INSTANTIATE_TEST_SUITE_P(mixes, graph_vendors,
                          ::testing::Values(VendorMix{Vendor::kFastDds, Vendor::kFastDds, 0},

@@ -1,4 +1,5 @@
 fdp_test(learner_tests SOURCES learner_test.cc DEPS fdp::learner TIMEOUT 600)
+fdp_test(learner_image_tests SOURCES image_test.cc DEPS fdp::learner TIMEOUT 600)
 target_compile_definitions(learner_tests PRIVATE FDP_LEARNER_BIN="$<TARGET_FILE:fdp_learner>"
   FDP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(learner_tests fdp_learner)
@@ -17,6 +18,13 @@ add_test(NAME learner_readme_first_session
     ${PROJECT_BINARY_DIR})
 set_tests_properties(learner_readme_first_session PROPERTIES
   PASS_REGULAR_EXPRESSION "readme-first-session-ok" ENVIRONMENT "OMP_NUM_THREADS=1" TIMEOUT 1200)
+
+# The README's image-policy commands, as written (collect with frames, train, eval rendering).
+add_test(NAME learner_readme_images
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/readme_images.sh ${PROJECT_SOURCE_DIR}/README.md
+    ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(learner_readme_images PROPERTIES
+  PASS_REGULAR_EXPRESSION "readme-images-ok" ENVIRONMENT "OMP_NUM_THREADS=1" TIMEOUT 900)
 
 # The experiment scripts (bench/experiments/) at toy scale: files, held-out seeds, tables, cache.
 add_test(NAME learner_experiments_plumbing

@@ -123,7 +123,10 @@ TEST(PolicyModel, HeterogeneousComponentsGroupByArchitecture) {
   }
 }
 
-TEST(Encoder, ImageEncoderCropsRandomlyInTrainingAndCentredAtInference) {
+// Whole frames are centre-cropped; frames of the crop size (training batches, cropped by the
+// data pipeline) are taken as they are; the encoder itself draws nothing at random, in training
+// or not (a crop drawn from the global generator made resumed image runs diverge).
+TEST(Encoder, ImageEncoderCentreCropsWholeFramesAndTakesCroppedOnes) {
   pb::EncoderConfig config;
   auto* im = config.mutable_image();
   im->set_height(20);
@@ -139,13 +142,15 @@ TEST(Encoder, ImageEncoderCropsRandomlyInTrainingAndCentredAtInference) {
   auto image = torch::randint(255, {2, 2, 3, 20, 20}).to(torch::kUInt8);
   enc->eval();
   auto a = enc->forward(state, image, {});
-  auto b = enc->forward(state, image, {});
-  EXPECT_TRUE(torch::equal(a, b));
+  auto centre = image.narrow(3, 2, 16).narrow(4, 2, 16);
+  EXPECT_TRUE(torch::allclose(a, enc->forward(state, centre, {}), 0, 1e-6));
   enc->train();
-  torch::manual_seed(1);
-  auto c = enc->forward(state, image, {});
-  EXPECT_FALSE(torch::allclose(a, c));
+  EXPECT_TRUE(torch::allclose(a, enc->forward(state, image, {}), 0, 1e-6));
+  auto corner = image.narrow(3, 0, 16).narrow(4, 4, 16);
+  EXPECT_FALSE(torch::allclose(a, enc->forward(state, corner, {})));
   EXPECT_THROW(enc->forward(state, image.narrow(3, 0, 10), {}), std::exception);
+  EXPECT_THROW(enc->forward(state, image.narrow(1, 0, 1), {}), std::exception);
+  EXPECT_THROW(enc->forward(state, image[0], {}), std::exception);
 }
 
 }  // namespace
