@@ -5,11 +5,11 @@
 # push; demos collected with rendered frames (`fdp_sim collect --images 64x64`), evaluated in
 # closed loop on held-out seeds with the frames rendered as the configs say (DDIM-10).
 #   bench/experiments/images.sh   -> docs/results/images.{md,json,png}
-#   SEEDS="1 2 3" STEPS=12000 EPISODES=40 DEMOS=25 TASKS=... to change the protocol
+#   SEEDS="1 2 3" STEPS=8000 EPISODES=40 DEMOS=25 TASKS=... to change the protocol
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 tasks=${TASKS:-reach,button-press,push}
 demos=${DEMOS:-25}
-steps=${STEPS:-12000}
+steps=${STEPS:-8000}
 episodes=${EPISODES:-40}
 seeds=${SEEDS:-1}
 size=${IMAGE_SIZE:-64x64}
@@ -33,23 +33,15 @@ for s in $seeds; do
 done
 wait
 fdp=() dp=()
-train_seconds=0
 for s in $seeds; do
   fdp+=("$(eval_run "$(train_run "$fdp_config" "$data" "$steps" "$s")" "$tasks" "$episodes")")
   dp+=("$(eval_run "$(train_run "$dp_config" "$data" "$steps" "$s")" "$tasks" "$episodes")")
-  for c in "$fdp_config" "$dp_config"; do
-    d=$(dirname "$(train_run "$c" "$data" "$steps" "$s")")
-    train_seconds=$((train_seconds + $(cat "$d/seconds")))
-  done
 done
+train_seconds=$(exp_train_seconds "$data" "$steps" "$seeds" "$fdp_config" "$dp_config")
 n_seeds=$(echo $seeds | wc -w)
 notes=(--note "$(exp_machine); \`bench/experiments/images.sh\`: $((SECONDS - t0)) s wall for this invocation (cached runs cost nothing); the training runs took $train_seconds s of wall time summed, two at a time on one thread each."
        --note "Configs: \`${fdp_config#$exp_root/}\`, \`${dp_config#$exp_root/}\`: $size agent-view frames (the tasks' default camera), low-dim hand position and gripper only; $steps steps at the configs' batch; $n_seeds training seeds ($seeds); $demos demos per task collected from seeds 0..; evaluation seeds 1000000.. (held out), $episodes episodes per task and seed, DDIM-10.")
 python3 "$exp_root/bench/experiments/results.py" table --md "$out.md" --json "$out.json" \
   --title "Images: FDP K=4 vs DP at the same parameter count, $size frames" "${notes[@]}" \
   --group "FDP K=4 (images)" "${fdp[@]}" --group "DP (images)" "${dp[@]}"
-python3 "$exp_root/bench/experiments/results.py" pool "$out.fdp_pooled.json" "${fdp[@]}"
-python3 "$exp_root/bench/experiments/results.py" pool "$out.dp_pooled.json" "${dp[@]}"
-"$fdp_learner" plot-success --json "$out.fdp_pooled.json,$out.dp_pooled.json" \
-  --labels "FDP K=4 (images),DP (images)" --out "$out.png"
-rm -f "$out.fdp_pooled.json" "$out.dp_pooled.json"
+exp_plot_pooled "$out.png" "FDP K=4 (images),DP (images)" "${fdp[*]}" "${dp[*]}"

@@ -7,6 +7,8 @@
 #   eval_run CKPT TASKS EPISODES [fdp_learner eval flags...]  -> evaluation report (JSON)
 #   in_background CMD...           runs CMD with at most $FDP_EXPERIMENT_JOBS (2) at a time
 #   exp_protocol                   the shared protocol's settings and datasets (see below)
+#   exp_train_seconds DATA STEPS "SEEDS" CONFIG...  -> wall seconds of those finished runs, summed
+#   exp_plot_pooled OUT.png "LABEL,..." "REPORTS..." ...  -> success plot, each group pooled
 #
 # A run's key is a hash of its inputs: the config (comments aside), the datasets' contents, the
 # steps and seed (and the base checkpoint for adaptation; the checkpoint and flags for an
@@ -160,4 +162,29 @@ exp_machine() {
 in_background() {
   while [ "$(jobs -rp | wc -l)" -ge "$exp_jobs" ]; do wait -n || true; done
   "$@" &
+}
+
+exp_train_seconds() {  # DATA STEPS "SEEDS" CONFIG...
+  local data=$1 steps=$2 seeds=$3; shift 3
+  local total=0 s c d
+  for s in $seeds; do
+    for c in "$@"; do
+      d=$(dirname "$(train_run "$c" "$data" "$steps" "$s")")
+      total=$((total + $(cat "$d/seconds")))
+    done
+  done
+  echo "$total"
+}
+
+exp_plot_pooled() {  # OUT.png "LABEL A,LABEL B" "reports of A" "reports of B" ...
+  local png=$1 labels=$2; shift 2
+  local pooled=() g f
+  for g in "$@"; do
+    f=${png%.png}.pooled${#pooled[@]}.json
+    # shellcheck disable=SC2086  # a group is a space-separated list of report paths
+    python3 "$exp_root/bench/experiments/results.py" pool "$f" $g
+    pooled+=("$f")
+  done
+  "$fdp_learner" plot-success --json "$(IFS=,; echo "${pooled[*]}")" --labels "$labels" --out "$png"
+  rm -f "${pooled[@]}"
 }

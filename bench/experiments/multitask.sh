@@ -32,13 +32,7 @@ for s in $seeds; do
   fdp_ddim+=("$(eval_run "$(train_run "$fdp_config" "$data" "$steps" "$s")" "$tasks" "$episodes")")
   dp_ddim+=("$(eval_run "$(train_run "$dp_config" "$data" "$steps" "$s")" "$tasks" "$episodes")")
 done
-train_seconds=0
-for s in $seeds; do
-  for c in "$fdp_config" "$dp_config"; do
-    d=$(dirname "$(train_run "$c" "$data" "$steps" "$s")")
-    train_seconds=$((train_seconds + $(cat "$d/seconds")))
-  done
-done
+train_seconds=$(exp_train_seconds "$data" "$steps" "$seeds" "$fdp_config" "$dp_config")
 n_seeds=$(echo $seeds | wc -w)
 notes=(--note "$(exp_machine); \`bench/experiments/multitask.sh\`: $((SECONDS - t0)) s wall for this invocation (cached runs cost nothing); the training runs took $train_seconds s of wall time summed, two at a time on one thread each."
        --note "Configs: \`${fdp_config#$exp_root/}\`, \`${dp_config#$exp_root/}\`; $steps steps at the configs' batch; $n_seeds training seeds ($seeds); $demos demos per task collected from seeds 0..; evaluation seeds 1000000.. (held out), $episodes episodes per task and seed.")
@@ -48,8 +42,4 @@ python3 "$exp_root/bench/experiments/results.py" table --md "$out.md" --json "$o
 python3 "$exp_root/bench/experiments/results.py" table --md "$out.ddim.md" --json "$out.ddim.json" \
   --title "Multitask: FDP K=4 vs DP at the same parameter count (DDIM-10)" "${notes[@]}" \
   --group "FDP K=4" "${fdp_ddim[@]}" --group "DP" "${dp_ddim[@]}"
-python3 "$exp_root/bench/experiments/results.py" pool "$out.fdp_pooled.json" "${fdp[@]}"
-python3 "$exp_root/bench/experiments/results.py" pool "$out.dp_pooled.json" "${dp[@]}"
-"$fdp_learner" plot-success --json "$out.fdp_pooled.json,$out.dp_pooled.json" \
-  --labels "FDP K=4,DP" --out "$out.png"
-rm -f "$out.fdp_pooled.json" "$out.dp_pooled.json"
+exp_plot_pooled "$out.png" "FDP K=4,DP" "${fdp[*]}" "${dp[*]}"

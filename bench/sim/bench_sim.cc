@@ -3,7 +3,7 @@
 //   - raw mj_step/s of the bare scene (hand only), the floor every task builds on;
 //   - env steps/s per task on one thread (1 env step = 5 mj_steps + observation);
 //   - all environments of one process (OpenMP, one mjData each) vs one thread;
-//   - render ms/frame at 84x84 and 128x128 vs one env step;
+//   - render ms/frame at 64x64 (the image configs), 84x84 and 128x128 vs one env step;
 //   - collection episodes/s (low-dim; with 84x84 images; 1 vs all threads).
 #include <omp.h>
 #include <unistd.h>
@@ -163,7 +163,7 @@ int main(int argc, char** argv) {
     {
       Env env(pick);
       env.reset(0);
-      for (auto size : {std::pair{84, 84}, std::pair{128, 128}, std::pair{256, 192}}) {
+      for (auto size : {std::pair{64, 64}, std::pair{84, 84}, std::pair{128, 128}, std::pair{256, 192}}) {
         for (bool shadows : {true, false}) {
           const int w = size.first, h = size.second;
           RenderOptions ro;

@@ -15,7 +15,6 @@ namespace fdp::testing {
 void write_test_checkpoint(const std::string& path, int64_t components, uint64_t seed,
                            int64_t width, int64_t image_side) {
   auto config = policy::default_low_dim_config(22, 4, components);
-  config.mutable_train()->set_seed(seed);
   for (auto& c : *config.mutable_components()) c.mutable_mlp()->set_width(width);
   if (image_side > 0) {
     auto* im = config.mutable_encoder()->mutable_image();
@@ -28,21 +27,30 @@ void write_test_checkpoint(const std::string& path, int64_t components, uint64_t
     im->set_keypoints(4);
     im->set_feature_dim(8);
   }
+  write_checkpoint_from_config(path, config, seed);
+}
+
+void write_checkpoint_from_config(const std::string& path, pb::PolicyConfig config,
+                                  uint64_t seed) {
+  config.mutable_train()->set_seed(seed);
   auto p = policy::Policy::from_config(config);
   torch::manual_seed(seed);
-  const int64_t n = 256;
-  auto obs = torch::randn({n, 22}) * 2 + 0.5;
-  auto actions = torch::rand({n, 4}) * 3 - 1;
+  const int64_t n = 256, d = config.obs_dim();
+  auto obs = torch::randn({n, d}) * 2 + 0.5;
+  auto actions = torch::rand({n, config.action_dim()}) * 3 - 1;
   p.fit_normaliser(obs, actions);
   for (int i = 0; i < 3; ++i) {
     policy::TrainBatch b;
-    b.obs.low_dim = torch::randn({32, config.n_obs_steps(), 22});
-    b.actions = torch::rand({32, config.horizon(), 4}) * 3 - 1;
-    if (image_side > 0) {
-      b.obs.image =
-          torch::randint(256, {32, config.n_obs_steps(), 3, image_side - 2, image_side - 2})
-              .to(torch::kUInt8);
+    b.obs.low_dim = torch::randn({32, config.n_obs_steps(), d});
+    b.actions = torch::rand({32, config.horizon(), config.action_dim()}) * 3 - 1;
+    if (config.encoder().has_image()) {
+      const auto& im = config.encoder().image();
+      b.obs.image = torch::randint(256, {32, config.n_obs_steps(), 3, im.crop_height(),
+                                         im.crop_width()})
+                        .to(torch::kUInt8);
     }
+    if (config.encoder().low_dim().num_tasks() > 0)
+      b.obs.task_id = torch::zeros({32}, torch::kInt64);
     p.train_step(b);
   }
   p.save(path);

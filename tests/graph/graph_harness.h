@@ -13,6 +13,7 @@
 #include <thread>
 #include <vector>
 
+#include "fdp/policy_config.pb.h"
 #include "tests/transport/child_process.h"
 #include "transport/participant.h"
 
@@ -28,6 +29,10 @@ struct GraphBinaries {
 // an image policy that also sees RGB frames of that side (cropped by 2 pixels).
 void write_test_checkpoint(const std::string& path, int64_t components, uint64_t seed = 1,
                            int64_t width = 128, int64_t image_side = 0);
+// The same for any config (e.g. a shipped one): initialised from `seed`, normaliser fitted to
+// random data, three training steps (random frames of the crop size for an image policy).
+void write_checkpoint_from_config(const std::string& path, pb::PolicyConfig config,
+                                  uint64_t seed = 1);
 
 // Where a graph lives: vendor per process, domain, topic prefix.
 struct GraphPlace {

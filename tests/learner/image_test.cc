@@ -9,6 +9,7 @@
 
 #include "learner/sim_policy.h"
 #include "learner/train_job.h"
+#include "policy/checkpoint.h"
 #include "policy/policy.h"
 #include "sim_worker/collect.h"
 #include "sim_worker/suite.h"
@@ -119,6 +120,35 @@ TEST_F(ImageLearnerTest, AResumedImageRunEqualsTheUninterruptedOne) {
   auto a = policy::Policy::load(whole), b = policy::Policy::load(parts);
   auto obs = observation(128);
   EXPECT_TRUE(torch::equal(a.act(obs, 11).actions, b.act(obs, 11).actions));
+}
+
+// Router+encoder adaptation of an image policy trains the CNN and leaves every component bit for
+// bit as it was.
+TEST_F(ImageLearnerTest, RouterEncoderAdaptationTrainsTheCnnOnly) {
+  const auto base = (dir_ / "base.pb").string(), adapted = (dir_ / "adapted.pb").string();
+  run_training(train_options(base, 20));
+  AdaptJobOptions a;
+  a.from = base;
+  a.mode = "router+encoder";
+  a.train = train_options(adapted, 10);
+  run_adaptation(a);
+  const auto before = policy::checkpoint::read(base), after = policy::checkpoint::read(adapted);
+  int cnn = 0, cnn_moved = 0;
+  for (const auto& [name, t] : before.modules.at("encoder").tensors) {
+    if (name.find("cnn") == std::string::npos) continue;
+    ++cnn;
+    for (const auto& [name2, t2] : after.modules.at("encoder").tensors)
+      if (name2 == name && !torch::equal(t, t2)) ++cnn_moved;
+  }
+  EXPECT_GT(cnn, 0);
+  EXPECT_GT(cnn_moved, 0) << "the CNN did not train";
+  for (const char* m : {"component.0", "component.1"}) {
+    const auto& x = before.modules.at(m).tensors;
+    const auto& y = after.modules.at(m).tensors;
+    ASSERT_EQ(x.size(), y.size()) << m;
+    for (size_t i = 0; i < x.size(); ++i)
+      EXPECT_TRUE(torch::equal(x[i].second, y[i].second)) << m << " " << x[i].first;
+  }
 }
 
 }  // namespace
