@@ -8,7 +8,8 @@
 
 namespace fdp::testing {
 
-// `episodes` episodes of `task` from `seed` with the checkpoint in this process.
+// `episodes` episodes of `task` from `seed` with the checkpoint in this process (an image
+// policy's observations rendered at its config's size and camera).
 sim::EvalReport in_process_eval(const std::string& checkpoint, const std::string& task,
                                 int episodes, uint64_t seed);
 

@@ -3,6 +3,7 @@
 // total reward) as the same checkpoint evaluated in process, for the same seeds. Domain 112.
 // `fdp_ctl eval` over two `fdp_sim worker`s, one of them killed mid-evaluation, counts every
 // episode once with the same results. Domain 118. A router killed -9 mid-evaluation: domain 209.
+// An image policy evaluated by `fdp_ctl eval` over workers that render frames: domain 142.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -277,6 +278,52 @@ TEST(graph_sim, ctl_eval_spreads_episodes_and_survives_a_lost_worker) {
   const auto check = expect_ctl_report_matches(text, report);
   EXPECT_GE(check.rerun, 1u) << "the killed worker's episode was not re-run: " << text;
   EXPECT_NE(text.find("\"reassigned\": "), std::string::npos);
+  std::filesystem::remove_all(dir);
+}
+
+// An image policy through the whole graph: `fdp_sim worker --images 16x16` renders every
+// observation and sends the frames, the router encodes them, and `fdp_ctl eval` over two workers
+// reports the episodes the checkpoint gives in process (rendered the same way).
+TEST(graph_sim, ctl_eval_of_an_image_policy_over_rendering_workers_matches_in_process) {
+  const auto dir =
+      std::filesystem::temp_directory_path() / fmt::format("fdp_ctl_eval_images_{}", getpid());
+  std::filesystem::create_directories(dir);
+  const auto ckpt = (dir / "images.pb").string();
+  write_test_checkpoint(ckpt, 2, 3, 32, 16);
+  const int episodes = 4;
+  const uint64_t seed = 31;
+  const auto report = in_process_eval(ckpt, "reach", episodes, seed);
+
+  GraphPlace place{142, fmt::format("i{}_", getpid()), tp::Vendor::kCycloneDds,
+                   tp::Vendor::kCycloneDds};
+  Graph g({FDP_ROUTER_BIN, FDP_ACTOR_BIN}, place, ckpt);
+  g.start(2, {"--step-deadline-ms", "5000"});
+  GraphClient watcher(tp::Vendor::kCycloneDds, place.domain, place.prefix, "watcher");
+  ASSERT_TRUE(watcher.wait_live(2, 60s));
+  const std::vector<std::string> dds = {"--dds",          "cyclonedds",
+                                        "--domain",       std::to_string(place.domain),
+                                        "--topic-prefix", place.prefix};
+  std::vector<std::unique_ptr<ChildProcess>> workers;
+  for (int i = 0; i < 2; ++i) {
+    std::vector<std::string> argv = {FDP_SIM_BIN, "worker", "--images", "16x16"};
+    argv.insert(argv.end(), dds.begin(), dds.end());
+    workers.push_back(std::make_unique<ChildProcess>(argv));
+    ASSERT_TRUE(workers.back()->read_line(30s)) << "worker " << i << " did not start";
+  }
+  const auto json = (dir / "eval.json").string();
+  std::vector<std::string> argv = {FDP_CTL_BIN, "eval", "--tasks", "reach", "--episodes",
+                                   std::to_string(episodes), "--seed", std::to_string(seed),
+                                   "--json", json};
+  argv.insert(argv.end(), dds.begin(), dds.end());
+  ChildProcess ctl(argv);
+  auto status = ctl.wait(240s);
+  ASSERT_TRUE(status) << "fdp_ctl eval did not finish";
+  ASSERT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0) << "fdp_ctl status " << *status;
+  std::ifstream in(json);
+  const std::string text((std::istreambuf_iterator<char>(in)), {});
+  const auto check = expect_ctl_report_matches(text, report);
+  // (Without the frames every request is refused, so no episode could have run.)
+  EXPECT_EQ(check.episodes, size_t(episodes));
   std::filesystem::remove_all(dir);
 }
 
