@@ -11,15 +11,32 @@ export OMP_NUM_THREADS=1 FDP_LOG_LEVEL=error
   echo
   echo "Machine: $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(nproc --all) cores; $(date -u '+%F %H:%M') UTC;"
   echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg)."
-  echo "Produced by \`bench/graph/run_images.sh\` (\`fdp_bench_images\`, three runs). Training"
-  echo "steps/s of the image configs: \`docs/bench_learner.md\`; render time per frame at 64x64:"
-  echo "\`docs/bench_sim.md\`."
+  echo "Produced by \`bench/graph/run_images.sh\` (\`fdp_bench_images\`, three runs; then the"
+  echo "simulation worker's side: render time per frame, \`fdp_bench_sim render\`, and peak memory)."
+  echo "Training steps/s of the image configs: \`docs/bench_learner.md\`."
   for run in 1 2 3; do
     echo
     echo "## Run $run"
     echo
     "$build/bench/graph/fdp_bench_images" "$@"
   done
+  echo
+  "$build/bench/sim/fdp_bench_sim" render 2>/dev/null | sed '1d'
+  echo
+  echo "## Peak resident memory of a simulation worker's work, with and without frames"
+  echo
+  echo "| command | peak RSS (MB) |"
+  echo "|---|---:|"
+  tmp=$(mktemp -d)
+  for cmd in "collect --task reach --episodes 5 --out $tmp/a.hdf5" \
+             "collect --task reach --episodes 5 --images 64x64 --out $tmp/b.hdf5"; do
+    # shellcheck disable=SC2086
+    rss=$(/usr/bin/python3 -c 'import resource, subprocess, sys
+subprocess.run(sys.argv[1:], check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+print(round(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024))' "$build/sim_worker/fdp_sim" $cmd)
+    echo "| \`fdp_sim ${cmd//$tmp\//}\` | $rss |"
+  done
+  rm -rf "$tmp"
 } > "$out.tmp"
 mv "$out.tmp" "$out"
 cat "$out"
