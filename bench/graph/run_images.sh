@@ -13,7 +13,7 @@ export OMP_NUM_THREADS=1 FDP_LOG_LEVEL=error
   echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg)."
   echo "Produced by \`bench/graph/run_images.sh\` (\`fdp_bench_images\`, three runs; then the"
   echo "simulation worker's side: render time per frame, \`fdp_bench_sim render\`, and peak memory)."
-  echo "Training steps/s of the image configs: \`docs/bench_learner.md\`."
+  echo "Training steps/s of the image configs: \`fdp_bench_learner\` (its image rows, \`docs/bench_learner.md\`)."
   for run in 1 2 3; do
     echo
     echo "## Run $run"
