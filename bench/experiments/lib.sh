@@ -73,9 +73,18 @@ exp_once() {
   fi
   echo "$BASHPID" > "$dir/lock/owner"
   trap "rm -rf '$dir/lock'" RETURN
-  local t0=$SECONDS
+  # Wall time over every attempt: an attempt that was stopped counts until its log's last write.
+  if [ -s "$dir/attempt_started" ] && [ -e "$dir/log" ]; then
+    echo $(($(stat -c %Y "$dir/log") - $(cat "$dir/attempt_started"))) >> "$dir/seconds_earlier"
+  fi
+  date +%s > "$dir/attempt_started"
+  local t0=$SECONDS earlier=0 s
   if "$@" >> "$dir/log" 2>&1; then
-    echo $((SECONDS - t0)) > "$dir/seconds"
+    if [ -e "$dir/seconds_earlier" ]; then
+      while read -r s; do earlier=$((earlier + s)); done < "$dir/seconds_earlier"
+    fi
+    echo $((earlier + SECONDS - t0)) > "$dir/seconds"
+    rm -f "$dir/attempt_started"
     touch "$dir/done"
   else
     exp_log "FAILED: $* (log: $dir/log)"
