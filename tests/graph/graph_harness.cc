@@ -30,8 +30,7 @@ void write_test_checkpoint(const std::string& path, int64_t components, uint64_t
   write_checkpoint_from_config(path, config, seed);
 }
 
-void write_checkpoint_from_config(const std::string& path, pb::PolicyConfig config,
-                                  uint64_t seed) {
+void write_checkpoint_from_config(const std::string& path, pb::PolicyConfig config, uint64_t seed) {
   config.mutable_train()->set_seed(seed);
   auto p = policy::Policy::from_config(config);
   torch::manual_seed(seed);
@@ -45,9 +44,9 @@ void write_checkpoint_from_config(const std::string& path, pb::PolicyConfig conf
     b.actions = torch::rand({32, config.horizon(), config.action_dim()}) * 3 - 1;
     if (config.encoder().has_image()) {
       const auto& im = config.encoder().image();
-      b.obs.image = torch::randint(256, {32, config.n_obs_steps(), 3, im.crop_height(),
-                                         im.crop_width()})
-                        .to(torch::kUInt8);
+      b.obs.image =
+          torch::randint(256, {32, config.n_obs_steps(), 3, im.crop_height(), im.crop_width()})
+              .to(torch::kUInt8);
     }
     if (config.encoder().low_dim().num_tasks() > 0)
       b.obs.task_id = torch::zeros({32}, torch::kInt64);
@@ -173,6 +172,16 @@ GraphClient::GraphClient(tp::Vendor vendor, int domain, const std::string& prefi
     cv_.notify_all();
   };
   stats_reader_ = participant_->create_reader<tp::Statistics>(scb);
+}
+
+GraphClient::~GraphClient() {
+  // Members go in reverse order, so the mutex and maps would be destroyed while the readers
+  // could still deliver (statistics arrive every second): a callback then locked a destroyed
+  // mutex. Seen as a test process hanging at its end under load.
+  stats_reader_ = {};
+  replies_reader_ = {};
+  requests_ = {};
+  participant_.reset();
 }
 
 uint64_t GraphClient::send(const tp::ActionRequest& request) {

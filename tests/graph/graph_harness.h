@@ -83,6 +83,10 @@ class GraphClient {
   // statistics in).
   GraphClient(tp::Vendor vendor, int domain, const std::string& prefix,
               const std::string& client_id = "test-client", const std::string& secure_dir = "");
+  // Deletes the endpoints (waiting out their callbacks) before the state those callbacks use.
+  ~GraphClient();
+  GraphClient(const GraphClient&) = delete;
+  GraphClient& operator=(const GraphClient&) = delete;
 
   // Sends one request and waits for its reply; nullopt on timeout.
   std::optional<tp::ActionReply> act(const std::vector<float>& observation,

@@ -311,9 +311,11 @@ TEST(graph_sim, ctl_eval_of_an_image_policy_over_rendering_workers_matches_in_pr
     ASSERT_TRUE(workers.back()->read_line(30s)) << "worker " << i << " did not start";
   }
   const auto json = (dir / "eval.json").string();
-  std::vector<std::string> argv = {FDP_CTL_BIN, "eval", "--tasks", "reach", "--episodes",
-                                   std::to_string(episodes), "--seed", std::to_string(seed),
-                                   "--json", json};
+  std::vector<std::string> argv = {FDP_CTL_BIN,  "eval",
+                                   "--tasks",    "reach",
+                                   "--episodes", std::to_string(episodes),
+                                   "--seed",     std::to_string(seed),
+                                   "--json",     json};
   argv.insert(argv.end(), dds.begin(), dds.end());
   ChildProcess ctl(argv);
   auto status = ctl.wait(240s);
@@ -324,6 +326,29 @@ TEST(graph_sim, ctl_eval_of_an_image_policy_over_rendering_workers_matches_in_pr
   const auto check = expect_ctl_report_matches(text, report);
   // (Without the frames every request is refused, so no episode could have run.)
   EXPECT_EQ(check.episodes, size_t(episodes));
+
+  // fdp_sim eval --policy router --images renders and sends them too (it fails without).
+  const auto sim_json = (dir / "sim_eval.json").string();
+  std::vector<std::string> sim_argv = {FDP_SIM_BIN,  "eval",
+                                       "--task",     "reach",
+                                       "--episodes", std::to_string(episodes),
+                                       "--seed",     std::to_string(seed),
+                                       "--threads",  "1",
+                                       "--policy",   "router",
+                                       "--images",   "16x16",
+                                       "--json",     sim_json};
+  sim_argv.insert(sim_argv.end(), dds.begin(), dds.end());
+  ChildProcess sim(sim_argv);
+  auto sim_status = sim.wait(240s);
+  ASSERT_TRUE(sim_status) << "fdp_sim eval did not finish";
+  ASSERT_TRUE(WIFEXITED(*sim_status) && WEXITSTATUS(*sim_status) == 0)
+      << "fdp_sim eval status " << *sim_status;
+  std::ifstream sin(sim_json);
+  const std::string sim_text((std::istreambuf_iterator<char>(sin)), {});
+  EXPECT_NE(sim_text.find(fmt::format("\"successes\": {}, \"episodes\": {}",
+                                      report.tasks[0].successes(), episodes)),
+            std::string::npos)
+      << sim_text;
   std::filesystem::remove_all(dir);
 }
 
