@@ -30,9 +30,7 @@ stamp="$(date -u '+%Y-%m-%d %H:%M UTC'), $(nproc) CPUs: ${cpu}"
              "collect --task pick-place --episodes 20 --out $tmp/a.hdf5" \
              "collect --task pick-place --episodes 20 --images 84x84 --out $tmp/b.hdf5"; do
     # shellcheck disable=SC2086
-    rss=$(/usr/bin/python3 -c 'import resource, subprocess, sys
-subprocess.run(sys.argv[1:], check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-print(round(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024))' "$build/sim_worker/fdp_sim" $cmd)
+    rss=$("$here/bench/peak_rss.sh" "$build/sim_worker/fdp_sim" $cmd)
     echo "| \`fdp_sim ${cmd//$tmp\//}\` | $rss |"
   done
   rm -rf "$tmp"
