@@ -123,9 +123,10 @@ int main(int argc, char** argv) {
   const std::string configs = FDP_SOURCE_DIR "/learner/configs/";
   write_checkpoint_from_config(low, fdp::policy::load_config(configs + "fdp_k4.pbtxt"));
   write_checkpoint_from_config(img, fdp::policy::load_config(configs + "fdp_k4_image.pbtxt"));
-  std::printf("shipped configs fdp_k4 (low-dim) and fdp_k4_image (64x64 frames), batch 1, "
-              "1 thread per process, medians of %d requests\n\n",
-              iterations);
+  std::printf(
+      "shipped configs fdp_k4 (low-dim) and fdp_k4_image (64x64 frames), batch 1, "
+      "1 thread per process, medians of %d requests\n\n",
+      iterations);
   const Cell a = measure(low, 136, iterations);
   const Cell b = measure(img, 137, iterations);
   std::printf("| | low-dim | images | images / low-dim |\n|---|---:|---:|---:|\n");

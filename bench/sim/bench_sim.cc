@@ -163,7 +163,8 @@ int main(int argc, char** argv) {
     {
       Env env(pick);
       env.reset(0);
-      for (auto size : {std::pair{64, 64}, std::pair{84, 84}, std::pair{128, 128}, std::pair{256, 192}}) {
+      for (auto size :
+           {std::pair{64, 64}, std::pair{84, 84}, std::pair{128, 128}, std::pair{256, 192}}) {
         for (bool shadows : {true, false}) {
           const int w = size.first, h = size.second;
           RenderOptions ro;
