@@ -116,12 +116,11 @@ policy::TrainBatch DatasetBatches::assemble(const std::vector<size_t>& indices, 
     if (mode == Frames::kRandomCrop) {
       auto ys = torch::randint(ih - crop_h_ + 1, {n, to}, *gen, torch::kInt64);
       auto xs = torch::randint(iw - crop_w_ + 1, {n, to}, *gen, torch::kInt64);
+      const auto y = ys.accessor<int64_t, 2>(), x = xs.accessor<int64_t, 2>();
       auto out = torch::empty({n, to, 3, crop_h_, crop_w_}, torch::kUInt8);
       for (int64_t i = 0; i < n; ++i) {
         for (int64_t t = 0; t < to; ++t) {
-          out[i][t].copy_(chw[i][t]
-                              .narrow(1, ys[i][t].item<int64_t>(), crop_h_)
-                              .narrow(2, xs[i][t].item<int64_t>(), crop_w_));
+          out[i][t].copy_(chw[i][t].narrow(1, y[i][t], crop_h_).narrow(2, x[i][t], crop_w_));
         }
       }
       b.obs.image = out;

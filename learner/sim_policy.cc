@@ -74,6 +74,13 @@ std::vector<sim::Action> InProcessPolicy::act(const std::vector<const sim::Obser
   return out;
 }
 
+void render_for(const policy::Policy& policy, sim::EvalOptions& options) {
+  if (!policy.config().encoder().has_image()) return;
+  const auto& im = policy.config().encoder().image();
+  if (options.width <= 0) options.width = im.width(), options.height = im.height();
+  if (options.camera.empty()) options.camera = im.camera();
+}
+
 sim::EvalReport evaluate_checkpoint(const std::string& checkpoint,
                                     const std::vector<std::shared_ptr<const sim::Task>>& tasks,
                                     sim::EvalOptions options, const policy::ActOptions& act,
@@ -84,9 +91,7 @@ sim::EvalReport evaluate_checkpoint(const std::string& checkpoint,
   options.threads = 1;  // LibTorch has its own threads
   auto shared = std::make_shared<policy::Policy>(policy::Policy::load(checkpoint));
   if (shared->config().encoder().has_image()) {
-    const auto& im = shared->config().encoder().image();
-    if (options.width <= 0) options.width = im.width(), options.height = im.height();
-    if (options.camera.empty()) options.camera = im.camera();
+    render_for(*shared, options);
     options.policy_detail += fmt::format(", {}x{} frames", options.width, options.height);
     log::get("learner")->info("{} sees images: rendering {}x{} frames from camera '{}'", checkpoint,
                               options.width, options.height,

@@ -37,6 +37,10 @@ class InProcessPolicy : public sim::Policy {
   std::string task_;
 };
 
+// An image policy's episodes render every observation at its config's frame size and camera:
+// sets them in `options` unless it names them already. Nothing for a low-dim policy.
+void render_for(const policy::Policy& policy, sim::EvalOptions& options);
+
 // `fdp_learner eval`: the checkpoint in process on `tasks`, its seeds checked against the
 // checkpoint's own training data and `trained_on` (datasets or checkpoints). The report's metrics
 // hold act() latency percentiles and each task's mean applied router weights

@@ -18,11 +18,7 @@ sim::EvalReport in_process_eval(const std::string& checkpoint, const std::string
   eo.episodes = episodes;
   eo.seed = seed;
   eo.threads = 1;
-  if (shared->config().encoder().has_image()) {  // rendered as fdp_learner eval renders them
-    eo.width = shared->config().encoder().image().width();
-    eo.height = shared->config().encoder().image().height();
-    eo.camera = shared->config().encoder().image().camera();
-  }
+  learner::render_for(*shared, eo);  // as fdp_learner eval renders them
   return sim::evaluate(
       {sim::load_task(task)},
       [&] {
