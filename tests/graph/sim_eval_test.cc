@@ -42,6 +42,23 @@ void wait_results(std::unique_lock<std::mutex>& lock,
   }
 }
 
+// `n` `fdp_sim worker`s with `args` on the `dds` place, each awaited until it prints its ready
+// line; false (and a test failure naming it) when one does not start.
+bool start_workers(int n, const std::vector<std::string>& dds, const std::vector<std::string>& args,
+                   std::vector<std::unique_ptr<ChildProcess>>& workers) {
+  for (int i = 0; i < n; ++i) {
+    std::vector<std::string> argv = {FDP_SIM_BIN, "worker"};
+    argv.insert(argv.end(), args.begin(), args.end());
+    argv.insert(argv.end(), dds.begin(), dds.end());
+    workers.push_back(std::make_unique<ChildProcess>(argv));
+    if (!workers.back()->read_line(30s)) {
+      ADD_FAILURE() << "worker " << i << " did not start";
+      return false;
+    }
+  }
+  return true;
+}
+
 // Router-backed episodes (by seed) against the in-process report of the same checkpoint.
 void expect_episodes_match(const sim::EvalReport& report,
                            const std::map<uint64_t, tp::EpisodeResult>& remote,
@@ -202,12 +219,7 @@ TEST(graph_sim, ctl_eval_spreads_episodes_and_survives_a_lost_worker) {
                                         "--domain",       std::to_string(place.domain),
                                         "--topic-prefix", place.prefix};
   std::vector<std::unique_ptr<ChildProcess>> workers;
-  for (int i = 0; i < 2; ++i) {
-    std::vector<std::string> argv = {FDP_SIM_BIN, "worker"};
-    argv.insert(argv.end(), dds.begin(), dds.end());
-    workers.push_back(std::make_unique<ChildProcess>(argv));
-    ASSERT_TRUE(workers.back()->read_line(30s)) << "worker " << i << " did not start";
-  }
+  ASSERT_TRUE(start_workers(2, dds, {}, workers));
   const auto json = (dir / "eval.json").string();
   std::vector<std::string> argv = {FDP_CTL_BIN,
                                    "eval",
@@ -304,12 +316,7 @@ TEST(graph_sim, ctl_eval_of_an_image_policy_over_rendering_workers_matches_in_pr
                                         "--domain",       std::to_string(place.domain),
                                         "--topic-prefix", place.prefix};
   std::vector<std::unique_ptr<ChildProcess>> workers;
-  for (int i = 0; i < 2; ++i) {
-    std::vector<std::string> argv = {FDP_SIM_BIN, "worker", "--images", "16x16"};
-    argv.insert(argv.end(), dds.begin(), dds.end());
-    workers.push_back(std::make_unique<ChildProcess>(argv));
-    ASSERT_TRUE(workers.back()->read_line(30s)) << "worker " << i << " did not start";
-  }
+  ASSERT_TRUE(start_workers(2, dds, {"--images", "16x16"}, workers));
   const auto json = (dir / "eval.json").string();
   std::vector<std::string> argv = {FDP_CTL_BIN,  "eval",
                                    "--tasks",    "reach",
