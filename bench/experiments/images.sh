@@ -8,6 +8,8 @@
 #   bench/experiments/images.sh   -> docs/results/images.{md,json,png} (DDIM-10),
 #                                    docs/results/images.ddpm.{md,json} (DDPM-100)
 #   SEEDS="1 2 3" STEPS=8000 EPISODES=40 DEMOS=25 TASKS=... to change the protocol
+#   CAMERA=workspace FDP_CONFIG=... DP_CONFIG=...  collects with another camera (the configs
+#                                    must name it) and writes docs/results/images.CAMERA.*
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 tasks=${TASKS:-reach,button-press,push}
 demos=${DEMOS:-25}
@@ -15,14 +17,17 @@ steps=${STEPS:-8000}
 episodes=${EPISODES:-40}
 seeds=${SEEDS:-1}
 size=${IMAGE_SIZE:-64x64}
+camera=${CAMERA:-}
+collect_flags=(--images "$size")
+[ -n "$camera" ] && collect_flags+=(--camera "$camera")
 results=${RESULTS_DIR:-$exp_root/docs/results}
 mkdir -p "$results"
 data=""
-for t in ${tasks//,/ }; do data="$data,$(collect_data "$t" "$demos" --images "$size")"; done
+for t in ${tasks//,/ }; do data="$data,$(collect_data "$t" "$demos" "${collect_flags[@]}")"; done
 data=${data#,}
 fdp_config=${FDP_CONFIG:-$exp_root/learner/configs/fdp_k4_image.pbtxt}
 dp_config=${DP_CONFIG:-$exp_root/learner/configs/dp_image.pbtxt}
-out=$results/images
+out=$results/images${camera:+.$camera}
 t0=$SECONDS
 for s in $seeds; do
   for c in "$fdp_config" "$dp_config"; do in_background train_run "$c" "$data" "$steps" "$s" >/dev/null; done
@@ -47,11 +52,11 @@ done
 train_seconds=$(exp_train_seconds "$data" "$steps" "$seeds" "$fdp_config" "$dp_config")
 n_seeds=$(echo $seeds | wc -w)
 notes=(--note "$(exp_machine); \`bench/experiments/images.sh\`: $((SECONDS - t0)) s wall for this invocation (cached runs cost nothing); the training runs took $train_seconds s of wall time summed, two at a time on one thread each."
-       --note "Configs: \`${fdp_config#$exp_root/}\`, \`${dp_config#$exp_root/}\`: $size agent-view frames (the tasks' default camera), low-dim hand position and gripper only; $steps steps at the configs' batch; $n_seeds training seeds ($seeds); $demos demos per task collected from seeds 0..; evaluation seeds 1000000.. (held out), $episodes episodes per task and seed.")
+       --note "Configs: \`${fdp_config#$exp_root/}\`, \`${dp_config#$exp_root/}\`: $size frames from ${camera:-the tasks' default} camera, low-dim hand position and gripper only; $steps steps at the configs' batch; $n_seeds training seeds ($seeds); $demos demos per task collected from seeds 0..; evaluation seeds 1000000.. (held out), $episodes episodes per task and seed.")
 python3 "$exp_root/bench/experiments/results.py" table --md "$out.md" --json "$out.json" \
-  --title "Images: FDP K=4 vs DP at the same parameter count, $size frames (DDIM-10)" "${notes[@]}" \
+  --title "Images: FDP K=4 vs DP at the same parameter count, $size frames${camera:+ ($camera camera)} (DDIM-10)" "${notes[@]}" \
   --group "FDP K=4 (images)" "${fdp[@]}" --group "DP (images)" "${dp[@]}"
 python3 "$exp_root/bench/experiments/results.py" table --md "$out.ddpm.md" --json "$out.ddpm.json" \
-  --title "Images: FDP K=4 vs DP at the same parameter count, $size frames (DDPM-100)" "${notes[@]}" \
+  --title "Images: FDP K=4 vs DP at the same parameter count, $size frames${camera:+ ($camera camera)} (DDPM-100)" "${notes[@]}" \
   --group "FDP K=4 (images)" "${fdp_ddpm[@]}" --group "DP (images)" "${dp_ddpm[@]}"
 exp_plot_pooled "$out.png" "FDP K=4 (images),DP (images)" "${fdp[*]}" "${dp[*]}"

@@ -11,6 +11,9 @@
   <camera name="front" pos="0 -0.3 0.8" xyaxes="1 0 0 0 0.644 0.765" fovy="45"/>
   <camera name="top" pos="0 0.62 1.1" xyaxes="1 0 0 0 1 0" fovy="45"/>
   <camera name="side" pos="0.95 0.6 0.35" xyaxes="0 1 0 -0.3 0 0.95" fovy="50"/>
+  <!-- Image policies: the workspace (x in +-0.25, y 0.4..0.9) fills the frame, so 64x64 frames
+       show a 2 cm goal as a few pixels rather than one. -->
+  <camera name="workspace" pos="0 0.1 0.72" xyaxes="1 0 0 0 0.741 0.671" fovy="45"/>
   <body name="mocap" mocap="true" pos="0 0.4 0.25"/>
   <body name="hand" pos="0 0.4 0.25">
     <freejoint name="hand_free"/>
