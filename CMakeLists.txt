@@ -30,7 +30,7 @@ add_subdirectory(proto)
 set(FDP_TORCH_DIRS policy learner actor router_service)
 # FDP_ONLY (optional, a ;-list of folders) restricts the build to those components.
 set(FDP_ONLY "" CACHE STRING "build only these component folders (empty: all)")
-foreach(dir data idl transport sim_worker policy learner actor router_service deploy)
+foreach(dir data report idl transport sim_worker policy learner actor router_service deploy)
   if(NOT EXISTS ${PROJECT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     continue()
   endif()

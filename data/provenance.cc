@@ -7,7 +7,6 @@
 #include <fstream>
 
 #include "common/error.h"
-#include "common/json.h"
 #include "common/log.h"
 #include "data/dataset.h"
 
@@ -156,20 +155,6 @@ std::string SeedCheck::summary() const {
       "OVERLAP: {} evaluated episodes start from initial states the policy was trained on ({}; "
       "from {}): these rates are not held-out success rates",
       overlapping(), which, from);
-}
-
-void SeedCheck::add_to(json::Object& o) const {
-  o.add_raw("held_out", !known ? "null" : overlapping() == 0 ? "true" : "false");
-  json::Array src;
-  for (const auto& s : sources) src.add_raw(json::quote(s));
-  o.add_raw("training_sources", src.str());
-  json::Object ov;
-  for (const auto& [task, seeds] : overlap) {
-    json::Array a;
-    for (const auto s : seeds) a.add_raw(std::to_string(s));
-    ov.add_raw(task, a.str());
-  }
-  o.add_raw("overlapping_seeds", ov.str());
 }
 
 SeedCheck check_seeds(const TrainingSeeds& seen,

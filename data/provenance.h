@@ -14,7 +14,6 @@
 #include <string>
 #include <vector>
 
-#include "common/json.h"
 #include "fdp/checkpoint.pb.h"
 
 namespace fdp::data {
@@ -69,9 +68,6 @@ struct SeedCheck {
   size_t overlapping() const;
   // "held-out", "OVERLAP" or "unchecked", with what it was checked against.
   std::string summary() const;
-  // Adds "held_out": true|false|null, "training_sources": [...] and
-  // "overlapping_seeds": {"task": [...]} to a report.
-  void add_to(json::Object& report) const;
 };
 SeedCheck check_seeds(const TrainingSeeds& seen,
                       const std::map<std::string, std::vector<uint64_t>>& evaluated);

@@ -261,13 +261,13 @@ int main(int argc, char** argv) {
       fdp::learner::plot::write_line_chart(png, fdp::learner::plot::loss_chart(metrics_log));
     } else if (*success_plot) {
       fdp::learner::plot::write_bar_chart(
-          png, fdp::learner::plot::success_chart(fdp::learner::split_files(reports),
-                                                 fdp::learner::split_files(labels)));
+          png,
+          fdp::learner::plot::success_chart(fdp::split_list(reports), fdp::split_list(labels)));
     } else if (*weights_plot) {
       write_weights_plot(ckpt, fdp::sim::load_task(task), eval.seed, png);
     } else if (*router_plot) {
       fdp::learner::plot::write_heatmap(
-          png, fdp::learner::plot::router_heatmap(fdp::learner::split_files(reports)));
+          png, fdp::learner::plot::router_heatmap(fdp::split_list(reports)));
     }
     if (!png.empty()) std::printf("wrote %s\n", png.c_str());
   } catch (const std::exception& e) {

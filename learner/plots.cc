@@ -10,11 +10,12 @@
 #include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <regex>
 #include <sstream>
 
 #include "common/confidence.h"
 #include "common/error.h"
+#include "common/json.h"
+#include "report/eval_report.h"
 
 namespace fdp::learner::plot {
 namespace {
@@ -77,23 +78,6 @@ void legend(cv::Mat& img, const Frame& f, const std::vector<std::string>& labels
     const int room = f.right - 40, w = cv::getTextSize(labels[i], kFont, 0.45, 1, &base).width;
     text(img, labels[i], {f.width - f.right + 36, y + 2}, w > room ? 0.45 * room / w : 0.45);
   }
-}
-
-// Flat numeric fields of one JSON object line: "name": number.
-std::map<std::string, double> numbers(const std::string& line) {
-  static const std::regex field(R"re("(\w+)"\s*:\s*(-?[0-9.]+(?:[eE][-+]?[0-9]+)?))re");
-  std::map<std::string, double> out;
-  for (std::sregex_iterator it(line.begin(), line.end(), field), end; it != end; ++it)
-    out[(*it)[1]] = std::stod((*it)[2]);
-  return out;
-}
-
-std::string read_file(const std::string& path, const std::string& what) {
-  std::ifstream in(path);
-  if (!in) fail("{} {}: cannot open", what, path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
 }
 
 }  // namespace
@@ -209,10 +193,15 @@ void write_bar_chart(const std::string& png, const BarChart& chart) {
   const double slot = 0.8 / double(groups);
   for (size_t c = 0; c < chart.categories.size(); ++c) {
     for (size_t g = 0; g < groups; ++g) {
-      const double v = c < chart.values[g].size() ? chart.values[g][c] : 0;
+      const double v = c < chart.values[g].size() ? chart.values[g][c] : NAN;
       const double a = double(c) + 0.1 + slot * double(g);
+      if (!std::isfinite(v)) {  // not measured: no bar (a 0 would read as a measured failure)
+        text(img, "n/a", {f.px(a + slot / 2), f.py(0) - 6}, 0.35, kInk, true);
+        continue;
+      }
       cv::rectangle(img, {f.px(a), f.py(v)}, {f.px(a + slot) - 1, f.py(0)}, colour(g), cv::FILLED);
-      if (g < chart.lower.size() && c < chart.lower[g].size()) {
+      if (g < chart.lower.size() && c < chart.lower[g].size() && std::isfinite(chart.lower[g][c]) &&
+          std::isfinite(chart.upper[g][c])) {
         const int mid = f.px(a + slot / 2);
         const int lo = f.py(chart.lower[g][c]), hi = f.py(chart.upper[g][c]);
         cv::line(img, {mid, lo}, {mid, hi}, kInk, 1);
@@ -286,16 +275,15 @@ LineChart loss_chart(const std::string& metrics_jsonl) {
   while (std::getline(in, line)) {
     ++n;
     if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    auto f = numbers(line);
-    if (!f.count("step") || !f.count("loss")) {
-      fail("metrics log {}, line {}: expected \"step\" and \"loss\" fields, got '{}'",
-           metrics_jsonl, n, line.substr(0, 120));
-    }
-    loss.x.push_back(f["step"]);
-    loss.y.push_back(f["loss"]);
-    if (f.count("val_mse")) {
-      val.x.push_back(f["step"]);
-      val.y.push_back(f["val_mse"]);
+    const std::string where = fmt::format("metrics log {}, line {}", metrics_jsonl, n);
+    const auto j = json::parse(line, where);
+    const auto step = json::get<double>(j, "step", where);
+    // A diverged step's loss is null: a gap in the line, not a point.
+    loss.x.push_back(step);
+    loss.y.push_back(json::get<double>(j, "loss", where));
+    if (j.contains("val_mse")) {
+      val.x.push_back(step);
+      val.y.push_back(json::get<double>(j, "val_mse", where));
     }
   }
   if (loss.x.empty()) fail("metrics log {}: no entries", metrics_jsonl);
@@ -306,26 +294,30 @@ LineChart loss_chart(const std::string& metrics_jsonl) {
 
 BarChart success_chart(const std::vector<std::string>& reports,
                        const std::vector<std::string>& labels) {
-  static const std::regex task(
-      R"re("task"\s*:\s*"([^"]*)"\s*,\s*"task_id"\s*:\s*\d+\s*,\s*"episodes"\s*:\s*(\d+)\s*,\s*"successes"\s*:\s*(\d+))re");
+  if (reports.empty()) fail("plot-success: no evaluation reports given");
+  if (!labels.empty() && labels.size() != reports.size()) {
+    fail("plot-success: {} labels for {} reports (give one label per report, or none)",
+         labels.size(), reports.size());
+  }
   BarChart chart;
   chart.title = "success rate per task (95% Wilson intervals)";
   chart.y_label = "success rate";
   std::vector<std::map<std::string, std::pair<long, long>>> per_report;
   for (size_t r = 0; r < reports.size(); ++r) {
-    const auto text = read_file(reports[r], "evaluation report");
     std::map<std::string, std::pair<long, long>> tasks;
-    for (std::sregex_iterator it(text.begin(), text.end(), task), end; it != end; ++it) {
-      const std::string name = (*it)[1];
-      tasks[name] = {std::stol((*it)[3]), std::stol((*it)[2])};
-      if (std::find(chart.categories.begin(), chart.categories.end(), name) ==
+    const auto file = report::read(reports[r]);
+    if (file.tasks.empty()) fail("evaluation report {}: no tasks", reports[r]);
+    for (const auto& t : file.tasks) {
+      tasks[t.task] = {long(t.successes), long(t.episodes)};
+      if (std::find(chart.categories.begin(), chart.categories.end(), t.task) ==
           chart.categories.end())
-        chart.categories.push_back(name);
+        chart.categories.push_back(t.task);
     }
-    if (tasks.empty()) fail("evaluation report {}: no task entries found", reports[r]);
     per_report.push_back(std::move(tasks));
     chart.groups.push_back(r < labels.size() ? labels[r] : reports[r]);
   }
+  // A task a report did not evaluate (or whose episodes all failed to run) has no bar: NaN.
+  const double none = std::numeric_limits<double>::quiet_NaN();
   for (const auto& tasks : per_report) {
     std::vector<double> v, lo, hi;
     for (const auto& name : chart.categories) {
@@ -333,9 +325,9 @@ BarChart success_chart(const std::vector<std::string>& reports,
       const long s = it == tasks.end() ? 0 : it->second.first;
       const long n = it == tasks.end() ? 0 : it->second.second;
       const auto [a, b] = wilson_interval(s, n);
-      v.push_back(n ? double(s) / double(n) : 0.0);
-      lo.push_back(n ? a : 0.0);
-      hi.push_back(n ? b : 0.0);
+      v.push_back(n ? double(s) / double(n) : none);
+      lo.push_back(n ? a : none);
+      hi.push_back(n ? b : none);
     }
     chart.values.push_back(v);
     chart.lower.push_back(lo);
@@ -346,25 +338,32 @@ BarChart success_chart(const std::vector<std::string>& reports,
 
 Heatmap router_heatmap(const std::vector<std::string>& reports) {
   constexpr int kMaxHeatmapComponents = 1024;
-  static const std::regex weight(
-      R"re("router_weight\.([^"]+)\.(\d+)"\s*:\s*(-?[0-9.]+(?:[eE][-+]?[0-9]+)?))re");
+  static const std::string kPrefix = "router_weight.";
+  if (reports.empty()) fail("plot-router: no evaluation reports given");
   std::map<std::string, std::map<int, std::pair<double, int>>> sums;  // task: component: sum, n
   std::vector<std::string> order;
   int components = 0;
   for (const auto& path : reports) {
-    const auto text = read_file(path, "evaluation report");
     bool any = false;
-    for (std::sregex_iterator it(text.begin(), text.end(), weight), end; it != end; ++it) {
-      const std::string task = (*it)[1], index = (*it)[2];
+    for (const auto& [name, value] : report::read(path).metrics) {
+      // "router_weight.TASK.I": the task name may hold dots, the index is after the last one.
+      if (name.rfind(kPrefix, 0) != 0) continue;
+      const auto dot = name.rfind('.');
+      const std::string task = name.substr(kPrefix.size(), dot - kPrefix.size()),
+                        index = name.substr(dot + 1);
       // A report is a file: bound the index before it sizes the columns.
-      if (index.size() > 4 || std::stoi(index) >= kMaxHeatmapComponents) {
-        fail("evaluation report {}: router_weight.{}.{}: component index beyond {}", path, task,
-             index, kMaxHeatmapComponents - 1);
+      if (dot < kPrefix.size() || task.empty() || index.empty() || index.size() > 4 ||
+          index.find_first_not_of("0123456789") != std::string::npos ||
+          std::stoi(index) >= kMaxHeatmapComponents) {
+        fail("evaluation report {}: metric {}: expected router_weight.TASK.I with I below {}", path,
+             name, kMaxHeatmapComponents);
       }
+      if (!std::isfinite(value))
+        fail("evaluation report {}: metric {} is not a finite number", path, name);
       const int c = std::stoi(index);
       if (!sums.count(task)) order.push_back(task);
       auto& [sum, n] = sums[task][c];
-      sum += std::stod((*it)[3]);
+      sum += value;
       ++n;
       components = std::max(components, c + 1);
       any = true;

@@ -85,6 +85,7 @@ sim::EvalReport evaluate_checkpoint(const std::string& checkpoint,
                                     const std::vector<std::shared_ptr<const sim::Task>>& tasks,
                                     sim::EvalOptions options, const policy::ActOptions& act,
                                     bool trace, const std::vector<std::string>& trained_on) {
+  options.evaluator = "fdp_learner eval";
   options.policy_name = "checkpoint";
   options.policy_detail = fmt::format("{}{}{}", checkpoint, act.ddpm ? ", DDPM" : "",
                                       act.steps > 0 ? fmt::format(", {} steps", act.steps) : "");

@@ -4,12 +4,14 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <set>
 
 #include "common/error.h"
+#include "common/json.h"
 #include "common/log.h"
 #include "data/provenance.h"
 #include "learner/dataset_batches.h"
@@ -18,6 +20,16 @@
 #include "policy/policy.h"
 
 namespace fdp::learner {
+
+std::string metrics_line(int64_t step, const policy::TrainStats& st, double val_mse) {
+  // A diverged run's NaN loss is written as null (NaN is not JSON).
+  json::Json line = {{"step", step},
+                     {"loss", json::finite(st.loss)},
+                     {"lr", json::finite(st.lr)},
+                     {"grad_norm", json::finite(st.grad_norm)}};
+  if (val_mse >= 0 || std::isnan(val_mse)) line["val_mse"] = json::finite(val_mse);
+  return json::dump(line);
+}
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -181,10 +193,7 @@ TrainSummary train_loop(policy::Policy& policy, const TrainOptions& o, const std
                 rate);
     }
     if (metrics.is_open() && (val >= 0 || done % 50 == 0)) {
-      metrics << fmt::format(
-                     "{{\"step\": {}, \"loss\": {:.6f}, \"lr\": {:.3g}, \"grad_norm\": {:.4f}",
-                     done, st.loss, st.lr, st.grad_norm)
-              << (val >= 0 ? fmt::format(", \"val_mse\": {:.6f}", val) : "") << "}\n";
+      metrics << metrics_line(done, st, val) << "\n";
       metrics.flush();
     }
     if (done % o.checkpoint_every == 0 || done == o.steps) policy.save(o.out);

@@ -10,7 +10,8 @@
 
 namespace fdp::policy {
 class Policy;
-}
+struct TrainStats;
+}  // namespace fdp::policy
 
 namespace fdp::learner {
 
@@ -42,6 +43,9 @@ struct TrainSummary {
 pb::PolicyConfig training_config(const TrainOptions& options);
 pb::PolicyConfig default_training_config(const TrainOptions& options);
 TrainSummary run_training(const TrainOptions& options);
+// One line of the --metrics log: step, loss, lr, grad_norm and (val_mse >= 0 or NaN) val_mse;
+// a non-finite value (a diverged run) is null.
+std::string metrics_line(int64_t step, const policy::TrainStats& stats, double val_mse);
 
 struct AdaptJobOptions {
   std::string from;          // base checkpoint

@@ -11,7 +11,7 @@ find_path(FDP_OSMESA_INCLUDE_DIR GL/osmesa.h REQUIRED)
 
 fdp_library(sim
   SOURCES task.cc env.cc vec_env.cc omp_env.cc evaluate.cc scripted.cc chunking.cc runner.cc renderer.cc suite.cc video.cc collect.cc
-  DEPS fdp::common fdp::proto fdp::data ${FDP_MUJOCO_LIBRARY} OpenMP::OpenMP_CXX
+  DEPS fdp::common fdp::proto fdp::data fdp::report ${FDP_MUJOCO_LIBRARY} OpenMP::OpenMP_CXX
   PRIVATE_DEPS ${CMAKE_DL_LIBS} ${OpenCV_LIBS})
 target_include_directories(fdp_sim_lib PUBLIC ${FDP_MUJOCO_INCLUDE_DIR} PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(fdp_sim_lib PRIVATE

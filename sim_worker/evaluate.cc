@@ -3,10 +3,8 @@
 #include <algorithm>
 #include <map>
 
-#include "common/atomic_file.h"
 #include "common/confidence.h"
 #include "common/error.h"
-#include "common/json.h"
 #include "sim_worker/chunking.h"
 #include "sim_worker/task.h"
 
@@ -71,91 +69,61 @@ EvalReport evaluate(const std::vector<std::shared_ptr<const Task>>& tasks,
   return report;
 }
 
-namespace {
-std::map<std::string, std::pair<int, int>> per_tag(const TaskReport& t) {
-  std::map<std::string, std::pair<int, int>> per;  // tag -> (successes, episodes)
-  for (const auto& e : t.episodes) {
-    per[e.tag].first += e.success;
-    per[e.tag].second++;
+report::EvalReport to_report(const EvalReport& r) {
+  report::EvalReport out;
+  out.evaluator = r.options.evaluator;
+  out.policy = r.options.policy_name;
+  out.policy_detail = r.options.policy_detail;
+  out.seed = r.options.seed;
+  out.episodes_per_task = r.options.episodes;
+  out.execute = r.options.execute;
+  out.seed_check = r.seed_check;
+  out.metrics = r.metrics;
+  for (const auto& t : r.tasks) {
+    std::vector<report::Episode> eps;
+    for (size_t k = 0; k < t.episodes.size(); ++k) {
+      const auto& e = t.episodes[k];
+      report::Episode re;
+      re.index = k;
+      re.seed = e.seed;
+      re.tag = e.tag;
+      re.success = e.success;
+      re.steps = e.success ? e.first_success_step : e.length;
+      re.total_reward = e.total_reward;
+      eps.push_back(std::move(re));
+    }
+    out.tasks.push_back(report::TaskResult::from(t.task, t.task_id, std::move(eps)));
   }
-  return per;
+  return out;
 }
-}  // namespace
 
-void print_report(std::FILE* out, const EvalReport& report) {
+void print_report(std::FILE* out, const EvalReport& eval) {
+  const auto report = to_report(eval);
   for (const auto& t : report.tasks) {
-    const int n = static_cast<int>(t.episodes.size());
-    const auto [lo, hi] = wilson_interval(t.successes(), n);
-    std::fprintf(out, "%-22s success %3d/%-3d (%5.1f%%, 95%% CI %3.0f-%3.0f%%)  mean length %6.1f",
-                 t.task.c_str(), t.successes(), n, 100.0 * t.success_rate(), 100 * lo, 100 * hi,
-                 t.mean_length());
-    for (const auto& kv : per_tag(t))
-      if (!kv.first.empty())
-        std::fprintf(out, "  %s %d/%d", kv.first.c_str(), kv.second.first, kv.second.second);
+    const auto [lo, hi] = t.ci95();
+    std::fprintf(
+        out, "%-22s success %3lld/%-3lld (%5.1f%%, 95%% CI %3.0f-%3.0f%%)  mean steps %6.1f",
+        t.task.c_str(), static_cast<long long>(t.successes), static_cast<long long>(t.episodes),
+        100.0 * t.success_rate(), 100 * lo, 100 * hi, t.mean_steps);
+    for (const auto& [tag, ns] : t.per_tag)
+      if (!tag.empty())
+        std::fprintf(out, "  %s %lld/%lld", tag.c_str(), static_cast<long long>(ns.second),
+                     static_cast<long long>(ns.first));
     std::fprintf(out, "\n");
   }
   if (report.tasks.size() > 1)
-    std::fprintf(out, "%-22s success %3d/%-3d (%5.1f%%)\n", "all", report.successes(),
-                 report.episodes(), 100.0 * report.successes() / std::max(report.episodes(), 1));
+    std::fprintf(
+        out, "%-22s success %3lld/%-3lld (%5.1f%%)\n", "all",
+        static_cast<long long>(report.successes()), static_cast<long long>(report.episodes()),
+        100.0 * double(report.successes()) / double(std::max<int64_t>(report.episodes(), 1)));
   std::fprintf(out, "seeds %llu..%llu per task; initial states %s\n",
-               static_cast<unsigned long long>(report.options.seed),
-               static_cast<unsigned long long>(report.options.seed + report.options.episodes - 1),
+               static_cast<unsigned long long>(report.seed),
+               static_cast<unsigned long long>(report.seed + report.episodes_per_task - 1),
                report.seed_check.summary().c_str());
 }
 
-std::string report_json(const EvalReport& report) {
-  json::Array jtasks;
-  for (const auto& t : report.tasks) {
-    json::Array jeps;
-    for (const auto& e : t.episodes) {
-      json::Object o;
-      o.add_int("seed", static_cast<long long>(e.seed));
-      o.add_string("tag", e.tag);
-      o.add_bool("success", e.success);
-      o.add_int("length", e.success ? e.first_success_step : e.length);
-      jeps.add_raw(o.str());
-    }
-    json::Object jper;
-    for (const auto& kv : per_tag(t)) {
-      json::Object js;
-      js.add_int("episodes", kv.second.second);
-      js.add_int("successes", kv.second.first);
-      jper.add_raw(kv.first, js.str());
-    }
-    json::Object jt;
-    jt.add_string("task", t.task);
-    jt.add_int("task_id", t.task_id);
-    jt.add_int("episodes", static_cast<long long>(t.episodes.size()));
-    jt.add_int("successes", t.successes());
-    jt.add_double("success_rate", t.success_rate());
-    const auto [lo, hi] = wilson_interval(t.successes(), static_cast<long>(t.episodes.size()));
-    jt.add_double("ci95_low", lo);
-    jt.add_double("ci95_high", hi);
-    jt.add_double("mean_length", t.mean_length());
-    jt.add_raw("per_tag", jper.str());
-    jt.add_raw("episodes_detail", jeps.str());
-    jtasks.add_raw(jt.str());
-  }
-  json::Object root;
-  root.add_string("policy", report.options.policy_name);
-  root.add_string("policy_detail", report.options.policy_detail);
-  root.add_int("seed", static_cast<long long>(report.options.seed));
-  root.add_int("episodes_per_task", report.options.episodes);
-  root.add_int("execute", report.options.execute);
-  root.add_int("successes", report.successes());
-  root.add_int("episodes", report.episodes());
-  root.add_double("success_rate",
-                  static_cast<double>(report.successes()) / std::max(report.episodes(), 1));
-  report.seed_check.add_to(root);
-  json::Object metrics;
-  for (const auto& [name, value] : report.metrics) metrics.add_double(name, value);
-  root.add_raw("metrics", metrics.str());
-  root.add_raw("tasks", jtasks.str());
-  return root.str();
-}
-
 void write_report_json(const std::string& path, const EvalReport& report) {
-  files::write_atomically(path, report_json(report) + "\n", "evaluation report");
+  report::write(path, to_report(report));
 }
 
 }  // namespace fdp::sim

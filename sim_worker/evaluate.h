@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "data/provenance.h"
+#include "report/eval_report.h"
 #include "sim_worker/collect.h"
 
 namespace fdp::sim {
@@ -30,8 +31,9 @@ struct EvalOptions {
   // policies that see images.
   int width = 0, height = 0;
   std::string camera;
-  std::string policy_name = "scripted";  // recorded in the report
-  std::string policy_detail;             // e.g. the scripted strategy, a checkpoint path
+  std::string evaluator = "fdp_sim eval";  // the program, recorded in the report
+  std::string policy_name = "scripted";    // recorded in the report
+  std::string policy_detail;               // e.g. the scripted strategy, a checkpoint path
   // Called (serialised) after each episode with the policy that ran it (e.g. to publish it).
   std::function<void(const Policy&, const EpisodeResult&)> on_episode;
 };
@@ -59,10 +61,11 @@ struct EvalReport {
 EvalReport evaluate(const std::vector<std::shared_ptr<const Task>>& tasks,
                     const PolicyFactory& make_policy, const EvalOptions& options);
 
-// One line per task (success with its 95% Wilson interval, mean length, per-tag counts), the
+// One line per task (success with its 95% Wilson interval, mean steps, per-tag counts), the
 // total if several tasks, then whether the initial states were held out.
 void print_report(std::FILE* out, const EvalReport& report);
-std::string report_json(const EvalReport& report);
+// The report in the schema every evaluator writes (report/eval_report.h).
+report::EvalReport to_report(const EvalReport& report);
 void write_report_json(const std::string& path, const EvalReport& report);
 
 }  // namespace fdp::sim

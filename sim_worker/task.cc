@@ -345,41 +345,18 @@ std::vector<std::string> Task::strategy_names() const {
 }
 
 std::string Task::env_args_json() const {
-  json::Object kwargs;
-  kwargs.add_string("task_spec", spec_text_);
-  kwargs.add_string("task_spec_path", spec_path_);
-  kwargs.add_string("mjcf_path", mjcf_path_);
-  kwargs.add_int("task_id", task_id());
-  kwargs.add_int("max_steps", max_steps());
-  kwargs.add_int("frame_skip", kFrameSkip);
-  kwargs.add_double("timestep", kTimestep);
-  kwargs.add_double("max_motion_per_step", kMaxMotionPerStep);
-  kwargs.add_string("camera", spec_.camera());
-  json::Array obs;
-  for (const auto& f : kObsLayout) {
-    json::Object o;
-    o.add_string("key", f.name);
-    o.add_int("offset", f.offset);
-    o.add_int("size", f.size);
-    o.add_string("doc", f.doc);
-    obs.add_raw(o.str());
-  }
-  kwargs.add_raw("obs_layout", obs.str());
-  json::Array act;
-  for (const auto& f : kActionLayout) {
-    json::Object o;
-    o.add_string("name", f.name);
-    o.add_double("lo", f.lo);
-    o.add_double("hi", f.hi);
-    o.add_string("doc", f.doc);
-    act.add_raw(o.str());
-  }
-  kwargs.add_raw("action_layout", act.str());
-  json::Object root;
-  root.add_string("env_name", name());
-  root.add_string("type", "fdp_mujoco");
-  root.add_raw("env_kwargs", kwargs.str());
-  return root.str();
+  json::Json obs = json::Json::array(), act = json::Json::array();
+  for (const auto& f : kObsLayout)
+    obs.push_back({{"key", f.name}, {"offset", f.offset}, {"size", f.size}, {"doc", f.doc}});
+  for (const auto& f : kActionLayout)
+    act.push_back({{"name", f.name}, {"lo", f.lo}, {"hi", f.hi}, {"doc", f.doc}});
+  const json::Json kwargs = {{"task_spec", spec_text_},  {"task_spec_path", spec_path_},
+                             {"mjcf_path", mjcf_path_},  {"task_id", task_id()},
+                             {"max_steps", max_steps()}, {"frame_skip", kFrameSkip},
+                             {"timestep", kTimestep},    {"max_motion_per_step", kMaxMotionPerStep},
+                             {"camera", spec_.camera()}, {"obs_layout", obs},
+                             {"action_layout", act}};
+  return json::dump({{"env_name", name()}, {"type", "fdp_mujoco"}, {"env_kwargs", kwargs}});
 }
 
 }  // namespace fdp::sim

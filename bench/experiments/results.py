@@ -123,9 +123,21 @@ def pool(argv):
             if m is None:
                 merged["tasks"].append(t)
                 continue
+            # Everything per-episode is pooled too, so the report stays consistent (its counts
+            # are its episodes', which fdp_learner checks).
+            n0 = m["episodes"]
             m["episodes"] += t["episodes"]
             m["successes"] += t["successes"]
             m["success_rate"] = m["successes"] / m["episodes"]
+            for key in ("mean_steps", "mean_length"):
+                if key in m and key in t and m["episodes"]:
+                    m[key] = (m[key] * n0 + t[key] * t["episodes"]) / m["episodes"]
+            m["episodes_detail"] = m.get("episodes_detail", []) + t.get("episodes_detail", [])
+            for tag, c in t.get("per_tag", {}).items():
+                mc = m.setdefault("per_tag", {}).setdefault(tag, {"episodes": 0, "successes": 0})
+                mc["episodes"] += c["episodes"]
+                mc["successes"] += c["successes"]
+            m["not_run"] = m.get("not_run", 0) + t.get("not_run", 0)
     merged["policy_detail"] = f"{len(paths)} training seeds pooled"
     write_json(out, merged)
 

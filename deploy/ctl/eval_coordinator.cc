@@ -7,10 +7,8 @@
 #include <mutex>
 #include <set>
 
-#include "common/atomic_file.h"
 #include "common/confidence.h"
 #include "common/error.h"
-#include "common/json.h"
 #include "common/log.h"
 #include "common/process_info.h"
 
@@ -214,44 +212,59 @@ EvalOutcome run_evaluation(GraphMonitor& monitor, const EvalPlan& plan,
   return out;
 }
 
-namespace {
-struct TaskSummary {
+report::EvalReport to_report(const EvalOutcome& o, const EvalPlan& plan) {
+  report::EvalReport r;
+  r.evaluator = "fdp_ctl eval";
+  r.policy = "router";
+  r.policy_detail = plan.top_k ? fmt::format("top-{}", plan.top_k) : "";
+  r.seed = plan.seed;
+  r.episodes_per_task = plan.episodes;
+  r.seed_check = o.seed_check;
+  r.distributed = report::Distributed{o.eval_id, o.seconds, o.workers, o.reassigned, o.duplicates};
+  // Episodes are grouped by task, in the plan's order.
+  std::vector<report::Episode> eps;
   std::string task;
   uint32_t task_id = 0;
-  long episodes = 0, successes = 0, counted = 0;
-  double steps = 0;
-};
-std::vector<TaskSummary> summarise(const EvalOutcome& o) {
-  std::vector<TaskSummary> out;
+  auto flush = [&] {
+    if (!task.empty())
+      r.tasks.push_back(report::TaskResult::from(task, int(task_id), std::move(eps)));
+    eps.clear();
+  };
   for (const auto& e : o.episodes) {
-    if (out.empty() || out.back().task != e.task) out.push_back({e.task});
-    auto& t = out.back();
-    ++t.episodes;
-    if (!e.done || !e.error.empty()) continue;
-    t.task_id = e.task_id;
-    ++t.counted;
-    t.successes += e.success;
-    t.steps += e.steps;
+    if (e.task != task) {
+      flush();
+      task = e.task;
+      task_id = e.task_id;
+    }
+    report::Episode re;
+    re.index = e.index;
+    re.seed = e.seed;
+    re.success = e.success;
+    re.steps = e.steps;
+    re.total_reward = e.total_reward;
+    re.worker = e.worker;
+    re.attempts = e.attempts;
+    re.rerun = e.rerun;
+    re.error = !e.error.empty() ? e.error : e.done ? "" : "not run";
+    if (e.done && e.error.empty()) task_id = e.task_id;
+    eps.push_back(std::move(re));
   }
-  return out;
+  flush();
+  return r;
 }
-}  // namespace
 
-void print_table(std::FILE* f, const EvalOutcome& o) {
+void print_table(std::FILE* f, const EvalOutcome& o, const EvalPlan& plan) {
+  const auto r = to_report(o, plan);
   std::fprintf(f, "%-24s %9s %9s %8s %17s %10s\n", "task", "episodes", "successes", "rate",
                "95% CI (Wilson)", "mean steps");
-  long n = 0, s = 0;
-  for (const auto& t : summarise(o)) {
-    const auto [lo, hi] = wilson_interval(t.successes, t.counted);
-    std::fprintf(f, "%-24s %9ld %9ld %7.1f%% %7.1f%% - %5.1f%% %10.1f%s\n", t.task.c_str(),
-                 t.counted, t.successes, t.counted ? 100.0 * t.successes / t.counted : 0.0,
-                 100 * lo, 100 * hi, t.counted ? t.steps / t.counted : 0.0,
-                 t.counted < t.episodes
-                     ? fmt::format("  ({} not run)", t.episodes - t.counted).c_str()
-                     : "");
-    n += t.counted;
-    s += t.successes;
+  for (const auto& t : r.tasks) {
+    const auto [lo, hi] = t.ci95();
+    std::fprintf(f, "%-24s %9lld %9lld %7.1f%% %7.1f%% - %5.1f%% %10.1f%s\n", t.task.c_str(),
+                 static_cast<long long>(t.episodes), static_cast<long long>(t.successes),
+                 100.0 * t.success_rate(), 100 * lo, 100 * hi, t.mean_steps,
+                 t.not_run ? fmt::format("  ({} not run)", t.not_run).c_str() : "");
   }
+  const long n = long(r.episodes()), s = long(r.successes());
   const auto [lo, hi] = wilson_interval(s, n);
   std::fprintf(f, "%-24s %9ld %9ld %7.1f%% %7.1f%% - %5.1f%%\n", "all", n, s,
                n ? 100.0 * s / n : 0.0, 100 * lo, 100 * hi);
@@ -265,45 +278,8 @@ void print_table(std::FILE* f, const EvalOutcome& o) {
   std::fprintf(f, "initial states %s\n", o.seed_check.summary().c_str());
 }
 
-void write_json(const std::string& path, const EvalOutcome& o) {
-  json::Array tasks;
-  for (const auto& t : summarise(o)) {
-    const auto [lo, hi] = wilson_interval(t.successes, t.counted);
-    json::Array eps;
-    for (const auto& e : o.episodes) {
-      if (e.task != t.task) continue;
-      json::Object j;
-      j.add_int("index", static_cast<long long>(e.index));
-      j.add_int("seed", static_cast<long long>(e.seed));
-      j.add_bool("success", e.success);
-      j.add_int("steps", e.steps);
-      j.add_double("total_reward", e.total_reward);
-      j.add_string("worker", e.worker);
-      j.add_int("attempts", e.attempts);
-      j.add_bool("rerun", e.rerun);
-      j.add_string("error", e.error);
-      eps.add_raw(j.str());
-    }
-    json::Object jt;
-    jt.add_string("task", t.task);
-    jt.add_int("task_id", t.task_id);
-    jt.add_int("episodes", t.counted);
-    jt.add_int("successes", t.successes);
-    jt.add_double("success_rate", t.counted ? double(t.successes) / t.counted : 0.0);
-    jt.add_double("ci95_low", lo);
-    jt.add_double("ci95_high", hi);
-    jt.add_double("mean_steps", t.counted ? t.steps / t.counted : 0.0);
-    jt.add_raw("episodes_detail", eps.str());
-    tasks.add_raw(jt.str());
-  }
-  json::Object root;
-  root.add_string("eval_id", o.eval_id);
-  root.add_double("seconds", o.seconds);
-  root.add_int("reassigned", static_cast<long long>(o.reassigned));
-  root.add_int("duplicates", static_cast<long long>(o.duplicates));
-  o.seed_check.add_to(root);
-  root.add_raw("tasks", tasks.str());
-  files::write_atomically(path, root.str() + "\n", "eval report");
+void write_json(const std::string& path, const EvalOutcome& o, const EvalPlan& plan) {
+  report::write(path, to_report(o, plan));
 }
 
 }  // namespace fdp::ctl

@@ -18,6 +18,7 @@
 
 #include "data/provenance.h"
 #include "deploy/ctl/graph_monitor.h"
+#include "report/eval_report.h"
 
 namespace fdp::ctl {
 
@@ -67,9 +68,10 @@ EvalOutcome run_evaluation(GraphMonitor& monitor, const EvalPlan& plan,
 
 // Per task: episodes, successes, rate with its 95% Wilson interval, mean steps; then the total
 // and which episodes were re-run, and whether the initial states were held out.
-void print_table(std::FILE* out, const EvalOutcome& outcome);
-// The same as JSON (per task "task", "task_id", "episodes", "successes", ... as fdp_sim eval
-// --json writes them, so fdp_learner plot-success reads both). Written atomically.
-void write_json(const std::string& path, const EvalOutcome& outcome);
+void print_table(std::FILE* out, const EvalOutcome& outcome, const EvalPlan& plan);
+// The outcome in the schema every evaluator writes (report/eval_report.h): an episode no
+// worker could run is "not run", with its error.
+report::EvalReport to_report(const EvalOutcome& outcome, const EvalPlan& plan);
+void write_json(const std::string& path, const EvalOutcome& outcome, const EvalPlan& plan);
 
 }  // namespace fdp::ctl

@@ -87,8 +87,8 @@ int main(int argc, char** argv) {
         if (done == total) std::fputc('\n', stderr);
       };
       auto outcome = fdp::ctl::run_evaluation(monitor, plan, settings);
-      fdp::ctl::print_table(stdout, outcome);
-      if (!json.empty()) fdp::ctl::write_json(json, outcome);
+      fdp::ctl::print_table(stdout, outcome, plan);
+      if (!json.empty()) fdp::ctl::write_json(json, outcome, plan);
       return outcome.complete() ? 0 : 1;
     }
   } catch (const std::exception& e) {

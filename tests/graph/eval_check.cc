@@ -3,10 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <map>
-#include <regex>
 
+#include "common/json.h"
 #include "learner/sim_policy.h"
 #include "policy/policy.h"
+#include "report/eval_report.h"
 #include "sim_worker/suite.h"
 
 namespace fdp::testing {
@@ -29,32 +30,37 @@ sim::EvalReport in_process_eval(const std::string& checkpoint, const std::string
 
 CtlReportCheck expect_ctl_report_matches(const std::string& json,
                                          const sim::EvalReport& reference) {
-  struct Episode {
-    bool success = false, rerun = false;
-    int steps = 0;
-  };
-  static const std::regex ep(
-      R"re("index": (\d+), "seed": (\d+), "success": (true|false), "steps": (\d+), .*?"rerun": (true|false))re");
-  std::map<uint64_t, Episode> remote;
+  const auto remote =
+      report::from_json(json::parse(json, "fdp_ctl eval report"), "fdp_ctl eval report");
+  const auto local = sim::to_report(reference);
   CtlReportCheck c;
-  for (std::sregex_iterator it(json.begin(), json.end(), ep), end; it != end; ++it) {
+  EXPECT_EQ(remote.evaluator, "fdp_ctl eval");
+  EXPECT_TRUE(remote.distributed.has_value());
+  EXPECT_EQ(remote.tasks.size(), 1u);
+  EXPECT_EQ(local.tasks.size(), 1u);
+  if (remote.tasks.empty() || local.tasks.empty()) return c;
+  std::map<uint64_t, report::Episode> by_seed;
+  for (const auto& e : remote.tasks[0].detail) {
     ++c.episodes;
-    remote[std::stoull((*it)[2])] = {(*it)[3] == "true", (*it)[5] == "true", std::stoi((*it)[4])};
+    EXPECT_TRUE(by_seed.emplace(e.seed, e).second)
+        << "seed " << e.seed << " reported twice: " << json;
   }
-  EXPECT_EQ(reference.tasks.size(), 1u);
-  if (reference.tasks.empty()) return c;
-  const auto& local = reference.tasks[0].episodes;
-  EXPECT_EQ(c.episodes, local.size()) << "each episode counted exactly once: " << json;
-  for (const auto& e : local) {
-    auto it = remote.find(e.seed);
-    if (it == remote.end()) {
+  EXPECT_EQ(c.episodes, local.tasks[0].detail.size())
+      << "each episode counted exactly once: " << json;
+  for (const auto& e : local.tasks[0].detail) {
+    auto it = by_seed.find(e.seed);
+    if (it == by_seed.end()) {
       ADD_FAILURE() << "seed " << e.seed << " missing: " << json;
       continue;
     }
     EXPECT_EQ(it->second.success, e.success) << "seed " << e.seed;
-    EXPECT_EQ(it->second.steps, e.success ? e.first_success_step : e.length) << "seed " << e.seed;
+    EXPECT_EQ(it->second.steps, e.steps) << "seed " << e.seed;
     c.rerun += it->second.rerun;
   }
+  // The same schema whoever evaluated: the summaries agree too.
+  EXPECT_EQ(remote.tasks[0].successes, local.tasks[0].successes);
+  EXPECT_EQ(remote.tasks[0].episodes, local.tasks[0].episodes);
+  EXPECT_DOUBLE_EQ(remote.tasks[0].mean_steps, local.tasks[0].mean_steps);
   return c;
 }
 

@@ -15,7 +15,6 @@
 #include <functional>
 #include <map>
 #include <mutex>
-#include <regex>
 #include <set>
 
 #include "learner/sim_policy.h"
@@ -289,7 +288,9 @@ TEST(graph_sim, ctl_eval_spreads_episodes_and_survives_a_lost_worker) {
   const std::string text((std::istreambuf_iterator<char>(in)), {});
   const auto check = expect_ctl_report_matches(text, report);
   EXPECT_GE(check.rerun, 1u) << "the killed worker's episode was not re-run: " << text;
-  EXPECT_NE(text.find("\"reassigned\": "), std::string::npos);
+  const auto file = report::read(json);
+  ASSERT_TRUE(file.distributed.has_value());
+  EXPECT_GE(file.distributed->reassigned, 1u);
   std::filesystem::remove_all(dir);
 }
 
@@ -350,12 +351,17 @@ TEST(graph_sim, ctl_eval_of_an_image_policy_over_rendering_workers_matches_in_pr
   ASSERT_TRUE(sim_status) << "fdp_sim eval did not finish";
   ASSERT_TRUE(WIFEXITED(*sim_status) && WEXITSTATUS(*sim_status) == 0)
       << "fdp_sim eval status " << *sim_status;
-  std::ifstream sin(sim_json);
-  const std::string sim_text((std::istreambuf_iterator<char>(sin)), {});
-  EXPECT_NE(sim_text.find(fmt::format("\"successes\": {}, \"episodes\": {}",
-                                      report.tasks[0].successes(), episodes)),
-            std::string::npos)
-      << sim_text;
+  // The router-backed report has the in-process report's shape and episodes.
+  const auto remote = report::read(sim_json), local = sim::to_report(report);
+  EXPECT_EQ(remote.policy, "router");
+  ASSERT_EQ(remote.tasks.size(), 1u);
+  EXPECT_EQ(remote.tasks[0].successes, local.tasks[0].successes);
+  ASSERT_EQ(remote.tasks[0].detail.size(), local.tasks[0].detail.size());
+  for (size_t k = 0; k < local.tasks[0].detail.size(); ++k) {
+    EXPECT_EQ(remote.tasks[0].detail[k].seed, local.tasks[0].detail[k].seed);
+    EXPECT_EQ(remote.tasks[0].detail[k].success, local.tasks[0].detail[k].success);
+    EXPECT_EQ(remote.tasks[0].detail[k].steps, local.tasks[0].detail[k].steps);
+  }
   std::filesystem::remove_all(dir);
 }
 

@@ -10,15 +10,16 @@
 #include <fstream>
 #include <map>
 #include <memory>
-#include <regex>
 #include <thread>
 
 #include "common/error.h"
+#include "common/json.h"
 #include "learner/dataset_batches.h"
 #include "learner/sim_policy.h"
 #include "learner/train_job.h"
 #include "policy/checkpoint.h"
 #include "policy/config.h"
+#include "report/eval_report.h"
 #include "sim_worker/collect.h"
 #include "sim_worker/evaluate.h"
 #include "sim_worker/suite.h"
@@ -97,9 +98,6 @@ TEST_F(LearnerTest, TrainingLowersValidationMseAndEvaluates) {
                           std::to_string(seed) + " --json " + (dir_ / "eval.json").string() +
                           " > " + (dir_ / "eval.txt").string() + " 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
-  std::ifstream json(dir_ / "eval.json");
-  const std::string text((std::istreambuf_iterator<char>(json)), {});
-  EXPECT_NE(text.find("\"task\": \"reach\""), std::string::npos) << text;
 
   auto shared = std::make_shared<policy::Policy>(policy::Policy::load(o.out));
   sim::EvalOptions eo;
@@ -112,47 +110,32 @@ TEST_F(LearnerTest, TrainingLowersValidationMseAndEvaluates) {
   ASSERT_EQ(local.tasks.size(), 1u);
   ASSERT_EQ(local.tasks[0].episodes.size(), size_t(episodes));
 
-  // Episode objects are the flat ones with a "success" key.
-  struct Episode {
-    bool success;
-    int length;
-  };
-  std::map<uint64_t, Episode> reported;
+  std::map<uint64_t, report::Episode> reported;
   int reported_successes = 0;
-  static const std::regex object(R"(\{[^{}]*"success": [^{}]*\})");
-  for (std::sregex_iterator it(text.begin(), text.end(), object), end; it != end; ++it) {
-    const std::string e = it->str();
-    std::smatch m_seed, m_success, m_length;
-    ASSERT_TRUE(std::regex_search(e, m_seed, std::regex(R"("seed": (\d+))"))) << e;
-    ASSERT_TRUE(std::regex_search(e, m_success, std::regex(R"("success": (true|false))"))) << e;
-    ASSERT_TRUE(std::regex_search(e, m_length, std::regex(R"("length": (\d+))"))) << e;
-    const bool success = m_success[1] == "true";
-    EXPECT_TRUE(
-        reported.emplace(std::stoull(m_seed[1]), Episode{success, std::stoi(m_length[1])}).second)
-        << "seed reported twice: " << e;
-    reported_successes += success;
+  const auto file = report::read((dir_ / "eval.json").string());
+  ASSERT_EQ(file.tasks.size(), 1u);
+  EXPECT_EQ(file.tasks[0].task, "reach");
+  EXPECT_EQ(file.evaluator, "fdp_learner eval");
+  for (const auto& e : file.tasks[0].detail) {
+    EXPECT_TRUE(reported.emplace(e.seed, e).second) << "seed reported twice: " << e.seed;
+    reported_successes += e.success;
   }
-  ASSERT_EQ(reported.size(), size_t(episodes)) << text;
+  ASSERT_EQ(reported.size(), size_t(episodes));
   for (const auto& e : local.tasks[0].episodes) {
     SCOPED_TRACE("seed " + std::to_string(e.seed));
-    ASSERT_TRUE(reported.count(e.seed)) << text;
+    ASSERT_TRUE(reported.count(e.seed));
     EXPECT_EQ(reported.at(e.seed).success, e.success);
-    EXPECT_EQ(reported.at(e.seed).length, e.success ? e.first_success_step : e.length);
+    EXPECT_EQ(reported.at(e.seed).steps, e.success ? e.first_success_step : e.length);
   }
   EXPECT_EQ(reported.begin()->first, seed);
   EXPECT_EQ(reported.rbegin()->first, seed + episodes - 1);
-  // The task's and the report's totals are the episodes' (one task here).
-  std::smatch m;
-  ASSERT_TRUE(std::regex_search(text, m,
-                                std::regex(R"("successes": (\d+), "success_rate": ([0-9.eE+-]+))")))
-      << text;
-  EXPECT_EQ(std::stoi(m[1]), reported_successes);
-  EXPECT_EQ(std::stoi(m[1]), local.tasks[0].successes());
-  EXPECT_NEAR(std::stod(m[2]), double(reported_successes) / episodes, 1e-9);
-  ASSERT_TRUE(std::regex_search(text, m, std::regex(R"("successes": (\d+), "episodes": (\d+))")))
-      << text;
-  EXPECT_EQ(std::stoi(m[1]), reported_successes);
-  EXPECT_EQ(std::stoi(m[2]), episodes);
+  // The task's and the report's totals are the episodes' (one task here), in the file itself.
+  const auto raw = json::read_file((dir_ / "eval.json").string(), "report");
+  EXPECT_EQ(raw["tasks"][0]["successes"], reported_successes);
+  EXPECT_EQ(raw["tasks"][0]["successes"], local.tasks[0].successes());
+  EXPECT_NEAR(raw["success_rate"].get<double>(), double(reported_successes) / episodes, 1e-9);
+  EXPECT_EQ(raw["successes"], reported_successes);
+  EXPECT_EQ(raw["episodes"], episodes);
 }
 
 TEST_F(LearnerTest, NewComponentAdaptationKeepsOldComponentsBitwise) {

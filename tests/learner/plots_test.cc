@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
@@ -11,6 +12,7 @@
 #include "common/confidence.h"
 #include "common/error.h"
 #include "learner/plots.h"
+#include "learner/train_job.h"
 #include "policy/config.h"
 #include "policy/policy.h"
 #include "sim_worker/evaluate.h"
@@ -86,6 +88,36 @@ TEST(Plots, LineChartDrawsEachPointWhereTheFrameMapsIt) {
   fs::remove(path);
 }
 
+// A diverged run's loss is NaN: the log holds null there (it used to hold `nan`, which is not
+// JSON and which the reader refused), and the chart leaves a gap.
+TEST(Plots, ADivergedStepIsNullInTheLogAndAGapInTheChart) {
+  policy::TrainStats diverged;
+  diverged.loss = std::nan("");
+  diverged.lr = 1e-3;
+  diverged.grad_norm = INFINITY;
+  policy::TrainStats fine;
+  fine.loss = 0.5;
+  fine.lr = 1e-3;
+  fine.grad_norm = 1;
+  EXPECT_EQ(metrics_line(100, diverged, -1),
+            R"({"step":100,"loss":null,"lr":0.001,"grad_norm":null})");
+  const auto log = temp("diverged.jsonl").string();
+  {
+    std::ofstream out(log);
+    out << metrics_line(50, fine, 0.6) << "\n" << metrics_line(100, diverged, std::nan("")) << "\n";
+  }
+  auto chart = loss_chart(log);
+  ASSERT_EQ(chart.series[0].x, (std::vector<double>{50, 100}));
+  EXPECT_EQ(chart.series[0].y[0], 0.5);
+  EXPECT_TRUE(std::isnan(chart.series[0].y[1]));
+  EXPECT_TRUE(std::isnan(chart.series[1].y[1]));
+  const auto png = temp("diverged.png").string();
+  write_line_chart(png, chart);
+  EXPECT_FALSE(cv::imread(png).empty());
+  fs::remove(log);
+  fs::remove(png);
+}
+
 TEST(Plots, LossChartReadsTheMetricsLogAndNamesABadLine) {
   const auto log = temp("metrics.jsonl").string();
   {
@@ -145,7 +177,8 @@ TEST(Plots, SuccessChartCountsEveryTaskOfEveryReport) {
   EXPECT_EQ(chart.categories, (std::vector<std::string>{"reach", "door-open"}));
   EXPECT_EQ(chart.groups, (std::vector<std::string>{"FDP", "DP"}));
   EXPECT_EQ(chart.values[0], (std::vector<double>{0.8, 0.2}));
-  EXPECT_EQ(chart.values[1], (std::vector<double>{0.0, 0.5}));  // b has no reach
+  EXPECT_TRUE(std::isnan(chart.values[1][0]));  // b has no reach: not measured, not 0
+  EXPECT_EQ(chart.values[1][1], 0.5);
   EXPECT_NEAR(chart.lower[1][1], 0.2366, 1e-4);
   EXPECT_NEAR(chart.upper[1][1], 0.7634, 1e-4);
   const auto png = temp("success.png").string();
@@ -159,6 +192,10 @@ TEST(Plots, SuccessChartCountsEveryTaskOfEveryReport) {
   EXPECT_TRUE(has_colour_near(img, f.px(0.2), f.py(0.4), 0, 0));    // reach, FDP: 0.8 high
   EXPECT_TRUE(has_colour_near(img, f.px(1.6), f.py(0.25), 1, 0));   // door-open, DP: 0.5
   EXPECT_FALSE(has_colour_near(img, f.px(1.25), f.py(0.3), 0, 0));  // door-open FDP ends at 0.2
+  EXPECT_FALSE(has_colour_near(img, f.px(0.7), f.py(0.02), 1, 0));  // no DP bar for reach
+  // Labels are optional; when given, one per report.
+  EXPECT_EQ(success_chart({a, b}, {}).groups, (std::vector<std::string>{a, b}));
+  EXPECT_THROW(success_chart({a, b}, {"FDP"}), Error);
   fs::remove(a);
   fs::remove(b);
   fs::remove(png);

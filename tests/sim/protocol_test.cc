@@ -63,10 +63,10 @@ TEST_F(ProtocolTest, DefaultSeedRangesAreDisjoint) {
   EXPECT_TRUE(report.seed_check.known);
   EXPECT_EQ(report.seed_check.overlapping(), 0u);
   EXPECT_EQ(report.tasks.at(0).episodes.at(0).seed, data::kFirstEvalSeed);
-  const auto json = report_json(report);
-  EXPECT_NE(json.find("\"held_out\": true"), std::string::npos) << json;
-  EXPECT_NE(json.find("\"training_sources\": [\"" + data() + "\"]"), std::string::npos) << json;
-  EXPECT_NE(json.find("\"ci95_low\""), std::string::npos) << json;
+  const auto json = report::to_json(to_report(report));
+  EXPECT_EQ(json["held_out"], true) << json;
+  EXPECT_EQ(json["training_sources"], json::Json::array({data()})) << json;
+  EXPECT_TRUE(json["tasks"][0].contains("ci95_low")) << json;
 }
 
 TEST_F(ProtocolTest, ReplayedTrainingSeedsAreReported) {
@@ -80,9 +80,9 @@ TEST_F(ProtocolTest, ReplayedTrainingSeedsAreReported) {
   EXPECT_EQ(report.seed_check.overlap.at("reach"), (std::vector<uint64_t>{2, 3}));
   EXPECT_NE(report.seed_check.summary().find("OVERLAP: 2 evaluated episodes"), std::string::npos)
       << report.seed_check.summary();
-  const auto json = report_json(report);
-  EXPECT_NE(json.find("\"held_out\": false"), std::string::npos) << json;
-  EXPECT_NE(json.find("\"overlapping_seeds\": {\"reach\": [2, 3]}"), std::string::npos) << json;
+  const auto json = report::to_json(to_report(report));
+  EXPECT_EQ(json["held_out"], false) << json;
+  EXPECT_EQ(json["overlapping_seeds"], json::Json({{"reach", {2, 3}}})) << json;
   std::FILE* f = std::tmpfile();
   print_report(f, report);
   std::rewind(f);
@@ -97,7 +97,7 @@ TEST_F(ProtocolTest, WithoutProvenanceTheReportSaysUnchecked) {
   o.episodes = 1;
   auto report = scripted_eval(o);
   EXPECT_FALSE(report.seed_check.known);
-  EXPECT_NE(report_json(report).find("\"held_out\": null"), std::string::npos);
+  EXPECT_TRUE(report::to_json(to_report(report))["held_out"].is_null());
   EXPECT_EQ(report.seed_check.summary().rfind("unchecked", 0), 0u);
 }
 

@@ -242,10 +242,11 @@ TEST(sim_evaluate, ReportsSuccessLengthsAndJson) {
       tasks, [] { return std::make_unique<HoldPolicy>(); }, eo);
   EXPECT_EQ(hold.successes(), 0);
   EXPECT_DOUBLE_EQ(hold.tasks[0].mean_length(), tasks[0]->max_steps());
-  const std::string js = report_json(hold);
-  EXPECT_NE(js.find("\"policy\": \"hold\""), std::string::npos) << js.substr(0, 200);
-  EXPECT_NE(js.find("\"task\": \"button-press\""), std::string::npos);
-  EXPECT_NE(js.find("\"success_rate\": 0"), std::string::npos);
+  const auto js = report::to_json(to_report(hold));
+  EXPECT_EQ(js["policy"], "hold");
+  EXPECT_EQ(js["tasks"][1]["task"], "button-press");
+  EXPECT_EQ(js["success_rate"], 0.0);
+  EXPECT_EQ(js["tasks"][0]["mean_steps"], double(tasks[0]->max_steps()));
 }
 
 }  // namespace
