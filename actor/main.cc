@@ -8,6 +8,7 @@
 
 #include "actor/actor.h"
 #include "common/log.h"
+#include "common/program.h"
 #include "common/runtime_env.h"
 #include "common/signals.h"
 #include "transport/cli.h"
@@ -33,13 +34,11 @@ int main(int argc, char** argv) {
   app.add_option("--stats-period-ms", stats_ms, "statistics period")->check(CLI::PositiveNumber);
   fdp::transport::TransportFlags dds;
   fdp::transport::add_transport_flags(app, dds);
-  CLI11_PARSE(app, argc, argv);
-
-  fdp::runtime::prepare_process(argv, {threads});
-  torch::set_num_threads(fdp::runtime::thread_count());
-  fdp::signals::block_termination_signals();
-  auto log = fdp::log::get("actor");
-  try {
+  return fdp::program::run(app, argc, argv, [&] {
+    fdp::runtime::prepare_process(argv, {threads});
+    torch::set_num_threads(fdp::runtime::thread_count());
+    fdp::signals::block_termination_signals();
+    auto log = fdp::log::get("actor");
     auto participant = dds.make_participant("actor", "actor-" + std::to_string(options.component));
     fdp::actor::Actor actor(options, participant);
     std::printf("ready %s\n", actor.id().c_str());
@@ -56,9 +55,6 @@ int main(int argc, char** argv) {
       }
     }
     actor.drain();
-  } catch (const std::exception& e) {
-    log->error("{}", e.what());
-    return 2;
-  }
-  return 0;
+    return 0;
+  });
 }

@@ -58,8 +58,13 @@ cleanup() {
   kill -INT "$launcher" 2> /dev/null && wait "$launcher" 2> /dev/null || true
 }
 trap cleanup EXIT
+# A figure of the graph's status (fdp_ctl status --json), as a Python expression over it: `s`.
+status_of() {
+  "$bin/deploy/ctl/fdp_ctl" status --json --listen-ms 500 |
+    python3 -c "import json, sys; s = json.load(sys.stdin); print($1)"
+}
 for _ in $(seq 1 120); do
-  [ "$("$bin/deploy/ctl/fdp_ctl" status --listen-ms 500 | sed -n 's/^simulation workers: //p')" = 4 ] && break
+  [ "$(status_of 'len(s["workers"])')" = 4 ] && break
   kill -0 "$launcher" 2> /dev/null || { cat launch.log; echo "quickstart: the graph did not start" >&2; exit 1; }
   sleep 1
 done
@@ -78,7 +83,7 @@ added=yes
   --replay "$replay" --out fdp5.pb --steps "$adapt_steps" --metrics metrics_adapt.jsonl \
   --publish --publish-every 250
 for _ in $(seq 1 30); do
-  "$bin/deploy/ctl/fdp_ctl" status --listen-ms 500 | grep -q '5/5 live components' && break
+  [ "$(status_of 'any(r["statistics"].get("live_components") == 5 for r in s["routers"])')" = True ] && break
   sleep 1
 done
 "$bin/deploy/ctl/fdp_ctl" status | tee status_after.txt

@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "common/log.h"
+#include "common/program.h"
 #include "common/runtime_env.h"
 #include "common/strings.h"
 #include "learner/dataset_batches.h"
@@ -190,12 +191,11 @@ int main(int argc, char** argv) {
   for (auto* cmd : {loss_plot, success_plot, weights_plot, router_plot})
     cmd->add_option("--out", png, "PNG to write")->required();
 
-  CLI11_PARSE(app, argc, argv);
-  if (*eval_cmd) fdp::sim::prefer_passive_openmp_wait(argv);
-  fdp::runtime::prepare_process(argv, {threads});
-  torch::set_num_threads(fdp::runtime::thread_count());
-  auto log = fdp::log::get("learner");
-  try {
+  return fdp::program::run(app, argc, argv, [&] {
+    if (*eval_cmd) fdp::sim::prefer_passive_openmp_wait(argv);
+    fdp::runtime::prepare_process(argv, {threads});
+    torch::set_num_threads(fdp::runtime::thread_count());
+    auto log = fdp::log::get("learner");
     std::unique_ptr<fdp::learner::ParameterPublisher> publisher;
     if (publish && (*train_cmd || *adapt_cmd)) {
       std::optional<fdp::transport::ModuleSigner> signer;
@@ -270,9 +270,6 @@ int main(int argc, char** argv) {
           png, fdp::learner::plot::router_heatmap(fdp::split_list(reports)));
     }
     if (!png.empty()) std::printf("wrote %s\n", png.c_str());
-  } catch (const std::exception& e) {
-    log->error("{}", e.what());
-    return 1;
-  }
-  return 0;
+    return 0;
+  });
 }

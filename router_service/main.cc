@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "common/log.h"
+#include "common/program.h"
 #include "common/runtime_env.h"
 #include "common/signals.h"
 #include "router_service/router_service.h"
@@ -44,17 +45,16 @@ int main(int argc, char** argv) {
   app.add_option("--stats-period-ms", stats_ms, "statistics period")->check(CLI::PositiveNumber);
   fdp::transport::TransportFlags dds;
   fdp::transport::add_transport_flags(app, dds);
-  CLI11_PARSE(app, argc, argv);
-  options.step_deadline = std::chrono::milliseconds(step_deadline_ms);
-  options.batch_window = std::chrono::microseconds(batch_window_us);
-  options.request_deadline = std::chrono::milliseconds(request_deadline_ms);
-  options.stats_period = std::chrono::milliseconds(stats_ms);
+  return fdp::program::run(app, argc, argv, [&] {
+    options.step_deadline = std::chrono::milliseconds(step_deadline_ms);
+    options.batch_window = std::chrono::microseconds(batch_window_us);
+    options.request_deadline = std::chrono::milliseconds(request_deadline_ms);
+    options.stats_period = std::chrono::milliseconds(stats_ms);
 
-  fdp::runtime::prepare_process(argv, {threads});
-  torch::set_num_threads(fdp::runtime::thread_count());
-  fdp::signals::block_termination_signals();
-  auto log = fdp::log::get("router");
-  try {
+    fdp::runtime::prepare_process(argv, {threads});
+    torch::set_num_threads(fdp::runtime::thread_count());
+    fdp::signals::block_termination_signals();
+    auto log = fdp::log::get("router");
     auto participant = dds.make_participant("router", "router");
     fdp::router::RouterService service(options, participant);
     std::atomic<bool> done{false};
@@ -67,14 +67,18 @@ int main(int argc, char** argv) {
         }
       }
     });
+    // Joined however run() ends: a joinable thread destroyed by an exception would abort.
+    struct Joiner {
+      std::atomic<bool>& done;
+      std::thread& thread;
+      ~Joiner() {
+        done = true;
+        thread.join();
+      }
+    } joiner{done, signals};
     std::printf("ready %s\n", service.id().c_str());
     std::fflush(stdout);
     service.run();
-    done = true;
-    signals.join();
-  } catch (const std::exception& e) {
-    log->error("{}", e.what());
-    return 2;
-  }
-  return 0;
+    return 0;
+  });
 }

@@ -15,6 +15,7 @@
 #include "common/error.h"
 #include "common/log.h"
 #include "common/process_info.h"
+#include "common/program.h"
 #include "common/runtime_env.h"
 #include "common/strings.h"
 #include "data/dataset.h"
@@ -185,9 +186,8 @@ int main(int argc, char** argv) {
   worker_cmd->add_option("--camera", camera, "camera for --images (default: the task's)");
 #endif
 
-  CLI11_PARSE(app, argc, argv);
-  if (!log_level.empty()) fdp::log::set_level(spdlog::level::from_str(log_level));
-  try {
+  return fdp::program::run(app, argc, argv, [&]() -> int {
+    if (!log_level.empty()) fdp::log::set_level(spdlog::level::from_str(log_level));
     if (*tasks_cmd) return cmd_tasks(tasks_dir, tasks_sheet);
 #ifdef FDP_SIM_HAS_ROUTER
     if (*worker_cmd) {
@@ -380,9 +380,6 @@ int main(int argc, char** argv) {
       }
       return 0;
     }
-  } catch (const fdp::Error& e) {
-    std::fprintf(stderr, "fdp_sim: %s\n", e.what());
-    return 1;
-  }
-  return 0;
+    return 0;
+  });
 }

@@ -35,3 +35,13 @@ if(FDP_CLANG_FORMAT AND FDP_GIT AND EXISTS ${PROJECT_SOURCE_DIR}/.git)
   set_tests_properties(style_clang_format PROPERTIES PASS_REGULAR_EXPRESSION "format-ok"
     TIMEOUT 120)
 endif()
+
+# Every program's exit convention and --version (common/program.h).
+if(TARGET fdp_sim AND TARGET fdp_learner AND TARGET fdp_actor AND TARGET fdp_router AND
+   TARGET fdp_ctl AND TARGET fdp_launch)
+  add_test(NAME programs_exit_codes
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/programs/exit_codes.sh ${PROJECT_BINARY_DIR}
+            ${PROJECT_SOURCE_DIR}/README.md)
+  set_tests_properties(programs_exit_codes PROPERTIES PASS_REGULAR_EXPRESSION "exit-codes-ok"
+    TIMEOUT 120)
+endif()

@@ -48,68 +48,128 @@ bool send_until(GraphMonitor& monitor, tp::Command command, int64_t component,
 
 }  // namespace
 
-int print_status(GraphMonitor& monitor, std::FILE* out, std::chrono::milliseconds listen) {
+json::Json status_snapshot(GraphMonitor& monitor, std::chrono::milliseconds listen) {
   monitor.request_status();
   std::this_thread::sleep_for(listen);
   const auto components = monitor.components();
   const auto routers = monitor.statistics("router");
-  const auto actors = monitor.statistics("actor");
-  const auto sims = monitor.statistics("sim");
   // Reply times per component as the (first) router measures them.
   const StatsView* router = routers.empty() ? nullptr : &routers.begin()->second;
-  size_t live = 0;
-  for (const auto& [i, c] : components) live += c.present && c.alive;
-  std::fprintf(out, "components: %zu live on domain %d\n", live, monitor.participant().domain());
-  std::fprintf(out, "  %3s  %-9s %-26s %-14s %7s %-16s %8s %6s %14s\n", "idx", "state", "actor",
-               "host", "pid", "architecture", "version", "frozen", "reply p50/p90");
+  auto stats_list = [](const std::map<std::string, StatsView>& by_id, const char* only_with) {
+    json::Json list = json::Json::array();
+    for (const auto& [id, s] : by_id) {
+      if (only_with && !s.values.count(only_with)) continue;
+      json::Json values = json::Json::object();
+      for (const auto& [k, v] : s.values) values[k] = json::finite(v);
+      list.push_back({{"id", id}, {"statistics", std::move(values)}});
+    }
+    return list;
+  };
+  int64_t live = 0;
+  json::Json comps = json::Json::array();
   for (const auto& [i, c] : components) {
+    live += c.present && c.alive;
     const auto& a = c.announcement;
-    std::string reply = "-";
+    json::Json reply_p50 = nullptr, reply_p90 = nullptr;
     if (router) {
       const double p50 = router->value(fmt::format("component.{}.reply_p50_us", i));
-      const double p90 = router->value(fmt::format("component.{}.reply_p90_us", i));
-      if (p50 >= 0) reply = fmt::format("{:.0f}/{:.0f} us", p50, p90);
+      if (p50 >= 0) {
+        reply_p50 = p50;
+        reply_p90 = json::finite(router->value(fmt::format("component.{}.reply_p90_us", i)));
+      }
     }
-    std::fprintf(out, "  %3ld  %-9s %-26s %-14s %7u %016llx %8llu %6s %14s\n", long(i),
-                 !c.present ? "gone"
-                 : !c.alive ? "lost"
-                            : state_name(a.state),
-                 a.actor_id.c_str(), a.host.c_str(), a.pid,
-                 static_cast<unsigned long long>(a.architecture_hash),
-                 static_cast<unsigned long long>(a.parameter_version), a.frozen ? "yes" : "no",
-                 reply.c_str());
+    comps.push_back({{"index", i},
+                     {"state", !c.present ? "gone"
+                               : !c.alive ? "lost"
+                                          : state_name(a.state)},
+                     {"actor", a.actor_id},
+                     {"host", a.host},
+                     {"pid", a.pid},
+                     {"architecture", fmt::format("{:016x}", a.architecture_hash)},
+                     {"parameter_version", a.parameter_version},
+                     {"frozen", a.frozen},
+                     {"reply_p50_us", reply_p50},
+                     {"reply_p90_us", reply_p90}});
   }
-  std::fprintf(out, "routers: %zu\n", routers.size());
-  for (const auto& [id, s] : routers) {
+  const auto& options = monitor.participant().options();
+  return {{"schema", "fdp.status"},
+          {"schema_version", 1},
+          {"domain", monitor.participant().domain()},
+          {"topic_prefix", options.topic_prefix},
+          {"partition", options.partition},
+          {"listened_ms", listen.count()},
+          {"live_components", live},
+          {"components", std::move(comps)},
+          {"routers", stats_list(routers, nullptr)},
+          {"actors", stats_list(monitor.statistics("actor"), nullptr)},
+          {"workers", stats_list(monitor.statistics("sim"), "episodes_done")}};
+}
+
+namespace {
+double stat(const json::Json& entry, const char* name) {
+  const auto& s = entry["statistics"];
+  auto it = s.find(name);
+  return it == s.end() || !it->is_number() ? 0.0 : it->get<double>();
+}
+}  // namespace
+
+void print_status(const json::Json& st, std::FILE* out) {
+  const bool empty = st["components"].empty() && st["routers"].empty() && st["actors"].empty() &&
+                     st["workers"].empty();
+  if (empty) {
+    std::fprintf(out,
+                 "nothing answered on domain %d, topic prefix '%s'%s in %lld ms: no graph there "
+                 "(check --domain / FDP_DDS_DOMAIN, --topic-prefix and --dds-profile)\n",
+                 st["domain"].get<int>(), st["topic_prefix"].get<std::string>().c_str(),
+                 st["partition"].get<std::string>().empty()
+                     ? ""
+                     : (", partition '" + st["partition"].get<std::string>() + "'").c_str(),
+                 st["listened_ms"].get<long long>());
+    return;
+  }
+  std::fprintf(out, "components: %lld live on domain %d\n", st["live_components"].get<long long>(),
+               st["domain"].get<int>());
+  std::fprintf(out, "  %3s  %-9s %-26s %-14s %7s %-16s %8s %6s %14s\n", "idx", "state", "actor",
+               "host", "pid", "architecture", "version", "frozen", "reply p50/p90");
+  for (const auto& c : st["components"]) {
+    const std::string reply =
+        c["reply_p50_us"].is_null()
+            ? "-"
+            : fmt::format("{:.0f}/{:.0f} us", c["reply_p50_us"].get<double>(),
+                          c["reply_p90_us"].is_null() ? 0.0 : c["reply_p90_us"].get<double>());
+    std::fprintf(out, "  %3lld  %-9s %-26s %-14s %7u %-16s %8llu %6s %14s\n",
+                 c["index"].get<long long>(), c["state"].get<std::string>().c_str(),
+                 c["actor"].get<std::string>().c_str(), c["host"].get<std::string>().c_str(),
+                 c["pid"].get<unsigned>(), c["architecture"].get<std::string>().c_str(),
+                 c["parameter_version"].get<unsigned long long>(),
+                 c["frozen"].get<bool>() ? "yes" : "no", reply.c_str());
+  }
+  std::fprintf(out, "routers: %zu\n", st["routers"].size());
+  for (const auto& r : st["routers"]) {
     std::fprintf(out,
                  "  %s: %ld/%ld live components, requests %.0f (ok %.0f, degraded %.0f, failed "
                  "%.0f, bad %.0f), batch p50 %.0f max %.0f, latency p50 %.2f p90 %.2f p99 %.2f "
                  "ms, peak RSS %.0f MB\n",
-                 id.c_str(), long(s.value("live_components", 0)),
-                 long(s.value("num_components", 0)), s.value("requests", 0),
-                 s.value("replies_ok", 0), s.value("degraded", 0), s.value("failed", 0),
-                 s.value("bad_requests", 0), s.value("batch_size_p50", 0),
-                 s.value("batch_size_max", 0), s.value("latency_p50_us", 0) / 1000,
-                 s.value("latency_p90_us", 0) / 1000, s.value("latency_p99_us", 0) / 1000,
-                 s.value("peak_rss_mb", 0));
+                 r["id"].get<std::string>().c_str(), long(stat(r, "live_components")),
+                 long(stat(r, "num_components")), stat(r, "requests"), stat(r, "replies_ok"),
+                 stat(r, "degraded"), stat(r, "failed"), stat(r, "bad_requests"),
+                 stat(r, "batch_size_p50"), stat(r, "batch_size_max"),
+                 stat(r, "latency_p50_us") / 1000, stat(r, "latency_p90_us") / 1000,
+                 stat(r, "latency_p99_us") / 1000, stat(r, "peak_rss_mb"));
   }
-  std::fprintf(out, "actors reporting statistics: %zu\n", actors.size());
-  for (const auto& [id, s] : actors) {
+  std::fprintf(out, "actors reporting statistics: %zu\n", st["actors"].size());
+  for (const auto& a : st["actors"]) {
     std::fprintf(out, "  %s: %.0f score requests, compute p50 %.0f us, version %.0f, %.0f MB\n",
-                 id.c_str(), s.value("score_requests", 0), s.value("compute_p50_us", 0),
-                 s.value("parameter_version", 0), s.value("peak_rss_mb", 0));
+                 a["id"].get<std::string>().c_str(), stat(a, "score_requests"),
+                 stat(a, "compute_p50_us"), stat(a, "parameter_version"), stat(a, "peak_rss_mb"));
   }
-  size_t workers = 0;
-  for (const auto& [id, s] : sims) workers += s.values.count("episodes_done") > 0;
-  std::fprintf(out, "simulation workers: %zu\n", workers);
-  for (const auto& [id, s] : sims) {
-    if (!s.values.count("episodes_done")) continue;
+  std::fprintf(out, "simulation workers: %zu\n", st["workers"].size());
+  for (const auto& w : st["workers"]) {
     std::fprintf(out, "  %s: %s, %.0f queued, %.0f episodes done, %.0f failed, %.0f MB\n",
-                 id.c_str(), s.value("busy", 0) > 0 ? "busy" : "idle", s.value("queued", 0),
-                 s.value("episodes_done", 0), s.value("episodes_failed", 0),
-                 s.value("peak_rss_mb", 0));
+                 w["id"].get<std::string>().c_str(), stat(w, "busy") > 0 ? "busy" : "idle",
+                 stat(w, "queued"), stat(w, "episodes_done"), stat(w, "episodes_failed"),
+                 stat(w, "peak_rss_mb"));
   }
-  return 0;
 }
 
 int set_frozen(GraphMonitor& monitor, int64_t component, bool frozen,

@@ -14,11 +14,18 @@
 #include <string>
 #include <vector>
 
+#include "common/json.h"
 #include "deploy/ctl/graph_monitor.h"
 
 namespace fdp::ctl {
 
-int print_status(GraphMonitor& monitor, std::FILE* out, std::chrono::milliseconds listen);
+// What `status` shows, listened for `listen`: {"schema": "fdp.status", "domain", "topic_prefix",
+// "partition", "listened_ms", "live_components", "components": [{"index", "state", "actor",
+// "host", "pid", "architecture", "parameter_version", "frozen", "reply_p50_us",
+// "reply_p90_us"}], "routers" / "actors" / "workers": [{"id", "statistics": {name: value}}]}.
+json::Json status_snapshot(GraphMonitor& monitor, std::chrono::milliseconds listen);
+// The snapshot as the status table; an empty one says which domain and prefix were searched.
+void print_status(const json::Json& status, std::FILE* out);
 
 int set_frozen(GraphMonitor& monitor, int64_t component, bool frozen,
                std::chrono::milliseconds timeout);

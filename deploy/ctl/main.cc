@@ -1,5 +1,5 @@
 // fdp_ctl: inspects and steers a running fdp graph over DDS.
-//   fdp_ctl status | freeze I | unfreeze I | remove-component I
+//   fdp_ctl status [--json] | freeze I | unfreeze I | remove-component I
 //   fdp_ctl add-component --checkpoint C.pb --component I [--await-parameters] [--host H]
 //   fdp_ctl eval --tasks T1,T2 --episodes N [--seed S] [--top-k K] [--trained-on D1,C]
 //                [--json out.json]
@@ -8,7 +8,7 @@
 
 #include <cstdio>
 
-#include "common/log.h"
+#include "common/program.h"
 #include "common/runtime_env.h"
 #include "common/strings.h"
 #include "deploy/ctl/commands.h"
@@ -25,6 +25,8 @@ int main(int argc, char** argv) {
   auto* status = app.add_subcommand("status", "live components, routers and workers, with stats");
   int listen_ms = 1500;
   status->add_option("--listen-ms", listen_ms, "listen this long for statistics");
+  bool status_json = false;
+  status->add_flag("--json", status_json, "print the status as one JSON object (fdp.status)");
   auto* freeze = app.add_subcommand("freeze", "stop updates of component I (learner and actor)");
   auto* unfreeze = app.add_subcommand("unfreeze", "resume updates of component I");
   auto* remove = app.add_subcommand("remove-component", "drain and stop the actor of component I");
@@ -61,13 +63,17 @@ int main(int argc, char** argv) {
     fdp::transport::add_transport_flags(*c, dds);
     if (c != status && c != eval) c->add_option("--timeout-ms", timeout_ms, "confirmation wait");
   }
-  CLI11_PARSE(app, argc, argv);
-  auto log = fdp::log::get("ctl");
-  try {
+  return fdp::program::run(app, argc, argv, [&] {
     fdp::ctl::GraphMonitor monitor(dds.make_participant("ctl", "ctl"));
     const std::chrono::milliseconds timeout(timeout_ms);
-    if (*status)
-      return fdp::ctl::print_status(monitor, stdout, std::chrono::milliseconds(listen_ms));
+    if (*status) {
+      const auto st = fdp::ctl::status_snapshot(monitor, std::chrono::milliseconds(listen_ms));
+      if (status_json)
+        std::printf("%s\n", fdp::json::dump(st).c_str());
+      else
+        fdp::ctl::print_status(st, stdout);
+      return 0;
+    }
     if (*freeze) return fdp::ctl::set_frozen(monitor, component, true, timeout);
     if (*unfreeze) return fdp::ctl::set_frozen(monitor, component, false, timeout);
     if (*remove) return fdp::ctl::remove_component(monitor, component, timeout);
@@ -91,9 +97,6 @@ int main(int argc, char** argv) {
       if (!json.empty()) fdp::ctl::write_json(json, outcome, plan);
       return outcome.complete() ? 0 : 1;
     }
-  } catch (const std::exception& e) {
-    log->error("{}", e.what());
-    return 2;
-  }
-  return 0;
+    return 0;
+  });
 }

@@ -8,8 +8,8 @@
 
 #include <cstdio>
 
-#include "common/log.h"
 #include "common/process_info.h"
+#include "common/program.h"
 #include "deploy/launcher/graph_file.h"
 #include "deploy/launcher/supervisor.h"
 
@@ -29,12 +29,10 @@ int main(int argc, char** argv) {
   app.add_option("--bin-dir", options.binaries.bin_dir, "look for fdp binaries here first");
   app.add_option("--grace-s", grace_s, "seconds between SIGTERM and SIGKILL at shutdown")
       ->check(CLI::NonNegativeNumber);
-  CLI11_PARSE(app, argc, argv);
-  options.grace = std::chrono::milliseconds(static_cast<int64_t>(grace_s * 1000));
-  options.color = isatty(STDOUT_FILENO);
+  return fdp::program::run(app, argc, argv, [&] {
+    options.grace = std::chrono::milliseconds(static_cast<int64_t>(grace_s * 1000));
+    options.color = isatty(STDOUT_FILENO);
 
-  auto log = fdp::log::get("launch");
-  try {
     fdp::launch::Overrides overrides;
     for (const auto& s : sets) {
       auto [name, value] = fdp::launch::parse_assignment(s);
@@ -54,8 +52,5 @@ int main(int argc, char** argv) {
     }
     fdp::launch::Supervisor supervisor(graph, options);
     return supervisor.run();
-  } catch (const std::exception& e) {
-    log->error("{}", e.what());
-    return 2;
-  }
+  });
 }

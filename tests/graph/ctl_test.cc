@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <regex>
 
+#include "common/json.h"
 #include "tests/graph/graph_harness.h"
 
 namespace fdp::testing {
@@ -52,6 +53,20 @@ TEST(ctl, status_freeze_remove_and_add_a_component) {
   EXPECT_EQ(st.status, 0);
   EXPECT_NE(st.out.find("components: 4 live"), std::string::npos) << st.out;
   EXPECT_NE(st.out.find("4/4 live components"), std::string::npos) << st.out;
+  // The same snapshot as one JSON object, for scripts (the quickstart reads it).
+  const auto js = ctl(place, {"status", "--json"});
+  EXPECT_EQ(js.status, 0);
+  const auto j = json::parse(js.out, "fdp_ctl status --json");
+  EXPECT_EQ(j["schema"], "fdp.status");
+  EXPECT_EQ(j["domain"], place.domain);
+  EXPECT_EQ(j["topic_prefix"], place.prefix);
+  EXPECT_EQ(j["live_components"], 4);
+  ASSERT_EQ(j["components"].size(), 4u);
+  EXPECT_EQ(j["components"][2]["index"], 2);
+  EXPECT_EQ(j["components"][2]["state"], "serving");
+  EXPECT_EQ(j["components"][2]["frozen"], false);
+  ASSERT_EQ(j["routers"].size(), 1u);
+  EXPECT_EQ(j["routers"][0]["statistics"]["live_components"], 4.0);
 
   auto fr = ctl(place, {"freeze", "1"});
   EXPECT_EQ(fr.status, 0) << fr.out;
@@ -87,6 +102,21 @@ TEST(ctl, status_freeze_remove_and_add_a_component) {
   EXPECT_NE(other.out.find("run on some-other-host:"), std::string::npos) << other.out;
   kill(added, SIGKILL);
   std::filesystem::remove_all(dir);
+}
+
+// Nothing on the domain: the table says where it looked instead of printing empty sections.
+TEST(ctl, status_of_an_empty_domain_names_the_domain_and_prefix_searched) {
+  GraphPlace place{187, fmt::format("nobody{}_", getpid()), tp::Vendor::kCycloneDds,
+                   tp::Vendor::kCycloneDds};
+  auto st = ctl(place, {"status", "--listen-ms", "300"});
+  EXPECT_EQ(st.status, 0);
+  EXPECT_NE(st.out.find("nothing answered on domain 187, topic prefix '" + place.prefix + "'"),
+            std::string::npos)
+      << st.out;
+  const auto j = json::parse(ctl(place, {"status", "--json", "--listen-ms", "300"}).out, "status");
+  EXPECT_TRUE(j["components"].empty());
+  EXPECT_TRUE(j["routers"].empty());
+  EXPECT_EQ(j["live_components"], 0);
 }
 
 }  // namespace
