@@ -16,6 +16,7 @@
 #include "learner/train_job.h"
 #include "sim_worker/evaluate.h"
 #include "sim_worker/omp_env.h"
+#include "sim_worker/renderer.h"
 #include "sim_worker/suite.h"
 #include "transport/cli.h"
 
@@ -170,6 +171,13 @@ int main(int argc, char** argv) {
                        "more datasets or checkpoints to check the seeds against (the "
                        "checkpoint's own training data is always checked)");
   eval_cmd->add_option("--json", json, "write the report as JSON here");
+  fdp::sim::VideoRequest film;
+  std::string film_size = "320x240";
+  eval_cmd->add_option("--video", film.video, "film the first episode again as an mp4");
+  eval_cmd->add_option("--sheet", film.sheet, "and/or as a contact-sheet PNG");
+  eval_cmd->add_option("--video-size", film_size, "WxH of --video/--sheet");
+  eval_cmd->add_option("--video-camera", film.camera,
+                       "camera of --video/--sheet (default: the task's)");
 
   // Plots (PNG).
   std::string png, metrics_log, reports, labels;
@@ -253,8 +261,9 @@ int main(int argc, char** argv) {
         for (const auto& t : fdp::split_list(task)) tasks.push_back(fdp::sim::load_task(t));
       }
       act.ddpm = eval_sampler == "ddpm";
+      fdp::sim::parse_image_size(film_size, &film.width, &film.height);
       auto report = fdp::learner::evaluate_checkpoint(ckpt, tasks, eval, act, trace,
-                                                      fdp::split_list(trained_on));
+                                                      fdp::split_list(trained_on), film);
       fdp::sim::print_report(stdout, report);
       if (!json.empty()) fdp::sim::write_report_json(json, report);
     } else if (*loss_plot) {

@@ -84,7 +84,8 @@ void render_for(const policy::Policy& policy, sim::EvalOptions& options) {
 sim::EvalReport evaluate_checkpoint(const std::string& checkpoint,
                                     const std::vector<std::shared_ptr<const sim::Task>>& tasks,
                                     sim::EvalOptions options, const policy::ActOptions& act,
-                                    bool trace, const std::vector<std::string>& trained_on) {
+                                    bool trace, const std::vector<std::string>& trained_on,
+                                    const sim::VideoRequest& film) {
   options.evaluator = "fdp_learner eval";
   options.policy_name = "checkpoint";
   options.policy_detail = fmt::format("{}{}{}", checkpoint, act.ddpm ? ", DDPM" : "",
@@ -153,6 +154,15 @@ sim::EvalReport evaluate_checkpoint(const std::string& checkpoint,
   }
   std::printf("act(): %zu calls, p50 %.2f ms, p90 %.2f ms\n", latency.count(),
               1e3 * latency.percentile(0.5), 1e3 * latency.percentile(0.9));
+  if (film.wanted()) {
+    const auto r = sim::record_episode(
+        tasks.front(), [&] { return std::make_unique<InProcessPolicy>(shared, checkpoint, act); },
+        options, film);
+    log::get("learner")->info(
+        "filmed {} seed {} ({} steps, {}) -> {}{}{}", r.task, r.seed, r.length,
+        r.success ? fmt::format("success at step {}", r.first_success_step) : "failure", film.video,
+        film.video.empty() || film.sheet.empty() ? "" : ", ", film.sheet);
+  }
   return report;
 }
 

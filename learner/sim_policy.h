@@ -46,10 +46,12 @@ void render_for(const policy::Policy& policy, sim::EvalOptions& options);
 // hold act() latency percentiles and each task's mean applied router weights
 // ("router_weight.TASK.I", over every act() of its episodes: the task x component heatmap);
 // `trace` prints every act() of the first episode. An image policy's episodes are rendered at
-// its config's frame size from its config's camera (unless `options` names them).
+// its config's frame size from its config's camera (unless `options` names them). `film`: the
+// first task's first episode is run again and filmed (sim::record_episode).
 sim::EvalReport evaluate_checkpoint(const std::string& checkpoint,
                                     const std::vector<std::shared_ptr<const sim::Task>>& tasks,
                                     sim::EvalOptions options, const policy::ActOptions& act,
-                                    bool trace, const std::vector<std::string>& trained_on);
+                                    bool trace, const std::vector<std::string>& trained_on,
+                                    const sim::VideoRequest& film = {});
 
 }  // namespace fdp::learner

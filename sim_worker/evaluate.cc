@@ -7,6 +7,7 @@
 #include "common/error.h"
 #include "sim_worker/chunking.h"
 #include "sim_worker/task.h"
+#include "sim_worker/video.h"
 
 namespace fdp::sim {
 
@@ -67,6 +68,34 @@ EvalReport evaluate(const std::vector<std::shared_ptr<const Task>>& tasks,
     report.tasks.push_back(std::move(tr));
   }
   return report;
+}
+
+EpisodeResult record_episode(const std::shared_ptr<const Task>& task,
+                             const PolicyFactory& make_policy, const EvalOptions& options,
+                             const VideoRequest& request) {
+  if (request.width <= 0 || request.height <= 0)
+    fail("video size {}x{}: must be positive", request.width, request.height);
+  Env env(task);
+  Renderer film(task->model(), request.width, request.height);
+  std::unique_ptr<Renderer> eyes;  // what an image policy sees, at its own size
+  if (options.width > 0)
+    eyes = std::make_unique<Renderer>(task->model(), options.width, options.height);
+  auto policy = executing_first(make_policy, options.execute)();
+  EpisodeOptions eo;
+  eo.seed = options.seed;
+  eo.renderer = eyes.get();
+  eo.camera_id = eyes ? task->camera(options.camera) : -1;
+  eo.video = &film;
+  eo.video_camera_id = task->camera(request.camera);
+  std::vector<uint8_t> frames;
+  eo.video_frames = &frames;
+  const auto result = run_episode(env, *policy, eo);
+  if (!request.video.empty())
+    write_video(request.video, frames, request.width, request.height,
+                1.0 / (kTimestep * kFrameSkip) / 2);
+  if (!request.sheet.empty())
+    write_contact_sheet(request.sheet, frames, request.width, request.height);
+  return result;
 }
 
 report::EvalReport to_report(const EvalReport& r) {

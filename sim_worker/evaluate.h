@@ -64,6 +64,20 @@ EvalReport evaluate(const std::vector<std::shared_ptr<const Task>>& tasks,
 // One line per task (success with its 95% Wilson interval, mean steps, per-tag counts), the
 // total if several tasks, then whether the initial states were held out.
 void print_report(std::FILE* out, const EvalReport& report);
+// A film of one evaluated episode, for a person to watch: an mp4 and/or a contact sheet (PNG)
+// at width x height from `camera` ("": the task's), whatever the policy itself sees.
+struct VideoRequest {
+  std::string video, sheet;  // paths; empty: not written
+  int width = 320, height = 240;
+  std::string camera;
+  bool wanted() const { return !video.empty() || !sheet.empty(); }
+};
+// Runs the first episode `options` evaluates on `task` (seed options.seed, its execute count,
+// its rendering for image policies) again with a fresh policy and films it. Returns its result.
+EpisodeResult record_episode(const std::shared_ptr<const Task>& task,
+                             const PolicyFactory& make_policy, const EvalOptions& options,
+                             const VideoRequest& request);
+
 // The report in the schema every evaluator writes (report/eval_report.h).
 report::EvalReport to_report(const EvalReport& report);
 void write_report_json(const std::string& path, const EvalReport& report);

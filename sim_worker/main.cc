@@ -309,9 +309,10 @@ int main(int argc, char** argv) {
       eo_all.threads = threads;
       eo_all.policy_name = policy;
       eo_all.policy_detail = "strategy " + strategy;
+      VideoRequest film{video, sheet, 0, 0, camera};
+      parse_image_size(video_size, &film.width, &film.height);
       if (policy == "router") {
-        if (!video.empty() || !sheet.empty() || trace_every > 0)
-          fdp::fail("--policy router: --video, --sheet and --trace are for scripted policies");
+        if (trace_every > 0) fdp::fail("--policy router: --trace is for scripted policies");
 #ifdef FDP_SIM_HAS_ROUTER
         namespace rm = fdp::sim::remote;
         eo_all.policy_detail.clear();
@@ -322,6 +323,12 @@ int main(int argc, char** argv) {
         print_report(stdout, run.report);
         rm::print_router_stats(stdout, run.stats);
         if (!json_out.empty()) write_report_json(json_out, run.report);
+        if (film.wanted()) {
+          const auto options = router_flags.resolved();
+          record_episode(
+              tasks.front(), [&] { return std::make_unique<rm::RouterPolicy>(link, options); },
+              eo_all, film);
+        }
         const long hwm = static_cast<long>(fdp::process::peak_rss_bytes() / 1024);
         fdp::log::get("sim")->info(
             "{} EpisodeResults published; peak resident memory VmHWM {} KiB "
@@ -334,50 +341,31 @@ int main(int argc, char** argv) {
       }
       const std::string st = strategy;
       if (open_loop > 0) eo_all.policy_detail += fmt::format(", open loop {}", open_loop);
-      auto report = evaluate(
-          tasks,
-          [st, open_loop]() -> std::unique_ptr<Policy> {
-            if (open_loop > 0) return std::make_unique<OpenLoopScripted>(st, open_loop);
-            return std::make_unique<ScriptedPolicy>(st);
-          },
-          eo_all);
+      const PolicyFactory scripted = [st, open_loop]() -> std::unique_ptr<Policy> {
+        if (open_loop > 0) return std::make_unique<OpenLoopScripted>(st, open_loop);
+        return std::make_unique<ScriptedPolicy>(st);
+      };
+      auto report = evaluate(tasks, scripted, eo_all);
       print_report(stdout, report);
       if (!json_out.empty()) write_report_json(json_out, report);
-      for (const auto& task : tasks) {
-        if (&task == &tasks.front() && trace_every > 0) {
-          Env env(task);
-          ScriptedPolicy p(strategy);
-          EpisodeOptions eo;
-          eo.seed = eval_seed;
-          EpisodeRecord rec;
-          run_episode(env, p, eo, &rec);
-          for (size_t t = 0; t < rec.obs.size(); t += trace_every) {
-            const auto& o = rec.obs[t];
-            const auto& a = rec.actions[t];
-            std::printf(
-                "t=%3zu hand %6.3f %6.3f %6.3f grip %.3f obj0 %6.3f %6.3f %6.3f goal %6.3f "
-                "%6.3f %6.3f act %6.3f %6.3f %6.3f %5.2f r %.0f\n",
-                t, o[0], o[1], o[2], o[3], o[4], o[5], o[6], o[18], o[19], o[20], a[0], a[1], a[2],
-                a[3], rec.rewards[t]);
-          }
-        }
-        if (&task == &tasks.front() && (!video.empty() || !sheet.empty())) {
-          int w = 0, h = 0;
-          parse_image_size(video_size, &w, &h);
-          Renderer renderer(task->model(), w, h);
-          Env env(task);
-          ScriptedPolicy p(strategy);
-          EpisodeOptions eo;
-          eo.seed = eval_seed;
-          eo.renderer = &renderer;
-          eo.camera_id = task->camera(camera);
-          EpisodeRecord rec;
-          run_episode(env, p, eo, &rec);
-          if (!video.empty())
-            write_video(video, rec.images, w, h, 1.0 / (kTimestep * kFrameSkip) / 2);
-          if (!sheet.empty()) write_contact_sheet(sheet, rec.images, w, h);
+      if (trace_every > 0) {
+        Env env(tasks.front());
+        ScriptedPolicy p(strategy);
+        EpisodeOptions eo;
+        eo.seed = eval_seed;
+        EpisodeRecord rec;
+        run_episode(env, p, eo, &rec);
+        for (size_t t = 0; t < rec.obs.size(); t += trace_every) {
+          const auto& o = rec.obs[t];
+          const auto& a = rec.actions[t];
+          std::printf(
+              "t=%3zu hand %6.3f %6.3f %6.3f grip %.3f obj0 %6.3f %6.3f %6.3f goal %6.3f "
+              "%6.3f %6.3f act %6.3f %6.3f %6.3f %5.2f r %.0f\n",
+              t, o[0], o[1], o[2], o[3], o[4], o[5], o[6], o[18], o[19], o[20], a[0], a[1], a[2],
+              a[3], rec.rewards[t]);
         }
       }
+      if (film.wanted()) record_episode(tasks.front(), scripted, eo_all, film);
       return 0;
     }
     return 0;

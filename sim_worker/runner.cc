@@ -29,6 +29,15 @@ EpisodeResult run_episode(Env& env, Policy& policy, const EpisodeOptions& option
     o.height = renderer->height();
   };
   render(obs);
+  std::vector<uint8_t> frame;
+  const auto film = [&] {
+    if (!options.video || !options.video_frames) return;
+    options.video->render(
+        env.data(), options.video_camera_id >= 0 ? options.video_camera_id : task.camera_id, frame);
+    options.video_frames->insert(options.video_frames->end(), frame.begin(), frame.end());
+  };
+  if (options.video_frames) options.video_frames->clear();
+  film();
   std::deque<Observation> history(n_obs, obs);
   std::deque<Action> queue;
   if (record) {
@@ -67,6 +76,7 @@ EpisodeResult run_episode(Env& env, Policy& policy, const EpisodeOptions& option
     }
     obs = std::move(r.obs);
     render(obs);
+    film();
     history.pop_front();
     history.push_back(obs);
     if (stop) break;

@@ -17,6 +17,11 @@ struct EpisodeOptions {
   int steps_after_success = -1;  // stop this many steps after the first success (-1: never)
   Renderer* renderer = nullptr;  // render every observation (images recorded / given to policy)
   int camera_id = -1;            // camera to render (-1: the task's camera)
+  // A person's view, apart from what the policy sees: every state (the first and the one after
+  // each step) rendered by `video` from `video_camera_id` (-1: the task's) into `video_frames`.
+  Renderer* video = nullptr;
+  int video_camera_id = -1;
+  std::vector<uint8_t>* video_frames = nullptr;
 };
 
 struct EpisodeResult {

@@ -36,6 +36,10 @@ if(TARGET fdp_sim AND TARGET fdp::learner AND TARGET fdp_ctl)
     FDP_ROUTER_BIN="$<TARGET_FILE:fdp_router>" FDP_ACTOR_BIN="$<TARGET_FILE:fdp_actor>"
     FDP_SIM_BIN="$<TARGET_FILE:fdp_sim>" FDP_CTL_BIN="$<TARGET_FILE:fdp_ctl>")
   add_dependencies(fdp_graph_sim_test fdp_router fdp_actor fdp_sim fdp_ctl)
+  # The router-backed evaluation's --video is read back.
+  find_package(OpenCV REQUIRED COMPONENTS core videoio)
+  target_include_directories(fdp_graph_sim_test PRIVATE ${OpenCV_INCLUDE_DIRS})
+  target_link_libraries(fdp_graph_sim_test PRIVATE ${OpenCV_LIBS})
 endif()
 
 # Parameter streaming into a running graph (the learner's publisher against real processes).

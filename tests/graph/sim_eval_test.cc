@@ -17,6 +17,8 @@
 #include <mutex>
 #include <set>
 
+#include <opencv2/videoio.hpp>
+
 #include "learner/sim_policy.h"
 #include "policy/policy.h"
 #include "sim_worker/evaluate.h"
@@ -337,20 +339,28 @@ TEST(graph_sim, ctl_eval_of_an_image_policy_over_rendering_workers_matches_in_pr
 
   // fdp_sim eval --policy router --images renders and sends them too (it fails without).
   const auto sim_json = (dir / "sim_eval.json").string();
-  std::vector<std::string> sim_argv = {FDP_SIM_BIN,  "eval",
-                                       "--task",     "reach",
-                                       "--episodes", std::to_string(episodes),
-                                       "--seed",     std::to_string(seed),
-                                       "--threads",  "1",
-                                       "--policy",   "router",
-                                       "--images",   "16x16",
-                                       "--json",     sim_json};
+  std::vector<std::string> sim_argv = {FDP_SIM_BIN,    "eval",
+                                       "--task",       "reach",
+                                       "--episodes",   std::to_string(episodes),
+                                       "--seed",       std::to_string(seed),
+                                       "--threads",    "1",
+                                       "--policy",     "router",
+                                       "--images",     "16x16",
+                                       "--json",       sim_json,
+                                       "--video",      (dir / "router.mp4").string(),
+                                       "--video-size", "48x32"};
   sim_argv.insert(sim_argv.end(), dds.begin(), dds.end());
   ChildProcess sim(sim_argv);
   auto sim_status = sim.wait(240s);
   ASSERT_TRUE(sim_status) << "fdp_sim eval did not finish";
   ASSERT_TRUE(WIFEXITED(*sim_status) && WEXITSTATUS(*sim_status) == 0)
       << "fdp_sim eval status " << *sim_status;
+  // --video films the first episode through the router too: one frame per state.
+  cv::VideoCapture film((dir / "router.mp4").string());
+  ASSERT_TRUE(film.isOpened());
+  int frames = 0;
+  for (cv::Mat f; film.read(f); ++frames) EXPECT_EQ(f.cols, 48);
+  EXPECT_EQ(frames, sim::load_task("reach")->max_steps() + 1);
   // The router-backed report has the in-process report's shape and episodes.
   const auto remote = report::read(sim_json), local = sim::to_report(report);
   EXPECT_EQ(remote.policy, "router");

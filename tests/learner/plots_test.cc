@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "common/confidence.h"
 #include "common/error.h"
@@ -15,7 +16,9 @@
 #include "learner/train_job.h"
 #include "policy/config.h"
 #include "policy/policy.h"
+#include "report/eval_report.h"
 #include "sim_worker/evaluate.h"
+#include "sim_worker/suite.h"
 
 namespace fdp::learner::plot {
 namespace {
@@ -291,6 +294,35 @@ TEST(Plots, EvalReportsCarryRouterWeightsForPlotRouter) {
   }
   EXPECT_FALSE(cv::imread(png).empty());
   for (const auto& f : {ckpt, json, png}) fs::remove(f);
+}
+
+// fdp_learner eval --video/--sheet films the first evaluated episode of a learned policy: one
+// frame per state (the reset state and one after each of the task's 150 steps) at the size asked.
+TEST(Videos, EvalFilmsTheFirstEpisodeOfALearnedPolicy) {
+  auto config =
+      policy::load_config(std::string(FDP_SOURCE_DIR) + "/learner/configs/fdp_k4_ci.pbtxt");
+  const auto ckpt = temp("film.pb").string(), mp4 = temp("film.mp4").string(),
+             sheet = temp("film.png").string(), json = temp("film.json").string();
+  policy::Policy::from_config(config).save(ckpt);
+  const std::string cmd = fmt::format(
+      "{} eval --checkpoint {} --task reach --episodes 1 --json {} --video {} --sheet {} "
+      "--video-size 96x64 > /dev/null 2>&1",
+      FDP_LEARNER_BIN, ckpt, json, mp4, sheet);
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  cv::VideoCapture video(mp4);
+  ASSERT_TRUE(video.isOpened()) << mp4;
+  int frames = 0;
+  cv::Mat frame;
+  while (video.read(frame)) {
+    EXPECT_EQ(frame.cols, 96);
+    EXPECT_EQ(frame.rows, 64);
+    ++frames;
+  }
+  // Episodes run the task's whole length (150 steps), success or not.
+  EXPECT_EQ(frames, sim::load_task("reach")->max_steps() + 1);
+  EXPECT_EQ(report::read(json).tasks.at(0).detail.size(), 1u);
+  EXPECT_FALSE(cv::imread(sheet).empty());
+  for (const auto& f : {ckpt, mp4, sheet, json}) fs::remove(f);
 }
 
 }  // namespace

@@ -18,4 +18,6 @@ OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} bash -euo pipefail session.sh 2>&1 | tee s
 grep -q "initial states held-out" session.log || { echo "FAIL: evaluation not on held-out seeds"; exit 1; }
 grep -qE "^adapt new-component: K=5" session.log || { echo "FAIL: no adapted 5-component policy"; exit 1; }
 [ -s fdp5.pb ] || { echo "FAIL: fdp5.pb missing"; exit 1; }
+[ -s reach.mp4 ] || { echo "FAIL: no video of the learned policy"; exit 1; }
+[ -s success.png ] || { echo "FAIL: no success plot"; exit 1; }
 echo "readme-first-session-ok"
