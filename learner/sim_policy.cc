@@ -91,6 +91,7 @@ sim::EvalReport evaluate_checkpoint(const std::string& checkpoint,
   options.policy_detail = fmt::format("{}{}{}", checkpoint, act.ddpm ? ", DDPM" : "",
                                       act.steps > 0 ? fmt::format(", {} steps", act.steps) : "");
   options.threads = 1;  // LibTorch has its own threads
+  options.show_progress = true;
   auto shared = std::make_shared<policy::Policy>(policy::Policy::load(checkpoint));
   if (shared->config().encoder().has_image()) {
     render_for(*shared, options);

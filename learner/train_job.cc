@@ -13,6 +13,7 @@
 #include "common/error.h"
 #include "common/json.h"
 #include "common/log.h"
+#include "common/progress.h"
 #include "data/provenance.h"
 #include "learner/dataset_batches.h"
 #include "policy/config.h"
@@ -45,15 +46,6 @@ double validation_mse(policy::Policy& p, const DatasetBatches& valid) {
     n += m;
   }
   return sum / n;
-}
-
-void progress(int64_t step, int64_t total, double loss, double rate, double eta) {
-  if (!isatty(STDERR_FILENO)) return;
-  const int width = 30, done = static_cast<int>(width * step / std::max<int64_t>(1, total));
-  std::fprintf(stderr, "\r[%.*s%*s] %ld/%ld loss %.4f %.1f steps/s ETA %.0fs ", done,
-               "##############################", width - done, "", long(step), long(total), loss,
-               rate, eta);
-  if (step == total) std::fputc('\n', stderr);
 }
 
 }  // namespace
@@ -173,6 +165,7 @@ TrainSummary train_loop(policy::Policy& policy, const TrainOptions& o, const std
   // Where this run starts from, so "validation MSE a -> b" spans the whole run.
   if (valid && s.first_step < o.steps) s.first_val_mse = validation_mse(policy, *valid);
   const auto start = Clock::now();
+  Progress bar(what, o.steps, s.first_step);
   double loss = 0;
   for (int64_t step = s.first_step; step < o.steps; ++step) {
     // Batches depend on (seed, step) only, so a resumed run draws what the uninterrupted one
@@ -183,7 +176,7 @@ TrainSummary train_loop(policy::Policy& policy, const TrainOptions& o, const std
     const int64_t done = step + 1;
     const double secs = std::chrono::duration<double>(Clock::now() - start).count();
     const double rate = (done - s.first_step) / std::max(secs, 1e-9);
-    progress(done, o.steps, loss, rate, (o.steps - done) / rate);
+    bar.update(done, fmt::format("loss {:.4f}, {:.1f} steps/s", loss, rate));
     double val = -1;
     if (valid && (done % o.val_every == 0 || done == o.steps)) {
       val = validation_mse(policy, *valid);

@@ -5,6 +5,7 @@
 
 #include "common/confidence.h"
 #include "common/error.h"
+#include "common/progress.h"
 #include "sim_worker/chunking.h"
 #include "sim_worker/task.h"
 #include "sim_worker/video.h"
@@ -53,11 +54,19 @@ EvalReport evaluate(const std::vector<std::shared_ptr<const Task>>& tasks,
   }
   report.seed_check = data::check_seeds(options.trained_on, evaluated);
   data::warn_unless_held_out(report.seed_check);
+  std::unique_ptr<Progress> bar;
+  if (options.show_progress)
+    bar = std::make_unique<Progress>("eval", int64_t(tasks.size()) * options.episodes);
+  int64_t done = 0, successes = 0;
   for (const auto& task : tasks) {
     const auto& seeds = evaluated.at(task->name());
     BatchOptions bo;
     bo.threads = options.threads;
-    bo.on_result = options.on_episode;
+    bo.on_result = [&](const Policy& p, const EpisodeResult& r) {  // serialised
+      if (options.on_episode) options.on_episode(p, r);
+      successes += r.success;
+      if (bar) bar->update(++done, fmt::format("episodes, {} successes", successes));
+    };
     bo.width = options.width;
     bo.height = options.height;
     bo.camera = options.camera;

@@ -26,7 +26,8 @@ struct EvalOptions {
   // Actions executed from each chunk before the policy is asked again (0: all it returns, e.g.
   // a diffusion policy's n_action_steps); sim_worker/chunking.h.
   int execute = 0;
-  int threads = 0;  // OpenMP threads (0: OMP_NUM_THREADS)
+  int threads = 0;             // OpenMP threads (0: OMP_NUM_THREADS)
+  bool show_progress = false;  // common/progress.h, on stderr
   // > 0: render every observation at width x height from `camera` ("": the task's camera), for
   // policies that see images.
   int width = 0, height = 0;

@@ -16,6 +16,7 @@
 #include "common/log.h"
 #include "common/process_info.h"
 #include "common/program.h"
+#include "common/progress.h"
 #include "common/runtime_env.h"
 #include "common/strings.h"
 #include "data/dataset.h"
@@ -39,22 +40,6 @@
 namespace {
 
 using namespace fdp::sim;
-
-class ProgressBar {
- public:
-  explicit ProgressBar(std::string label) : label_(std::move(label)) {}
-  void update(int done, int total) {
-    const int width = 30;
-    const int filled = total > 0 ? done * width / total : width;
-    std::fprintf(stderr, "\r%s [%s%s] %d/%d", label_.c_str(), std::string(filled, '#').c_str(),
-                 std::string(width - filled, '.').c_str(), done, total);
-    if (done >= total) std::fprintf(stderr, "\n");
-    std::fflush(stderr);
-  }
-
- private:
-  std::string label_;
-};
 
 int cmd_tasks(const std::string& dir, const std::string& sheet) {
   auto tasks = load_suite(dir);
@@ -227,8 +212,8 @@ int main(int argc, char** argv) {
         o.valid_fraction = valid_fraction;
         o.camera = camera;
         parse_image_size(images, &o.width, &o.height);
-        ProgressBar bar("collect " + task->name());
-        o.progress = [&bar](int d, int n) { bar.update(d, n); };
+        fdp::Progress bar("collect " + task->name(), episodes);
+        o.progress = [&bar](int d, int) { bar.update(d, "demos"); };
         auto s = collect(task, path, o);
         std::printf("%s: %d demos (%ld samples) in %.1f s, %d of %d episodes failed%s -> %s\n",
                     task->name().c_str(), s.demos, s.samples, s.seconds, s.failures, s.attempts,
@@ -307,6 +292,7 @@ int main(int argc, char** argv) {
       if (!trained_on.empty())
         eo_all.trained_on = fdp::data::TrainingSeeds::of_files(fdp::split_list(trained_on));
       eo_all.threads = threads;
+      eo_all.show_progress = true;
       eo_all.policy_name = policy;
       eo_all.policy_detail = "strategy " + strategy;
       VideoRequest film{video, sheet, 0, 0, camera};

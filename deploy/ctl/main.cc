@@ -9,6 +9,7 @@
 #include <cstdio>
 
 #include "common/program.h"
+#include "common/progress.h"
 #include "common/runtime_env.h"
 #include "common/strings.h"
 #include "deploy/ctl/commands.h"
@@ -87,11 +88,8 @@ int main(int argc, char** argv) {
         plan.trained_on = fdp::data::TrainingSeeds::of_files(fdp::split_list(trained_on));
       settings.worker_timeout = std::chrono::milliseconds(worker_timeout_ms);
       settings.wait_for_workers = std::chrono::milliseconds(wait_workers_ms);
-      const size_t total = plan.tasks.size() * static_cast<size_t>(plan.episodes);
-      settings.progress = [total](size_t done, size_t) {
-        std::fprintf(stderr, "\reval: %zu/%zu episodes", done, total);
-        if (done == total) std::fputc('\n', stderr);
-      };
+      fdp::Progress bar("eval", int64_t(plan.tasks.size()) * plan.episodes);
+      settings.progress = [&bar](size_t done, size_t) { bar.update(int64_t(done), "episodes"); };
       auto outcome = fdp::ctl::run_evaluation(monitor, plan, settings);
       fdp::ctl::print_table(stdout, outcome, plan);
       if (!json.empty()) fdp::ctl::write_json(json, outcome, plan);
