@@ -22,7 +22,7 @@
 #include <utility>
 
 #include "actor/score_server.h"
-#include "common/percentiles.h"
+#include "common/stats.h"
 #include "transport/parameter_stream.h"
 #include "transport/participant.h"
 

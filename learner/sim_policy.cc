@@ -7,7 +7,7 @@
 
 #include "common/error.h"
 #include "common/log.h"
-#include "common/percentiles.h"
+#include "common/stats.h"
 #include "data/provenance.h"
 
 namespace fdp::learner {

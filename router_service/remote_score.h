@@ -24,7 +24,7 @@
 #include <string>
 #include <vector>
 
-#include "common/percentiles.h"
+#include "common/stats.h"
 #include "policy/diffusion/sampler.h"
 #include "router_service/component_registry.h"
 #include "transport/participant.h"

@@ -21,7 +21,7 @@
 #include <string>
 #include <vector>
 
-#include "common/percentiles.h"
+#include "common/stats.h"
 #include "policy/policy.h"
 #include "router_service/component_registry.h"
 #include "router_service/remote_score.h"

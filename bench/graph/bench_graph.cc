@@ -24,8 +24,8 @@
 #include <mutex>
 #include <thread>
 
-#include "common/percentiles.h"
 #include "common/runtime_env.h"
+#include "common/stats.h"
 #include "learner/parameter_publisher.h"
 #include "policy/policy.h"
 #include "policy/single_component.h"

@@ -15,8 +15,8 @@
 #include <random>
 #include <thread>
 
-#include "common/percentiles.h"
 #include "common/runtime_env.h"
+#include "common/stats.h"
 #include "policy/config.h"
 #include "policy/policy.h"
 #include "tests/graph/graph_harness.h"

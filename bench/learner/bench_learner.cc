@@ -17,6 +17,7 @@
 
 #include "common/process_info.h"
 #include "common/runtime_env.h"
+#include "common/stats.h"
 #include "learner/train_job.h"
 #include "policy/policy.h"
 #include "sim_worker/collect.h"
@@ -26,12 +27,6 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 using namespace fdp;
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
 
 struct Rate {
   double steps_per_s = 0;
@@ -64,7 +59,7 @@ Rate training_rate(const std::vector<std::string>& data, const std::string& conf
   };
   fs::remove(o.out);
   learner::run_training(o);
-  r.steps_per_s = median(rates);
+  r.steps_per_s = stats::median(rates);
   return r;
 }
 

@@ -17,6 +17,7 @@
 
 #include "common/error.h"
 #include "common/runtime_env.h"
+#include "common/stats.h"
 #include "tests/graph/graph_harness.h"
 #include "tests/multihost/netns.h"
 
@@ -33,12 +34,6 @@ std::string read_text(const std::string& path) {
   std::ifstream in(path);
   if (!in) fdp::fail("cannot read {}", path);
   return std::string((std::istreambuf_iterator<char>(in)), {});
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
 // One `fdp_ctl eval` (argv prefix `wrap`, e.g. `ip netns exec h1`); episodes per minute from the
@@ -71,7 +66,7 @@ double measure(const std::vector<std::string>& wrap, const std::vector<std::stri
   std::vector<double> rates;
   for (int r = 0; r < o.repeats; ++r)
     rates.push_back(episodes_per_minute(wrap, dds, o, 1000 + 100 * (r + 1), json));
-  return median(rates);
+  return fdp::stats::median(rates);
 }
 
 // Blocks until `child` prints a line starting with `prefix`.

@@ -13,6 +13,7 @@
 #include <optional>
 
 #include "common/runtime_env.h"
+#include "common/stats.h"
 #include "policy/config.h"
 #include "policy/model.h"
 #include "policy/nn/kernels.h"
@@ -31,8 +32,7 @@ double median_ms(int reps, const std::function<void()>& f) {
     f();
     t.push_back(std::chrono::duration<double, std::milli>(Clock::now() - s).count());
   }
-  std::nth_element(t.begin(), t.begin() + t.size() / 2, t.end());
-  return t[t.size() / 2];
+  return fdp::stats::median(t);
 }
 
 // Median over `reps` samples of the mean time of `inner` calls, in microseconds.
@@ -53,9 +53,7 @@ std::pair<double, double> kernels_vs_torch(int reps, const std::function<double(
     off.push_back(measure());
   }
   nn::enable_kernels(true);
-  std::sort(on.begin(), on.end());
-  std::sort(off.begin(), off.end());
-  return {on[1], off[1]};
+  return {fdp::stats::median(on), fdp::stats::median(off)};
 }
 
 // The baseline: each component is its own network, evaluated one after another.

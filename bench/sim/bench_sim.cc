@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "common/runtime_env.h"
+#include "common/stats.h"
 #include "sim_worker/collect.h"
 #include "sim_worker/env.h"
 #include "sim_worker/omp_env.h"
@@ -36,16 +37,11 @@ double seconds(const std::function<void()>& f) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
-
 // Median over kReps of `per_run(rep)` (a rate or a time).
 double med(const std::function<double(int)>& per_run) {
   std::vector<double> v;
   for (int r = 0; r < kReps; ++r) v.push_back(per_run(r));
-  return median(v);
+  return fdp::stats::median(v);
 }
 
 // Env steps/s of `task` driven by its scripted demonstrator (episodes restarted as needed).

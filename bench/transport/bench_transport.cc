@@ -20,6 +20,7 @@
 #include "common/error.h"
 #include "common/log.h"
 #include "common/runtime_env.h"
+#include "common/stats.h"
 #include "tests/transport/child_process.h"
 #include "transport/participant.h"
 
@@ -61,11 +62,9 @@ Stats summarize(std::vector<double> us, int lost) {
   Stats s;
   s.lost = lost;
   if (us.empty()) return s;
-  std::sort(us.begin(), us.end());
-  auto at = [&](double q) { return us[std::min(us.size() - 1, size_t(q * (us.size() - 1)))]; };
-  s.median_us = at(0.5);
-  s.p90_us = at(0.9);
-  s.p99_us = at(0.99);
+  s.median_us = fdp::stats::percentile(us, 0.5);
+  s.p90_us = fdp::stats::percentile(us, 0.9);
+  s.p99_us = fdp::stats::percentile(us, 0.99);
   return s;
 }
 

@@ -1,5 +1,7 @@
 #include "sim_worker/remote/router_policy.h"
 
+#include "common/stats.h"
+
 #include <algorithm>
 #include <cmath>
 #include <thread>
@@ -42,14 +44,7 @@ std::string dims_str(const std::vector<uint32_t>& d) {
 
 }  // namespace
 
-double RouterStats::latency_percentile(double q) const {
-  if (latency_us.empty()) return 0;
-  std::vector<double> v = latency_us;
-  std::sort(v.begin(), v.end());
-  const double rank = std::ceil(std::clamp(q, 0.0, 1.0) * v.size());
-  const size_t i = rank < 1 ? 0 : static_cast<size_t>(rank) - 1;
-  return v[std::min(i, v.size() - 1)];
-}
+double RouterStats::latency_percentile(double q) const { return stats::percentile(latency_us, q); }
 
 void RouterStats::merge(const RouterStats& o) {
   requests += o.requests;
