@@ -43,6 +43,20 @@ foreach(dir data report idl transport sim_worker policy learner actor router_ser
   endif()
   add_subdirectory(${dir})
 endforeach()
+# cmake --install BUILD --prefix P: the programs in P/bin, the data they read in P/share/fdp
+# (task specs, DDS profiles: found there relative to the program, common/paths.h), the configs
+# and graph files beside them.
+foreach(program fdp_sim fdp_learner fdp_actor fdp_router fdp_ctl fdp_launch)
+  if(TARGET ${program})
+    install(TARGETS ${program} RUNTIME DESTINATION bin)
+  endif()
+endforeach()
+install(DIRECTORY sim_worker/tasks/ DESTINATION share/fdp/tasks)
+install(DIRECTORY deploy/dds/ DESTINATION share/fdp/dds FILES_MATCHING PATTERN "*.xml")
+install(DIRECTORY learner/configs/ DESTINATION share/fdp/configs)
+install(DIRECTORY deploy/graphs/ DESTINATION share/fdp/graphs)
+install(FILES LICENSE README.md DESTINATION share/doc/fdp)
+
 add_subdirectory(tests)
 if(EXISTS ${PROJECT_SOURCE_DIR}/bench/CMakeLists.txt)
   add_subdirectory(bench)

@@ -22,7 +22,7 @@ endfunction()
 function(fdp_executable name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
-  target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} fdp::version)
   fdp_warnings(${name})
 endfunction()
 

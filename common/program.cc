@@ -3,11 +3,8 @@
 #include <cstdio>
 
 #include "common/error.h"
-#include "fdp_version.h"
 
 namespace fdp::program {
-
-std::string version() { return std::string(FDP_VERSION) + " (commit " FDP_GIT_COMMIT ")"; }
 
 namespace {
 int report(const std::string& program, const char* message, int code) {

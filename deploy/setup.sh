@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs every Debian package fdp needs (idempotent), then configures and builds.
 #   deploy/setup.sh [BUILD_DIR]      (default: build)
+#   FDP_INSTALL_PREFIX=/opt/fdp deploy/setup.sh   also installs there (bin/, share/fdp/)
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build=${1:-$here/build}
@@ -24,3 +25,7 @@ jobs=${FDP_JOBS:-$(nproc)}
 cmake -S "$here" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build "$build" -j "$jobs"
 echo "setup: built in $build"
+if [ -n "${FDP_INSTALL_PREFIX:-}" ]; then
+  cmake --install "$build" --prefix "$FDP_INSTALL_PREFIX" > /dev/null
+  echo "setup: installed in $FDP_INSTALL_PREFIX (programs in bin/, tasks and DDS profiles in share/fdp/)"
+fi

@@ -7,6 +7,7 @@
 #include <map>
 
 #include "common/error.h"
+#include "common/paths.h"
 
 #ifndef FDP_SOURCE_TASKS_DIR
 #define FDP_SOURCE_TASKS_DIR "sim_worker/tasks"
@@ -16,8 +17,7 @@ namespace fdp::sim {
 namespace fs = std::filesystem;
 
 std::string default_tasks_dir() {
-  if (const char* d = std::getenv("FDP_TASKS_DIR"); d && *d) return d;
-  return FDP_SOURCE_TASKS_DIR;
+  return paths::data_dir("FDP_TASKS_DIR", "tasks", FDP_SOURCE_TASKS_DIR);
 }
 
 std::vector<std::shared_ptr<const Task>> load_suite(const std::string& dir) {

@@ -46,3 +46,9 @@ if(TARGET fdp_sim AND TARGET fdp_learner AND TARGET fdp_actor AND TARGET fdp_rou
   set_tests_properties(programs_exit_codes PROPERTIES PASS_REGULAR_EXPRESSION "exit-codes-ok"
     TIMEOUT 120)
 endif()
+if(TARGET fdp_sim AND TARGET fdp_ctl)
+  add_test(NAME programs_install
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/programs/install.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(programs_install PROPERTIES PASS_REGULAR_EXPRESSION "install-ok"
+    TIMEOUT 300)
+endif()

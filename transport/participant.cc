@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "common/log.h"
+#include "common/paths.h"
 #include "transport/detail/backends.h"
 
 #ifndef FDP_DDS_PROFILE_DIR
@@ -84,8 +85,7 @@ bool poll_until(const std::function<bool()>& done, std::chrono::milliseconds tim
 
 std::string profile_dir(const ParticipantOptions& options) {
   if (!options.profile_dir.empty()) return options.profile_dir;
-  if (const char* env = std::getenv("FDP_DDS_PROFILE_DIR"); env && *env) return env;
-  return FDP_DDS_PROFILE_DIR;
+  return paths::data_dir("FDP_DDS_PROFILE_DIR", "dds", FDP_DDS_PROFILE_DIR);
 }
 
 namespace {
@@ -119,6 +119,12 @@ std::string load_profile(Vendor vendor, const ParticipantOptions& options,
   std::stringstream ss;
   ss << in.rdbuf();
   std::string xml = ss.str();
+  // Cyclone DDS takes text that is not XML for a file name, and its error would not name ours.
+  if (const auto first = xml.find_first_not_of(" \t\r\n");
+      first == std::string::npos || xml[first] != '<') {
+    fail("DDS profile {}: not an XML document (it starts with '{}')", path,
+         first == std::string::npos ? "" : xml.substr(first, 20));
+  }
   replace_all(xml, "@FDP_PROFILE@", profile_name);
 
   std::string fast_whitelist, fast_peers, cyclone_interfaces, cyclone_peers;
