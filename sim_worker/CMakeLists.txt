@@ -24,8 +24,11 @@ if(TARGET fdp::transport)
     DEPS fdp::sim fdp::transport)
 endif()
 
-fdp_executable(fdp_sim SOURCES main.cc DEPS fdp::sim)
+fdp_executable(fdp_sim
+  SOURCES main.cc cli/tasks.cc cli/collect.cc cli/replay.cc cli/eval.cc
+  DEPS fdp::sim)
 if(TARGET fdp::sim_remote)
+  target_sources(fdp_sim PRIVATE cli/worker.cc)
   target_link_libraries(fdp_sim PRIVATE fdp::sim_remote)
   target_compile_definitions(fdp_sim PRIVATE FDP_SIM_HAS_ROUTER=1)
 endif()
