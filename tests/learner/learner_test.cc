@@ -205,11 +205,9 @@ TEST_F(LearnerTest, ScheduleSpansTheRunAndRestartsForAdaptation) {
   }
   auto lr_at = [](const std::string& metrics, int64_t step) {
     std::ifstream in(metrics);
-    const std::string key = "{\"step\": " + std::to_string(step) + ",";
     for (std::string line; std::getline(in, line);) {
-      if (line.rfind(key, 0) != 0) continue;
-      const auto at = line.find("\"lr\": ");
-      return std::stod(line.substr(at + 6));
+      const auto j = json::parse(line, metrics);
+      if (j["step"] == step) return j["lr"].get<double>();
     }
     return -1.0;
   };

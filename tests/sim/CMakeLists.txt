@@ -26,7 +26,7 @@ add_test(NAME sim_cli_eval_json COMMAND sh -c
   "mkdir -p ${cli_dir} && $<TARGET_FILE:fdp_sim> eval --task button-press --episodes 3 \
      --policy scripted --json ${cli_dir}/eval.json && cat ${cli_dir}/eval.json")
 set_tests_properties(sim_cli_eval_json PROPERTIES
-  PASS_REGULAR_EXPRESSION "\"task\": \"button-press\".*\"success_rate\": 1.*\"per_tag\""
+  PASS_REGULAR_EXPRESSION "\"task\": ?\"button-press\".*\"success_rate\": ?1.*\"per_tag\""
   ENVIRONMENT "OMP_NUM_THREADS=1" TIMEOUT 120)
 add_test(NAME sim_cli_tasks_sheet COMMAND sh -c
   "mkdir -p ${cli_dir} && rm -f ${cli_dir}/suite.png && \

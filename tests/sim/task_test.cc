@@ -4,6 +4,7 @@
 #include <set>
 
 #include "common/error.h"
+#include "common/json.h"
 #include "sim_worker/layout.h"
 #include "sim_worker/suite.h"
 #include "sim_worker/task.h"
@@ -214,9 +215,13 @@ strategy { name: "b" waypoint { ref: HAND offset: [0, 0, 0.1] freeze: true } way
   EXPECT_EQ(suite[0]->strategy_index("b"), 1);
   EXPECT_THROW(suite[0]->strategy_index("c"), InputError);
   const std::string args = suite[0]->env_args_json();
-  EXPECT_NE(args.find("\"env_name\": \"mine\""), std::string::npos) << args;
-  EXPECT_NE(args.find("task_spec"), std::string::npos);
-  EXPECT_NE(args.find("\\\"goal\\\""), std::string::npos) << "spec text embedded, escaped";
+  const auto j = json::parse(args, "env_args");
+  EXPECT_EQ(j["env_name"], "mine") << args;
+  EXPECT_EQ(j["env_kwargs"]["task_id"], 42);
+  // The spec's text is embedded (escaped in the JSON, whole once parsed).
+  EXPECT_NE(j["env_kwargs"]["task_spec"].get<std::string>().find("goal_site: \"goal\""),
+            std::string::npos)
+      << args;
 }
 
 }  // namespace
