@@ -1,6 +1,5 @@
 # The Factorized Diffusion Policy in process: networks, router, schedulers, composition,
 # training, adaptation, checkpoints. No DDS. Public API: policy/policy.h.
-find_package(Eigen3 REQUIRED NO_MODULE)
 fdp_library(policy
   SOURCES
     nn/stacked_layers.cc nn/kernels_generic.cc nn/kernels_avx2.cc
@@ -11,5 +10,5 @@ fdp_library(policy
     train/optimizer.cc
     named_tensors.cc normaliser.cc model.cc checkpoint.cc config.cc policy.cc toy_task.cc
     single_component.cc
-  DEPS fdp::common fdp::proto ${TORCH_LIBRARIES} Eigen3::Eigen)
+  DEPS fdp::common fdp::proto ${TORCH_LIBRARIES})
 set_source_files_properties(nn/kernels_avx2.cc PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
