@@ -102,7 +102,7 @@ def table(argv):
     with open(md + ".tmp", "w") as f:
         f.write("\n".join(lines) + "\n")
     with open(js + ".tmp", "w") as f:
-        json.dump(out, f, indent=1)
+        json.dump(finite(out), f, indent=1, allow_nan=False)
     import os
     os.replace(md + ".tmp", md)
     os.replace(js + ".tmp", js)
@@ -153,9 +153,20 @@ def select(argv):
     write_json(out, r)
 
 
+def finite(value):
+    """NaN (e.g. the standard error of one seed) is not JSON: null."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: finite(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [finite(v) for v in value]
+    return value
+
+
 def write_json(out, value):
     with open(out + ".tmp", "w") as f:
-        json.dump(value, f)
+        json.dump(finite(value), f, allow_nan=False)
     import os
     os.replace(out + ".tmp", out)
 
