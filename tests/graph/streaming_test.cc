@@ -8,6 +8,7 @@
 #include <condition_variable>
 #include <filesystem>
 #include <mutex>
+#include <random>
 #include <thread>
 
 #include <sys/wait.h>
@@ -138,6 +139,62 @@ TEST(streaming, new_versions_are_picked_up_mid_stream) {
   EXPECT_LE(max_diff(reply->weights, reference.act(ob, 5).weights), 1e-6);
   // ...and no longer like A.
   EXPECT_GT(max_diff(reply->actions, policy::Policy::load(ck.a).act(ob, 5).actions), 1e-3);
+}
+
+// An image policy's CNN streams like any module: after the learner sends B's encoder (the
+// CNN), router and component 1, the graph answers an image request as A with those modules.
+TEST(streaming, an_image_policy_takes_a_streamed_cnn_encoder) {
+  constexpr int64_t kSide = 12;
+  const std::string a = temp_path("img_a"), b = temp_path("img_b");
+  write_test_checkpoint(a, 2, 3, 32, kSide);
+  write_test_checkpoint(b, 2, 4, 32, kSide);  // same architecture, other weights
+  GraphPlace place{122, fmt::format("p{}_img_", getpid()), tp::Vendor::kCycloneDds,
+                   tp::Vendor::kFastDds};
+  Graph g(kBin, place, a);
+  g.start(2, {"--step-deadline-ms", "5000"});
+  GraphClient client(tp::Vendor::kCycloneDds, place.domain, place.prefix);
+  ASSERT_TRUE(client.wait_live(2, 60s));
+  learner::ParameterPublisher publisher(participant(place.domain, place.prefix));
+  ASSERT_TRUE(publisher.wait_for_subscribers(3, 20s));  // the router and two actors
+  auto pb = policy::Policy::load(b);
+  std::vector<policy::checkpoint::Module> sent;
+  for (const auto* name : {"encoder", "router", "component.1"}) {
+    auto m = pb.inference_module(name);
+    m.param_version = 1000;
+    publisher.send(m);
+    sent.push_back(std::move(m));
+  }
+  ASSERT_TRUE(wait_stats(
+      client, "router", [](auto& s) { return s["encoder_version"] == 1000; }, 10s));
+  ASSERT_TRUE(wait_stats(
+      client, "router", [](auto& s) { return s["router_version"] == 1000; }, 10s));
+  ASSERT_TRUE(wait_stats(
+      client, "actor1", [](auto& s) { return s["parameter_version"] == 1000; }, 10s));
+
+  auto reference = policy::Policy::load(a);
+  for (const auto& m : sent) reference.inference_model().load_module(m.name, m.tensors, "test");
+  tp::ActionRequest req;
+  req.observation = random_observation(91);
+  req.observation_dims = {2, 22};
+  std::mt19937 gen(7);
+  req.image.resize(2 * kSide * kSide * 3);
+  for (auto& px : req.image) px = static_cast<uint8_t>(gen());
+  req.image_dims = {2, kSide, kSide, 3};
+  req.seed = 33;
+  auto reply = client.wait_reply(client.send(req), 20s);
+  ASSERT_TRUE(reply);
+  ASSERT_EQ(reply->status, tp::Status::kOk) << reply->error;
+  EXPECT_FALSE(reply->degraded) << reply->error;
+  policy::Observation ob;
+  ob.low_dim = torch::tensor(req.observation).reshape({1, 2, 22});
+  ob.image = torch::tensor(std::vector<uint8_t>(req.image.begin(), req.image.end()))
+                 .reshape({1, 2, kSide, kSide, 3})
+                 .permute({0, 1, 4, 2, 3});
+  EXPECT_LE(max_diff(reply->actions, reference.act(ob, req.seed).actions), 1e-5);
+  EXPECT_GT(max_diff(reply->actions, policy::Policy::load(a).act(ob, req.seed).actions), 1e-3)
+      << "the graph still answers as A";
+  std::filesystem::remove(a);
+  std::filesystem::remove(b);
 }
 
 // A real actor process, driven step by step by this test (playing a router): a version that
