@@ -20,43 +20,6 @@
 #include "sim_worker/suite.h"
 #include "transport/cli.h"
 
-namespace {
-// One episode of `task` with the checkpoint in process, the router weights at each act().
-void write_weights_plot(const std::string& checkpoint,
-                        const std::shared_ptr<const fdp::sim::Task>& task, uint64_t seed,
-                        const std::string& png) {
-  auto policy = std::make_shared<fdp::policy::Policy>(fdp::policy::Policy::load(checkpoint));
-  fdp::learner::plot::LineChart chart;
-  for (int64_t i = 0; i < policy->num_components(); ++i)
-    chart.series.push_back({fmt::format("component {}", i), {}, {}});
-  fdp::sim::EvalOptions o;
-  o.episodes = 1;
-  o.seed = seed;
-  o.threads = 1;
-  o.policy_name = "checkpoint";
-  auto report = fdp::sim::evaluate(
-      {task},
-      [&] {
-        auto p = std::make_unique<fdp::learner::InProcessPolicy>(policy, checkpoint,
-                                                                 fdp::policy::ActOptions{});
-        p->on_weights = [&](int step, const std::vector<double>& w) {
-          for (size_t i = 0; i < w.size() && i < chart.series.size(); ++i) {
-            chart.series[i].x.push_back(step);
-            chart.series[i].y.push_back(w[i]);
-          }
-        };
-        return p;
-      },
-      o);
-  const auto& e = report.tasks.at(0).episodes.at(0);
-  chart.title = fmt::format("router weights, {} seed {} ({}, {} steps)", task->name(), seed,
-                            e.success ? "success" : "failure", e.length);
-  chart.x_label = "environment step";
-  chart.y_label = "weight";
-  fdp::learner::plot::write_line_chart(png, chart);
-}
-}  // namespace
-
 int main(int argc, char** argv) {
   CLI::App app{"fdp_learner: train and evaluate Factorized Diffusion Policies"};
   app.require_subcommand(1);
@@ -210,17 +173,8 @@ int main(int argc, char** argv) {
       if (!sign_key.empty()) signer = fdp::transport::ModuleSigner::load(sign_key);
       publisher = std::make_unique<fdp::learner::ParameterPublisher>(
           dds.make_participant("learner", "learner"), std::move(signer));
-      auto hook = [&, waited = false](fdp::policy::Policy& p, int64_t done) mutable {
-        const int64_t last = *train_cmd ? train.steps : adapt.train.steps;
-        if (done % publish_every != 0 && done != last) return;
-        // Volatile topic: give the graph's readers a moment to match before the first version.
-        if (!waited && !publisher->wait_for_subscribers(1, std::chrono::seconds(3)))
-          log->warn("--publish: no actor or router is listening yet (domain {})", dds.domain_id());
-        waited = true;
-        auto sent = publisher->publish(p);
-        if (!sent.empty())
-          log->info("step {}: published {}", done, fmt::format("{}", fmt::join(sent, ", ")));
-      };
+      auto hook = fdp::learner::publishing_hook(*publisher, publish_every,
+                                                *train_cmd ? train.steps : adapt.train.steps);
       train.after_step = hook;
       adapt.train.after_step = hook;
       adapt.widen_action_clip = false;  // the running router keeps its clip
@@ -273,7 +227,7 @@ int main(int argc, char** argv) {
           png,
           fdp::learner::plot::success_chart(fdp::split_list(reports), fdp::split_list(labels)));
     } else if (*weights_plot) {
-      write_weights_plot(ckpt, fdp::sim::load_task(task), eval.seed, png);
+      fdp::learner::write_router_weights_plot(ckpt, fdp::sim::load_task(task), eval.seed, png);
     } else if (*router_plot) {
       fdp::learner::plot::write_heatmap(
           png, fdp::learner::plot::router_heatmap(fdp::split_list(reports)));

@@ -74,4 +74,18 @@ std::vector<std::string> ParameterPublisher::publish(policy::Policy& policy) {
   return sent;
 }
 
+std::function<void(policy::Policy&, int64_t)> publishing_hook(ParameterPublisher& publisher,
+                                                              int64_t every, int64_t last) {
+  return [&publisher, every, last, waited = false](policy::Policy& p, int64_t done) mutable {
+    if (done % every != 0 && done != last) return;
+    auto log = log::get("learner");
+    if (!waited && !publisher.wait_for_subscribers(1, std::chrono::seconds(3)))
+      log->warn("--publish: no actor or router is listening yet (domain {})", publisher.domain());
+    waited = true;
+    auto sent = publisher.publish(p);
+    if (!sent.empty())
+      log->info("step {}: published {}", done, fmt::format("{}", fmt::join(sent, ", ")));
+  };
+}
+
 }  // namespace fdp::learner

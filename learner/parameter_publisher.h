@@ -5,6 +5,7 @@
 // listens for ControlCommands: freeze / unfreeze component I stop / restart its training (and
 // so its updates). Actors and the router service apply complete, verified versions between
 // requests.
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -33,6 +34,7 @@ class ParameterPublisher {
   // Blocks until at least `n` readers of parameter chunks are matched (false on timeout).
   bool wait_for_subscribers(int n, std::chrono::milliseconds timeout);
   const std::string& id() const { return id_; }
+  int domain() const { return participant_->domain(); }
 
  private:
   std::string id_;
@@ -44,5 +46,11 @@ class ParameterPublisher {
   std::vector<transport::ControlCommand> commands_;  // received, not yet applied
   std::map<std::string, uint64_t> sent_;             // last version sent per module
 };
+
+// A training after_step hook (TrainOptions::after_step): publishes what changed every `every`
+// steps and at step `last`. Before the first version it waits up to 3 s for a subscriber: the
+// parameter topic is volatile, so a version sent before the graph's readers match is lost.
+std::function<void(policy::Policy&, int64_t)> publishing_hook(ParameterPublisher& publisher,
+                                                              int64_t every, int64_t last);
 
 }  // namespace fdp::learner

@@ -1,5 +1,7 @@
 #include "learner/sim_policy.h"
 
+#include "learner/plots.h"
+
 #include <chrono>
 #include <cstdio>
 #include <map>
@@ -165,6 +167,40 @@ sim::EvalReport evaluate_checkpoint(const std::string& checkpoint,
         film.video.empty() || film.sheet.empty() ? "" : ", ", film.sheet);
   }
   return report;
+}
+
+void write_router_weights_plot(const std::string& checkpoint,
+                               const std::shared_ptr<const sim::Task>& task, uint64_t seed,
+                               const std::string& png) {
+  auto policy = std::make_shared<policy::Policy>(policy::Policy::load(checkpoint));
+  learner::plot::LineChart chart;
+  for (int64_t i = 0; i < policy->num_components(); ++i)
+    chart.series.push_back({fmt::format("component {}", i), {}, {}});
+  sim::EvalOptions o;
+  o.episodes = 1;
+  o.seed = seed;
+  o.threads = 1;
+  o.policy_name = "checkpoint";
+  auto report = sim::evaluate(
+      {task},
+      [&] {
+        auto p =
+            std::make_unique<learner::InProcessPolicy>(policy, checkpoint, policy::ActOptions{});
+        p->on_weights = [&](int step, const std::vector<double>& w) {
+          for (size_t i = 0; i < w.size() && i < chart.series.size(); ++i) {
+            chart.series[i].x.push_back(step);
+            chart.series[i].y.push_back(w[i]);
+          }
+        };
+        return p;
+      },
+      o);
+  const auto& e = report.tasks.at(0).episodes.at(0);
+  chart.title = fmt::format("router weights, {} seed {} ({}, {} steps)", task->name(), seed,
+                            e.success ? "success" : "failure", e.length);
+  chart.x_label = "environment step";
+  chart.y_label = "weight";
+  learner::plot::write_line_chart(png, chart);
 }
 
 }  // namespace fdp::learner

@@ -54,4 +54,10 @@ sim::EvalReport evaluate_checkpoint(const std::string& checkpoint,
                                     bool trace, const std::vector<std::string>& trained_on,
                                     const sim::VideoRequest& film = {});
 
+// fdp_learner plot-weights: one episode of `task` (seed `seed`) with the checkpoint in process,
+// the router weights of each act() as a line per component.
+void write_router_weights_plot(const std::string& checkpoint,
+                               const std::shared_ptr<const sim::Task>& task, uint64_t seed,
+                               const std::string& png);
+
 }  // namespace fdp::learner
