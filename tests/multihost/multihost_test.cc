@@ -125,7 +125,10 @@ void run_scenario(const Scenario& sc) {
   std::filesystem::create_directories(dir);
   const auto ckpt = (dir / "k4.pb").string();
   write_test_checkpoint(ckpt, 4, 3);
-  const int episodes = 6;
+  // With a cut, enough episodes that h3's workers are still busy when it lands: six episodes
+  // on five workers all finished in the moment between seeing an h3 episode open and cutting
+  // h3's link (the whole evaluation took 1.5 s; seen once in a full suite).
+  const int episodes = sc.cut_h3 ? 20 : 6;
 
   // In process first, while the machine is quiet.
   const auto report = in_process_eval(ckpt, "reach", episodes, sc.seed);
