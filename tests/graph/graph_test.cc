@@ -18,6 +18,7 @@
 #include "policy/policy.h"
 #include "policy/single_component.h"
 #include "tests/graph/graph_harness.h"
+#include "tests/graph/image_request.h"
 
 #ifndef FDP_ROUTER_BIN
 #error "FDP_ROUTER_BIN and FDP_ACTOR_BIN must name the executables"
@@ -170,24 +171,13 @@ TEST_P(graph_images, an_image_policy_answers_as_in_process) {
   ASSERT_TRUE(client.wait_live(2, 60s));
   auto in_process = policy::Policy::load(ckpt);
   for (uint64_t r = 0; r < 2; ++r) {
-    tp::ActionRequest req;
-    req.observation = random_observation(500 + r);
-    req.observation_dims = {2, 22};
-    std::mt19937 gen(static_cast<unsigned>(r));
-    req.image.resize(2 * kSide * kSide * 3);
-    for (auto& b : req.image) b = static_cast<uint8_t>(gen());
-    req.image_dims = {2, kSide, kSide, 3};
-    req.seed = 21 + r;
+    const auto req = random_image_request(500 + r, static_cast<unsigned>(r), kSide, 21 + r);
     const uint64_t id = client.send(req);
     auto reply = client.wait_reply(id, 20s);
     ASSERT_TRUE(reply) << "request " << r << " unanswered";
     ASSERT_EQ(reply->status, tp::Status::kOk) << reply->error;
     EXPECT_FALSE(reply->degraded) << reply->error;
-    policy::Observation ob;
-    ob.low_dim = torch::tensor(req.observation).reshape({1, 2, 22});
-    ob.image = torch::tensor(std::vector<uint8_t>(req.image.begin(), req.image.end()))
-                   .reshape({1, 2, kSide, kSide, 3})
-                   .permute({0, 1, 4, 2, 3});
+    const auto ob = in_process_observation(req);
     expect_close(reply->actions, in_process.act(ob, req.seed).actions, 1e-5, "image actions");
   }
   tp::ActionRequest bad;

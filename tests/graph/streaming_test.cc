@@ -8,7 +8,6 @@
 #include <condition_variable>
 #include <filesystem>
 #include <mutex>
-#include <random>
 #include <thread>
 
 #include <sys/wait.h>
@@ -22,6 +21,7 @@
 #include "sim_worker/collect.h"
 #include "sim_worker/suite.h"
 #include "tests/graph/graph_harness.h"
+#include "tests/graph/image_request.h"
 #include "transport/parameter_stream.h"
 
 namespace fdp::testing {
@@ -173,23 +173,12 @@ TEST(streaming, an_image_policy_takes_a_streamed_cnn_encoder) {
 
   auto reference = policy::Policy::load(a);
   for (const auto& m : sent) reference.inference_model().load_module(m.name, m.tensors, "test");
-  tp::ActionRequest req;
-  req.observation = random_observation(91);
-  req.observation_dims = {2, 22};
-  std::mt19937 gen(7);
-  req.image.resize(2 * kSide * kSide * 3);
-  for (auto& px : req.image) px = static_cast<uint8_t>(gen());
-  req.image_dims = {2, kSide, kSide, 3};
-  req.seed = 33;
+  const auto req = random_image_request(91, 7, kSide, 33);
   auto reply = client.wait_reply(client.send(req), 20s);
   ASSERT_TRUE(reply);
   ASSERT_EQ(reply->status, tp::Status::kOk) << reply->error;
   EXPECT_FALSE(reply->degraded) << reply->error;
-  policy::Observation ob;
-  ob.low_dim = torch::tensor(req.observation).reshape({1, 2, 22});
-  ob.image = torch::tensor(std::vector<uint8_t>(req.image.begin(), req.image.end()))
-                 .reshape({1, 2, kSide, kSide, 3})
-                 .permute({0, 1, 4, 2, 3});
+  const auto ob = in_process_observation(req);
   EXPECT_LE(max_diff(reply->actions, reference.act(ob, req.seed).actions), 1e-5);
   EXPECT_GT(max_diff(reply->actions, policy::Policy::load(a).act(ob, req.seed).actions), 1e-3)
       << "the graph still answers as A";
