@@ -22,13 +22,6 @@ double TaskReport::success_rate() const {
   return episodes.empty() ? 0.0 : static_cast<double>(successes()) / episodes.size();
 }
 
-double TaskReport::mean_length() const {
-  if (episodes.empty()) return 0;
-  double s = 0;
-  for (const auto& e : episodes) s += e.success ? e.first_success_step : e.length;
-  return s / episodes.size();
-}
-
 int EvalReport::successes() const {
   int n = 0;
   for (const auto& t : tasks) n += t.successes();

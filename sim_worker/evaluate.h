@@ -45,8 +45,6 @@ struct TaskReport {
   std::vector<EpisodeResult> episodes;
   int successes() const;
   double success_rate() const;
-  // Mean episode length, counting a successful episode up to its first success.
-  double mean_length() const;
 };
 
 struct EvalReport {

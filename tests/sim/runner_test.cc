@@ -235,13 +235,15 @@ TEST(sim_evaluate, ReportsSuccessLengthsAndJson) {
   EXPECT_EQ(scripted.successes(), 6);
   EXPECT_EQ(scripted.episodes(), 6);
   EXPECT_EQ(scripted.tasks[0].episodes[2].seed, 22u);
-  EXPECT_GT(scripted.tasks[1].mean_length(), 10);
-  EXPECT_LT(scripted.tasks[1].mean_length(), tasks[1]->max_steps());
+  // Mean steps count a successful episode up to its first success.
+  const double scripted_steps = to_report(scripted).tasks[1].mean_steps;
+  EXPECT_GT(scripted_steps, 10);
+  EXPECT_LT(scripted_steps, tasks[1]->max_steps());
   eo.policy_name = "hold";
   auto hold = evaluate(
       tasks, [] { return std::make_unique<HoldPolicy>(); }, eo);
   EXPECT_EQ(hold.successes(), 0);
-  EXPECT_DOUBLE_EQ(hold.tasks[0].mean_length(), tasks[0]->max_steps());
+  EXPECT_DOUBLE_EQ(to_report(hold).tasks[0].mean_steps, tasks[0]->max_steps());
   const auto js = report::to_json(to_report(hold));
   EXPECT_EQ(js["policy"], "hold");
   EXPECT_EQ(js["tasks"][1]["task"], "button-press");
