@@ -6,7 +6,7 @@
 #   4. launches the one-host graph (router, 4 actors, 4 simulation workers; fdp_launch) and
 #      evaluates it (fdp_ctl eval) on held-out initial states (seeds from 1000000; the
 #      demonstrations are from 0, and the table says whether any evaluated seed was trained on):
-#      success table 1;
+#      success table 1; the workers film each task's first episode (films/*.mp4);
 #   5. while the graph keeps serving, adds a fifth actor for the new task and adapts with
 #      new-component streaming to it (the router switches once the new actor serves);
 #   6. evaluates again on all four tasks: success table 2; prints latency figures and plots.
@@ -73,7 +73,7 @@ done
 tasks=$(IFS=,; echo "${old_tasks[*]}")
 step "evaluate the graph: $tasks, $episodes episodes each, spread over the workers"
 "$bin/deploy/ctl/fdp_ctl" eval --tasks "$tasks" --episodes "$episodes" --trained-on fdp.pb \
-  --json eval_before.json | tee table_before.txt
+  --json eval_before.json --video-dir films | tee table_before.txt
 
 step "add component 4 for $new_task while the graph serves (new-component, streamed)"
 "$bin/deploy/ctl/fdp_ctl" add-component --checkpoint "$out/fdp.pb" --component 4 --await-parameters \
@@ -99,4 +99,4 @@ step "done in $(($(date +%s) - start)) s"
 echo "before adding the component:"; cat table_before.txt
 echo "after:"; cat table_after.txt
 echo "latency (router):"; grep -E '^  router' status_after.txt || true
-echo "outputs in $out: loss.png success.png weights.png, eval_*.json, *.log"
+echo "outputs in $out: loss.png success.png weights.png, films/*.mp4, eval_*.json, *.log"

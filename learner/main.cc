@@ -215,7 +215,7 @@ int main(int argc, char** argv) {
         for (const auto& t : fdp::split_list(task)) tasks.push_back(fdp::sim::load_task(t));
       }
       act.ddpm = eval_sampler == "ddpm";
-      fdp::sim::parse_image_size(film_size, &film.width, &film.height);
+      fdp::parse_image_size(film_size, &film.width, &film.height);
       auto report = fdp::learner::evaluate_checkpoint(ckpt, tasks, eval, act, trace,
                                                       fdp::split_list(trained_on), film);
       fdp::sim::print_report(stdout, report);

@@ -33,9 +33,9 @@ TaskResult TaskResult::from(std::string task, int task_id, std::vector<Episode> 
 
 bool operator==(const Episode& a, const Episode& b) {
   return std::tie(a.index, a.seed, a.tag, a.success, a.steps, a.total_reward, a.worker, a.attempts,
-                  a.rerun, a.error) == std::tie(b.index, b.seed, b.tag, b.success, b.steps,
-                                                b.total_reward, b.worker, b.attempts, b.rerun,
-                                                b.error);
+                  a.rerun, a.error, a.video) == std::tie(b.index, b.seed, b.tag, b.success, b.steps,
+                                                         b.total_reward, b.worker, b.attempts,
+                                                         b.rerun, b.error, b.video);
 }
 
 bool operator==(const TaskResult& a, const TaskResult& b) {
@@ -45,8 +45,8 @@ bool operator==(const TaskResult& a, const TaskResult& b) {
 }
 
 bool operator==(const Distributed& a, const Distributed& b) {
-  return std::tie(a.eval_id, a.seconds, a.workers, a.reassigned, a.duplicates) ==
-         std::tie(b.eval_id, b.seconds, b.workers, b.reassigned, b.duplicates);
+  return std::tie(a.eval_id, a.seconds, a.workers, a.reassigned, a.duplicates, a.refused) ==
+         std::tie(b.eval_id, b.seconds, b.workers, b.reassigned, b.duplicates, b.refused);
 }
 
 std::pair<double, double> TaskResult::ci95() const { return wilson_interval(successes, episodes); }
@@ -86,11 +86,9 @@ json::Json to_json(const EvalReport& r) {
   for (const auto& [name, value] : r.metrics) j["metrics"][name] = json::finite(value);
   if (r.distributed) {
     const auto& d = *r.distributed;
-    j["distributed"] = {{"eval_id", d.eval_id},
-                        {"seconds", json::finite(d.seconds)},
-                        {"workers", d.workers},
-                        {"reassigned", d.reassigned},
-                        {"duplicates", d.duplicates}};
+    j["distributed"] = {{"eval_id", d.eval_id},       {"seconds", json::finite(d.seconds)},
+                        {"workers", d.workers},       {"reassigned", d.reassigned},
+                        {"duplicates", d.duplicates}, {"refused", d.refused}};
   } else {
     j["distributed"] = nullptr;
   }
@@ -120,7 +118,8 @@ json::Json to_json(const EvalReport& r) {
                                        {"worker", e.worker},
                                        {"attempts", e.attempts},
                                        {"rerun", e.rerun},
-                                       {"error", e.error}});
+                                       {"error", e.error},
+                                       {"video", e.video}});
     }
     j["tasks"].push_back(std::move(jt));
   }
@@ -144,6 +143,7 @@ Episode episode_from(const Json& e, int version, const std::string& where) {
   out.attempts = json::get_or<uint32_t>(e, "attempts", 1, where);
   out.rerun = json::get_or<bool>(e, "rerun", false, where);
   out.error = json::get_or<std::string>(e, "error", "", where);
+  out.video = json::get_or<std::string>(e, "video", "", where);
   return out;
 }
 
@@ -205,6 +205,7 @@ EvalReport from_json(const json::Json& j, const std::string& where) {
     }
     out.reassigned = json::get_or<uint64_t>(d, "reassigned", 0, w);
     out.duplicates = json::get_or<uint64_t>(d, "duplicates", 0, w);
+    out.refused = json::get_or<uint64_t>(d, "refused", 0, w);
     r.distributed = std::move(out);
   } else if (j.contains("eval_id")) {  // version 0 of fdp_ctl eval
     Distributed out;

@@ -12,11 +12,12 @@
 //    "seed", "episodes_per_task", "execute", "successes", "episodes", "success_rate",
 //    "held_out": true|false|null, "training_sources": [...], "overlapping_seeds": {task: [...]},
 //    "metrics": {name: number}, "distributed": null | {"eval_id", "seconds", "workers",
-//    "reassigned", "duplicates"},
+//    "reassigned", "duplicates", "refused"},
 //    "tasks": [{"task", "task_id", "episodes", "successes", "success_rate", "ci95_low",
 //               "ci95_high", "mean_steps", "not_run", "per_tag": {tag: {"episodes", "successes"}},
 //               "episodes_detail": [{"index", "seed", "tag", "success", "steps",
-//                                    "total_reward", "worker", "attempts", "rerun", "error"}]}]}
+//                                    "total_reward", "worker", "attempts", "rerun", "error",
+//                                    "video"}]}]}
 // "episodes" of a task counts the episodes that ran (an episode no worker could run is in
 // "not_run" and in the detail with its error); "steps" is the first success step of a
 // successful episode, else the steps executed.
@@ -46,6 +47,7 @@ struct Episode {
   uint32_t attempts = 1;
   bool rerun = false;
   std::string error;  // non-empty: it never ran
+  std::string video;  // a film of it (path), or ""
   bool ran() const { return error.empty(); }
 };
 
@@ -66,7 +68,7 @@ struct Distributed {
   std::string eval_id;
   double seconds = 0;
   std::vector<std::string> workers;
-  uint64_t reassigned = 0, duplicates = 0;
+  uint64_t reassigned = 0, duplicates = 0, refused = 0;  // refused: results not for their episode
 };
 bool operator==(const Episode& a, const Episode& b);
 bool operator==(const TaskResult& a, const TaskResult& b);

@@ -93,8 +93,7 @@ EpisodeResult record_episode(const std::shared_ptr<const Task>& task,
   eo.video_frames = &frames;
   const auto result = run_episode(env, *policy, eo);
   if (!request.video.empty())
-    write_video(request.video, frames, request.width, request.height,
-                1.0 / (kTimestep * kFrameSkip) / 2);
+    write_video(request.video, frames, request.width, request.height, film_fps());
   if (!request.sheet.empty())
     write_contact_sheet(request.sheet, frames, request.width, request.height);
   return result;

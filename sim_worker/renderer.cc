@@ -12,15 +12,6 @@
 
 namespace fdp::sim {
 
-void parse_image_size(const std::string& s, int* w, int* h) {
-  if (s.empty()) return;
-  int a = 0, b = 0;
-  char rest = 0;
-  if (std::sscanf(s.c_str(), "%dx%d%c", &a, &b, &rest) != 2 || a <= 0 || b <= 0 || a > 4096 ||
-      b > 4096)
-    fail("image size must be WxH within 1..4096 (e.g. 84x84), got '{}'", s);
-  *w = a, *h = b;
-}
 namespace {
 
 // libOSMesa (and the LLVM it pulls in, ~45 MB resident) is loaded on first use, so a process

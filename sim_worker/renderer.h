@@ -17,9 +17,6 @@ struct RenderOptions {
   int shadow_size = 0;
 };
 
-// "WxH" (e.g. "84x84") into *w, *h; "" leaves them as they are; anything else is an InputError.
-void parse_image_size(const std::string& s, int* w, int* h);
-
 class Renderer {
  public:
   // Renders `model` (which must outlive the renderer) at width x height (at most 4096 x 4096).

@@ -1,11 +1,19 @@
 #include "sim_worker/video.h"
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <atomic>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "common/atomic_file.h"
 #include "common/error.h"
+#include "sim_worker/layout.h"
 
 namespace fdp::sim {
 namespace {
@@ -24,13 +32,41 @@ size_t frame_count(const std::vector<uint8_t>& frames, int width, int height) {
 }
 }  // namespace
 
+double film_fps() { return 1.0 / (kTimestep * kFrameSkip) / 2; }
+
+std::vector<uint8_t> encode_video(const std::vector<uint8_t>& frames, int width, int height,
+                                  double fps) {
+  const size_t n = frame_count(frames, width, height);
+  // OpenCV encodes to files only: a private temporary, read back and removed.
+  static std::atomic<uint64_t> counter{0};
+  const auto tmp = std::filesystem::temp_directory_path() /
+                   fmt::format("fdp-film-{}-{}.mp4", ::getpid(), counter++);
+  struct Remove {
+    std::filesystem::path p;
+    ~Remove() {
+      std::error_code ec;
+      std::filesystem::remove(p, ec);
+    }
+  } remove{tmp};
+  {
+    cv::VideoWriter w(tmp.string(), cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps,
+                      cv::Size(width, height));
+    if (!w.isOpened()) fail("video {}: OpenCV cannot open an mp4v writer", tmp.string());
+    for (size_t i = 0; i < n; ++i) w.write(frame_bgr(frames, width, height, i));
+  }
+  std::ifstream in(tmp, std::ios::binary);
+  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                             std::istreambuf_iterator<char>());
+  if (!in.good() && !in.eof()) fail("video {}: cannot read the encoded file back", tmp.string());
+  if (bytes.empty()) fail("video: OpenCV wrote an empty file for {} frames", n);
+  return bytes;
+}
+
 void write_video(const std::string& path, const std::vector<uint8_t>& frames, int width, int height,
                  double fps) {
-  const size_t n = frame_count(frames, width, height);
-  cv::VideoWriter w(path, cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps,
-                    cv::Size(width, height));
-  if (!w.isOpened()) fail("video {}: OpenCV cannot open an mp4v writer", path);
-  for (size_t i = 0; i < n; ++i) w.write(frame_bgr(frames, width, height, i));
+  const auto bytes = encode_video(frames, width, height, fps);
+  files::write_atomically(
+      path, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()), "video");
 }
 
 void write_contact_sheet(const std::string& path, const std::vector<uint8_t>& frames, int width,

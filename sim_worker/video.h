@@ -6,7 +6,12 @@
 
 namespace fdp::sim {
 
-// frames: n x height x width x 3 RGB, top-down rows.
+// Frame rate of a film of an episode: half real time, so a person can follow it.
+double film_fps();
+// frames: n x height x width x 3 RGB, top-down rows. The mp4 (mp4v) as bytes.
+std::vector<uint8_t> encode_video(const std::vector<uint8_t>& frames, int width, int height,
+                                  double fps);
+// The same, written atomically to `path`.
 void write_video(const std::string& path, const std::vector<uint8_t>& frames, int width, int height,
                  double fps);
 // A grid of `count` evenly spaced frames (with their step numbers) written as PNG.

@@ -133,6 +133,8 @@ struct EpisodeRequest {
   std::string task_name;
   uint64_t seed = 0;
   uint32_t top_k = 0;
+  uint32_t video_width = 0;  // > 0: film the episode and send the mp4 back (EpisodeResult::video)
+  uint32_t video_height = 0;
 };
 
 struct EpisodeResult {
@@ -149,7 +151,13 @@ struct EpisodeResult {
   std::string eval_id;
   uint32_t attempt = 0;
   std::string error;
+  std::vector<uint8_t> video;  // mp4, when the request asked for one
 };
+
+// Bounds of an episode film on the wire: a worker sends nothing larger, a coordinator refuses
+// anything larger (a 320x240 film of a 150-step episode is about 0.3 MB).
+inline constexpr size_t kMaxEpisodeVideoBytes = size_t(32) << 20;
+inline constexpr uint32_t kMaxEpisodeVideoSide = 1920;
 
 struct Statistics {
   std::string source_id;

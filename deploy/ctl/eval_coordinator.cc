@@ -1,12 +1,15 @@
 #include "deploy/ctl/eval_coordinator.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <deque>
+#include <filesystem>
 #include <map>
 #include <mutex>
 #include <set>
 
+#include "common/atomic_file.h"
 #include "common/confidence.h"
 #include "common/error.h"
 #include "common/log.h"
@@ -27,6 +30,52 @@ struct Worker {
 // A worker idle in a heartbeat this long after a request was written never got it (its reader
 // had not matched our writer yet): the request is written again.
 constexpr std::chrono::milliseconds kLostRequest{2500};
+
+// Why a peer's result cannot be the answer to episode `e`, or "".
+std::string mismatch(const tp::EpisodeResult& r, const EpisodeOutcome& e) {
+  if (r.task_name != e.task || r.seed != e.seed)
+    return fmt::format("it names task '{}' seed {}, the episode is '{}' seed {}",
+                       r.task_name.substr(0, 64), r.seed, e.task, e.seed);
+  if (r.attempt >= e.attempts)
+    return fmt::format("attempt {} was never sent (attempts: {})", r.attempt, e.attempts);
+  if (!r.video.empty() && !e.filmed) return "it carries a film nobody asked for";
+  return "";
+}
+
+// A film is written only if it is within bounds and an mp4 (an ISO BMFF 'ftyp' box first).
+std::string film_problem(const std::vector<uint8_t>& v) {
+  if (v.empty()) return "no film came with the result";
+  if (v.size() > tp::kMaxEpisodeVideoBytes)
+    return fmt::format("film of {} bytes exceeds the limit of {}", v.size(),
+                       tp::kMaxEpisodeVideoBytes);
+  if (v.size() < 8 || std::string(v.begin() + 4, v.begin() + 8) != "ftyp")
+    return fmt::format("film of {} bytes is not an mp4 (no 'ftyp' box)", v.size());
+  return "";
+}
+
+std::string film_name(const EpisodeOutcome& e) {
+  std::string name = e.task;
+  for (auto& ch : name)
+    if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '-' && ch != '_') ch = '_';
+  return fmt::format("{}_seed{}.mp4", name, e.seed);
+}
+
+void keep_film(const tp::EpisodeResult& r, EpisodeOutcome& e, const std::string& dir) {
+  if (const auto why = film_problem(r.video); !why.empty()) {
+    logger()->warn("episode {} ({} seed {}) from {}: {}", e.index, e.task, e.seed, r.worker_id,
+                   why);
+    return;
+  }
+  const auto path = (std::filesystem::path(dir) / film_name(e)).string();
+  try {
+    files::write_atomically(
+        path, std::string_view(reinterpret_cast<const char*>(r.video.data()), r.video.size()),
+        "episode film");
+    e.video = path;
+  } catch (const std::exception& ex) {
+    logger()->error("episode {} ({} seed {}): {}", e.index, e.task, e.seed, ex.what());
+  }
+}
 }  // namespace
 
 bool EvalOutcome::complete() const {
@@ -37,6 +86,18 @@ EvalOutcome run_evaluation(GraphMonitor& monitor, const EvalPlan& plan,
                            const EvalSettings& settings) {
   if (plan.tasks.empty()) fail("eval: no task given");
   if (plan.episodes <= 0) fail("eval: --episodes must be positive, got {}", plan.episodes);
+  if (!plan.video_dir.empty()) {
+    if (plan.videos < 0) fail("eval: --videos must be >= 0, got {}", plan.videos);
+    if (plan.video_width == 0 || plan.video_height == 0 ||
+        plan.video_width > tp::kMaxEpisodeVideoSide || plan.video_height > tp::kMaxEpisodeVideoSide)
+      fail("eval: --video-size {}x{}: each side must be in 1..{}", plan.video_width,
+           plan.video_height, tp::kMaxEpisodeVideoSide);
+    std::error_code ec;
+    std::filesystem::create_directories(plan.video_dir, ec);
+    if (ec || !std::filesystem::is_directory(plan.video_dir))
+      fail("eval: --video-dir {}: cannot create the directory ({})", plan.video_dir,
+           ec ? ec.message() : "a file is in the way");
+  }
   EvalOutcome out;
   // Unique across runs of this process too: results of an earlier evaluation are not ours.
   out.eval_id = fmt::format("{}-{}", process::make_id("eval"),
@@ -50,6 +111,7 @@ EvalOutcome run_evaluation(GraphMonitor& monitor, const EvalPlan& plan,
       e.index = out.episodes.size();
       e.task = plan.tasks[t];
       e.seed = plan.seed + static_cast<uint64_t>(k);
+      e.filmed = !plan.video_dir.empty() && k < plan.videos;
       evaluated[e.task].push_back(e.seed);
       out.episodes.push_back(e);
     }
@@ -127,6 +189,12 @@ EvalOutcome run_evaluation(GraphMonitor& monitor, const EvalPlan& plan,
     for (const auto& r : got) {
       if (r.episode_index >= out.episodes.size()) continue;
       auto& e = out.episodes[r.episode_index];
+      if (const auto why = mismatch(r, e); !why.empty()) {
+        ++out.refused;
+        logger()->warn("result for episode {} from {} refused: {}", r.episode_index,
+                       r.worker_id.substr(0, 64), why);
+        continue;
+      }
       auto wit = workers.find(r.worker_id);
       if (wit != workers.end() && wit->second.running == r.episode_index)
         wit->second.running.reset();
@@ -153,6 +221,7 @@ EvalOutcome run_evaluation(GraphMonitor& monitor, const EvalPlan& plan,
       e.total_reward = r.total_reward;
       e.task_id = r.task_id;
       e.worker = r.worker_id;
+      if (e.filmed) keep_film(r, e, plan.video_dir);
       ++counted;
       if (settings.progress) settings.progress(counted, out.episodes.size());
     }
@@ -182,6 +251,10 @@ EvalOutcome run_evaluation(GraphMonitor& monitor, const EvalPlan& plan,
         req.task_name = e.task;
         req.seed = e.seed;
         req.top_k = plan.top_k;
+        if (e.filmed) {
+          req.video_width = plan.video_width;
+          req.video_height = plan.video_height;
+        }
         requests.write(req);
         w.running = index;
         w.since = w.sent = now;
@@ -220,7 +293,8 @@ report::EvalReport to_report(const EvalOutcome& o, const EvalPlan& plan) {
   r.seed = plan.seed;
   r.episodes_per_task = plan.episodes;
   r.seed_check = o.seed_check;
-  r.distributed = report::Distributed{o.eval_id, o.seconds, o.workers, o.reassigned, o.duplicates};
+  r.distributed =
+      report::Distributed{o.eval_id, o.seconds, o.workers, o.reassigned, o.duplicates, o.refused};
   // Episodes are grouped by task, in the plan's order.
   std::vector<report::Episode> eps;
   std::string task;
@@ -245,6 +319,7 @@ report::EvalReport to_report(const EvalOutcome& o, const EvalPlan& plan) {
     re.worker = e.worker;
     re.attempts = e.attempts;
     re.rerun = e.rerun;
+    re.video = e.video;
     re.error = !e.error.empty() ? e.error : e.done ? "" : "not run";
     if (e.done && e.error.empty()) task_id = e.task_id;
     eps.push_back(std::move(re));
@@ -275,6 +350,15 @@ void print_table(std::FILE* f, const EvalOutcome& o, const EvalPlan& plan) {
                o.workers.size(), o.seconds, rerun.size(), rerun.empty() ? "" : ": ",
                fmt::format("{}", fmt::join(rerun, ", ")).c_str(),
                static_cast<unsigned long long>(o.duplicates));
+  if (o.refused)
+    std::fprintf(f, "%llu results refused (wrong task, seed or attempt: see the log)\n",
+                 static_cast<unsigned long long>(o.refused));
+  for (const auto& e : o.episodes) {
+    if (!e.filmed || !e.done || !e.error.empty()) continue;
+    std::fprintf(f, "film of %s seed %llu (%s): %s\n", e.task.c_str(),
+                 static_cast<unsigned long long>(e.seed), e.success ? "success" : "failure",
+                 e.video.empty() ? "none came (see the log)" : e.video.c_str());
+  }
   std::fprintf(f, "initial states %s\n", o.seed_check.summary().c_str());
 }
 

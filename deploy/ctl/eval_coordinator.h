@@ -10,6 +10,11 @@
 //   - The first result of an episode counts; later ones (the lost worker answering after all)
 //     are counted as duplicates and ignored, so every episode is counted exactly once.
 //   - An episode a worker could not run (error in the result) is retried up to `max_attempts`.
+//   - A result whose task or seed is not its episode's, or whose attempt was never sent, is
+//     refused (logged, not counted).
+//   - Films: the first `videos` episodes of each task are filmed by the worker that runs them
+//     (EpisodeRequest::video_width/height); the counted attempt's mp4 is written atomically to
+//     `video_dir`/<task>_seed<seed>.mp4 and named in the report.
 #include <chrono>
 #include <cstdint>
 #include <functional>
@@ -28,6 +33,9 @@ struct EvalPlan {
   uint64_t seed = data::kFirstEvalSeed;  // of each task's first episode (held out by default)
   uint32_t top_k = 0;
   data::TrainingSeeds trained_on;  // the outcome says whether any evaluated seed is among them
+  std::string video_dir;           // "": no films
+  int videos = 1;                  // with video_dir: episodes filmed per task (its first ones)
+  uint32_t video_width = 320, video_height = 240;
 };
 
 struct EvalSettings {
@@ -49,15 +57,17 @@ struct EpisodeOutcome {
   double total_reward = 0;
   std::string worker;  // who ran the counted attempt
   uint32_t attempts = 0;
-  bool rerun = false;  // assigned more than once
-  std::string error;   // the last error, when it never ran
+  bool rerun = false;   // assigned more than once
+  std::string error;    // the last error, when it never ran
+  bool filmed = false;  // a film was asked for
+  std::string video;    // where its film was written; "" if none came (filmed: see the log)
 };
 
 struct EvalOutcome {
   std::string eval_id;
   std::vector<EpisodeOutcome> episodes;
   std::vector<std::string> workers;  // every worker that got an episode
-  uint64_t duplicates = 0, reassigned = 0;
+  uint64_t duplicates = 0, reassigned = 0, refused = 0;
   double seconds = 0;
   data::SeedCheck seed_check;
   bool complete() const;

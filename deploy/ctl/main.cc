@@ -58,6 +58,13 @@ int main(int argc, char** argv) {
                    "comma-separated: the report says whether any evaluated seed is among them");
   eval->add_option("--top-k", plan.top_k, "components per request (0: all)");
   eval->add_option("--json", json, "write the results as JSON");
+  eval->add_option("--video-dir", plan.video_dir,
+                   "the workers film a sample of episodes: mp4s written here");
+  eval->add_option("--videos", plan.videos,
+                   "with --video-dir: episodes filmed per task (first ones)")
+      ->check(CLI::NonNegativeNumber);
+  std::string video_size = "320x240";
+  eval->add_option("--video-size", video_size, "WxH of the films");
   eval->add_option("--worker-timeout-ms", worker_timeout_ms, "a worker unheard this long is lost");
   eval->add_option("--wait-workers-ms", wait_workers_ms, "give up after this long with no worker");
   for (auto* c : {status, freeze, unfreeze, remove, add_cmd, eval}) {
@@ -84,6 +91,9 @@ int main(int argc, char** argv) {
     }
     if (*eval) {
       plan.tasks = fdp::split_list(tasks);
+      int w = 0, h = 0;
+      fdp::parse_image_size(video_size, &w, &h);
+      plan.video_width = uint32_t(w), plan.video_height = uint32_t(h);
       if (!trained_on.empty())
         plan.trained_on = fdp::data::TrainingSeeds::of_files(fdp::split_list(trained_on));
       settings.worker_timeout = std::chrono::milliseconds(worker_timeout_ms);

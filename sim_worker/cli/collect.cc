@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "common/progress.h"
+#include "common/strings.h"
 #include "sim_worker/collect.h"
 #include "sim_worker/renderer.h"
 #include "sim_worker/suite.h"

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "common/error.h"
+#include "common/strings.h"
 #include "data/dataset.h"
 #include "sim_worker/env.h"
 #include "sim_worker/layout.h"
@@ -63,8 +64,7 @@ int replay(const ReplayArgs& a, const std::string& tasks_dir) {
       renderer.render(env.data(), task->camera(film.camera), frame);
       frames.insert(frames.end(), frame.begin(), frame.end());
     }
-    if (!film.video.empty())
-      write_video(film.video, frames, w, h, 1.0 / (kTimestep * kFrameSkip) / 2);
+    if (!film.video.empty()) write_video(film.video, frames, w, h, film_fps());
     if (!film.sheet.empty()) write_contact_sheet(film.sheet, frames, w, h);
   }
   return rep.bitwise_equal ? 0 : 2;

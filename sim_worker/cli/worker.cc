@@ -4,6 +4,7 @@
 #include <cstdio>
 
 #include "common/signals.h"
+#include "common/strings.h"
 #include "sim_worker/remote/episode_worker.h"
 #include "sim_worker/renderer.h"
 

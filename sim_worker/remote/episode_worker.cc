@@ -1,5 +1,6 @@
 #include "sim_worker/remote/episode_worker.h"
 
+#include "common/error.h"
 #include "common/log.h"
 #include "common/process_info.h"
 #include "sim_worker/collect.h"
@@ -7,11 +8,26 @@
 #include "sim_worker/runner.h"
 #include "sim_worker/suite.h"
 #include "sim_worker/task.h"
+#include "sim_worker/video.h"
 
 namespace fdp::sim::remote {
 namespace tp = fdp::transport;
 namespace {
 auto logger() { return log::get("sim"); }
+
+// The episode's result keeps its outcome when its film cannot be sent: the coordinator reports
+// the missing film.
+void attach_film(tp::EpisodeResult& m, const std::vector<uint8_t>& frames, int width, int height) {
+  try {
+    auto bytes = encode_video(frames, width, height, film_fps());
+    if (bytes.size() > tp::kMaxEpisodeVideoBytes)
+      fail("{} bytes, over the limit of {}", bytes.size(), tp::kMaxEpisodeVideoBytes);
+    m.video = std::move(bytes);
+  } catch (const std::exception& e) {
+    logger()->warn("episode {} ({} seed {}): no film sent: {}", m.episode_index, m.task_name,
+                   m.seed, e.what());
+  }
+}
 }  // namespace
 
 EpisodeWorker::EpisodeWorker(std::shared_ptr<tp::Participant> participant,
@@ -94,7 +110,21 @@ tp::EpisodeResult EpisodeWorker::run(const tp::EpisodeRequest& r) {
       eo.renderer = renderer.get();
       eo.camera_id = task->camera(options_.camera);
     }
+    // A film for the coordinator, from the task's own camera at the size it asked for.
+    std::vector<uint8_t> frames;
+    std::unique_ptr<Renderer> film;
+    if (r.video_width > 0 || r.video_height > 0) {
+      if (r.video_width == 0 || r.video_height == 0 || r.video_width > tp::kMaxEpisodeVideoSide ||
+          r.video_height > tp::kMaxEpisodeVideoSide)
+        fail("video size {}x{}: each side must be in 1..{}", r.video_width, r.video_height,
+             tp::kMaxEpisodeVideoSide);
+      film = std::make_unique<Renderer>(task->model(), int(r.video_width), int(r.video_height));
+      eo.video = film.get();
+      eo.video_camera_id = task->camera("");
+      eo.video_frames = &frames;
+    }
     const auto res = run_episode(*env, policy, eo);
+    if (film) attach_film(m, frames, int(r.video_width), int(r.video_height));
     m.task_id = static_cast<uint32_t>(res.task_id);
     m.success = res.success;
     m.steps = static_cast<uint32_t>(res.success ? res.first_success_step : res.length);

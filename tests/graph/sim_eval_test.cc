@@ -321,11 +321,15 @@ TEST(graph_sim, ctl_eval_of_an_image_policy_over_rendering_workers_matches_in_pr
   std::vector<std::unique_ptr<ChildProcess>> workers;
   ASSERT_TRUE(start_workers(2, dds, {"--images", "16x16"}, workers));
   const auto json = (dir / "eval.json").string();
-  std::vector<std::string> argv = {FDP_CTL_BIN,  "eval",
-                                   "--tasks",    "reach",
-                                   "--episodes", std::to_string(episodes),
-                                   "--seed",     std::to_string(seed),
-                                   "--json",     json};
+  const auto films = dir / "films";
+  std::vector<std::string> argv = {FDP_CTL_BIN,    "eval",
+                                   "--tasks",      "reach",
+                                   "--episodes",   std::to_string(episodes),
+                                   "--seed",       std::to_string(seed),
+                                   "--json",       json,
+                                   "--video-dir",  films.string(),
+                                   "--videos",     "2",
+                                   "--video-size", "48x32"};
   argv.insert(argv.end(), dds.begin(), dds.end());
   ChildProcess ctl(argv);
   auto status = ctl.wait(240s);
@@ -336,6 +340,25 @@ TEST(graph_sim, ctl_eval_of_an_image_policy_over_rendering_workers_matches_in_pr
   const auto check = expect_ctl_report_matches(text, report);
   // (Without the frames every request is refused, so no episode could have run.)
   EXPECT_EQ(check.episodes, size_t(episodes));
+  // --video-dir: the workers filmed the first two episodes (one frame per state) and the report
+  // names the films; the others were not filmed.
+  const auto ctl_report = report::read(json);
+  const auto& detail = ctl_report.tasks.at(0).detail;
+  ASSERT_EQ(detail.size(), size_t(episodes));
+  for (size_t k = 0; k < detail.size(); ++k) {
+    const auto path = films / fmt::format("reach_seed{}.mp4", seed + k);
+    if (k >= 2) {
+      EXPECT_TRUE(detail[k].video.empty()) << detail[k].video;
+      EXPECT_FALSE(std::filesystem::exists(path)) << path;
+      continue;
+    }
+    EXPECT_EQ(detail[k].video, path.string());
+    cv::VideoCapture worker_film(path.string());
+    ASSERT_TRUE(worker_film.isOpened()) << path;
+    int n = 0;
+    for (cv::Mat f; worker_film.read(f); ++n) EXPECT_EQ(f.cols, 48);
+    if (!detail[k].success) EXPECT_EQ(n, sim::load_task("reach")->max_steps() + 1) << path;
+  }
 
   // fdp_sim eval --policy router --images renders and sends them too (it fails without).
   const auto sim_json = (dir / "sim_eval.json").string();

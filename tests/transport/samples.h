@@ -182,6 +182,7 @@ inline tp::EpisodeResult make_episode() {
   m.eval_id = "eval-h-7";
   m.attempt = 1;
   m.error = "";
+  m.video = {0, 0, 0, 0x18, 'f', 't', 'y', 'p', 0xff};
   return m;
 }
 inline tp::EpisodeRequest make_episode_request() {
@@ -193,6 +194,8 @@ inline tp::EpisodeRequest make_episode_request() {
   m.task_name = "door-open";
   m.seed = 1234567890123ull;
   m.top_k = 2;
+  m.video_width = 320;
+  m.video_height = 240;
   return m;
 }
 inline void expect_eq(const tp::EpisodeRequest& a, const tp::EpisodeRequest& b) {
@@ -203,6 +206,8 @@ inline void expect_eq(const tp::EpisodeRequest& a, const tp::EpisodeRequest& b) 
   EXPECT_EQ(a.task_name, b.task_name);
   EXPECT_EQ(a.seed, b.seed);
   EXPECT_EQ(a.top_k, b.top_k);
+  EXPECT_EQ(a.video_width, b.video_width);
+  EXPECT_EQ(a.video_height, b.video_height);
 }
 inline void expect_eq(const tp::EpisodeResult& a, const tp::EpisodeResult& b) {
   EXPECT_EQ(a.worker_id, b.worker_id);
@@ -218,6 +223,7 @@ inline void expect_eq(const tp::EpisodeResult& a, const tp::EpisodeResult& b) {
   EXPECT_EQ(a.eval_id, b.eval_id);
   EXPECT_EQ(a.attempt, b.attempt);
   EXPECT_EQ(a.error, b.error);
+  EXPECT_EQ(a.video, b.video);
 }
 
 inline tp::Statistics make_statistics() {

@@ -82,7 +82,9 @@
   F(attempt) \
   F(task_name) \
   F(seed) \
-  F(top_k)
+  F(top_k) \
+  F(video_width) \
+  F(video_height)
 
 #define FDP_FIELDS_EpisodeResult(F) \
   F(worker_id) \
@@ -97,7 +99,8 @@
   F(policy) \
   F(eval_id) \
   F(attempt) \
-  F(error)
+  F(error) \
+  F(video)
 
 #define FDP_FIELDS_Statistics(F) \
   F(source_id) \
