@@ -8,4 +8,6 @@ fdp_library(learner
   DEPS fdp::policy fdp::data fdp::sim fdp::transport
   PRIVATE_DEPS ${OpenCV_LIBS})
 target_include_directories(fdp_learner_lib PRIVATE ${OpenCV_INCLUDE_DIRS})
-fdp_executable(fdp_learner SOURCES main.cc DEPS fdp::learner)
+fdp_executable(fdp_learner
+  SOURCES main.cc cli/toy.cc cli/train.cc cli/eval.cc cli/plots.cc
+  DEPS fdp::learner)
