@@ -306,25 +306,66 @@ void RouterService::try_grow() {
   pending_growth_.reset();
 }
 
+std::chrono::microseconds RouterService::budget_of(const Pending& p) const {
+  return p.request.deadline_us > 0 ? std::chrono::microseconds(p.request.deadline_us)
+                                   : std::chrono::microseconds(options_.request_deadline);
+}
+
 void RouterService::serve(std::vector<Pending>& batch) {
   torch::NoGradGuard no_grad;
   apply_pending_modules();
   try_grow();
-  const auto& c = policy_.config();
-  const int64_t k = policy_.num_components();
   requests_total_ += batch.size();
+  const auto admitted = admit(batch);
+  if (admitted.requests.empty()) return;
+  const auto available = availability(admitted);
+  if (!available) return;
 
-  // Parse; malformed requests are answered at once and leave the batch, and so do requests
-  // whose deadline passed while they were queued (their client has stopped waiting: computing
-  // them would only delay the others).
+  // One conditioning and one router evaluation for the whole batch.
+  std::vector<torch::Tensor> low_dim, task_id, image;
+  for (const auto& p : admitted.parsed) {
+    low_dim.push_back(p.obs.low_dim);
+    if (p.obs.task_id.defined()) task_id.push_back(p.obs.task_id);
+    if (p.obs.image.defined()) image.push_back(p.obs.image);
+  }
+  policy::Observation obs;
+  obs.low_dim = torch::cat(low_dim);
+  if (!task_id.empty()) obs.task_id = torch::cat(task_id);
+  if (!image.empty()) obs.image = torch::cat(image);
+  const auto cond = policy_.encode(obs);
+  const auto plan = plan_batch(policy_.route(cond), admitted, *available);
+
+  // The batch waits for actors until its most patient request's deadline: the most urgent
+  // one's would let one client with a tiny budget cut every step short and fail the requests
+  // batched with it. Each step still waits at most the step deadline.
+  auto deadline = Clock::time_point::min();
+  std::vector<uint64_t> seeds;
+  for (auto* p : admitted.requests) {
+    deadline = std::max(deadline, deadline_of(*p));
+    seeds.push_back(p->request.seed);
+  }
+  ++batch_id_;
+  score_->wait_until_ready(available->live, std::chrono::milliseconds(1000));
+  score_->begin(batch_id_, plan.merged.components, deadline, available->live);
+  policy::SeededNoise noise(seeds, admitted.rows);
+  const auto& c = policy_.config();
+  const int64_t steps = options_.steps > 0 ? options_.steps : c.scheduler().inference_steps();
+  const bool ddpm = options_.ddpm || c.scheduler().kind() == pb::SchedulerConfig::DDPM;
+  auto x = policy::sample(policy_.schedule(),
+                          ddpm ? policy::SamplerKind::kDdpm : policy::SamplerKind::kDdim, steps,
+                          *score_, cond, plan.merged, noise, c.horizon(), c.action_dim());
+  const auto actions = policy_.inference_model().normaliser().action.unnormalise(x).contiguous();
+  batch_sizes_.add(static_cast<double>(admitted.requests.size()));
+  batch_rows_sum_ += admitted.requests.size();
+  batch_max_ = std::max<uint64_t>(batch_max_, admitted.requests.size());
+  reply_all(admitted, plan, *available, actions);
+}
+
+RouterService::Admitted RouterService::admit(std::vector<Pending>& batch) {
+  // Requests whose deadline passed while they were queued are answered without computing: their
+  // client has stopped waiting, and computing them would only delay the others.
   const auto now = Clock::now();
-  auto budget_of = [&](const Pending& p) {
-    return p.request.deadline_us > 0 ? std::chrono::microseconds(p.request.deadline_us)
-                                     : std::chrono::microseconds(options_.request_deadline);
-  };
-  auto deadline_of = [&](const Pending& p) { return p.received + budget_of(p); };
-  std::vector<Pending*> valid;
-  std::vector<ParsedRequest> parsed;
+  Admitted out;
   for (auto& p : batch) {
     if (deadline_of(p) <= now) {
       ++expired_;
@@ -336,177 +377,157 @@ void RouterService::serve(std::vector<Pending>& batch) {
       continue;
     }
     try {
-      parsed.push_back(parse_request(p.request, c));
-      valid.push_back(&p);
+      out.parsed.push_back(parse_request(p.request, policy_.config()));
+      out.requests.push_back(&p);
+      out.rows.push_back(out.parsed.back().rows);
     } catch (const InputError& e) {
       ++bad_requests_;
       logger()->warn("request {} from {}: {}", p.request.request_id, p.request.client_id, e.what());
       reply_error(p.request, tp::Status::kBadRequest, e.what());
     }
   }
-  if (valid.empty()) return;
+  return out;
+}
 
+std::optional<RouterService::Availability> RouterService::availability(const Admitted& admitted) {
+  const int64_t k = policy_.num_components();
   const auto live = registry_.live();
   if (live.empty()) {
     const auto msg = fmt::format(
-        "no live component: none of this router's {} components is "
-        "announced as serving and alive",
+        "no live component: none of this router's {} components is announced as serving and "
+        "alive",
         k);
-    for (auto* p : valid) reply_error(p->request, tp::Status::kUnavailable, msg);
-    failed_ += valid.size();
-    return;
+    for (auto* p : admitted.requests) reply_error(p->request, tp::Status::kUnavailable, msg);
+    failed_ += admitted.requests.size();
+    return std::nullopt;
   }
-  // Not live, or quarantined after missing a step deadline: left out of the plan (the others'
-  // weights renormalised), as if not live; quarantined ones are still probed.
-  std::vector<int64_t> mask, live_indices, quarantined;
+  Availability out;
   // Once per batch: quarantined() also releases components a new actor now serves.
   const auto& held_out = score_->quarantined();
-  {
-    std::set<int64_t> up;
-    for (const auto& l : live) {
-      up.insert(l.index);
-      live_indices.push_back(l.index);
-    }
-    for (int64_t i = 0; i < k; ++i) {
-      if (!up.count(i)) {
-        mask.push_back(i);
-      } else if (held_out.count(i)) {
-        mask.push_back(i);
-        quarantined.push_back(i);
-      }
+  std::set<int64_t> up;
+  for (const auto& l : live) {
+    up.insert(l.index);
+    out.live.push_back(l.index);
+  }
+  for (int64_t i = 0; i < k; ++i) {
+    if (!up.count(i)) {
+      out.mask.push_back(i);
+    } else if (held_out.count(i)) {
+      out.mask.push_back(i);
+      out.quarantined.push_back(i);
     }
   }
+  return out;
+}
 
-  // One conditioning and one router evaluation for the whole batch.
-  std::vector<torch::Tensor> low_dim, task_id, image;
-  std::vector<uint64_t> seeds;
-  std::vector<int64_t> counts;
-  for (auto& p : parsed) {
-    low_dim.push_back(p.obs.low_dim);
-    if (p.obs.task_id.defined()) task_id.push_back(p.obs.task_id);
-    if (p.obs.image.defined()) image.push_back(p.obs.image);
-    counts.push_back(p.rows);
-  }
-  for (auto* p : valid) seeds.push_back(p->request.seed);
-  policy::Observation obs;
-  obs.low_dim = torch::cat(low_dim);
-  if (!task_id.empty()) obs.task_id = torch::cat(task_id);
-  if (!image.empty()) obs.image = torch::cat(image);
-  auto cond = policy_.encode(obs);
-  auto weights = policy_.route(cond);
+RouterService::BatchPlan RouterService::plan_batch(const torch::Tensor& weights,
+                                                   const Admitted& admitted,
+                                                   const Availability& available) {
   const bool softmax = policy_.inference_model().router()->softmax_mode();
-
-  // Each request's plan (its own top-k), merged into one plan over the union of components.
-  std::vector<policy::ComponentPlan> plans;
-  std::vector<std::vector<int64_t>> ideal;
+  BatchPlan out;
   std::set<int64_t> all;
   int64_t row = 0;
-  for (size_t j = 0; j < valid.size(); ++j) {
-    auto w = weights.narrow(0, row, counts[j]);
-    const int64_t top_k = valid[j]->request.top_k;
-    plans.push_back(policy::plan_components(w, top_k, mask, softmax));
-    ideal.push_back(policy::plan_components(w, top_k, {}, softmax).components);
-    all.insert(plans.back().components.begin(), plans.back().components.end());
-    row += counts[j];
+  for (size_t j = 0; j < admitted.requests.size(); ++j) {
+    const auto w = weights.narrow(0, row, admitted.rows[j]);
+    const int64_t top_k = admitted.requests[j]->request.top_k;
+    out.per_request.push_back(policy::plan_components(w, top_k, available.mask, softmax));
+    out.ideal.push_back(policy::plan_components(w, top_k, {}, softmax).components);
+    all.insert(out.per_request.back().components.begin(), out.per_request.back().components.end());
+    row += admitted.rows[j];
   }
-  policy::ComponentPlan plan;
-  plan.components.assign(all.begin(), all.end());
-  plan.weights = torch::zeros({row, static_cast<int64_t>(plan.components.size())});
+  auto& merged = out.merged;
+  merged.components.assign(all.begin(), all.end());
+  merged.weights = torch::zeros({row, static_cast<int64_t>(merged.components.size())});
   row = 0;
-  for (size_t j = 0; j < valid.size(); ++j) {
-    for (size_t i = 0; i < plans[j].components.size(); ++i) {
+  for (size_t j = 0; j < admitted.requests.size(); ++j) {
+    const auto& own = out.per_request[j];
+    for (size_t i = 0; i < own.components.size(); ++i) {
       const auto pos =
-          std::find(plan.components.begin(), plan.components.end(), plans[j].components[i]) -
-          plan.components.begin();
-      plan.weights.narrow(0, row, counts[j]).select(1, pos).copy_(plans[j].weights.select(1, i));
+          std::find(merged.components.begin(), merged.components.end(), own.components[i]) -
+          merged.components.begin();
+      merged.weights.narrow(0, row, admitted.rows[j])
+          .select(1, pos)
+          .copy_(own.weights.select(1, i));
     }
-    row += counts[j];
+    row += admitted.rows[j];
   }
+  return out;
+}
 
-  // The batch waits for actors until its most patient request's deadline: the most urgent
-  // one's would let one client with a tiny budget cut every step short and fail the requests
-  // batched with it. Each step still waits at most the step deadline.
-  auto deadline = Clock::time_point::min();
-  for (auto* p : valid) deadline = std::max(deadline, deadline_of(*p));
-  ++batch_id_;
-  score_->wait_until_ready(live_indices, std::chrono::milliseconds(1000));
-  score_->begin(batch_id_, plan.components, deadline, live_indices);
-  policy::SeededNoise noise(seeds, counts);
-  const int64_t steps = options_.steps > 0 ? options_.steps : c.scheduler().inference_steps();
-  const bool ddpm = options_.ddpm || c.scheduler().kind() == pb::SchedulerConfig::DDPM;
-  auto x = policy::sample(policy_.schedule(),
-                          ddpm ? policy::SamplerKind::kDdpm : policy::SamplerKind::kDdim, steps,
-                          *score_, cond, plan, noise, c.horizon(), c.action_dim());
-  auto actions = policy_.inference_model().normaliser().action.unnormalise(x).contiguous();
+void RouterService::reply_all(const Admitted& admitted, const BatchPlan& plan,
+                              const Availability& available, const torch::Tensor& actions) {
   const auto done = Clock::now();
-
-  batch_sizes_.add(static_cast<double>(valid.size()));
-  batch_rows_sum_ += valid.size();
-  batch_max_ = std::max<uint64_t>(batch_max_, valid.size());
+  const auto& c = policy_.config();
+  const int64_t k = policy_.num_components();
+  const bool softmax = policy_.inference_model().router()->softmax_mode();
   const auto& versions = score_->versions();
   const auto& lost = score_->lost_rows();
   std::string why;
   for (const auto& e : score_->events()) why += (why.empty() ? "" : "; ") + e;
-  row = 0;
-  for (size_t j = 0; j < valid.size(); ++j) {
-    const auto& req = valid[j]->request;
+  int64_t row = 0;
+  for (size_t j = 0; j < admitted.requests.size(); ++j) {
+    const auto& req = admitted.requests[j]->request;
+    const auto& own = plan.per_request[j];
+    const int64_t rows = admitted.rows[j];
     bool lost_any = false;
-    for (int64_t b = row; b < row + counts[j]; ++b) lost_any |= lost.count(b) > 0;
+    for (int64_t b = row; b < row + rows; ++b) lost_any |= lost.count(b) > 0;
     if (lost_any) {
-      reply_error(
-          req,
-          done > deadline_of(*valid[j]) ? tp::Status::kDeadlineExceeded : tp::Status::kUnavailable,
-          fmt::format("every component of the request's plan [{}] stopped answering: {}",
-                      fmt::join(plans[j].components, ","), why));
+      reply_error(req,
+                  done > deadline_of(*admitted.requests[j]) ? tp::Status::kDeadlineExceeded
+                                                            : tp::Status::kUnavailable,
+                  fmt::format("every component of the request's plan [{}] stopped answering: {}",
+                              fmt::join(own.components, ","), why));
       ++failed_;
-      row += counts[j];
+      row += rows;
       continue;
     }
     tp::ActionReply reply;
     reply.client_id = req.client_id;
     reply.request_id = req.request_id;
     reply.sent_time_ns = req.sent_time_ns;
-    auto a = actions.narrow(0, row, counts[j]).contiguous();
+    auto a = actions.narrow(0, row, rows).contiguous();
     reply.actions.assign(a.data_ptr<float>(), a.data_ptr<float>() + a.numel());
-    if (parsed[j].batched) reply.action_dims.push_back(static_cast<uint32_t>(counts[j]));
+    if (admitted.parsed[j].batched) reply.action_dims.push_back(static_cast<uint32_t>(rows));
     reply.action_dims.push_back(static_cast<uint32_t>(c.horizon()));
     reply.action_dims.push_back(static_cast<uint32_t>(c.action_dim()));
     reply.execute_from = static_cast<uint32_t>(c.n_obs_steps() - 1);
     reply.execute_count = static_cast<uint32_t>(c.n_action_steps());
     // Weights as applied at the end: the plan's, over the components that answered throughout.
-    std::vector<float> used(plans[j].components.size(), 0.f);
-    for (size_t i = 0; i < plans[j].components.size(); ++i) {
-      const int64_t comp = plans[j].components[i];
+    std::vector<float> used(own.components.size(), 0.f);
+    for (size_t i = 0; i < own.components.size(); ++i) {
+      const int64_t comp = own.components[i];
       if (versions.count(comp)) {
         used[i] = 1.f;
         reply.components_used.push_back(static_cast<uint32_t>(comp));
         reply.parameter_versions.push_back(versions.at(comp));
       }
     }
-    auto w = plans[j].weights * torch::tensor(used).unsqueeze(0);
+    auto w = own.weights * torch::tensor(used).unsqueeze(0);
     if (softmax) w = w / w.sum(1, true);
-    auto full = torch::zeros({counts[j], k})
-                    .index_copy(1, torch::tensor(plans[j].components, torch::kInt64), w)
+    auto full = torch::zeros({rows, k})
+                    .index_copy(1, torch::tensor(own.components, torch::kInt64), w)
                     .contiguous();
     reply.weights.assign(full.data_ptr<float>(), full.data_ptr<float>() + full.numel());
     const std::vector<int64_t> got(reply.components_used.begin(), reply.components_used.end());
-    reply.degraded = got != ideal[j];
+    reply.degraded = got != plan.ideal[j];
     if (reply.degraded) {
       if (why.empty()) {
-        why = quarantined.empty() ? fmt::format("components [{}] not live", fmt::join(mask, ","))
-                                  : fmt::format(
-                                        "components [{}] not live or quarantined ([{}] "
-                                        "missed a step deadline; probed every batch)",
-                                        fmt::join(mask, ","), fmt::join(quarantined, ","));
+        why = available.quarantined.empty()
+                  ? fmt::format("components [{}] not live", fmt::join(available.mask, ","))
+                  : fmt::format(
+                        "components [{}] not live or quarantined ([{}] missed a step deadline; "
+                        "probed every batch)",
+                        fmt::join(available.mask, ","), fmt::join(available.quarantined, ","));
       }
       reply.error = why;
       ++degraded_;
     }
     ++ok_;
     latency_us_.add(
-        std::chrono::duration<double, std::micro>(Clock::now() - valid[j]->received).count());
+        std::chrono::duration<double, std::micro>(Clock::now() - admitted.requests[j]->received)
+            .count());
     replies_.write(reply);
-    row += counts[j];
+    row += rows;
   }
 }
 

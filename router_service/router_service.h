@@ -25,6 +25,7 @@
 #include "policy/policy.h"
 #include "router_service/component_registry.h"
 #include "router_service/remote_score.h"
+#include "router_service/request.h"
 #include "transport/parameter_stream.h"
 #include "transport/participant.h"
 
@@ -74,6 +75,35 @@ class RouterService {
   };
   void on_request(const transport::ActionRequest& r);
   void serve(std::vector<Pending>& batch);
+  // serve()'s stages. The requests of a batch that will be computed, with their observations.
+  struct Admitted {
+    std::vector<Pending*> requests;
+    std::vector<ParsedRequest> parsed;
+    std::vector<int64_t> rows;  // per request
+  };
+  // Components the batch's plan leaves out: not live, or quarantined after missing a step
+  // deadline (still probed).
+  struct Availability {
+    std::vector<int64_t> mask, live, quarantined;
+  };
+  // Each request's plan (its own top-k over the available components), what it would be with
+  // every component, and their union, which the denoising loop runs.
+  struct BatchPlan {
+    std::vector<policy::ComponentPlan> per_request;
+    std::vector<std::vector<int64_t>> ideal;
+    policy::ComponentPlan merged;
+  };
+  std::chrono::microseconds budget_of(const Pending& p) const;
+  Clock::time_point deadline_of(const Pending& p) const { return p.received + budget_of(p); }
+  // Answers malformed requests and those whose deadline passed while queued; admits the rest.
+  Admitted admit(std::vector<Pending>& batch);
+  // Empty (and every admitted request answered kUnavailable) when no component is live.
+  std::optional<Availability> availability(const Admitted& admitted);
+  BatchPlan plan_batch(const torch::Tensor& weights, const Admitted& admitted,
+                       const Availability& available);
+  // One reply per admitted request from the sampled actions (rows in admission order).
+  void reply_all(const Admitted& admitted, const BatchPlan& plan, const Availability& available,
+                 const torch::Tensor& actions);
   void reply_error(const transport::ActionRequest& r, transport::Status status,
                    const std::string& error);
   void publish_statistics();
