@@ -11,7 +11,8 @@
 #   SEEDS="1 2 3" STEPS=8000 EPISODES=40 DEMOS=25 TASKS=... to change the protocol
 #   CAMERA=front FDP_CONFIG=bench/experiments/configs/fdp_k4_image_front.pbtxt
 #     DP_CONFIG=bench/experiments/configs/dp_image_front.pbtxt   another camera (the configs must
-#     render the same one) -> docs/results/images.CAMERA.*
+#     render the same one) -> docs/results/images.CAMERA.*; STEPS other than 8000 ->
+#     docs/results/images[.CAMERA].stepsSTEPS.*
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 tasks=${TASKS:-reach,button-press,push}
 demos=${DEMOS:-25}
@@ -31,7 +32,8 @@ data=${data#,}
 fdp_config=${FDP_CONFIG:-$exp_root/learner/configs/fdp_k4_image.pbtxt}
 dp_config=${DP_CONFIG:-$exp_root/learner/configs/dp_image.pbtxt}
 out=$results/images
-[ "$camera" != workspace ] && out=$results/images.$camera
+[ "$camera" != workspace ] && out=$out.$camera
+[ "$steps" != 8000 ] && out=$out.steps$steps
 t0=$SECONDS
 for s in $seeds; do
   for c in "$fdp_config" "$dp_config"; do in_background train_run "$c" "$data" "$steps" "$s" >/dev/null; done
