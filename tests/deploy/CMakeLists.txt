@@ -38,3 +38,13 @@ if(TARGET fdp::ctl)
   fdp_test(fdp_ctl_eval_test SOURCES eval_coordinator_test.cc DEPS fdp::ctl fdp::transport
     TIMEOUT 120)
 endif()
+
+# The README's graph blocks as written (launcher + fdp_ctl, and by hand), on domains 136 / 137.
+if(TARGET fdp_launch AND TARGET fdp_ctl AND TARGET fdp_sim AND TARGET fdp_learner)
+  add_test(NAME deploy_readme_graph
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/readme_graph.sh ${PROJECT_SOURCE_DIR}/README.md
+            ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+  # Serial: a router, five actors and four workers of its own on two cores.
+  set_tests_properties(deploy_readme_graph PROPERTIES PASS_REGULAR_EXPRESSION "readme-graph-ok"
+    TIMEOUT 900 RUN_SERIAL TRUE)
+endif()
