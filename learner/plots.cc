@@ -261,6 +261,25 @@ void write_heatmap(const std::string& png, const Heatmap& map) {
   write_png(png, img);
 }
 
+LineChart quantile_chart(std::string title, std::string y_label,
+                         const std::vector<std::pair<std::string, std::vector<double>>>& sets) {
+  LineChart chart;
+  chart.title = std::move(title);
+  chart.x_label = "percentile";
+  chart.y_label = std::move(y_label);
+  chart.log_y = true;
+  for (const auto& [label, samples] : sets) {
+    if (samples.empty()) continue;
+    Series s{label, {}, samples};
+    std::sort(s.y.begin(), s.y.end());
+    const double n = double(s.y.size());
+    for (size_t i = 0; i < s.y.size(); ++i) s.x.push_back(100.0 * (double(i) + 0.5) / n);
+    chart.series.push_back(std::move(s));
+  }
+  if (chart.series.empty()) fail("{}: no samples to plot", chart.title);
+  return chart;
+}
+
 LineChart loss_chart(const std::string& metrics_jsonl) {
   std::ifstream in(metrics_jsonl);
   if (!in) fail("metrics log {}: cannot open", metrics_jsonl);

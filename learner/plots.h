@@ -3,9 +3,11 @@
 //   - training loss and validation MSE against the step (from a --metrics JSON-lines log);
 //   - the router weight of each component over one episode;
 //   - per-task success rates with 95% Wilson intervals, one bar per report (FDP vs DP...);
-//   - a task x component heatmap of mean router weights (from evaluation reports).
+//   - a task x component heatmap of mean router weights (from evaluation reports);
+//   - distributions (benchmarks' latencies) as percentile curves.
 // Files are written atomically (temporary file, then rename).
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace fdp::learner::plot {
@@ -61,6 +63,10 @@ LineChart loss_chart(const std::string& metrics_jsonl);
 // Per-task success of evaluation reports (fdp_learner eval / fdp_sim eval --json).
 BarChart success_chart(const std::vector<std::string>& report_json,
                        const std::vector<std::string>& labels);
+// Distributions (latencies): each set's sorted samples against their percentile, the Hazen
+// position 100 (i + 0.5) / n of the i-th smallest; log y. An empty set (not measured) is left out.
+LineChart quantile_chart(std::string title, std::string y_label,
+                         const std::vector<std::pair<std::string, std::vector<double>>>& sets);
 // Mean router weight of each (task, component) in the reports' "router_weight.TASK.I" metrics
 // (fdp_learner eval), averaged over the reports (training seeds).
 Heatmap router_heatmap(const std::vector<std::string>& report_json);

@@ -27,6 +27,7 @@
 #include "common/runtime_env.h"
 #include "common/stats.h"
 #include "learner/parameter_publisher.h"
+#include "learner/plots.h"
 #include "policy/policy.h"
 #include "policy/single_component.h"
 #include "tests/graph/graph_harness.h"
@@ -59,7 +60,7 @@ struct Options {
   int iterations = 200;
   double throughput_seconds = 5;
   int clients = 8;
-  std::string only;
+  std::string only, plot;
 };
 
 struct Row {
@@ -69,8 +70,9 @@ struct Row {
   double compute = 0, compute_tiny = 0;      // actor compute per step (slowest actor's median), us
   double tput_batched = 0, tput_single = 0;  // replies/s
   double batch_p50 = 0;
-  double router_rss = 0, actor_rss = 0;  // MB, peak
-  double publish_ms = 0, apply_ms = 0;   // one full parameter version (median of repeats)
+  double router_rss = 0, actor_rss = 0;            // MB, peak
+  double publish_ms = 0, apply_ms = 0;             // one full parameter version (median of repeats)
+  std::vector<double> inproc_us, dist_us, rtt_us;  // every sample, for the distribution plots
 };
 
 // Time to publish one full parameter version (4 components + encoder + router, as the learner
@@ -127,29 +129,28 @@ void publish_and_apply(Row& row, GraphClient& client, const std::string& checkpo
 
 // Latency: alternating blocks of in-process and distributed requests on the same inputs.
 void latency(Row& row, GraphClient& client, fdp::policy::Policy& local, int iterations) {
-  fdp::RecentSamples inproc, dist;
   for (int i = 0; i < iterations; ++i) {
     const auto obs = random_observation(i);
     fdp::policy::Observation ob;
     ob.low_dim = torch::tensor(obs).reshape({1, 2, 22});
     auto t0 = Clock::now();
     local.act(ob, i);
-    inproc.add(us_since(t0));
+    row.inproc_us.push_back(us_since(t0));
     t0 = Clock::now();
     auto r = client.act(obs, {2, 22}, i);
     if (!r || r->status != tp::Status::kOk || r->degraded) {
       std::fprintf(stderr, "latency request %d failed: %s\n", i, r ? r->error.c_str() : "timeout");
       continue;
     }
-    dist.add(us_since(t0));
+    row.dist_us.push_back(us_since(t0));
   }
-  row.inproc = inproc.percentile(0.5);
-  row.dist = dist.percentile(0.5);
+  row.inproc = fdp::stats::median(row.inproc_us);
+  row.dist = fdp::stats::median(row.dist_us);
 }
 
-// Plain round trip: one ScoreRequest to one actor, straight from this process.
-double actor_round_trip(const GraphPlace& place, const std::string& secure_dir, Vendor vendor,
-                        const std::string& checkpoint, int iterations) {
+// Plain round trip: one ScoreRequest to one actor, straight from this process; every sample (us).
+std::vector<double> actor_round_trip(const GraphPlace& place, const std::string& secure_dir,
+                                     Vendor vendor, const std::string& checkpoint, int iterations) {
   auto participant = graph_participant(vendor, place, secure_dir, "router");  // a router's grant
   auto& p = *participant;
   auto w = p.create_writer<tp::ScoreRequest>();
@@ -164,7 +165,7 @@ double actor_round_trip(const GraphPlace& place, const std::string& secure_dir, 
   req.conditioning.assign(shape.cond_dim, 0.2f);
   req.conditioning_dims = {1, static_cast<uint32_t>(shape.cond_dim)};
   req.target_components = {0};
-  fdp::RecentSamples rtt;
+  std::vector<double> rtt;
   for (int i = 0; i < iterations + 20; ++i) {
     req.request_id = i;
     const auto t0 = Clock::now();
@@ -173,12 +174,12 @@ double actor_round_trip(const GraphPlace& place, const std::string& secure_dir, 
       auto s = r.take_wait(1s);
       if (!s) break;
       if (s->data.router_id == "bench-ping" && s->data.request_id == uint64_t(i)) {
-        if (i >= 20) rtt.add(us_since(t0));
+        if (i >= 20) rtt.push_back(us_since(t0));
         break;
       }
     }
   }
-  return rtt.percentile(0.5);
+  return rtt;
 }
 
 // Replies per second with `clients` threads each keeping one request in flight. They share one
@@ -295,7 +296,8 @@ Row run_mix(const Mix& mix, int domain, const std::string& ckpt, const std::stri
     }
     // After the client is gone: the ping speaks as a router, and Cyclone takes one identity per
     // domain and process.
-    row.rtt = actor_round_trip(place, secure, mix.actors, tiny, o.iterations * 2);
+    row.rtt_us = actor_round_trip(place, secure, mix.actors, tiny, o.iterations * 2);
+    row.rtt = row.rtt_us.empty() ? 0.0 : fdp::stats::median(row.rtt_us);
   }
   return row;
 }
@@ -311,6 +313,9 @@ int main(int argc, char** argv) {
   app.add_option("--only", o.only,
                  "run only these mixes, comma-separated: cyclone, fast, mixed-fc, mixed-cf, "
                  "cyclone-secure, fast-secure");
+  app.add_option("--plot", o.plot,
+                 "also write the latency distributions: PREFIX_latency.png (requests) and "
+                 "PREFIX_round_trip.png (one actor)");
   CLI11_PARSE(app, argc, argv);
   fdp::runtime::prepare_process(argv, {1});
   torch::set_num_threads(1);
@@ -395,6 +400,24 @@ int main(int argc, char** argv) {
     } else {
       std::printf("| %s | %.1f | %.1f |\n", r.mix.c_str(), r.publish_ms, r.apply_ms);
     }
+  }
+  if (!o.plot.empty()) {
+    namespace plot = fdp::learner::plot;
+    std::vector<std::pair<std::string, std::vector<double>>> requests, trips;
+    std::vector<double> inproc;
+    for (const auto& r : rows) inproc.insert(inproc.end(), r.inproc_us.begin(), r.inproc_us.end());
+    requests.emplace_back("in-process act() (all runs)", inproc);
+    for (const auto& r : rows) {
+      requests.emplace_back(r.mix, r.dist_us);
+      trips.emplace_back(r.mix, r.rtt_us);
+    }
+    plot::write_line_chart(o.plot + "_latency.png",
+                           plot::quantile_chart("request latency, K=4 mlp(w128,d3), 10 DDIM steps",
+                                                "latency (us, log scale)", requests));
+    plot::write_line_chart(o.plot + "_round_trip.png",
+                           plot::quantile_chart("round trip to one actor, width-8 component",
+                                                "latency (us, log scale)", trips));
+    std::printf("\nplots: %s_latency.png, %s_round_trip.png\n", o.plot.c_str(), o.plot.c_str());
   }
   std::printf("\nload average at end: %s\n", load_average().c_str());
   std::filesystem::remove(ckpt);

@@ -91,6 +91,28 @@ TEST(Plots, LineChartDrawsEachPointWhereTheFrameMapsIt) {
   fs::remove(path);
 }
 
+// Percentile curves: the i-th smallest of n samples sits at 100 (i + 0.5) / n; a set that was
+// not measured is left out, not drawn as zeros; nothing at all is refused.
+TEST(Plots, QuantileChartPlacesEachSampleAtItsHazenPercentile) {
+  const auto chart =
+      quantile_chart("latency", "us", {{"a", {40, 10, 30, 20}}, {"not measured", {}}, {"b", {7}}});
+  ASSERT_EQ(chart.series.size(), 2u);
+  EXPECT_TRUE(chart.log_y);
+  EXPECT_EQ(chart.series[0].label, "a");
+  EXPECT_EQ(chart.series[0].x, (std::vector<double>{12.5, 37.5, 62.5, 87.5}));
+  EXPECT_EQ(chart.series[0].y, (std::vector<double>{10, 20, 30, 40}));
+  EXPECT_EQ(chart.series[1].label, "b");
+  EXPECT_EQ(chart.series[1].x, (std::vector<double>{50}));
+  const auto path = temp("quantiles.png").string();
+  write_line_chart(path, chart);
+  const cv::Mat img = cv::imread(path);
+  ASSERT_FALSE(img.empty());
+  const Frame f = frame_for(chart);
+  EXPECT_TRUE(has_colour_near(img, f.px(37.5), f.py(20.0), 0));
+  fs::remove(path);
+  EXPECT_THROW(quantile_chart("empty", "us", {{"a", {}}}), fdp::InputError);
+}
+
 // A diverged run's loss is NaN: the log holds null there (it used to hold `nan`, which is not
 // JSON and which the reader refused), and the chart leaves a gap.
 TEST(Plots, ADivergedStepIsNullInTheLogAndAGapInTheChart) {
