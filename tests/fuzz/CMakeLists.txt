@@ -24,6 +24,11 @@ fdp_fuzz_target(chunk_assembler
   SOURCES chunk_assembler_fuzz.cc ${PROJECT_SOURCE_DIR}/transport/parameter_stream.cc
           ${PROJECT_SOURCE_DIR}/transport/module_signature.cc
   DEPS fdp::common OpenSSL::Crypto)
+# The same with a verifier: versions signed by another key, tampered, moved or replayed.
+fdp_fuzz_target(signed_chunks
+  SOURCES signed_chunks_fuzz.cc ${PROJECT_SOURCE_DIR}/transport/parameter_stream.cc
+          ${PROJECT_SOURCE_DIR}/transport/module_signature.cc
+  DEPS fdp::common OpenSSL::Crypto)
 fdp_fuzz_target(checkpoint_module SOURCES checkpoint_module_fuzz.cc DEPS fdp::policy)
 fdp_fuzz_target(policy_config SOURCES policy_config_fuzz.cc DEPS fdp::policy)
 # The request parser's source is compiled in: the target needs no DDS either.

@@ -10,7 +10,7 @@ here=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 build=${BUILD:-$here/build-fuzz}
 runs=${RUNS:-1000000}
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(chunk_assembler checkpoint_module policy_config action_request score_request graph_file)
+[ ${#targets[@]} -gt 0 ] || targets=(chunk_assembler signed_chunks checkpoint_module policy_config action_request score_request graph_file)
 if ! command -v clang++ >/dev/null; then
   sudo=""; [ "$(id -u)" -eq 0 ] || sudo="sudo"
   $sudo apt-get update -qq
