@@ -12,6 +12,7 @@
 #include <atomic>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iterator>
 #include <mutex>
 #include <random>
@@ -26,6 +27,22 @@ namespace {
 
 namespace tp = fdp::transport;
 using namespace std::chrono_literals;
+
+// An episode worker's heartbeat as `fdp_sim worker` sends it (idle, nothing queued), every
+// 100 ms under the id `id()` returns, until `stop`.
+std::thread idle_heartbeat(tp::Writer<tp::Statistics>& stats, const std::atomic<bool>& stop,
+                           std::function<std::string()> id) {
+  return std::thread([&stats, &stop, id = std::move(id)] {
+    while (!stop) {
+      tp::Statistics s;
+      s.source_id = id();
+      s.names = {"episodes_done", "busy", "queued"};
+      s.values = {0, 0, 0};
+      stats.write(s);
+      std::this_thread::sleep_for(100ms);
+    }
+  });
+}
 
 // Workers that answer every episode at once, except `crashing_seed`: the worker that gets it
 // dies (no answer, no more heartbeats) and a new worker takes its place.
@@ -58,18 +75,9 @@ class ScriptedWorkers {
       results_.write(res);
     };
     requests_ = participant_->create_reader<tp::EpisodeRequest>(cb);
-    heartbeat_ = std::thread([this] {
-      while (!stop_) {
-        tp::Statistics s;
-        {
-          std::lock_guard<std::mutex> lock(mutex_);
-          s.source_id = id_;
-        }
-        s.names = {"episodes_done", "busy", "queued"};
-        s.values = {0, 0, 0};
-        stats_.write(s);
-        std::this_thread::sleep_for(100ms);
-      }
+    heartbeat_ = idle_heartbeat(stats_, stop_, [this] {
+      std::lock_guard<std::mutex> lock(mutex_);
+      return id_;
     });
   }
   ~ScriptedWorkers() {
@@ -147,16 +155,7 @@ class AnsweringWorker {
       for (const auto& res : answer_(r)) results_.write(res);
     };
     requests_ = participant_->create_reader<tp::EpisodeRequest>(cb);
-    heartbeat_ = std::thread([this] {
-      while (!stop_) {
-        tp::Statistics s;
-        s.source_id = id_;
-        s.names = {"episodes_done", "busy", "queued"};
-        s.values = {0, 0, 0};
-        stats_.write(s);
-        std::this_thread::sleep_for(100ms);
-      }
-    });
+    heartbeat_ = idle_heartbeat(stats_, stop_, [this] { return id_; });
   }
   ~AnsweringWorker() {
     stop_ = true;
