@@ -158,6 +158,9 @@ struct EpisodeResult {
 // anything larger (a 320x240 film of a 150-step episode is about 0.3 MB).
 inline constexpr size_t kMaxEpisodeVideoBytes = size_t(32) << 20;
 inline constexpr uint32_t kMaxEpisodeVideoSide = 1920;
+inline bool film_size_ok(uint32_t width, uint32_t height) {
+  return width > 0 && height > 0 && width <= kMaxEpisodeVideoSide && height <= kMaxEpisodeVideoSide;
+}
 
 struct Statistics {
   std::string source_id;

@@ -88,8 +88,7 @@ EvalOutcome run_evaluation(GraphMonitor& monitor, const EvalPlan& plan,
   if (plan.episodes <= 0) fail("eval: --episodes must be positive, got {}", plan.episodes);
   if (!plan.video_dir.empty()) {
     if (plan.videos < 0) fail("eval: --videos must be >= 0, got {}", plan.videos);
-    if (plan.video_width == 0 || plan.video_height == 0 ||
-        plan.video_width > tp::kMaxEpisodeVideoSide || plan.video_height > tp::kMaxEpisodeVideoSide)
+    if (!tp::film_size_ok(plan.video_width, plan.video_height))
       fail("eval: --video-size {}x{}: each side must be in 1..{}", plan.video_width,
            plan.video_height, tp::kMaxEpisodeVideoSide);
     std::error_code ec;

@@ -15,6 +15,8 @@ namespace tp = fdp::transport;
 namespace {
 auto logger() { return log::get("sim"); }
 
+constexpr size_t kMaxFilmFrameBytes = size_t(512) << 20;
+
 // The episode's result keeps its outcome when its film cannot be sent: the coordinator reports
 // the missing film.
 void attach_film(tp::EpisodeResult& m, const std::vector<uint8_t>& frames, int width, int height) {
@@ -114,10 +116,16 @@ tp::EpisodeResult EpisodeWorker::run(const tp::EpisodeRequest& r) {
     std::vector<uint8_t> frames;
     std::unique_ptr<Renderer> film;
     if (r.video_width > 0 || r.video_height > 0) {
-      if (r.video_width == 0 || r.video_height == 0 || r.video_width > tp::kMaxEpisodeVideoSide ||
-          r.video_height > tp::kMaxEpisodeVideoSide)
+      if (!tp::film_size_ok(r.video_width, r.video_height))
         fail("video size {}x{}: each side must be in 1..{}", r.video_width, r.video_height,
              tp::kMaxEpisodeVideoSide);
+      // The raw frames are held until the episode ends: bounded before anything is rendered.
+      const size_t frames_bytes =
+          size_t(r.video_width) * r.video_height * 3 * (static_cast<size_t>(task->max_steps()) + 1);
+      if (frames_bytes > kMaxFilmFrameBytes)
+        fail("video size {}x{}: {} steps of frames take {} MiB, over the {} MiB a worker holds",
+             r.video_width, r.video_height, task->max_steps() + 1, frames_bytes >> 20,
+             kMaxFilmFrameBytes >> 20);
       film = std::make_unique<Renderer>(task->model(), int(r.video_width), int(r.video_height));
       eo.video = film.get();
       eo.video_camera_id = task->camera("");

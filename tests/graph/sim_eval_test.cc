@@ -16,6 +16,7 @@
 #include <map>
 #include <mutex>
 #include <set>
+#include <thread>
 
 #include <opencv2/videoio.hpp>
 
@@ -358,6 +359,46 @@ TEST(graph_sim, ctl_eval_of_an_image_policy_over_rendering_workers_matches_in_pr
     int n = 0;
     for (cv::Mat f; worker_film.read(f); ++n) EXPECT_EQ(f.cols, 48);
     if (!detail[k].success) EXPECT_EQ(n, sim::load_task("reach")->max_steps() + 1) << path;
+  }
+  // A film too large to hold is refused by name before anything is rendered, and the worker
+  // goes on serving: the next request (no film) runs.
+  {
+    std::mutex mutex;
+    std::vector<tp::EpisodeResult> answers;
+    tp::ReaderCallbacks<tp::EpisodeResult> cb;
+    cb.on_data = [&](const tp::EpisodeResult& r, const tp::SampleInfo& info) {
+      if (!info.valid_data || r.eval_id != "hostile") return;
+      std::lock_guard<std::mutex> lock(mutex);
+      answers.push_back(r);
+    };
+    auto results = watcher.participant().create_reader<tp::EpisodeResult>(cb);
+    auto requests = watcher.participant().create_writer<tp::EpisodeRequest>();
+    ASSERT_TRUE(requests.wait_for_matched(2, 10s));
+    ASSERT_TRUE(results.wait_for_matched(2, 10s));
+    tp::EpisodeRequest big;
+    big.eval_id = "hostile";
+    big.worker_id = detail[0].worker;
+    big.task_name = "reach";
+    big.seed = 5;
+    big.video_width = big.video_height = 1920;
+    requests.write(big);
+    auto plain = big;
+    plain.episode_index = 1;
+    plain.video_width = plain.video_height = 0;
+    requests.write(plain);
+    const auto until = std::chrono::steady_clock::now() + 120s;
+    while (std::chrono::steady_clock::now() < until) {
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        if (answers.size() >= 2) break;
+      }
+      std::this_thread::sleep_for(20ms);
+    }
+    std::lock_guard<std::mutex> lock(mutex);
+    ASSERT_EQ(answers.size(), 2u) << "the worker stopped answering after a hostile film request";
+    EXPECT_NE(answers[0].error.find("MiB a worker holds"), std::string::npos) << answers[0].error;
+    EXPECT_TRUE(answers[0].video.empty());
+    EXPECT_TRUE(answers[1].error.empty()) << answers[1].error;
   }
 
   // fdp_sim eval --policy router --images renders and sends them too (it fails without).
