@@ -45,8 +45,8 @@ struct Keys {
 
 const Keys& keys() {
   static const Keys k = [] {
-    const auto dir = std::filesystem::temp_directory_path() /
-                     ("fdp_fuzz_signed_" + std::to_string(::getpid()));
+    const auto dir =
+        std::filesystem::temp_directory_path() / ("fdp_fuzz_signed_" + std::to_string(::getpid()));
     std::filesystem::create_directories(dir);
     write_key((dir / "trusted.key").string());
     write_key((dir / "attacker.key").string());
@@ -59,7 +59,8 @@ const Keys& keys() {
   return k;
 }
 
-using Signed = std::tuple<std::string, int32_t, uint64_t, std::string>;  // name, comp, version, hash
+using Signed =
+    std::tuple<std::string, int32_t, uint64_t, std::string>;  // name, comp, version, hash
 
 }  // namespace
 
@@ -67,8 +68,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   fdp::fuzz::Bytes in{data, size};
   const auto& k = keys();
   tp::ChunkAssembler assembler(k.verifier);
-  std::set<Signed> trusted;                    // what the trusted key really signed
-  std::map<std::string, uint64_t> accepted;    // module -> highest accepted version
+  std::set<Signed> trusted;                              // what the trusted key really signed
+  std::map<std::string, uint64_t> accepted;              // module -> highest accepted version
   std::vector<std::vector<tp::ParameterChunk>> history;  // earlier streams, for replays
   for (int op = 0; op < 32 && in.n > 0; ++op) {
     std::vector<tp::ParameterChunk> chunks;
@@ -144,7 +145,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
 namespace fdp::fuzz {
 std::vector<std::string> seeds() {
   // A genuine signed stream of "abcdef" (router v3), its replay, and one signed by the attacker.
-  const std::string genuine = std::string("\x00\x06", 2) + "abcdef" + std::string("\x00\x03\x02\x00", 4);
+  const std::string genuine =
+      std::string("\x00\x06", 2) + "abcdef" + std::string("\x00\x03\x02\x00", 4);
   return {genuine + std::string("\x05\x00\x01", 3),
           genuine + std::string("\x01\x04wxyz\x01\x05\x03\x00", 10)};
 }
