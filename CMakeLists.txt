@@ -10,6 +10,15 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
+# FDP_SANITIZE=ON: everything under AddressSanitizer and UndefinedBehaviorSanitizer
+# (tests/sanitize.sh); undefined behaviour is not recovered from, so it fails the test.
+option(FDP_SANITIZE "build with -fsanitize=address,undefined" OFF)
+if(FDP_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
 include(FdpHelpers)
 include(GoogleTest)

@@ -2,6 +2,7 @@
 # Installs every Debian package fdp needs (idempotent), then configures and builds.
 #   deploy/setup.sh [BUILD_DIR]      (default: build)
 #   FDP_INSTALL_PREFIX=/opt/fdp deploy/setup.sh   also installs there (bin/, share/fdp/)
+#   FDP_CMAKE_ARGS="-DFDP_SANITIZE=ON" deploy/setup.sh build-asan   more CMake arguments
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build=${1:-$here/build}
@@ -22,7 +23,8 @@ blas=$(readlink -f /usr/lib/x86_64-linux-gnu/libblas.so.3 || true)
 case "$blas" in *openblas*) ;; *) echo "setup: warning: libblas.so.3 -> $blas is not OpenBLAS" >&2 ;; esac
 
 jobs=${FDP_JOBS:-$(nproc)}
-cmake -S "$here" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+# shellcheck disable=SC2086  # FDP_CMAKE_ARGS is a list of arguments
+cmake -S "$here" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release ${FDP_CMAKE_ARGS:-} >/dev/null
 cmake --build "$build" -j "$jobs"
 echo "setup: built in $build"
 if [ -n "${FDP_INSTALL_PREFIX:-}" ]; then
