@@ -30,6 +30,9 @@ struct Worker {
 // A worker idle in a heartbeat this long after a request was written never got it (its reader
 // had not matched our writer yet): the request is written again.
 constexpr std::chrono::milliseconds kLostRequest{2500};
+// Results waiting between two passes of the loop (50 ms apart): a peer's flood beyond this is
+// dropped and counted as refused, so it cannot grow the coordinator (each may carry a film).
+constexpr size_t kMaxInbox = 256;
 
 // Why a peer's result cannot be the answer to episode `e`, or "".
 std::string mismatch(const tp::EpisodeResult& r, const EpisodeOutcome& e) {
@@ -121,10 +124,15 @@ EvalOutcome run_evaluation(GraphMonitor& monitor, const EvalPlan& plan,
   auto requests = participant.create_writer<tp::EpisodeRequest>();
   std::mutex mu;
   std::deque<tp::EpisodeResult> inbox;
+  uint64_t overflowed = 0;  // results a flood pushed past kMaxInbox (under mu)
   tp::ReaderCallbacks<tp::EpisodeResult> cb;
   cb.on_data = [&](const tp::EpisodeResult& r, const tp::SampleInfo& info) {
     if (!info.valid_data || r.eval_id != out.eval_id) return;
     std::lock_guard<std::mutex> lock(mu);
+    if (inbox.size() >= kMaxInbox) {
+      ++overflowed;  // a true result lost here is recovered: its idle worker gets it again
+      return;
+    }
     inbox.push_back(r);
   };
   auto results = participant.create_reader<tp::EpisodeResult>(cb);
@@ -184,6 +192,8 @@ EvalOutcome run_evaluation(GraphMonitor& monitor, const EvalPlan& plan,
     {
       std::lock_guard<std::mutex> lock(mu);
       got.swap(inbox);
+      out.refused += overflowed;
+      overflowed = 0;
     }
     for (const auto& r : got) {
       if (r.episode_index >= out.episodes.size()) continue;

@@ -11,7 +11,9 @@
 //     are counted as duplicates and ignored, so every episode is counted exactly once.
 //   - An episode a worker could not run (error in the result) is retried up to `max_attempts`.
 //   - A result whose task or seed is not its episode's, or whose attempt was never sent, is
-//     refused (logged, not counted).
+//     refused (logged, not counted). At most 256 results wait between two passes of the loop; a
+//     flood beyond that is dropped and counted as refused too (a true result dropped this way
+//     comes again: its idle worker is sent the episode again).
 //   - Films: the first `videos` episodes of each task are filmed by the worker that runs them
 //     (EpisodeRequest::video_width/height); the counted attempt's mp4 is written atomically to
 //     `video_dir`/<task>_seed<seed>.mp4 and named in the report.

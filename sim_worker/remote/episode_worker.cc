@@ -58,9 +58,26 @@ void EpisodeWorker::on_request(const tp::EpisodeRequest& r) {
   if (r.worker_id != id_) return;
   {
     std::lock_guard<std::mutex> lock(mu_);
-    queue_.push_back(r);
+    if (queue_.size() < kMaxQueued) {
+      queue_.push_back(r);
+      cv_.notify_all();
+      return;
+    }
+    ++failed_;
   }
-  cv_.notify_all();
+  // A coordinator sends one episode at a time (and may repeat one it thinks lost): more than
+  // kMaxQueued waiting is a flood. Answered at once, so the sender can place it elsewhere.
+  tp::EpisodeResult m;
+  m.worker_id = id_;
+  m.eval_id = r.eval_id;
+  m.episode_index = r.episode_index;
+  m.attempt = r.attempt;
+  m.task_name = r.task_name.substr(0, 64);
+  m.seed = r.seed;
+  m.policy = "router";
+  m.error = fmt::format("worker {} already has {} episodes queued; refused", id_, kMaxQueued);
+  logger()->warn("{}: {} episode {}: {}", id_, r.eval_id.substr(0, 64), r.episode_index, m.error);
+  link_->publish(m);
 }
 
 void EpisodeWorker::serve_for(std::chrono::milliseconds timeout) {

@@ -5,8 +5,8 @@
 // EpisodeResult carrying the request's eval id, index and attempt. A heartbeat (Statistics,
 // source id = the worker id, every period) tells coordinators it is alive and how busy it is:
 // "busy", "queued", "episodes_done", "episodes_failed", "peak_rss_mb".
-// An episode that cannot run (unknown task, no router) is answered with `error` set; the worker
-// keeps serving.
+// An episode that cannot run (unknown task, no router, a film too large to hold, more than
+// kMaxQueued waiting) is answered with `error` set; the worker keeps serving.
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -61,6 +61,7 @@ class EpisodeWorker {
   transport::Writer<transport::Statistics> statistics_;
   transport::Reader<transport::EpisodeRequest> requests_;
 
+  static constexpr size_t kMaxQueued = 8;  // beyond: answered at once with an error
   std::mutex mu_;
   std::condition_variable cv_;
   std::deque<transport::EpisodeRequest> queue_;

@@ -358,7 +358,9 @@ TEST(graph_sim, ctl_eval_of_an_image_policy_over_rendering_workers_matches_in_pr
     ASSERT_TRUE(worker_film.isOpened()) << path;
     int n = 0;
     for (cv::Mat f; worker_film.read(f); ++n) EXPECT_EQ(f.cols, 48);
-    if (!detail[k].success) EXPECT_EQ(n, sim::load_task("reach")->max_steps() + 1) << path;
+    if (!detail[k].success) {
+      EXPECT_EQ(n, sim::load_task("reach")->max_steps() + 1) << path;
+    }
   }
   // A film too large to hold is refused by name before anything is rendered, and the worker
   // goes on serving: the next request (no film) runs.
@@ -386,19 +388,43 @@ TEST(graph_sim, ctl_eval_of_an_image_policy_over_rendering_workers_matches_in_pr
     plain.episode_index = 1;
     plain.video_width = plain.video_height = 0;
     requests.write(plain);
-    const auto until = std::chrono::steady_clock::now() + 120s;
-    while (std::chrono::steady_clock::now() < until) {
-      {
-        std::lock_guard<std::mutex> lock(mutex);
-        if (answers.size() >= 2) break;
+    // Every answer so far once `n` have come (or the timeout passed).
+    auto await = [&](size_t n, std::chrono::seconds timeout) {
+      const auto until = std::chrono::steady_clock::now() + timeout;
+      while (std::chrono::steady_clock::now() < until) {
+        {
+          std::lock_guard<std::mutex> lock(mutex);
+          if (answers.size() >= n) break;
+        }
+        std::this_thread::sleep_for(20ms);
       }
-      std::this_thread::sleep_for(20ms);
+      std::lock_guard<std::mutex> lock(mutex);
+      return answers;
+    };
+    const auto first = await(2, 120s);
+    ASSERT_EQ(first.size(), 2u) << "the worker stopped answering after a hostile film request";
+    EXPECT_NE(first[0].error.find("MiB a worker holds"), std::string::npos) << first[0].error;
+    EXPECT_TRUE(first[0].video.empty());
+    EXPECT_TRUE(first[1].error.empty()) << first[1].error;
+
+    // A flood: 14 requests at once. At most 8 wait (and one runs); the rest are answered at once
+    // with the reason, and every request gets exactly one answer.
+    for (uint64_t i = 0; i < 14; ++i) {
+      auto r = plain;
+      r.episode_index = 100 + i;
+      requests.write(r);
     }
-    std::lock_guard<std::mutex> lock(mutex);
-    ASSERT_EQ(answers.size(), 2u) << "the worker stopped answering after a hostile film request";
-    EXPECT_NE(answers[0].error.find("MiB a worker holds"), std::string::npos) << answers[0].error;
-    EXPECT_TRUE(answers[0].video.empty());
-    EXPECT_TRUE(answers[1].error.empty()) << answers[1].error;
+    const auto all = await(2 + 14, 180s);
+    ASSERT_EQ(all.size(), 16u) << "every flooded request gets one answer";
+    size_t refused = 0;
+    std::set<uint64_t> indices;
+    for (size_t i = 2; i < all.size(); ++i) {
+      indices.insert(all[i].episode_index);
+      if (all[i].error.find("episodes queued; refused") != std::string::npos) ++refused;
+    }
+    EXPECT_EQ(indices.size(), 14u);
+    EXPECT_GE(refused, 5u);
+    EXPECT_LE(refused, 6u);
   }
 
   // fdp_sim eval --policy router --images renders and sends them too (it fails without).
