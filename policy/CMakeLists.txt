@@ -3,7 +3,8 @@
 fdp_library(policy
   SOURCES
     nn/stacked_layers.cc nn/kernels_generic.cc nn/kernels_avx2.cc
-    components/component_stack.cc components/mlp_stack.cc components/unet1d_stack.cc
+    components/component_stack.cc components/mlp_stack.cc components/moe_mlp_stack.cc
+    components/unet1d_stack.cc
     encoder/observation_encoder.cc
     router/router.cc
     diffusion/noise_schedule.cc diffusion/sampler.cc

@@ -3,6 +3,7 @@
 #include <google/protobuf/io/tokenizer.h>
 #include <google/protobuf/text_format.h>
 
+#include <cmath>
 #include <fstream>
 #include <sstream>
 
@@ -66,7 +67,8 @@ void validate(const pb::PolicyConfig& c) {
   if (c.components_size() == 0) fail("config: at least one component required");
   for (int i = 0; i < c.components_size(); ++i) {
     if (c.components(i).arch_case() == pb::ComponentConfig::ARCH_NOT_SET) {
-      fail("config: components[{}] names no architecture (mlp {{}} or unet1d {{}})", i);
+      fail("config: components[{}] names no architecture (mlp {{}}, unet1d {{}} or moe_mlp {{}})",
+           i);
     }
   }
   const auto& s = c.scheduler();
@@ -76,6 +78,16 @@ void validate(const pb::PolicyConfig& c) {
   }
   if (c.train().component_dropout() < 0 || c.train().component_dropout() >= 1) {
     fail("config: train.component_dropout {} must be in [0, 1)", c.train().component_dropout());
+  }
+  const double spec = c.train().router_specialisation();
+  if (!std::isfinite(spec) || spec < 0 || spec > 100) {
+    fail("config: train.router_specialisation {} must be in [0, 100]", spec);
+  }
+  if (spec > 0 && (c.components_size() < 2 || c.router().mode() != pb::RouterConfig::SOFTMAX)) {
+    fail(
+        "config: train.router_specialisation {} needs a softmax router over >= 2 components "
+        "(K = {})",
+        spec, c.components_size());
   }
   if (c.router().hidden() <= 0)
     fail("config: router.hidden must be > 0, got {}", c.router().hidden());

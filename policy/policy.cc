@@ -350,9 +350,11 @@ void check_batch(const TrainBatch& b, const pb::PolicyConfig& c) {
   }
 }
 
-// Composed-noise MSE of model `m` on a batch; draws noise and timesteps from `gen`.
+// Composed-noise MSE of model `m` on a batch, less `specialisation` times the routing
+// information of its weights; draws noise and timesteps from `gen`.
 torch::Tensor composed_loss(PolicyModel& m, const NoiseSchedule& schedule, const TrainBatch& batch,
-                            const pb::PolicyConfig& c, double dropout, torch::Generator& gen) {
+                            const pb::PolicyConfig& c, double dropout, double specialisation,
+                            torch::Generator& gen) {
   auto cond = m.encode(batch.obs);
   auto router_in = c.router().detach_input() ? cond.detach() : cond;
   auto w = m.router()->forward(router_in);
@@ -373,7 +375,9 @@ torch::Tensor composed_loss(PolicyModel& m, const NoiseSchedule& schedule, const
   auto t = torch::randint(schedule.train_steps(), {b}, gen, torch::kInt64);
   auto noisy = schedule.add_noise(a0, noise, t);
   auto pred = compose(m.eval_components(noisy, t, cond), w);
-  return torch::mse_loss(pred, noise);
+  auto loss = torch::mse_loss(pred, noise);
+  if (specialisation > 0) loss = loss - specialisation * routing_information(w);
+  return loss;
 }
 
 }  // namespace
@@ -385,8 +389,9 @@ TrainStats Policy::train_step(const TrainBatch& batch) {
   if (s.live_tensors.empty()) fail("train_step: every parameter is frozen");
   s.model->train(true);
   s.optimizer->zero_grad();
-  auto loss = composed_loss(*s.model, s.schedule, batch, s.config,
-                            s.config.train().component_dropout(), s.gen);
+  auto loss =
+      composed_loss(*s.model, s.schedule, batch, s.config, s.config.train().component_dropout(),
+                    s.config.train().router_specialisation(), s.gen);
   if (!torch::isfinite(loss).item<bool>())
     fail("train_step {}: loss is {}", s.step, loss.item<double>());
   loss.backward();
@@ -414,7 +419,7 @@ double Policy::eval_loss(const TrainBatch& batch, uint64_t seed) {
   auto& m = s_->inference();
   m.train(false);
   auto gen = at::make_generator<at::CPUGeneratorImpl>(seed);
-  return composed_loss(m, s_->schedule, batch, s_->config, 0.0, gen).item<double>();
+  return composed_loss(m, s_->schedule, batch, s_->config, 0.0, 0.0, gen).item<double>();
 }
 
 void Policy::set_training_length(int64_t steps) {

@@ -3,6 +3,7 @@
 #include "common/error.h"
 #include "common/hash.h"
 #include "policy/components/mlp_stack.h"
+#include "policy/components/moe_mlp_stack.h"
 #include "policy/components/unet1d_stack.h"
 #include "policy/format.h"
 #include "policy/nn/stacked_layers.h"
@@ -90,8 +91,10 @@ std::shared_ptr<ComponentStack> make_component_stack(const pb::ComponentConfig& 
       return std::make_shared<MlpStack>(config, shape, k);
     case pb::ComponentConfig::kUnet1D:
       return std::make_shared<Unet1dStack>(config, shape, k);
+    case pb::ComponentConfig::kMoeMlp:
+      return std::make_shared<MoeMlpStack>(config, shape, k);
     default:
-      fail("component config has no architecture (expected mlp {{...}} or unet1d {{...}})");
+      fail("component config has no architecture (expected mlp, unet1d or moe_mlp {{...}})");
   }
 }
 
@@ -107,6 +110,12 @@ std::string architecture_name(const pb::ComponentConfig& config) {
   if (config.has_mlp()) {
     return "mlp(w" + std::to_string(config.mlp().width()) + ",d" +
            std::to_string(config.mlp().depth()) + ")";
+  }
+  if (config.has_moe_mlp()) {
+    const auto& m = config.moe_mlp();
+    return "moe_mlp(w" + std::to_string(m.width()) + ",d" + std::to_string(m.depth()) + ",e" +
+           std::to_string(m.experts()) + (m.top_k() > 0 ? ",top" + std::to_string(m.top_k()) : "") +
+           ")";
   }
   if (config.has_unet1d()) {
     std::string dims;

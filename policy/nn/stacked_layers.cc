@@ -31,6 +31,16 @@ StackedLinearImpl::StackedLinearImpl(int64_t k, int64_t in, int64_t out) {
   bias = register_parameter("bias", uniform_init({k, 1, out}, in));
 }
 
+StackedExpertLinearImpl::StackedExpertLinearImpl(int64_t k, int64_t experts, int64_t in,
+                                                 int64_t out) {
+  weight = register_parameter("weight", uniform_init({k, experts, in, out}, in));
+  bias = register_parameter("bias", uniform_init({k, experts, 1, out}, in));
+}
+
+torch::Tensor StackedExpertLinearImpl::forward(const torch::Tensor& x) {
+  return torch::matmul(x, weight) + bias;
+}
+
 namespace {
 
 // y[k] = x[k] W[k][begin:begin+len, :] (+ b[k]), one small GEMM per component.

@@ -28,6 +28,16 @@ class StackedLinearImpl : public torch::nn::Module {
 };
 TORCH_MODULE(StackedLinear);
 
+// E linear maps in each of K components (a mixture of experts' feed-forward layers):
+// x [K, E, N, in] -> [K, E, N, out].
+class StackedExpertLinearImpl : public torch::nn::Module {
+ public:
+  StackedExpertLinearImpl(int64_t k, int64_t experts, int64_t in, int64_t out);
+  torch::Tensor forward(const torch::Tensor& x);
+  torch::Tensor weight, bias;  // [K, E, in, out], [K, E, 1, out]
+};
+TORCH_MODULE(StackedExpertLinear);
+
 // Layer norm over the last dim with per-component affine: x [K, N, F].
 class StackedLayerNormImpl : public torch::nn::Module {
  public:

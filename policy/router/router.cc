@@ -30,6 +30,12 @@ std::shared_ptr<RouterImpl> RouterImpl::grown(double noise, torch::Generator& ge
   return out;
 }
 
+torch::Tensor routing_information(const torch::Tensor& weights) {
+  // 0 log 0 = 0: clamping inside the log leaves those terms at 0 and their gradient finite.
+  auto entropy = [](const torch::Tensor& p) { return -(p * p.clamp_min(1e-12).log()).sum(-1); };
+  return entropy(weights.mean(0)) - entropy(weights).mean();
+}
+
 int64_t router_outputs(const std::vector<std::pair<std::string, torch::Tensor>>& tensors) {
   for (const auto& [name, t] : tensors) {
     if (name == "fc2.bias" && t.dim() == 1) return t.size(0);

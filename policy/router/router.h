@@ -29,6 +29,12 @@ class RouterImpl : public torch::nn::Module {
 };
 TORCH_MODULE(Router);
 
+// The batch estimate of the mutual information between a sample and the component it is
+// routed to, for softmax weights w [B, K]: H(mean_b w_b) - mean_b H(w_b), in nats. 0 when every
+// sample gets the same weights; ln K when each gets one component and all are used equally.
+// Training subtracts train.router_specialisation times it from the loss.
+torch::Tensor routing_information(const torch::Tensor& weights);
+
 // The number of components a router module's tensors (as checkpoints and parameter streaming
 // name them) weigh, or -1 when they hold no "fc2.bias".
 int64_t router_outputs(const std::vector<std::pair<std::string, torch::Tensor>>& tensors);

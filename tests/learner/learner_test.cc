@@ -19,6 +19,7 @@
 #include "learner/train_job.h"
 #include "policy/checkpoint.h"
 #include "policy/config.h"
+#include "policy/model.h"
 #include "report/eval_report.h"
 #include "sim_worker/collect.h"
 #include "sim_worker/evaluate.h"
@@ -50,6 +51,22 @@ class LearnerTest : public ::testing::Test {
   static fs::path dir_;
 };
 fs::path LearnerTest::dir_;
+
+// Every shipped config builds a policy, and the multitask experiment's three arms hold the
+// parameter budget their comments claim (within 1% of FDP K=4's).
+TEST(ShippedConfigs, EveryConfigBuildsAndTheBaselinesShareTheBudget) {
+  const std::filesystem::path dir = std::string(FDP_SOURCE_DIR) + "/learner/configs";
+  std::map<std::string, int64_t> params;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    if (entry.path().extension() != ".pbtxt") continue;
+    auto policy = policy::Policy::from_config(policy::load_config(entry.path().string()));
+    params[entry.path().stem().string()] = policy.inference_model().parameter_count();
+  }
+  ASSERT_TRUE(params.count("fdp_k4") && params.count("dp") && params.count("moe"));
+  const double budget = static_cast<double>(params["fdp_k4"]);
+  EXPECT_NEAR(params["dp"] / budget, 1.0, 0.01) << params["dp"] << " vs " << budget;
+  EXPECT_NEAR(params["moe"] / budget, 1.0, 0.01) << params["moe"] << " vs " << budget;
+}
 
 TEST_F(LearnerTest, TrainingLowersValidationMseAndEvaluates) {
   TrainOptions o;

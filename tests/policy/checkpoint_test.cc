@@ -302,6 +302,50 @@ TEST_F(CheckpointTest, NotACheckpoint) {
             std::string::npos);
 }
 
+// The MoE baseline is an architecture like the others: it trains, saves, loads and acts.
+TEST(CheckpointMoe, MoeBaselineRoundTripsAndActs) {
+  auto config = toy::config(1, 16);
+  config.clear_components();
+  auto* m = config.add_components()->mutable_moe_mlp();
+  m->set_width(16);
+  m->set_depth(2);
+  m->set_experts(3);
+  m->set_top_k(2);
+  auto policy = Policy::from_config(config);
+  auto gen = at::make_generator<at::CPUGeneratorImpl>(2);
+  auto data = toy::sample_batch(policy.config(), 64, gen);
+  policy.fit_normaliser(data.obs.low_dim.flatten(0, 1), data.actions.flatten(0, 1));
+  for (int i = 0; i < 3; ++i) policy.train_step(data);
+  policy.save(tmp("moe.pb"));
+  auto loaded = Policy::load(tmp("moe.pb"));
+  auto obs = toy::observation(0.4, 2, policy.config());
+  EXPECT_TRUE(torch::equal(policy.act(obs, 5).actions, loaded.act(obs, 5).actions));
+  EXPECT_EQ(loaded.config().components(0).moe_mlp().experts(), 3);
+}
+
+TEST(Config, MoeAndSpecialisationSettingsAreChecked) {
+  const std::string base = "obs_dim: 3 action_dim: 2 ";
+  auto bad_k = error_of([&] {
+    Policy::from_config(
+        parse_config(base + "components { moe_mlp { experts: 2 top_k: 3 } }", "moe"));
+  });
+  EXPECT_NE(bad_k.find("top_k 3"), std::string::npos) << bad_k;
+  auto one = error_of([&] {
+    parse_config(base + "components { mlp {} } train { router_specialisation: 0.1 }", "spec");
+  });
+  EXPECT_NE(one.find("K = 1"), std::string::npos) << one;
+  auto nan = error_of([&] {
+    parse_config(base +
+                     "components { mlp {} } components { mlp {} } "
+                     "train { router_specialisation: nan }",
+                 "spec");
+  });
+  EXPECT_NE(nan.find("router_specialisation nan"), std::string::npos) << nan;
+  EXPECT_NO_THROW(parse_config(
+      base + "components { mlp {} } components { mlp {} } train { router_specialisation: 0.1 }",
+      "ok"));
+}
+
 TEST(Config, UnknownFieldNamesTheLine) {
   const std::string text =
       "obs_dim: 3\naction_dim: 2\ncomponents { mlp { width: 8 } }\nrouter { hiden: 5 }\n";

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "policy/components/component_stack.h"
+#include "policy/components/moe_mlp_stack.h"
 #include "policy/config.h"
 #include "policy/model.h"
 #include "policy/nn/stacked_layers.h"
@@ -56,7 +57,98 @@ void expect_stack_equals_singles(const pb::ComponentConfig& config) {
   EXPECT_TRUE(torch::allclose(picked[1], together[1], 1e-4, 1e-5));
 }
 
+pb::ComponentConfig moe(int width, int experts, int top_k) {
+  pb::ComponentConfig c;
+  auto* m = c.mutable_moe_mlp();
+  m->set_width(width);
+  m->set_depth(2);
+  m->set_step_embed_dim(16);
+  m->set_experts(experts);
+  m->set_top_k(top_k);
+  return c;
+}
+
+// Copies an mlp stack's parameters into a moe_mlp stack of the same width: the shared layers
+// by name, and each block's fc1/fc2 into expert `expert` (every expert when it is -1).
+void load_mlp_into_moe(ComponentStack& moe_stack, const ComponentStack& mlp_stack, int expert) {
+  torch::NoGradGuard no_grad;
+  auto src = mlp_stack.named_parameters(true);
+  int copied = 0;
+  for (auto& dst : moe_stack.named_parameters(true)) {
+    if (!src.contains(dst.key())) continue;  // the gates
+    const auto& from = src[dst.key()];
+    if (dst.value().dim() == from.dim()) {
+      dst.value().copy_(from);
+    } else if (expert < 0) {
+      dst.value().copy_(from.unsqueeze(1).expand_as(dst.value()));
+    } else {
+      dst.value().select(1, expert).copy_(from);
+    }
+    ++copied;
+  }
+  ASSERT_EQ(copied, static_cast<int>(src.size())) << "every mlp parameter has a moe counterpart";
+}
+
 TEST(ComponentStack, MlpStackEqualsSeparateComponents) { expect_stack_equals_singles(mlp(32)); }
+TEST(ComponentStack, MoeMlpStackEqualsSeparateComponents) {
+  expect_stack_equals_singles(moe(32, 3, 0));
+  expect_stack_equals_singles(moe(32, 3, 2));
+}
+
+// Gates sum to one: experts that are all the same network make the MoE that network, whatever
+// the gates (dense, or any top-k), which checks the trunk against MlpStack's independently.
+TEST(ComponentStack, MoeOfIdenticalExpertsIsTheirMlp) {
+  torch::manual_seed(11);
+  const ComponentShape shape{16, 3, 10};
+  auto x = torch::randn({5, 16, 3});
+  auto t = torch::randint(100, {5}, torch::kInt64);
+  auto c = torch::randn({5, 10});
+  auto mlp_stack = make_component_stack(mlp(32), shape, 2);
+  const auto expected = mlp_stack->forward(x, t, c);
+  for (int top_k : {0, 1, 2}) {
+    auto moe_stack = make_component_stack(moe(32, 3, top_k), shape, 2);
+    load_mlp_into_moe(*moe_stack, *mlp_stack, -1);
+    const auto got = moe_stack->forward(x, t, c);
+    EXPECT_TRUE(torch::allclose(got, expected, 1e-4, 1e-5))
+        << "top_k " << top_k << " max diff " << (got - expected).abs().max().item<float>();
+  }
+}
+
+// Top-1 with a gate that prefers one expert for every input is exactly that expert's network,
+// while the other experts (different weights) would give another answer.
+TEST(ComponentStack, MoeTopOneRoutesEachBlockToOneExpert) {
+  torch::manual_seed(12);
+  const ComponentShape shape{16, 3, 10};
+  auto x = torch::randn({4, 16, 3});
+  auto t = torch::randint(100, {4}, torch::kInt64);
+  auto c = torch::randn({4, 10});
+  auto moe_stack = make_component_stack(moe(32, 3, 1), shape, 1);
+  auto* typed = dynamic_cast<MoeMlpStack*>(moe_stack.get());
+  ASSERT_NE(typed, nullptr);
+  auto expert1 = make_component_stack(mlp(32), shape, 1);
+  load_mlp_into_moe(*moe_stack, *expert1, 1);
+  {
+    torch::NoGradGuard no_grad;
+    for (auto& p : moe_stack->named_parameters(true)) {
+      if (p.key().find("_gate.") == std::string::npos) continue;
+      p.value().zero_();
+      if (p.key().find("bias") != std::string::npos) p.value().select(2, 1).fill_(3.0f);
+    }
+  }
+  for (const auto& g : typed->gates(t, c)) {
+    EXPECT_TRUE(torch::equal(g.select(2, 1), torch::ones({1, 4}))) << g;
+  }
+  const auto expected = expert1->forward(x, t, c);
+  EXPECT_TRUE(torch::allclose(moe_stack->forward(x, t, c), expected, 1e-4, 1e-5));
+  // Dense gating of the same weights mixes in experts 0 and 2, which differ.
+  auto dense = make_component_stack(moe(32, 3, 0), shape, 1);
+  {
+    torch::NoGradGuard no_grad;
+    auto src = moe_stack->named_parameters(true);
+    for (auto& p : dense->named_parameters(true)) p.value().copy_(src[p.key()]);
+  }
+  EXPECT_GT((dense->forward(x, t, c) - expected).abs().max().item<float>(), 1e-3);
+}
 TEST(ComponentStack, Unet1dStackEqualsSeparateComponents) { expect_stack_equals_singles(unet()); }
 
 TEST(ComponentStack, Unet1dHasDiffusionPolicyStructure) {

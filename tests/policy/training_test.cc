@@ -274,6 +274,49 @@ TEST_F(Training, EvalLossIsTheComposedNoiseMse) {
       << "the check above would not tell the composed loss from the per-component one";
 }
 
+TEST(RoutingInformation, ClosedForms) {
+  auto info = [](std::vector<float> w, int64_t k) {
+    return routing_information(torch::tensor(w).view({-1, k})).item<double>();
+  };
+  EXPECT_NEAR(info({0.25f, 0.25f, 0.25f, 0.25f, 0.25f, 0.25f, 0.25f, 0.25f}, 4), 0.0, 1e-7);
+  // One-hot, every component used once: ln K. All on one component: 0.
+  EXPECT_NEAR(info({1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1}, 4), std::log(4.0), 1e-6);
+  EXPECT_NEAR(info({0, 1, 0, 1, 0, 1}, 2), 0.0, 1e-6);
+  // (3/4, 1/4) and (1/4, 3/4): ln 2 - H(3/4, 1/4).
+  const double h = -(0.75 * std::log(0.75) + 0.25 * std::log(0.25));
+  EXPECT_NEAR(info({0.75f, 0.25f, 0.25f, 0.75f}, 2), std::log(2.0) - h, 1e-6);
+  // Exact zeros keep the gradient finite.
+  auto w = torch::tensor({1.0f, 0.0f, 0.0f, 1.0f}).view({2, 2}).requires_grad_();
+  routing_information(w).backward();
+  EXPECT_TRUE(torch::isfinite(w.grad()).all().item<bool>());
+}
+
+// The specialisation term does what it is for: trained with it, the router sends different
+// observations to different components; trained without, on the same batches, it does not.
+TEST_F(Training, RouterSpecialisationSpreadsObservationsOverComponents) {
+  auto information_after = [&](double weight) {
+    auto config = small_config(3);
+    config.mutable_train()->set_router_specialisation(weight);
+    config.mutable_train()->mutable_optimizer()->set_lr(1e-3);
+    config.mutable_train()->mutable_optimizer()->set_weight_decay(1e-6);
+    torch::manual_seed(1);  // initialisation draws from the global generator
+    auto policy = Policy::from_config(config);
+    gen_ = at::make_generator<at::CPUGeneratorImpl>(9);
+    policy = train(std::move(policy), 300);
+    auto gen = at::make_generator<at::CPUGeneratorImpl>(4);
+    const auto batch = toy::sample_batch(policy.config(), 256, gen);
+    torch::NoGradGuard no_grad;
+    auto& m = policy.inference_model();
+    return routing_information(m.router()->forward(m.encode(batch.obs))).item<double>();
+  };
+  // Uniform weights are a saddle of the term: it grows from the small differences between
+  // samples at initialisation, faster the larger λ (after 300 steps here: λ = 0.5 reached
+  // 0.32, 1 reached 0.51, 3 reached 0.53 of at most ln 3 = 1.10).
+  const double without = information_after(0.0), with = information_after(3.0);
+  EXPECT_LT(without, 0.05);
+  EXPECT_GT(with, 0.4) << "without: " << without;
+}
+
 // The router service's side of new-component adaptation: it installs the learner's grown
 // router, or, when the streamed router does not fit, changes nothing.
 TEST_F(Training, GrowServedInstallsTheStreamedRouterOrNothing) {
