@@ -10,6 +10,12 @@
       One report whose per-task counts are the sums of the inputs' (for plot-success).
   results.py select OUT.json REPORT.json TASK,TASK,...
       The report restricted to the named tasks (one table per group of tasks).
+  results.py routing R1.json R2.json ...
+      How differently the router weighs the tasks: from each report's mean router weight per
+      task (metrics router_weight.TASK.I), the task-level routing information
+      H(mean over tasks of w_task) - mean over tasks of H(w_task) in nats (0: every task gets
+      the same weights; ln K at most) and the largest mean weight; prints
+      "I ± se | max w" over the reports (one per training seed).
 
 Python's standard library only (Debian's python3)."""
 import json
@@ -153,6 +159,30 @@ def select(argv):
     write_json(out, r)
 
 
+def routing(argv):
+    def entropy(p):
+        return -sum(x * math.log(x) for x in p if x > 0)
+
+    infos, peaks = [], []
+    for path in argv:
+        by_task = {}
+        for name, value in load(path)["metrics"].items():
+            if not name.startswith("router_weight."):
+                continue
+            task, index = name[len("router_weight."):].rsplit(".", 1)
+            by_task.setdefault(task, {})[int(index)] = value
+        if not by_task:
+            sys.exit(f"{path}: no router_weight metrics")
+        k = 1 + max(max(w) for w in by_task.values())
+        weights = [[w.get(i, 0.0) for i in range(k)] for w in by_task.values()]
+        mean = [sum(w[i] for w in weights) / len(weights) for i in range(k)]
+        infos.append(entropy(mean) - sum(entropy(w) for w in weights) / len(weights))
+        peaks.append(max(max(w) for w in weights))
+    m, se = mean_se(infos)
+    spread = f"{m:.3f}" if math.isnan(se) else f"{m:.3f} ± {se:.3f}"
+    print(f"{spread} | {max(peaks):.2f}")
+
+
 def finite(value):
     """NaN (e.g. the standard error of one seed) is not JSON: null."""
     if isinstance(value, float) and not math.isfinite(value):
@@ -172,7 +202,7 @@ def write_json(out, value):
 
 
 if __name__ == "__main__":
-    commands = {"table": table, "pool": pool, "select": select}
+    commands = {"table": table, "pool": pool, "select": select, "routing": routing}
     if len(sys.argv) < 2 or sys.argv[1] not in commands:
         sys.exit(__doc__)
     commands[sys.argv[1]](sys.argv[2:])

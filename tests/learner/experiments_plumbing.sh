@@ -14,6 +14,9 @@ export TASKS=reach,button-press DEMOS=4 STEPS=40 EPISODES=2 SEEDS="1 2"
 export FDP_CONFIG=$src/learner/configs/fdp_k4_ci.pbtxt DP_CONFIG=$src/learner/configs/dp_ci.pbtxt
 sed 's/^  batch_size: 64/  batch_size: 64\n  component_dropout: 0.5/' "$FDP_CONFIG" > "$work/dropout_ci.pbtxt"
 export DROPOUT_CONFIG=$work/dropout_ci.pbtxt
+sed -e 's/width: 181/width: 16/' -e 's/batch_size: 256/batch_size: 64/' \
+  "$src/learner/configs/moe.pbtxt" > "$work/moe_ci.pbtxt"
+export MOE_CONFIG=$work/moe_ci.pbtxt LAMBDAS="0 0.1"
 export NEW_TASKS=drawer-close,door-close NEW_DEMOS=3 ADAPT_STEPS=20 KS="2 4"
 export BASE_TASKS=reach,button-press ADDED_TASKS=pick-place,door-open STAGE_STEPS=20 REPLAY_DEMOS=2
 run() { "$src/bench/experiments/$1" >> "$work/first.log" 2>&1 || { cat "$work/first.log"; exit 1; }; }
@@ -24,9 +27,11 @@ run components.sh
 LENGTHS="40 60" SEEDS=1 run length.sh
 run continual.sh
 run router.sh
+run specialisation.sh
 for f in multitask.md multitask.json multitask.png topk.md topk.json adaptation.md adaptation.json \
   components.md components.json length.md length.json continual.md continual.json \
-  continual.replay.md continual.replay.json router_heatmap_seed1.png router_weights_reach.png; do
+  continual.replay.md continual.replay.json router_heatmap_seed1.png router_weights_reach.png \
+  specialisation.md specialisation.json router_heatmap_lambda0.1_seed1.png; do
   [ -s "$RESULTS_DIR/$f" ] || { echo "FAIL: $f missing"; exit 1; }
 done
 /usr/bin/python3 - "$RESULTS_DIR" "$FDP_EXPERIMENT_CACHE" <<'PY'
@@ -34,7 +39,7 @@ import glob, json, os, sys
 results, cache = sys.argv[1:]
 m = json.load(open(os.path.join(results, "multitask.json")))
 assert m["tasks"] == ["reach", "button-press"], m["tasks"]
-for g in ("FDP K=4", "DP"):
+for g in ("FDP K=4", "DP", "MoE"):
     assert m["groups"][g]["mean"]["seeds"] == 2, m["groups"][g]
     for t in m["tasks"]:
         e = m["groups"][g][t]
@@ -51,8 +56,9 @@ def spec(d):
     return dict(l.split(" ", 1) for l in open(d + "/spec").read().splitlines()[1:] if " " in l)
 runs = [d for d in glob.glob(os.path.join(cache, "runs", "*")) if os.path.exists(d + "/done")]
 trains = [d for d in runs if open(d + "/spec").readline().strip() == "train"]
-# multitask: 2 methods x 2 seeds; top-k's dropout arm: 1; K=2: 2 seeds; length 60 steps: 1.
-assert len(trains) == 8, trains
+# multitask: 3 methods x 2 seeds; top-k's dropout arm: 1; K=2: 2 seeds; length 60 steps: 1;
+# specialisation: λ = 0.1 x 2 seeds (λ = 0 is multitask's FDP).
+assert len(trains) == 12, trains
 adapts = [spec(d) for d in runs if open(d + "/spec").readline().strip() == "adapt"]
 # adaptation: (5 modes + 2 with replay) x 2 seeds; continual: 2 stages x 2 arms x 2 seeds.
 assert len(adapts) == 22, adapts
@@ -76,12 +82,15 @@ for arm in ("continual", "continual.replay"):
     assert list(s["groups"]) == ["stage 0 (K=4)", "stage 1 (K=5)", "stage 2 (K=6)"], s["groups"]
     assert s["tasks"] == ["reach", "button-press", "pick-place", "door-open"], s["tasks"]
     assert "door-open" not in s["groups"]["stage 1 (K=5)"], s["groups"]["stage 1 (K=5)"]
+sp = json.load(open(os.path.join(results, "specialisation.json")))
+assert sorted(sp["groups"]) == sorted(["λ=0", "λ=0, top-2", "λ=0.1", "λ=0.1, top-2"]), sp["groups"]
+assert "| 0.1 | " in open(os.path.join(results, "specialisation.md")).read()
 md = open(os.path.join(results, "multitask.md")).read()
 assert "| **mean over tasks** |" in md and "held-out" in md, md
 print("tables ok")
 PY
 # Everything cached: a second run trains and evaluates nothing.
-for e in multitask.sh adaptation.sh continual.sh; do
+for e in multitask.sh adaptation.sh continual.sh specialisation.sh; do
   "$src/bench/experiments/$e" >> "$work/second.log" 2>&1
 done
 if grep -E "\] (train|eval|collect) " "$work/second.log"; then echo "FAIL: re-ran cached work"; exit 1; fi
