@@ -233,6 +233,28 @@ size_t element_count(const std::vector<size_t>& shape, size_t element_size,
   return n;
 }
 
+// Deflate, the one compression filter robomimic and LIBERO files use, expands its input at
+// most 1032:1; a dataset that declares much more than that over what it stores would be read
+// mostly from fill values of chunks never written: a file of a few kilobytes could otherwise
+// make its reader allocate kMaxArrayBytes per array.
+constexpr uint64_t kMaxExpansion = 1100;
+constexpr uint64_t kSmallArrayBytes = uint64_t(1) << 20;  // below this, no storage check
+
+// The extents of dataset `name`, checked as element_count does and against the bytes the file
+// stores for it.
+std::vector<size_t> declared_shape(hid_t ds, const std::string& where, const std::string& name) {
+  auto shape = dataset_shape(ds, where, name);
+  const uint64_t bytes = element_count(shape, memory_element_size(ds), where, name) *
+                         uint64_t{memory_element_size(ds)};
+  const uint64_t stored = H5Dget_storage_size(ds);
+  if (bytes > kSmallArrayBytes && bytes / kMaxExpansion > stored)
+    fail(
+        "dataset {}: {} declares shape [{}] ({} bytes once read) but stores {} bytes: more than "
+        "compression could expand (chunks never written?)",
+        where, name, fmt::join(shape, ", "), bytes, stored);
+  return shape;
+}
+
 int64_t demo_number(const std::string& name) {
   auto pos = name.find_last_of('_');
   if (pos == std::string::npos) return -1;
@@ -388,6 +410,36 @@ DatasetReader::DatasetReader(std::string path) : path_(std::move(path)) {
   }
   file_ = H5Fopen(path_.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   if (file_ < 0) fail("dataset {}: cannot open (truncated or corrupt?): {}", path_, hdf5_error());
+  index();
+}
+
+DatasetReader::DatasetReader(std::string name, const void* image, size_t size)
+    : path_(std::move(name)) {
+  quiet_hdf5();
+  static constexpr char kSignature[] = "\x89HDF\r\n\x1a\n";
+  if (size < 8 || std::memcmp(image, kSignature, 8) != 0)
+    fail("dataset {}: not an HDF5 file image ({} bytes, no signature at offset 0)", path_, size);
+  Hid fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+  // The core driver serves the file from memory; no backing store is ever written.
+  if (!fapl.ok() || H5Pset_fapl_core(fapl.get(), 1 << 16, 0) < 0 ||
+      H5Pset_file_image(fapl.get(), const_cast<void*>(image), size) < 0)
+    fail("dataset {}: cannot set up an in-memory file: {}", path_, hdf5_error());
+  file_ = H5Fopen(path_.c_str(), H5F_ACC_RDONLY, fapl.get());
+  if (file_ < 0) fail("dataset {}: cannot open (truncated or corrupt?): {}", path_, hdf5_error());
+  index();
+}
+
+void DatasetReader::index() {
+  try {
+    index_demos();
+  } catch (...) {
+    H5Fclose(file_);
+    file_ = -1;
+    throw;
+  }
+}
+
+void DatasetReader::index_demos() {
   if (!exists(file_, "data"))
     fail("dataset {}: no group 'data' (not a robomimic-layout file)", path_);
   Hid data(H5Gopen2(file_, "data", H5P_DEFAULT), H5Gclose);
@@ -414,8 +466,7 @@ DatasetReader::DatasetReader(std::string path) : path_(std::move(path)) {
     if (!exists(g.get(), "actions")) fail("dataset {}: no 'actions' dataset", where);
     Hid act(H5Dopen2(g.get(), "actions", H5P_DEFAULT), H5Dclose);
     if (!act.ok()) fail("dataset {}: cannot open actions: {}", where, hdf5_error());
-    info.action_shape = dataset_shape(act.get(), where, "actions");
-    element_count(info.action_shape, memory_element_size(act.get()), where, "actions");
+    info.action_shape = declared_shape(act.get(), where, "actions");
     if (info.action_shape.size() != 2)
       fail("dataset {}: actions must be 2-D [T, A], has rank {}", where, info.action_shape.size());
     info.num_samples = info.action_shape[0];
@@ -428,8 +479,7 @@ DatasetReader::DatasetReader(std::string path) : path_(std::move(path)) {
       if (!exists(g.get(), key)) continue;
       Hid ds(H5Dopen2(g.get(), key, H5P_DEFAULT), H5Dclose);
       if (!ds.ok()) fail("dataset {}: cannot open {}: {}", where, key, hdf5_error());
-      auto shape = dataset_shape(ds.get(), where, key);
-      element_count(shape, memory_element_size(ds.get()), where, key);
+      auto shape = declared_shape(ds.get(), where, key);
       if (shape.empty() || shape[0] != info.num_samples)
         fail("dataset {}: {} has {} rows, actions has {}", where, key, shape.empty() ? 0 : shape[0],
              info.num_samples);
@@ -440,8 +490,7 @@ DatasetReader::DatasetReader(std::string path) : path_(std::move(path)) {
       for (const auto& key : list_children(obs.get())) {
         Hid ds(H5Dopen2(obs.get(), key.c_str(), H5P_DEFAULT), H5Dclose);
         if (!ds.ok()) fail("dataset {}/obs: cannot open {}: {}", where, key, hdf5_error());
-        auto shape = dataset_shape(ds.get(), where + "/obs", key);
-        element_count(shape, memory_element_size(ds.get()), where + "/obs", key);
+        auto shape = declared_shape(ds.get(), where + "/obs", key);
         if (shape.empty() || shape[0] != info.num_samples)
           fail("dataset {}/obs: {} has {} rows, actions has {}", where, key,
                shape.empty() ? 0 : shape[0], info.num_samples);

@@ -84,6 +84,9 @@ class DatasetReader {
  public:
   // Opens and validates the structure (shapes and attributes; no bulk data read).
   explicit DatasetReader(std::string path);
+  // The same for a file held in memory (an HDF5 file image: received, or a fuzzer's input);
+  // `name` stands for the path in errors. The bytes are copied.
+  DatasetReader(std::string name, const void* image, size_t size);
   ~DatasetReader();
   DatasetReader(const DatasetReader&) = delete;
   DatasetReader& operator=(const DatasetReader&) = delete;
@@ -105,6 +108,11 @@ class DatasetReader {
                                     size_t count) const;
 
  private:
+  // Indexes the demos and checks the structure; closes the file when it throws, as the
+  // destructor of a half-constructed reader never runs.
+  void index();
+  void index_demos();
+
   std::string path_;
   int64_t file_ = -1;
   std::vector<std::string> demo_names_;

@@ -2,6 +2,7 @@
 // reader reads files written by an independent h5py script as they are and rejects truncated
 // or inconsistent files with the file, the group and the reason.
 #include <gtest/gtest.h>
+#include <hdf5.h>
 #include <unistd.h>
 
 #include <cstdlib>
@@ -200,12 +201,13 @@ TEST(data_reader, InconsistentFilesFailWithFileGroupAndReason) {
 // Hostile files, written by the independent h5py script: what the file declares (an attribute's
 // element count, a mask's rank, a dataset's extents) is checked before anything is allocated or
 // read. Before, an array attribute or a 2-D mask made H5Aread/H5Dread write past a buffer sized
-// for what was assumed, the overflowing extent read nothing into a [9, 2**61, 16] array, and the
-// huge one asked the allocator for 1.2 TiB.
+// for what was assumed, the overflowing extent read nothing into a [9, 2**61, 16] array, the
+// huge one asked the allocator for 1.2 TiB, and the sparse one got 151 MB of fill values.
 TEST(data_reader, DeclaredSizesAreCheckedBeforeReading) {
   TempDir dir;
   std::map<std::string, std::string> file;
-  for (const char* kind : {"array_attr", "array_str_attr", "mask_2d", "overflow", "huge"}) {
+  for (const char* kind :
+       {"array_attr", "array_str_attr", "mask_2d", "overflow", "huge", "sparse"}) {
     file[kind] = dir.file(std::string(kind) + ".hdf5");
     run_python(kind, file[kind]);
   }
@@ -225,6 +227,10 @@ TEST(data_reader, DeclaredSizesAreCheckedBeforeReading) {
   expect_error([&] { DatasetReader r(file["huge"]); },
                {file["huge"], "data/demo_1/obs", "object declares shape [9, 17179869184]",
                 "more than 4294967296 bytes"});
+  // Under the size bound, but stored in no chunk at all: it would read 151 MB of fill values.
+  expect_error(
+      [&] { DatasetReader r(file["sparse"]); },
+      {file["sparse"], "data/demo_1/obs", "object declares shape [9, 2097152]", "stores 0 bytes"});
 }
 
 TEST(data_reader, TruncatedAndForeignFilesFail) {
@@ -254,6 +260,54 @@ TEST(data_reader, TruncatedAndForeignFilesFail) {
   expect_error([&] { DatasetReader r(text); }, {text, "not an HDF5 file"});
   expect_error([&] { DatasetReader r(dir.file("missing.hdf5")); },
                {"missing.hdf5", "no such file"});
+}
+
+std::string bytes_of(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+// A file image in memory reads exactly as the file does; a bad image is refused by name.
+TEST(data_reader, FileImageInMemoryReadsAsTheFile) {
+  TempDir dir;
+  const auto path = dir.file("d.hdf5");
+  {
+    DatasetWriter w(path, "{\"env\": 1}");
+    for (int i = 0; i < 3; ++i) w.add(make_demo(20 + i, i));
+    w.commit(0.34);
+  }
+  const auto bytes = bytes_of(path);
+  DatasetReader from_file(path), from_memory("received.hdf5", bytes.data(), bytes.size());
+  ASSERT_EQ(from_memory.demos(), from_file.demos());
+  EXPECT_EQ(from_memory.env_args(), from_file.env_args());
+  EXPECT_EQ(from_memory.mask("valid"), from_file.mask("valid"));
+  for (const auto& d : from_file.demos()) {
+    const auto a = from_file.read(d), b = from_memory.read(d);
+    EXPECT_EQ(a.actions.f, b.actions.f) << d;
+    EXPECT_EQ(a.find_obs("agentview_image")->u8, b.find_obs("agentview_image")->u8) << d;
+    EXPECT_EQ(a.seed, b.seed) << d;
+  }
+  expect_error([&] { DatasetReader r("garbage.hdf5", "not hdf5", 8); },
+               {"garbage.hdf5", "not an HDF5 file image"});
+  const auto half = bytes.substr(0, bytes.size() / 2);
+  expect_error(
+      [&] {
+        DatasetReader r("half.hdf5", half.data(), half.size());
+        for (const auto& d : r.demos()) r.read(d);
+      },
+      {"half.hdf5"});
+}
+
+// Regression: a reader whose constructor threw after opening the file (a bad mask, a missing
+// group) never closed it, so a process that kept refusing bad files kept them all open.
+TEST(data_reader, ARefusedFileIsClosed) {
+  TempDir dir;
+  const auto mask = dir.file("mask.hdf5");
+  run_python("bad_mask", mask);
+  const auto open_files = [] { return H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_FILE); };
+  const auto before = open_files();
+  for (int i = 0; i < 5; ++i) expect_error([&] { DatasetReader r(mask); }, {mask, "mask/valid"});
+  EXPECT_EQ(open_files(), before);
 }
 
 }  // namespace

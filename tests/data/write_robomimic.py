@@ -14,6 +14,9 @@
                                          nothing stored): its element count overflows 64 bits
     write_robomimic.py huge OUT          demo_1's obs/object declares [9, 2**34] float64
                                          (chunked, nothing stored): 1.2 TiB to read
+    write_robomimic.py sparse OUT        demo_1's obs/object declares [9, 2**21] float64
+                                         (chunked, nothing stored): 151 MB of fill values
+                                         from a file of kilobytes
 
 Values: obs/robot0_eef_pos[t, j] = 100 * i + t + j / 10, obs/object[t, j] = -(i + t * 0.5 + j),
 actions[t, j] = i + t / 100 + j / 1000 for demo_<i>.
@@ -43,6 +46,8 @@ def write(path, kind):
             g.create_dataset("obs/robot0_eef_pos", data=eef)
             if kind == "overflow" and i == 1:
                 g.create_dataset("obs/object", shape=(n, 2**61, 16), chunks=(1, 1, 16), dtype="f8")
+            elif kind == "sparse" and i == 1:
+                g.create_dataset("obs/object", shape=(n, 2**21), chunks=(1, 1024), dtype="f8")
             elif kind == "huge" and i == 1:
                 g.create_dataset("obs/object", shape=(n, 2**34), chunks=(1, 1024), dtype="f8")
             else:
