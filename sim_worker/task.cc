@@ -324,19 +324,21 @@ void parse_spec(const std::string& text, const std::string& spec_path, pb::TaskS
          at_line(spec_path, line_of(tree, s, "max_steps")), s.name(), s.max_steps());
 }
 
-// Compiles the MJCF; its timestep must be the suite's.
+// Compiles the MJCF.
 mjModel* load_model(const pb::TaskSpec& s, const std::string& mjcf_path, const std::string& where) {
   char err[1024] = {0};
   mjModel* m = mj_loadXML(mjcf_path.c_str(), nullptr, err, sizeof(err));
   if (!m) fail("{}: task {}: MuJoCo rejected MJCF {}: {}", where, s.name(), mjcf_path, err);
   if (err[0]) fdp::log::get("sim")->warn("task {}: MJCF {}: {}", s.name(), mjcf_path, err);
-  if (std::abs(m->opt.timestep - kTimestep) > 1e-12) {
-    const double dt = m->opt.timestep;
-    mj_deleteModel(m);
-    fail("task {}: MJCF {} has timestep {}, expected {} (include common/scene_assets.xml)",
-         s.name(), mjcf_path, dt, kTimestep);
-  }
   return m;
+}
+
+// The model's timestep must be the suite's.
+void check_timestep(const mjModel* m, const pb::TaskSpec& s, const std::string& mjcf_path) {
+  if (std::abs(m->opt.timestep - kTimestep) > 1e-12) {
+    fail("task {}: MJCF {} has timestep {}, expected {} (include common/scene_assets.xml)",
+         s.name(), mjcf_path, m->opt.timestep, kTimestep);
+  }
 }
 
 }  // namespace
@@ -348,15 +350,24 @@ Task::~Task() {
 }
 
 std::shared_ptr<const Task> Task::load(const std::string& spec_path) {
+  return parse(read_file(spec_path), spec_path);
+}
+
+std::shared_ptr<const Task> Task::parse(std::string spec_text, const std::string& spec_path,
+                                        const ModelSource& source) {
   install_mujoco_handlers();
   std::shared_ptr<Task> t(new Task());
   t->spec_path_ = spec_path;
-  t->spec_text_ = read_file(spec_path);
+  t->spec_text_ = std::move(spec_text);
   gp::TextFormat::ParseInfoTree tree;
   parse_spec(t->spec_text_, spec_path, &t->spec_, &tree);
   const pb::TaskSpec& s = t->spec_;
   t->mjcf_path_ = s.mjcf()[0] == '/' ? s.mjcf() : dirname_of(spec_path) + "/" + s.mjcf();
-  t->model_ = load_model(s, t->mjcf_path_, at_line(spec_path, line_of(&tree, s, "mjcf")));
+  // From here on the Task owns the model: an error below deletes it with the Task.
+  t->model_ = source ? source(t->mjcf_path_)
+                     : load_model(s, t->mjcf_path_, at_line(spec_path, line_of(&tree, s, "mjcf")));
+  if (!t->model_) fail("task {}: no model for MJCF {}", s.name(), t->mjcf_path_);
+  check_timestep(t->model_, s, t->mjcf_path_);
   const SpecNames names(s, &tree, spec_path, t->model_, t->mjcf_path_);
   names.gripper(*t);
   names.slots(*t);

@@ -9,6 +9,7 @@
 //   "reach.pbtxt:7: obj0.site names missing site 'handel' (MJCF reach.xml)".
 #include <mujoco/mujoco.h>
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -39,6 +40,14 @@ class Task {
  public:
   // Parses the spec (text format), loads its MJCF and resolves every name. Throws InputError.
   static std::shared_ptr<const Task> load(const std::string& spec_path);
+  // Hands over a model for the MJCF path a spec resolves to (the Task owns and deletes it),
+  // or throws fdp::Error: how a caller that holds compiled models (the spec fuzzer) parses many
+  // specs without compiling an MJCF for each.
+  using ModelSource = std::function<mjModel*(const std::string& mjcf_path)>;
+  // Task::load on spec text already read; `spec_path` names it in errors and anchors the MJCF
+  // path. Without a source the MJCF is compiled from its file.
+  static std::shared_ptr<const Task> parse(std::string spec_text, const std::string& spec_path,
+                                           const ModelSource& source = nullptr);
   ~Task();
   Task(const Task&) = delete;
   Task& operator=(const Task&) = delete;

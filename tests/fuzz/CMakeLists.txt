@@ -47,3 +47,12 @@ fdp_fuzz_target(graph_file
           ${PROJECT_SOURCE_DIR}/transport/vendor.cc
   DEPS fdp::proto fdp::common)
 target_compile_definitions(fuzz_graph_file PRIVATE FDP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# A dataset from an HDF5 file image in memory (the fuzz build needs data/ for it).
+if(TARGET fdp::data)
+  fdp_fuzz_target(dataset_reader SOURCES dataset_reader_fuzz.cc DEPS fdp::data)
+endif()
+# A task spec against the suite's compiled MJCFs (the fuzz build needs sim_worker/ for it).
+if(TARGET fdp::sim)
+  fdp_fuzz_target(task_spec SOURCES task_spec_fuzz.cc DEPS fdp::sim)
+  target_compile_definitions(fuzz_task_spec PRIVATE FDP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()

@@ -10,14 +10,15 @@ here=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 build=${BUILD:-$here/build-fuzz}
 runs=${RUNS:-1000000}
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(chunk_assembler signed_chunks checkpoint_module policy_config action_request score_request graph_file)
+[ ${#targets[@]} -gt 0 ] || targets=(chunk_assembler signed_chunks checkpoint_module policy_config
+  action_request score_request graph_file dataset_reader task_spec)
 if ! command -v clang++ >/dev/null; then
   sudo=""; [ "$(id -u)" -eq 0 ] || sudo="sudo"
   $sudo apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends clang
 fi
 flags="-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -g"
-cmake -S "$here" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DFDP_ONLY=policy \
+cmake -S "$here" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DFDP_ONLY="data;report;sim_worker;policy" \
   -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DFDP_FUZZ=ON \
   -DCMAKE_C_FLAGS="$flags" -DCMAKE_CXX_FLAGS="$flags" > /dev/null
 cmake --build "$build" -j "${FDP_JOBS:-$(nproc)}" --target "${targets[@]/#/fuzz_}"
