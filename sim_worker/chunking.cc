@@ -16,6 +16,12 @@ std::vector<Action> ExecuteFirst::act(const std::vector<const Observation*>& his
   return chunk;
 }
 
+std::vector<Action> ExecuteFirst::finish_act(int executed) {
+  auto chunk = inner_->finish_act(executed);
+  if (static_cast<int>(chunk.size()) > n_) chunk.resize(n_);
+  return chunk;
+}
+
 OpenLoopScripted::OpenLoopScripted(std::string strategy, int horizon)
     : inner_(std::move(strategy)), horizon_(horizon) {
   if (horizon_ < 1) fail("open-loop horizon must be >= 1, got {}", horizon_);

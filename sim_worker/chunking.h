@@ -26,6 +26,11 @@ class ExecuteFirst : public Policy {
   void reset(const Task& task, uint64_t seed) override { inner_->reset(task, seed); }
   std::vector<Action> act(const std::vector<const Observation*>& history) override;
   std::string episode_tag() const override { return inner_->episode_tag(); }
+  int act_ahead() const override { return inner_->act_ahead(); }
+  void begin_act(const std::vector<const Observation*>& history) override {
+    inner_->begin_act(history);
+  }
+  std::vector<Action> finish_act(int executed) override;
 
  private:
   std::unique_ptr<Policy> inner_;

@@ -46,6 +46,7 @@ std::vector<EpisodeResult> run_episodes(const std::shared_ptr<const Task>& task,
           EpisodeOptions eo;
           eo.seed = seeds[i];
           eo.steps_after_success = options.steps_after_success;
+          eo.control_period_s = options.control_period_s;
           eo.renderer = renderer.get();
           eo.camera_id = camera_id;
           results[i] =

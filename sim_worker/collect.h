@@ -19,6 +19,7 @@ struct BatchOptions {
   int width = 0, height = 0;     // > 0: render RGB observations
   std::string camera;            // "" = the task's camera
   int steps_after_success = -1;  // see EpisodeOptions
+  double control_period_s = 0;   // see EpisodeOptions
   bool record = false;
   std::function<void()> on_episode_done;  // called (serialised) after each episode
   // Called (serialised) after each episode with its result and the policy that ran it.

@@ -63,12 +63,27 @@ EvalReport evaluate(const std::vector<std::shared_ptr<const Task>>& tasks,
     bo.width = options.width;
     bo.height = options.height;
     bo.camera = options.camera;
+    bo.control_period_s = options.control_hz > 0 ? 1.0 / options.control_hz : 0;
     TaskReport tr;
     tr.task = task->name();
     tr.task_id = task->task_id();
     tr.episodes = run_episodes(task, executing_first(make_policy, options.execute), seeds, bo);
     report.tasks.push_back(std::move(tr));
   }
+  // What the control loop waited for chunks: an episode's first chunk (nothing to execute
+  // meanwhile) apart from the later ones, where acting ahead hides the policy's latency.
+  int64_t later = 0;
+  double first_wait = 0, later_wait = 0;
+  for (const auto& t : report.tasks) {
+    for (const auto& e : t.episodes) {
+      first_wait += e.first_act_wait_seconds;
+      later_wait += e.act_wait_seconds;
+      later += std::max(0, e.chunks - 1);
+    }
+  }
+  const int n = report.episodes();
+  if (n > 0) report.metrics.emplace_back("chunk_wait_ms_first", 1e3 * first_wait / n);
+  if (later > 0) report.metrics.emplace_back("chunk_wait_ms_later", 1e3 * later_wait / later);
   return report;
 }
 

@@ -32,6 +32,7 @@ struct EvalOptions {
   // policies that see images.
   int width = 0, height = 0;
   std::string camera;
+  double control_hz = 0;  // > 0: each step paced to 1 / control_hz s, as a robot runs (runner.h)
   std::string evaluator = "fdp_sim eval";  // the program, recorded in the report
   std::string policy_name = "scripted";    // recorded in the report
   std::string policy_detail;               // e.g. the scripted strategy, a checkpoint path

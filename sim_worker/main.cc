@@ -90,6 +90,10 @@ int main(int argc, char** argv) {
                        "actions executed from each chunk before asking again (0: all)");
   eval_cmd->add_option("--open-loop", eval.open_loop,
                        "scripted: plan this many steps from one observation (as a chunk)");
+  eval_cmd
+      ->add_option("--control-hz", eval.control_hz,
+                   "pace each step to 1/HZ s, as a robot's controller runs (0: flat out)")
+      ->check(CLI::NonNegativeNumber);
   eval_cmd->add_option("--threads", eval.threads, "environments in parallel (OpenMP)");
   eval_cmd->add_option("--json", eval.json, "write results as JSON");
   add_film_flags(*eval_cmd, eval.film, "the first episode");

@@ -57,6 +57,19 @@ class Policy {
   virtual std::vector<Action> act(const std::vector<const Observation*>& history) = 0;
   // Free-form tag of the current episode recorded with it (the scripted strategy name).
   virtual std::string episode_tag() const { return ""; }
+
+  // Acting ahead, for policies whose act() waits on another process (the router): with N > 0
+  // the runner calls begin_act(history) as soon as N actions of the current chunk remain, keeps
+  // executing those N, and then takes finish_act(N) as the next chunk, so the control loop need
+  // not stop at a chunk edge for as long as the chunk takes to compute. Rule for the overlap:
+  // the new chunk is predicted from the observations at begin_act, so its first N actions are
+  // for the steps the old chunk's last N actions took: those are dropped, and the new chunk
+  // starts at the step after them (nothing is blended). 0: act() when the queue is empty.
+  virtual int act_ahead() const { return 0; }
+  // Starts the next chunk from `history` (as act() takes it) and returns without waiting.
+  virtual void begin_act(const std::vector<const Observation*>& history);
+  // The chunk begun, without its first `executed` actions (steps taken since begin_act).
+  virtual std::vector<Action> finish_act(int executed);
 };
 
 }  // namespace fdp::sim

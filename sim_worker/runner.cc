@@ -3,11 +3,20 @@
 #include <chrono>
 #include <cmath>
 #include <deque>
+#include <thread>
 
 #include "common/error.h"
 #include "sim_worker/task.h"
 
 namespace fdp::sim {
+
+void Policy::begin_act(const std::vector<const Observation*>&) {
+  fail("policy {} does not act ahead (act_ahead() is {})", name(), act_ahead());
+}
+
+std::vector<Action> Policy::finish_act(int) {
+  fail("policy {} does not act ahead (act_ahead() is {})", name(), act_ahead());
+}
 
 EpisodeResult run_episode(Env& env, Policy& policy, const EpisodeOptions& options,
                           EpisodeRecord* record) {
@@ -49,13 +58,32 @@ EpisodeResult run_episode(Env& env, Policy& policy, const EpisodeOptions& option
   res.task_id = task.task_id();
   res.seed = options.seed;
   int step = 0;
+  const int ahead = policy.act_ahead();
+  if (ahead < 0) fail("policy {}: act_ahead() is {}, must be >= 0", policy.name(), ahead);
+  bool pending = false;  // a chunk begun (begin_act), not yet taken
+  const auto observations = [&] {
+    std::vector<const Observation*> h;
+    for (const auto& o : history) h.push_back(&o);
+    return h;
+  };
+  using Clock = std::chrono::steady_clock;
+  auto step_start = Clock::now();
   while (step < max_steps) {
     if (queue.empty()) {
-      std::vector<const Observation*> h;
-      for (const auto& o : history) h.push_back(&o);
-      auto chunk = policy.act(h);
+      const auto wait_start = Clock::now();
+      auto chunk = pending ? policy.finish_act(ahead) : policy.act(observations());
+      const double waited = std::chrono::duration<double>(Clock::now() - wait_start).count();
+      (res.chunks == 0 ? res.first_act_wait_seconds : res.act_wait_seconds) += waited;
+      ++res.chunks;
+      pending = false;
       if (chunk.empty()) fail("policy {} returned an empty action chunk", policy.name());
       queue.assign(chunk.begin(), chunk.end());
+    }
+    // The next chunk begins while the last `ahead` actions of this one execute.
+    if (ahead > 0 && !pending && static_cast<int>(queue.size()) == ahead &&
+        step + ahead < max_steps) {
+      policy.begin_act(observations());
+      pending = true;
     }
     const Action a = queue.front();
     queue.pop_front();
@@ -67,6 +95,15 @@ EpisodeResult run_episode(Env& env, Policy& policy, const EpisodeOptions& option
     }
     StepResult r = env.step(a);
     ++step;
+    if (options.control_period_s > 0) {
+      step_start += std::chrono::duration_cast<Clock::duration>(
+          std::chrono::duration<double>(options.control_period_s));
+      // Behind schedule (a wait for a chunk) the loop resumes its period from now.
+      if (Clock::now() < step_start)
+        std::this_thread::sleep_until(step_start);
+      else
+        step_start = Clock::now();
+    }
     res.total_reward += r.reward;
     const bool stop = options.steps_after_success >= 0 && env.succeeded() &&
                       step - env.first_success_step() >= options.steps_after_success;

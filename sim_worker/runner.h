@@ -22,6 +22,10 @@ struct EpisodeOptions {
   Renderer* video = nullptr;
   int video_camera_id = -1;
   std::vector<uint8_t>* video_frames = nullptr;
+  // Paces the loop as a robot's controller runs: each step takes at least this long (the
+  // remainder slept), so a policy that acts ahead (Policy::act_ahead) computes its next chunk
+  // while the current one executes. 0: as fast as the simulation goes.
+  double control_period_s = 0;
 };
 
 struct EpisodeResult {
@@ -34,6 +38,10 @@ struct EpisodeResult {
   int first_success_step = -1;  // 1-based step at which the predicate first held
   double total_reward = 0;      // sum of the step rewards
   double wall_seconds = 0;
+  // Chunks the policy returned, and the time the loop stood waiting for them (in act or
+  // finish_act): for the first chunk (nothing to execute meanwhile), and for all later ones.
+  int chunks = 0;
+  double first_act_wait_seconds = 0, act_wait_seconds = 0;
 };
 
 // Everything recorded for one episode; row t belongs to the state before action t.

@@ -44,6 +44,7 @@ struct EvalArgs {
   std::string task, policy = "scripted", strategy = "mixed", trained_on, json;
   int episodes = 10, threads = 0, execute = 0, open_loop = 0, trace_every = 0;
   uint64_t seed = data::kFirstEvalSeed;
+  double control_hz = 0;
   FilmArgs film;  // its camera is also the one --images renders
 #ifdef FDP_SIM_HAS_ROUTER
   transport::TransportFlags dds;

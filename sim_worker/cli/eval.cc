@@ -33,6 +33,7 @@ int eval(EvalArgs& a, const std::string& tasks_dir) {
   eo_all.episodes = a.episodes;
   eo_all.seed = a.seed;
   eo_all.execute = a.execute;
+  eo_all.control_hz = a.control_hz;
   if (!a.trained_on.empty())
     eo_all.trained_on = fdp::data::TrainingSeeds::of_files(fdp::split_list(a.trained_on));
   eo_all.threads = a.threads;

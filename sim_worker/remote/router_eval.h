@@ -41,6 +41,10 @@ inline void add_router_eval_flags(CLI::App& app, RouterEvalFlags& f) {
       ->check(CLI::PositiveNumber);
   app.add_option("--retries", f.policy.retries, "router policy: resends after a timeout")
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--act-ahead", f.policy.act_ahead,
+                 "router policy: ask for the next chunk when this many actions of the current "
+                 "one remain, and skip that many of it (0: ask when none remain)")
+      ->check(CLI::Range(0, 64));
   app.add_option("--images", f.images,
                  "router policy: render WxH RGB frames (the --camera's, default the task's) every "
                  "step and send them, for a policy that sees images (e.g. 48x48)");

@@ -177,6 +177,8 @@ RouterPolicy::RouterPolicy(std::shared_ptr<RouterLink> link, RouterPolicyOptions
   if (options_.n_obs_steps < 1)
     fail("router policy: --n-obs-steps must be >= 1, got {}", options_.n_obs_steps);
   if (options_.retries < 0) fail("router policy: --retries must be >= 0, got {}", options_.retries);
+  if (options_.act_ahead < 0 || options_.act_ahead > 64)
+    fail("router policy: --act-ahead must be in [0, 64], got {}", options_.act_ahead);
   if (options_.request_timeout.count() <= 0)
     fail("router policy: --request-timeout-ms must be positive, got {}",
          options_.request_timeout.count());
@@ -192,9 +194,10 @@ uint64_t RouterPolicy::request_seed(uint64_t episode_seed, uint64_t request_inde
 void RouterPolicy::reset(const Task& /*task*/, uint64_t seed) {
   episode_seed_ = seed;
   episode_requests_ = 0;
+  pending_.reset();  // a chunk begun for the last episode: its reply will be stale
 }
 
-std::vector<Action> RouterPolicy::act(const std::vector<const Observation*>& history) {
+tp::ActionRequest RouterPolicy::make_request(const std::vector<const Observation*>& history) {
   const int n = options_.n_obs_steps;
   if (static_cast<int>(history.size()) != n)
     fail("router policy {}: expected {} observations, got {}", client_id_, n, history.size());
@@ -222,37 +225,58 @@ std::vector<Action> RouterPolicy::act(const std::vector<const Observation*>& his
   req.seed = request_seed(episode_seed_, episode_requests_++);
   req.top_k = options_.top_k;
   req.deadline_us = options_.deadline_us;
+  return req;
+}
 
+void RouterPolicy::send_attempt(Pending& p) {
+  p.request.request_id = next_request_id_++;
+  p.request.sent_time_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                               std::chrono::system_clock::now().time_since_epoch())
+                               .count();
+  if (p.request.request_id > p.first_id) ++stats_.retries;
+  p.sent_at.push_back(Clock::now());
+  link_->send(p.request);
+  ++stats_.sent;
+}
+
+std::vector<Action> RouterPolicy::act(const std::vector<const Observation*>& history) {
+  begin_act(history);
+  return finish_act(0);
+}
+
+void RouterPolicy::begin_act(const std::vector<const Observation*>& history) {
+  if (pending_) fail("router policy {}: a chunk was begun and not taken", client_id_);
+  Pending p;
+  p.request = make_request(history);
   link_->wait_for_router(options_.wait_router);
+  p.first_id = next_request_id_;
+  p.started = Clock::now();
+  send_attempt(p);
+  pending_ = std::move(p);
+}
+
+std::vector<Action> RouterPolicy::finish_act(int executed) {
+  if (!pending_) fail("router policy {}: finish_act without begin_act", client_id_);
+  Pending p = std::move(*pending_);
+  pending_.reset();
   auto log = fdp::log::get("sim");
-  const uint64_t first_id = next_request_id_;
-  std::vector<Clock::time_point> sent_at;  // per attempt, index = request_id - first_id
-  const auto t_start = Clock::now();
   // kUnavailable (a router that is restarting, or has no live component yet) is retried with
   // back-off within the same total budget as timeouts: (retries + 1) request timeouts.
-  const auto budget_end = t_start + (options_.retries + 1) * options_.request_timeout;
+  const auto budget_end = p.started + (options_.retries + 1) * options_.request_timeout;
   int timeouts = 0, unavailable = 0;
   std::string last_unavailable;
   while (true) {
-    req.request_id = next_request_id_++;
-    req.sent_time_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                           std::chrono::system_clock::now().time_since_epoch())
-                           .count();
-    if (req.request_id > first_id) ++stats_.retries;
-    sent_at.push_back(Clock::now());
-    link_->send(req);
-    ++stats_.sent;
-    const auto deadline = sent_at.back() + options_.request_timeout;
+    const auto deadline = p.sent_at.back() + options_.request_timeout;
     bool retry_unavailable = false;
     std::unique_lock<std::mutex> lock(mailbox_->mu);
     while (!retry_unavailable) {
       while (!mailbox_->replies.empty()) {
         tp::ActionReply reply = std::move(mailbox_->replies.front());
         mailbox_->replies.pop_front();
-        if (reply.request_id < first_id || reply.request_id > req.request_id) {
+        if (reply.request_id < p.first_id || reply.request_id > p.request.request_id) {
           ++stats_.stale;
           log->debug("router policy {}: ignoring reply to request {} (waiting for {}..{})",
-                     client_id_, reply.request_id, first_id, req.request_id);
+                     client_id_, reply.request_id, p.first_id, p.request.request_id);
           continue;
         }
         if (reply.status == tp::Status::kUnavailable) {
@@ -267,16 +291,16 @@ std::vector<Action> RouterPolicy::act(const std::vector<const Observation*>& his
           fail("router on {}: request {} of client {} failed with status {} ({}): {}",
                link_->where(), reply.request_id, client_id_, static_cast<int>(reply.status),
                status_name(reply.status), reply.error.empty() ? "(no error text)" : reply.error);
-        auto rows = execute_rows(reply);
+        auto rows = execute_rows(reply, executed);
         ++stats_.requests;
         if (reply.degraded) {
           ++stats_.degraded;
           log->debug("router policy {}: request {} answered degraded ({} components)", client_id_,
                      reply.request_id, reply.components_used.size());
         }
-        stats_.latency_us.push_back(
-            std::chrono::duration<double, std::micro>(now - sent_at[reply.request_id - first_id])
-                .count());
+        stats_.latency_us.push_back(std::chrono::duration<double, std::micro>(
+                                        now - p.sent_at[reply.request_id - p.first_id])
+                                        .count());
         return rows;
       }
       if (retry_unavailable) break;
@@ -292,27 +316,29 @@ std::vector<Action> RouterPolicy::act(const std::vector<const Observation*>& his
       if (Clock::now() + backoff >= budget_end) {
         fail("router on {}: client {} was answered unavailable {} times in {:.0f} ms: {}",
              link_->where(), client_id_, unavailable,
-             std::chrono::duration<double, std::milli>(Clock::now() - t_start).count(),
+             std::chrono::duration<double, std::milli>(Clock::now() - p.started).count(),
              last_unavailable);
       }
       log->warn("router policy {}: router unavailable ({}); retrying in {} ms", client_id_,
                 last_unavailable, backoff.count());
       std::this_thread::sleep_for(backoff);
+      send_attempt(p);
       continue;
     }
     if (++timeouts > options_.retries) break;
     log->warn("router policy {}: no reply within {} ms, resending ({} of {})", client_id_,
               options_.request_timeout.count(), timeouts, options_.retries);
+    send_attempt(p);
   }
-  const double waited = std::chrono::duration<double, std::milli>(Clock::now() - t_start).count();
+  const double waited = std::chrono::duration<double, std::milli>(Clock::now() - p.started).count();
   fail(
       "router on {}: no reply to client {} for requests {}..{} ({} attempts of {} ms each, "
       "{:.0f} ms in all)",
-      link_->where(), client_id_, first_id, next_request_id_ - 1, timeouts,
+      link_->where(), client_id_, p.first_id, next_request_id_ - 1, timeouts,
       options_.request_timeout.count(), waited);
 }
 
-std::vector<Action> RouterPolicy::execute_rows(const tp::ActionReply& r) const {
+std::vector<Action> RouterPolicy::execute_rows(const tp::ActionReply& r, int skip) const {
   const auto bad = [&](const std::string& why) {
     fail("router on {}: bad reply to request {} of client {}: {}", link_->where(), r.request_id,
          client_id_, why);
@@ -335,9 +361,18 @@ std::vector<Action> RouterPolicy::execute_rows(const tp::ActionReply& r) const {
   if (static_cast<uint64_t>(r.execute_from) + r.execute_count > horizon)
     bad(fmt::format("rows [{}, {}) to execute lie outside the chunk of {} rows", r.execute_from,
                     static_cast<uint64_t>(r.execute_from) + r.execute_count, horizon));
-  std::vector<Action> out(r.execute_count);
-  for (uint32_t i = 0; i < r.execute_count; ++i) {
-    const size_t row = r.execute_from + i;
+  // Acting ahead: the first `skip` rows were for steps taken while this chunk was computed.
+  // The window moves by `skip` and keeps its length as far as the horizon allows.
+  const uint64_t from = static_cast<uint64_t>(r.execute_from) + skip;
+  if (skip < 0 || from >= horizon)
+    fail(
+        "router policy {}: acting {} actions ahead leaves nothing of a chunk of {} rows "
+        "executed from row {} (act_ahead must be below {})",
+        client_id_, skip, horizon, r.execute_from, horizon - r.execute_from);
+  const uint32_t count = static_cast<uint32_t>(std::min<uint64_t>(r.execute_count, horizon - from));
+  std::vector<Action> out(count);
+  for (uint32_t i = 0; i < count; ++i) {
+    const size_t row = from + i;
     for (int k = 0; k < kActionDim; ++k) {
       const float v = r.actions[row * dim + k];
       if (!std::isfinite(v)) bad(fmt::format("action row {} column {} is {}", row, k, v));

@@ -37,6 +37,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -52,6 +53,9 @@ struct RouterPolicyOptions {
   std::chrono::milliseconds request_timeout{5000};  // wait for one reply
   int retries = 2;                                  // resends after a timeout
   std::chrono::milliseconds wait_router{10000};     // wait for a router before the first request
+  // Ask for the next chunk when this many actions of the current one remain (Policy::
+  // act_ahead); 0: when none remain. Must leave the chunk's executed rows inside its horizon.
+  int act_ahead = 0;
 };
 
 struct RouterStats {
@@ -135,6 +139,9 @@ class RouterPolicy : public Policy {
   int n_obs_steps() const override { return options_.n_obs_steps; }
   void reset(const Task& task, uint64_t seed) override;
   std::vector<Action> act(const std::vector<const Observation*>& history) override;
+  int act_ahead() const override { return options_.act_ahead; }
+  void begin_act(const std::vector<const Observation*>& history) override;
+  std::vector<Action> finish_act(int executed) override;
 
   const std::string& client_id() const { return client_id_; }
   const RouterStats& stats() const { return stats_; }
@@ -142,7 +149,17 @@ class RouterPolicy : public Policy {
   static uint64_t request_seed(uint64_t episode_seed, uint64_t request_index);
 
  private:
-  std::vector<Action> execute_rows(const transport::ActionReply& reply) const;
+  // A request begun and not yet answered: its attempts share the observation and the seed.
+  struct Pending {
+    transport::ActionRequest request;
+    uint64_t first_id = 0;
+    std::vector<std::chrono::steady_clock::time_point> sent_at;  // index: id - first_id
+    std::chrono::steady_clock::time_point started;
+  };
+  transport::ActionRequest make_request(const std::vector<const Observation*>& history);
+  void send_attempt(Pending& p);
+  // The reply's rows to execute, after skipping the first `skip` (acting ahead).
+  std::vector<Action> execute_rows(const transport::ActionReply& reply, int skip) const;
 
   std::shared_ptr<RouterLink> link_;
   RouterPolicyOptions options_;
@@ -151,6 +168,7 @@ class RouterPolicy : public Policy {
   uint64_t next_request_id_ = 1;
   uint64_t episode_seed_ = 0;
   uint64_t episode_requests_ = 0;
+  std::optional<Pending> pending_;
   RouterStats stats_;
 };
 

@@ -37,7 +37,7 @@ add_test(NAME sim_cli_bad_task COMMAND fdp_sim eval --task no-such-task --episod
 set_tests_properties(sim_cli_bad_task PROPERTIES WILL_FAIL TRUE)
 
 # The router client against a scripted responder on real DDS, in process and through fdp_sim
-# (domains 224-230, 232).
+# (domains 224-232).
 if(TARGET fdp::sim_remote)
   fdp_test(sim_router_policy_test SOURCES router_policy_test.cc
     DEPS fdp::sim_remote GTest::gmock TIMEOUT 180)

@@ -2,7 +2,7 @@
 // process on a real DDS participant: the request it writes, the rows it executes, replies it
 // must ignore or refuse, retries, and the missing router. The last test runs `fdp_sim eval
 // --policy router` as a child process against the responder.
-// Domains used here: 208, 224-230 and 232, one per test (other domains belong to other tests).
+// Domains used here: 208, 224-232, one per test (other domains belong to other tests).
 // Never two Fast DDS participants in this process at once: Fast DDS 2.9.1 deadlocks here when
 // one of them deletes a reader while the other's liveliness (WLP) timer delivers intraprocess
 // (seen as a hang in ~DataReaderImpl / ResourceEvent::unregister_timer; cf. eProsima/Fast-DDS
@@ -278,6 +278,45 @@ TEST(sim_router, IgnoresOtherClientsAndLateReplies) {
   EXPECT_EQ(policy.stats().requests, 2u);
   EXPECT_TRUE(tp::detail::poll_until([&] { return link->foreign_replies() == 2; }, 20000ms))
       << link->foreign_replies();
+}
+
+// Acting ahead: begin_act sends and returns; finish_act(n) executes the reply's window moved
+// by n rows (as long as the horizon allows); misuse and a window past the chunk are named.
+TEST(sim_router, ActingAheadMovesTheExecutedWindowByTheStepsTaken) {
+  const int domain = 231;
+  Responder responder(Vendor::kCycloneDds, domain, [](const tp::ActionRequest& r, auto& w) {
+    w.write(chunk_reply(r, 16, 1, 8));
+  });
+  auto link = client_link(Vendor::kCycloneDds, domain);
+  connect(responder, *link);
+  auto o = fast_options();
+  o.act_ahead = 3;
+  RouterPolicy policy(link, o);
+  EXPECT_EQ(policy.act_ahead(), 3);
+  policy.reset(button_press(), 7);
+  History h(button_press().task_id());
+  policy.begin_act(h.ptrs);
+  auto rows = policy.finish_act(3);
+  ASSERT_EQ(rows.size(), 8u);
+  for (int i = 0; i < 8; ++i) EXPECT_EQ(rows[i][0], 1000 + (1 + 3 + i) * 10) << "row " << i;
+  // Near the horizon the window keeps what is left of the chunk.
+  policy.begin_act(h.ptrs);
+  rows = policy.finish_act(9);
+  ASSERT_EQ(rows.size(), 6u);
+  EXPECT_EQ(rows[0][0], 2000 + 10 * 10);
+  policy.begin_act(h.ptrs);
+  EXPECT_THAT(error_of([&] { policy.finish_act(15); }),
+              HasSubstr("acting 15 actions ahead leaves nothing of a chunk of 16 rows"));
+  EXPECT_THAT(error_of([&] { policy.finish_act(0); }), HasSubstr("finish_act without begin_act"));
+  policy.begin_act(h.ptrs);
+  EXPECT_THAT(error_of([&] { policy.begin_act(h.ptrs); }),
+              HasSubstr("a chunk was begun and not taken"));
+  // A new episode forgets the chunk begun for the last one; its reply is ignored as stale.
+  policy.reset(button_press(), 8);
+  rows = policy.act(h.ptrs);
+  EXPECT_EQ(rows[0][0], 5000 + 10);
+  EXPECT_EQ(policy.stats().requests, 3u);  // 1, 2 and 5: 3 was refused, 4 forgotten
+  EXPECT_EQ(responder.requests().back().seed, RouterPolicy::request_seed(8, 0));
 }
 
 TEST(sim_router, BadChunkIsAClearError) {

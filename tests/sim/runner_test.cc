@@ -2,8 +2,10 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <filesystem>
 #include <set>
+#include <thread>
 
 #include "common/error.h"
 #include "data/dataset.h"
@@ -53,6 +55,92 @@ TEST(sim_runner, ExecutesChunksAndPadsTheFirstHistory) {
   EXPECT_EQ(p.histories[1], std::make_pair(7, 8));
   EXPECT_EQ(p.histories[4], std::make_pair(31, 32));
   EXPECT_EQ(p.seeds, std::vector<uint64_t>{9});
+}
+
+// Chunks of 8 whose action for step t carries t (scaled, in the gripper column), predicted
+// from the observation it is given: acting ahead, it begins a chunk at the step of its last
+// observation and finish_act drops the actions for steps already taken.
+class AheadPolicy : public Policy {
+ public:
+  explicit AheadPolicy(int ahead) : ahead_(ahead) {}
+  std::string name() const override { return "ahead"; }
+  int n_obs_steps() const override { return 2; }
+  void reset(const Task&, uint64_t) override {}
+  int act_ahead() const override { return ahead_; }
+  std::vector<Action> act(const std::vector<const Observation*>& h) override {
+    return chunk_from(h.back()->step, 0);
+  }
+  void begin_act(const std::vector<const Observation*>& h) override {
+    begun_at.push_back(h.back()->step);
+  }
+  std::vector<Action> finish_act(int executed) override {
+    finished_with.push_back(executed);
+    return chunk_from(begun_at.back(), executed);
+  }
+  static double code(int step) { return 1e-3 * step; }
+  std::vector<int> begun_at, finished_with;
+
+ private:
+  std::vector<Action> chunk_from(int step, int skip) const {
+    std::vector<Action> c;
+    for (int i = skip; i < skip + 8; ++i) c.push_back(Action{0, 0, 0, code(step + i)});
+    return c;
+  }
+  int ahead_;
+};
+
+// The overlap rule of Policy::act_ahead: the next chunk is begun when `ahead` actions remain,
+// and each executed action is the one predicted for its step (none skipped, none repeated).
+TEST(sim_runner, ActingAheadBeginsEarlyAndExecutesEachStepsOwnAction) {
+  auto task = load_task("reach");
+  Env env(task);
+  AheadPolicy p(3);
+  EpisodeOptions eo;
+  eo.max_steps = 40;
+  EpisodeRecord rec;
+  const auto r = run_episode(env, p, eo, &rec);
+  ASSERT_EQ(rec.actions.size(), 40u);
+  for (int t = 0; t < 40; ++t) EXPECT_DOUBLE_EQ(rec.actions[t][3], AheadPolicy::code(t)) << t;
+  // act() at step 0, then a chunk begun at steps 5, 13, 21, 29 (3 actions before each edge);
+  // none at 37: its chunk would start at step 40, past the episode.
+  EXPECT_EQ(p.begun_at, (std::vector<int>{5, 13, 21, 29}));
+  EXPECT_EQ(p.finished_with, (std::vector<int>{3, 3, 3, 3}));
+  EXPECT_EQ(r.chunks, 5);
+}
+
+// Paced as a controller runs, a policy that answers within the acting-ahead window costs the
+// loop nothing at chunk edges; one that acts only when asked costs it its latency each time.
+class SlowPolicy : public AheadPolicy {
+ public:
+  using AheadPolicy::AheadPolicy;
+  std::vector<Action> act(const std::vector<const Observation*>& h) override {
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    return AheadPolicy::act(h);
+  }
+  void begin_act(const std::vector<const Observation*>& h) override {
+    ready_at = std::chrono::steady_clock::now() + std::chrono::milliseconds(30);
+    AheadPolicy::begin_act(h);
+  }
+  std::vector<Action> finish_act(int executed) override {
+    std::this_thread::sleep_until(ready_at);
+    return AheadPolicy::finish_act(executed);
+  }
+  std::chrono::steady_clock::time_point ready_at;
+};
+
+TEST(sim_runner, ActingAheadHidesThePolicysLatencyFromAPacedLoop) {
+  auto task = load_task("reach");
+  Env env(task);
+  EpisodeOptions eo;
+  eo.max_steps = 33;
+  eo.control_period_s = 0.02;  // 3 steps ahead = 60 ms > the 30 ms a chunk takes
+  SlowPolicy sync(0), ahead(3);
+  const auto a = run_episode(env, sync, eo), b = run_episode(env, ahead, eo);
+  ASSERT_EQ(a.chunks, 5);
+  ASSERT_EQ(b.chunks, 5);
+  EXPECT_GT(a.act_wait_seconds / 4, 0.025);  // each later chunk waited its 30 ms
+  EXPECT_LT(b.act_wait_seconds / 4, 0.005) << "per later chunk";
+  EXPECT_GT(b.first_act_wait_seconds, 0.025);  // the first one cannot be hidden
 }
 
 TEST(sim_runner, ParallelResultsEqualSerialOnes) {
