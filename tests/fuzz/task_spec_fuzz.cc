@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <sstream>
 
 #include "common/error.h"
@@ -20,16 +21,19 @@ namespace {
 namespace fs = std::filesystem;
 const fs::path kTasks = fs::path(FDP_SOURCE_DIR) / "sim_worker" / "tasks";
 
-// Every MJCF of the suite, compiled once, by normalised path.
-const std::map<std::string, mjModel*>& suite_models() {
+using Model = std::unique_ptr<mjModel, decltype(&mj_deleteModel)>;
+
+// Every MJCF of the suite, compiled once, by normalised path (deleted at exit: LeakSanitizer
+// reported the models as leaked once the map of raw pointers was destroyed).
+const std::map<std::string, Model>& suite_models() {
   static const auto models = [] {
-    std::map<std::string, mjModel*> m;
+    std::map<std::string, Model> m;
     for (const auto& e : fs::directory_iterator(kTasks)) {
       if (e.path().extension() != ".xml") continue;
       char err[1024] = {0};
       mjModel* model = mj_loadXML(e.path().c_str(), nullptr, err, sizeof err);
       fdp::fuzz::require(model != nullptr, "task_spec", "a suite MJCF does not compile");
-      m[e.path().lexically_normal().string()] = model;
+      m.emplace(e.path().lexically_normal().string(), Model(model, mj_deleteModel));
     }
     return m;
   }();
@@ -45,7 +49,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         [&](const std::string& mjcf) -> mjModel* {
           auto it = models.find(fs::path(mjcf).lexically_normal().string());
           if (it == models.end()) fdp::fail("fuzz: MJCF {} is not one of the suite's", mjcf);
-          return mj_copyModel(nullptr, it->second);
+          return mj_copyModel(nullptr, it->second.get());
         });
     // What a worker asks of a loaded task.
     task->strategy_names();
