@@ -77,18 +77,23 @@ bool blas_gemm_matches_reference() {
 
 }  // namespace
 
-void prepare_process(char** argv, const StartupOptions& options) {
-  bool need_reexec = false;
+bool set_blas_environment() {
+  bool changed = false;
   if (!std::getenv("OPENBLAS_NUM_THREADS")) {
     setenv("OPENBLAS_NUM_THREADS", "1", 1);
-    need_reexec = true;
+    changed = true;
   }
   if (!std::getenv("OPENBLAS_CORETYPE") && !std::getenv(kNoForce) && cpu_has("avx512f")) {
     const char* core = cpu_has("avx512_bf16") ? "Cooperlake" : "SkylakeX";
     setenv("OPENBLAS_CORETYPE", core, 1);
     setenv(kForcedMarker, core, 1);
-    need_reexec = true;
+    changed = true;
   }
+  return changed;
+}
+
+void prepare_process(char** argv, const StartupOptions& options) {
+  const bool need_reexec = set_blas_environment();
   if (options.threads > 0) {
     setenv("OMP_NUM_THREADS", std::to_string(options.threads).c_str(), 1);
   } else if (!std::getenv("OMP_NUM_THREADS")) {

@@ -17,6 +17,11 @@ struct StartupOptions {
 // OpenBLAS 0.3.21 does not recognise, OPENBLAS_CORETYPE=SkylakeX. Sets OMP_NUM_THREADS.
 void prepare_process(char** argv, const StartupOptions& options);
 
+// The OpenBLAS variables prepare_process would set, set in this process's environment without
+// re-executing; true when any was missing. A supervisor (fdp_launch) calls it so the processes
+// it starts find them set and need no re-exec (about 0.6 s of loading LibTorch twice each).
+bool set_blas_environment();
+
 // The thread count prepare_process settled on.
 int thread_count();
 

@@ -2,7 +2,9 @@
 
 #include <fcntl.h>
 #include <google/protobuf/io/coded_stream.h>
+#include <google/protobuf/io/zero_copy_stream_impl.h>
 #include <google/protobuf/io/zero_copy_stream_impl_lite.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -23,14 +25,6 @@ using google::protobuf::io::CodedOutputStream;
 using google::protobuf::io::StringOutputStream;
 
 constexpr int kHeaderField = 1, kModuleField = 2;
-
-std::string read_all(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) fail("checkpoint {}: cannot open: {}", path, std::strerror(errno));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 }  // namespace
 
@@ -127,9 +121,29 @@ void write(const std::string& path, pb::CheckpointHeader header,
 }
 
 Contents read(const std::string& path, const std::set<std::string>& only) {
-  const std::string bytes = read_all(path);
-  CodedInputStream in(reinterpret_cast<const uint8_t*>(bytes.data()),
-                      static_cast<int>(bytes.size()));
+  auto out = read(path, [&](const std::string& name) { return only.empty() || only.count(name); });
+  for (const auto& name : only) {
+    if (!out.modules.count(name)) fail("checkpoint {}: module '{}' missing", path, name);
+  }
+  return out;
+}
+
+Contents read(const std::string& path, const std::function<bool(const std::string&)>& wanted) {
+  // Streamed from the file, not read whole: a module not wanted is skipped with a seek, so an
+  // actor reads its component's bytes and a server none of the training state.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) fail("checkpoint {}: cannot open: {}", path, std::strerror(errno));
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) fail("checkpoint {}: cannot stat: {}", path, std::strerror(errno));
+  const auto file_size = static_cast<size_t>(st.st_size);
+  if (file_size > static_cast<size_t>(INT32_MAX))
+    fail("checkpoint {}: {} bytes, more than the format's 2 GiB", path, file_size);
+  google::protobuf::io::FileInputStream file(fd);
+  CodedInputStream in(&file);
   in.SetTotalBytesLimit(INT32_MAX);
   Contents out;
   bool have_header = false;
@@ -151,7 +165,7 @@ Contents read(const std::string& path, const std::set<std::string>& only) {
         fail(
             "checkpoint {}: header truncated or corrupt ({} bytes declared at byte {}, file has "
             "{})",
-            path, len, at, bytes.size());
+            path, len, at, file_size);
       }
       if (out.header.format_version() != kFormatVersion) {
         fail("checkpoint {}: format version {}, this build reads {}", path,
@@ -168,17 +182,18 @@ Contents read(const std::string& path, const std::set<std::string>& only) {
         fail("checkpoint {}, module '{}': {} bytes, header says {}", path, entry.name(), len,
              entry.size());
       }
-      if (size_t(at) + len > bytes.size()) {
+      if (size_t(at) + len > file_size) {
         fail(
             "checkpoint {}, module '{}': truncated ({} bytes expected at byte {}, file ends at {})",
-            path, entry.name(), len, at, bytes.size());
+            path, entry.name(), len, at, file_size);
       }
-      if (!only.empty() && !only.count(entry.name())) {
-        in.Skip(static_cast<int>(len));
+      if (!wanted(entry.name())) {
+        if (!in.Skip(static_cast<int>(len))) fail("checkpoint {}: truncated at byte {}", path, at);
         continue;
       }
       std::string blob;
-      in.ReadString(&blob, len);
+      if (!in.ReadString(&blob, len))
+        fail("checkpoint {}, module '{}': truncated at byte {}", path, entry.name(), at);
       if (fnv1a64(blob) != entry.content_hash()) {
         fail(
             "checkpoint {}, module '{}': content hash {:016x} does not match header {:016x} "
@@ -195,9 +210,6 @@ Contents read(const std::string& path, const std::set<std::string>& only) {
   if (next_module < size_t(out.header.modules_size())) {
     fail("checkpoint {}: truncated: module '{}' missing ({} of {} modules present)", path,
          out.header.modules(next_module).name(), next_module, out.header.modules_size());
-  }
-  for (const auto& name : only) {
-    if (!out.modules.count(name)) fail("checkpoint {}: module '{}' missing", path, name);
   }
   return out;
 }

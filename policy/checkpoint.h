@@ -5,6 +5,7 @@
 // Written atomically: temp file in the same directory, fsync, rename.
 #include <torch/torch.h>
 
+#include <functional>
 #include <map>
 #include <optional>
 #include <set>
@@ -42,6 +43,9 @@ void write(const std::string& path, pb::CheckpointHeader header,
 // Reads the header and the modules in `only` (all when empty). Verifies every module read
 // against its size and content hash. Errors name the file, the module and the reason.
 Contents read(const std::string& path, const std::set<std::string>& only = {});
+// The same for the modules `wanted` accepts (nothing required). Modules not wanted are skipped
+// without being read.
+Contents read(const std::string& path, const std::function<bool(const std::string&)>& wanted);
 
 // One module as the bytes a checkpoint stores (a serialized ModuleProto), and back; parameter
 // streaming sends the same bytes. decode_module's errors name `where`.

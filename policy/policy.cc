@@ -31,6 +31,7 @@ struct Policy::State {
   }
 
   PolicyModel& inference() { return ema ? *ema : *model; }
+  bool inference_only = false;  // loaded without the training state (LoadOptions)
 
   // Trainable tensors of `m` under the current frozen flags, in a fixed order.
   std::vector<TrainableTensor> trainable(PolicyModel& m) const {
@@ -384,6 +385,8 @@ torch::Tensor composed_loss(PolicyModel& m, const NoiseSchedule& schedule, const
 
 TrainStats Policy::train_step(const TrainBatch& batch) {
   auto& s = *s_;
+  if (s.inference_only)
+    fail("train_step: this policy was loaded without its training state (LoadOptions)");
   check_batch(batch, s.config);
   if (!s.optimizer) s.rebuild_optimizer();
   if (s.live_tensors.empty()) fail("train_step: every parameter is frozen");
@@ -715,8 +718,13 @@ void Policy::save(const std::string& path) const {
   checkpoint::write(path, header, modules);
 }
 
-Policy Policy::load(const std::string& path) {
-  auto contents = checkpoint::read(path);
+Policy Policy::load(const std::string& path, const LoadOptions& options) {
+  const auto training_module = [](const std::string& name) {
+    return name.rfind("train/", 0) == 0 || name == "optimizer" || name == "rng";
+  };
+  auto contents = checkpoint::read(path, [&](const std::string& name) {
+    return options.training_state || !training_module(name);
+  });
   const auto& config = contents.header.config();
   try {
     validate(config);
@@ -764,8 +772,9 @@ Policy Policy::load(const std::string& path) {
   state->step = contents.header.train_step();
   state->training_demos.assign(contents.header.training_demos().begin(),
                                contents.header.training_demos().end());
+  state->inference_only = !options.training_state;
   // Older checkpoints have neither: training then resumes with fresh moments and noise.
-  if (!contents.modules.count("optimizer") && state->step > 0) {
+  if (options.training_state && !contents.modules.count("optimizer") && state->step > 0) {
     log::get("policy")->warn(
         "checkpoint {}: no optimiser state; training from it restarts AdamW and the LR schedule",
         path);

@@ -81,11 +81,18 @@ struct ParameterReport {
   double fraction() const { return total ? double(trainable) / double(total) : 0.0; }
 };
 
+struct LoadOptions {
+  // false: only what inference needs (the EMA model and the normaliser; for a U-Net K=4
+  // checkpoint a quarter of the file): the raw weights, optimiser moments and noise state are
+  // not read, and train_step refuses. What the router service loads.
+  bool training_state = true;
+};
+
 class Policy {
  public:
   static Policy from_config(const pb::PolicyConfig& config);
   // Loads every module; errors name the file, the module and the mismatching field.
-  static Policy load(const std::string& path);
+  static Policy load(const std::string& path, const LoadOptions& options = {});
 
   Policy(Policy&&) noexcept;
   Policy& operator=(Policy&&) noexcept;

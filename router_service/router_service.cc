@@ -38,7 +38,7 @@ RouterService::RouterService(const RouterOptions& options,
     : options_(options),
       id_(process::make_id("router")),
       other_routers_(participant->create_reader<tp::ActionReply>()),
-      policy_(policy::Policy::load(options.checkpoint)),
+      policy_(policy::Policy::load(options.checkpoint, {.training_state = false})),
       participant_(std::move(participant)),
       registry_(architecture_hashes(policy_.config())) {
   policy_.inference_model().train(false);

@@ -184,10 +184,15 @@ int main(int argc, char** argv) {
       auto score = loaded->score_function();
       const double first = time_s([&] { act_with(*loaded, *score, obs, 1); });
       const double second = time_s([&] { act_with(*loaded, *score, obs, 1); });
+      // What the router loads: no training state (LoadOptions), against the full load above.
+      const double serving =
+          time_s([&] { loaded.emplace(Policy::load(path, {.training_state = false})); });
       std::printf(
           "\nstart-up, K=4 checkpoint of these components (%.0f MB): save %.2f s, load "
-          "%.2f s, first act() %.3f s, second %.3f s\n",
-          std::filesystem::file_size(path) / 1e6, save, load, first, second);
+          "%.2f s, load without the training state %.2f s (%.2fx), first act() %.3f s, second "
+          "%.3f s\n",
+          std::filesystem::file_size(path) / 1e6, save, load, serving, serving / load, first,
+          second);
       std::filesystem::remove(path);
     }
     return 0;

@@ -10,6 +10,7 @@
 
 #include "common/process_info.h"
 #include "common/program.h"
+#include "common/runtime_env.h"
 #include "deploy/launcher/graph_file.h"
 #include "deploy/launcher/supervisor.h"
 
@@ -30,6 +31,8 @@ int main(int argc, char** argv) {
   app.add_option("--grace-s", grace_s, "seconds between SIGTERM and SIGKILL at shutdown")
       ->check(CLI::NonNegativeNumber);
   return fdp::program::run(app, argc, argv, [&] {
+    // Inherited by every process started: none then re-executes itself to set them.
+    fdp::runtime::set_blas_environment();
     options.grace = std::chrono::milliseconds(static_cast<int64_t>(grace_s * 1000));
     options.color = isatty(STDOUT_FILENO);
 

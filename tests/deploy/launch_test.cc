@@ -66,6 +66,27 @@ class LaunchTest : public ::testing::Test {
   ft::ScratchDir dir_;
 };
 
+// The processes it starts find OpenBLAS's variables set, so none re-executes itself to set
+// them (common/runtime_env.h); a value the user set is passed on unchanged.
+TEST_F(LaunchTest, ChildrenInheritTheBlasEnvironment) {
+  const char* saved = std::getenv("OPENBLAS_NUM_THREADS");
+  const std::string restore = saved ? saved : "";
+  unsetenv("OPENBLAS_NUM_THREADS");
+  auto l = launch(sh("p", "echo blas=$$OPENBLAS_NUM_THREADS; exec sleep 30"));
+  ASSERT_TRUE(l->wait_for("[p.0] blas=1", seconds(20)));
+  l->signal(SIGINT);
+  EXPECT_EQ(l->wait_exit(seconds(20)), 0);
+  setenv("OPENBLAS_NUM_THREADS", "3", 1);
+  auto kept = launch(sh("q", "echo blas=$$OPENBLAS_NUM_THREADS; exec sleep 30"));
+  ASSERT_TRUE(kept->wait_for("[q.0] blas=3", seconds(20)));
+  kept->signal(SIGINT);
+  EXPECT_EQ(kept->wait_exit(seconds(20)), 0);
+  if (saved)
+    setenv("OPENBLAS_NUM_THREADS", restore.c_str(), 1);
+  else
+    unsetenv("OPENBLAS_NUM_THREADS");
+}
+
 TEST_F(LaunchTest, NeverRestartKeepsTheOthersRunning) {
   auto l = launch(sh("crash", "exit 3") + sh("steady", "exec sleep 30"));
   ASSERT_TRUE(l->wait_for("exited crash.0", seconds(20)));

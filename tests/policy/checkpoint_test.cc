@@ -164,6 +164,25 @@ TEST_F(CheckpointTest, CorruptByteIsCaughtByTheContentHash) {
   EXPECT_NE(err.find("module 'rng'"), std::string::npos) << err;  // the last one written
 }
 
+// What a server loads: the inference modules only. The training state is not even read: a
+// corrupt noise-state module (the last one) fails the full load and not this one.
+TEST_F(CheckpointTest, InferenceOnlyLoadSkipsTheTrainingStateAndActsTheSame) {
+  auto bytes = read_bytes(path_);
+  bytes[bytes.size() - 10] ^= 0x40;  // inside 'rng', a training module
+  write_bytes(tmp("corrupt_rng.pb"), bytes);
+  EXPECT_NE(error_of([&] { Policy::load(tmp("corrupt_rng.pb")); }).find("module 'rng'"),
+            std::string::npos);
+  auto served = Policy::load(tmp("corrupt_rng.pb"), {.training_state = false});
+  auto full = Policy::load(path_);
+  auto obs = toy::observation(0.4, 2, full.config());
+  EXPECT_TRUE(torch::equal(full.act(obs, 5).actions, served.act(obs, 5).actions));
+  EXPECT_TRUE(served.component_frozen(2));
+  auto gen = at::make_generator<at::CPUGeneratorImpl>(3);
+  const auto batch = toy::sample_batch(served.config(), 8, gen);
+  EXPECT_NE(error_of([&] { served.train_step(batch); }).find("without its training state"),
+            std::string::npos);
+}
+
 TEST_F(CheckpointTest, WrongArchitectureNamesModuleAndField) {
   auto c = checkpoint::read(path_);
   // Same file, but the header's config claims component 1 is wider.
