@@ -243,6 +243,19 @@ constexpr uint64_t kSmallArrayBytes = uint64_t(1) << 20;  // below this, no stor
 // The extents of dataset `name`, checked as element_count does and against the bytes the file
 // stores for it.
 std::vector<size_t> declared_shape(hid_t ds, const std::string& where, const std::string& name) {
+  // The file's element type, before any read: HDF5 sizes its conversion buffers by it, so a
+  // corrupt one of gigabytes per element made H5Dread ask malloc for 4 GiB (found by fuzzing).
+  {
+    Hid type(H5Dget_type(ds), H5Tclose);
+    const H5T_class_t cls = type.ok() ? H5Tget_class(type.get()) : H5T_NO_CLASS;
+    const size_t size = type.ok() ? H5Tget_size(type.get()) : 0;
+    const bool ok = (cls == H5T_FLOAT && (size == 4 || size == 8)) ||
+                    (cls == H5T_INTEGER && (size == 1 || size == 2 || size == 4 || size == 8));
+    if (!ok)
+      fail("dataset {}: {} has an element type of class {} and {} bytes: expected float32, "
+           "float64 or an integer of 1, 2, 4 or 8 bytes",
+           where, name, static_cast<int>(cls), size);
+  }
   auto shape = dataset_shape(ds, where, name);
   const uint64_t bytes = element_count(shape, memory_element_size(ds), where, name) *
                          uint64_t{memory_element_size(ds)};

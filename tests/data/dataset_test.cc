@@ -207,7 +207,7 @@ TEST(data_reader, DeclaredSizesAreCheckedBeforeReading) {
   TempDir dir;
   std::map<std::string, std::string> file;
   for (const char* kind :
-       {"array_attr", "array_str_attr", "mask_2d", "overflow", "huge", "sparse"}) {
+       {"array_attr", "array_str_attr", "mask_2d", "overflow", "huge", "sparse", "text_obs"}) {
     file[kind] = dir.file(std::string(kind) + ".hdf5");
     run_python(kind, file[kind]);
   }
@@ -227,6 +227,12 @@ TEST(data_reader, DeclaredSizesAreCheckedBeforeReading) {
   expect_error([&] { DatasetReader r(file["huge"]); },
                {file["huge"], "data/demo_1/obs", "object declares shape [9, 17179869184]",
                 "more than 4294967296 bytes"});
+  // Not a number type: refused at open, before HDF5 sizes a conversion buffer by the element
+  // (tests/fuzz/corpus/dataset_reader/hdf5-huge-element-type: a corrupt element size made
+  // H5Dread ask for 4 GiB).
+  expect_error([&] { DatasetReader r(file["text_obs"]); },
+               {file["text_obs"], "data/demo_1/obs", "object has an element type of class 3 and "
+                "64 bytes"});
   // Under the size bound, but stored in no chunk at all: it would read 151 MB of fill values.
   expect_error(
       [&] { DatasetReader r(file["sparse"]); },

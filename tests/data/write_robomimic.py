@@ -14,6 +14,8 @@
                                          nothing stored): its element count overflows 64 bits
     write_robomimic.py huge OUT          demo_1's obs/object declares [9, 2**34] float64
                                          (chunked, nothing stored): 1.2 TiB to read
+    write_robomimic.py text_obs OUT      demo_1's obs/object holds 9 x 10 fixed strings of
+                                         64 bytes: not a number type
     write_robomimic.py sparse OUT        demo_1's obs/object declares [9, 2**21] float64
                                          (chunked, nothing stored): 151 MB of fill values
                                          from a file of kilobytes
@@ -46,6 +48,8 @@ def write(path, kind):
             g.create_dataset("obs/robot0_eef_pos", data=eef)
             if kind == "overflow" and i == 1:
                 g.create_dataset("obs/object", shape=(n, 2**61, 16), chunks=(1, 1, 16), dtype="f8")
+            elif kind == "text_obs" and i == 1:
+                g.create_dataset("obs/object", data=np.full((n, 10), b"x" * 64, dtype="S64"))
             elif kind == "sparse" and i == 1:
                 g.create_dataset("obs/object", shape=(n, 2**21), chunks=(1, 1024), dtype="f8")
             elif kind == "huge" and i == 1:

@@ -23,6 +23,7 @@ cmake -S "$here" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DFDP_ONLY="dat
   -DCMAKE_C_FLAGS="$flags" -DCMAKE_CXX_FLAGS="$flags" > /dev/null
 cmake --build "$build" -j "${FDP_JOBS:-$(nproc)}" --target "${targets[@]/#/fuzz_}"
 export OMP_NUM_THREADS=1 ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1
+export LSAN_OPTIONS=suppressions=$here/tests/fuzz/lsan.supp
 report=$here/docs/fuzz.md
 stamp="$(date -u +%F), $(git -C "$here" rev-parse --short HEAD)"
 rows=$build/rows.md
