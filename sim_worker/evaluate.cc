@@ -83,7 +83,10 @@ EvalReport evaluate(const std::vector<std::shared_ptr<const Task>>& tasks,
   }
   const int n = report.episodes();
   if (n > 0) report.metrics.emplace_back("chunk_wait_ms_first", 1e3 * first_wait / n);
-  if (later > 0) report.metrics.emplace_back("chunk_wait_ms_later", 1e3 * later_wait / later);
+  if (later > 0) {
+    report.metrics.emplace_back("chunk_wait_ms_later", 1e3 * later_wait / later);
+    report.metrics.emplace_back("chunks_later", static_cast<double>(later));
+  }
   return report;
 }
 

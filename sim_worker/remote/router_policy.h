@@ -23,6 +23,10 @@
 //   back-off (100 ms doubling, at most request_timeout) within the total budget of
 //   (retries + 1) request timeouts, then an error with the router's reason.
 //   Any other status, or a malformed chunk, is an fdp::InputError naming the values.
+// - acting ahead (options.act_ahead = N > 0, Policy::act_ahead): the runner calls begin_act,
+//   which sends the request, when N actions of the current chunk remain, and finish_act(N)
+//   once they are executed; the executed rows are then [execute_from + N, execute_from + N +
+//   execute_count), cut at the horizon (the first N were for the steps already taken).
 // - no reply within request_timeout: the request is sent again with a new request id, up to
 //   `retries` times, then an error naming the domain, topic and the time waited.
 // - before the first request the link waits (up to wait_router) for a reader of ActionRequest:
