@@ -32,9 +32,7 @@ MlpStack::MlpStack(const pb::ComponentConfig& config, const ComponentShape& shap
 }
 
 std::vector<torch::Tensor> MlpStack::step_terms(const torch::Tensor& timesteps) {
-  const int64_t b = timesteps.size(0);
-  auto temb = nn::sinusoidal_embedding(timesteps, step_dim_).unsqueeze(0).expand({k_, b, -1});
-  temb = nn::mish(step2_(nn::mish(step1_(temb))));
+  auto temb = nn::mish(nn::step_encoding(step1_, step2_, timesteps, step_dim_, k_));
   std::vector<torch::Tensor> out;
   for (auto& blk : blocks_) out.push_back(blk.film->forward_rows(temb, 0, step_dim_, true));
   return out;

@@ -42,8 +42,8 @@ MoeMlpStack::MoeMlpStack(const pb::ComponentConfig& config, const ComponentShape
 // mish(cat(step embedding, c)) [K, B, S + C]: what FiLM and the gates read, as in MlpStack.
 torch::Tensor MoeMlpStack::gate_input(const torch::Tensor& timesteps, const torch::Tensor& cond) {
   const int64_t b = cond.size(0);
-  auto temb = nn::sinusoidal_embedding(timesteps, step_dim_).unsqueeze(0).expand({k_, b, -1});
-  temb = nn::mish(step2_(nn::mish(step1_(temb))));
+  auto temb = nn::mish(nn::step_encoding(step1_, step2_, timesteps, step_dim_, k_));
+  if (temb.size(1) != b) temb = temb.expand({k_, b, -1});  // one timestep for every row
   return torch::cat({temb, nn::mish(cond).unsqueeze(0).expand({k_, b, -1})}, -1);
 }
 

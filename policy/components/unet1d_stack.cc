@@ -94,8 +94,7 @@ torch::Tensor Unet1dStack::run_res(ResBlock& r, const torch::Tensor& x,
 torch::Tensor Unet1dStack::forward(const torch::Tensor& x, const torch::Tensor& timesteps,
                                    const torch::Tensor& cond) {
   const int64_t b = x.size(0);
-  auto temb = nn::sinusoidal_embedding(timesteps, step_dim_).unsqueeze(0).expand({k_, b, -1});
-  temb = step2_(nn::mish(step1_(temb)));
+  auto temb = nn::step_encoding(step1_, step2_, timesteps, step_dim_, k_);
   auto global = nn::mish(torch::cat({temb, cond.unsqueeze(0).expand({k_, b, -1})}, -1));
 
   auto h = x.transpose(1, 2).repeat({1, k_, 1});  // [B, K*A, H]
@@ -155,11 +154,9 @@ std::unique_ptr<RequestCache> Unet1dStack::prepare(const torch::Tensor& cond) {
 }
 
 std::vector<torch::Tensor> Unet1dStack::step_terms(int64_t timestep) {
-  auto temb = nn::sinusoidal_embedding(torch::full({1}, timestep, torch::kInt64), step_dim_)
-                  .unsqueeze(0)
-                  .expand({k_, 1, -1});
   // global = mish(cat(step embedding, c)): mish is elementwise, so each part is its own term.
-  auto g = nn::mish(step2_(nn::mish(step1_(temb))));
+  auto g = nn::mish(
+      nn::step_encoding(step1_, step2_, torch::full({1}, timestep, torch::kInt64), step_dim_, k_));
   std::vector<torch::Tensor> out;
   for (auto* r : res_blocks())
     out.push_back(r->film->forward_rows(g, 0, step_dim_, true).contiguous());

@@ -31,6 +31,12 @@ StackedLinearImpl::StackedLinearImpl(int64_t k, int64_t in, int64_t out) {
   bias = register_parameter("bias", uniform_init({k, 1, out}, in));
 }
 
+torch::Tensor step_encoding(StackedLinear& fc1, StackedLinear& fc2, const torch::Tensor& timesteps,
+                            int64_t dim, int64_t k) {
+  auto temb = sinusoidal_embedding(timesteps, dim).unsqueeze(0).expand({k, timesteps.size(0), -1});
+  return fc2(nn::mish(fc1(temb)));
+}
+
 StackedExpertLinearImpl::StackedExpertLinearImpl(int64_t k, int64_t experts, int64_t in,
                                                  int64_t out) {
   weight = register_parameter("weight", uniform_init({k, experts, in, out}, in));

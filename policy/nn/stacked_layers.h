@@ -28,6 +28,11 @@ class StackedLinearImpl : public torch::nn::Module {
 };
 TORCH_MODULE(StackedLinear);
 
+// Diffusion Policy's step encoder, per component: fc2(mish(fc1(sinusoidal(t)))) [K, rows, S]
+// for timesteps [rows] (fc1: S -> 4S, fc2: 4S -> S); every component architecture applies it.
+torch::Tensor step_encoding(StackedLinear& fc1, StackedLinear& fc2, const torch::Tensor& timesteps,
+                            int64_t dim, int64_t k);
+
 // E linear maps in each of K components (a mixture of experts' feed-forward layers):
 // x [K, E, N, in] -> [K, E, N, out].
 class StackedExpertLinearImpl : public torch::nn::Module {
