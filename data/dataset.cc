@@ -179,12 +179,44 @@ bool read_string_attr(hid_t loc, const char* name, std::string* out, const std::
 }
 
 // Reads a numeric scalar attribute; false if absent or not numeric.
+// Why HDF5 must not be asked to convert values of this file type ("" when it may). libhdf5
+// trusts a type's size and bit fields: a corrupt precision or offset made its integer
+// conversion (H5T__bit_find) read past the value, and a corrupt size of gigabytes made H5Dread
+// allocate that much per element (both found by fuzzing), so they are checked first.
+std::string number_type_problem(hid_t type) {
+  const H5T_class_t cls = H5Tget_class(type);
+  const size_t size = H5Tget_size(type);
+  if (cls == H5T_INTEGER) {
+    if (size != 1 && size != 2 && size != 4 && size != 8)
+      return fmt::format("an integer type of {} bytes", size);
+  } else if (cls == H5T_FLOAT) {
+    if (size != 4 && size != 8) return fmt::format("a float type of {} bytes", size);
+  } else {
+    return fmt::format("a type of class {} ({} bytes), not a number", static_cast<int>(cls), size);
+  }
+  const size_t bits = 8 * size, precision = H5Tget_precision(type);
+  const int offset = H5Tget_offset(type);
+  if (precision == 0 || offset < 0 || static_cast<size_t>(offset) + precision > bits)
+    return fmt::format("a precision of {} bits at offset {} in a {}-bit type", precision, offset,
+                       bits);
+  if (cls == H5T_FLOAT) {
+    size_t spos = 0, epos = 0, esize = 0, mpos = 0, msize = 0;
+    if (H5Tget_fields(type, &spos, &epos, &esize, &mpos, &msize) < 0 || spos >= bits ||
+        esize == 0 || msize == 0 || epos + esize > bits || mpos + msize > bits)
+      return fmt::format("float fields sign {} exponent {}+{} mantissa {}+{} in {} bits", spos,
+                         epos, esize, mpos, msize, bits);
+  }
+  return "";
+}
+
 bool read_int_attr(hid_t loc, const char* name, int64_t* out, const std::string& where) {
   if (H5Aexists(loc, name) <= 0) return false;
   Hid attr(H5Aopen(loc, name, H5P_DEFAULT), H5Aclose);
   Hid type(H5Aget_type(attr.get()), H5Tclose);
   auto cls = H5Tget_class(type.get());
   if (cls != H5T_INTEGER && cls != H5T_FLOAT) return false;
+  if (const auto problem = number_type_problem(type.get()); !problem.empty())
+    fail("dataset {}: attribute {} has {}", where, name, problem);
   require_scalar_attr(attr.get(), name, where);
   if (cls == H5T_INTEGER) return H5Aread(attr.get(), H5T_NATIVE_INT64, out) >= 0;
   double d;
@@ -243,18 +275,14 @@ constexpr uint64_t kSmallArrayBytes = uint64_t(1) << 20;  // below this, no stor
 // The extents of dataset `name`, checked as element_count does and against the bytes the file
 // stores for it.
 std::vector<size_t> declared_shape(hid_t ds, const std::string& where, const std::string& name) {
-  // The file's element type, before any read: HDF5 sizes its conversion buffers by it, so a
-  // corrupt one of gigabytes per element made H5Dread ask malloc for 4 GiB (found by fuzzing).
+  // The file's element type, before any read (number_type_problem).
   {
     Hid type(H5Dget_type(ds), H5Tclose);
-    const H5T_class_t cls = type.ok() ? H5Tget_class(type.get()) : H5T_NO_CLASS;
-    const size_t size = type.ok() ? H5Tget_size(type.get()) : 0;
-    const bool ok = (cls == H5T_FLOAT && (size == 4 || size == 8)) ||
-                    (cls == H5T_INTEGER && (size == 1 || size == 2 || size == 4 || size == 8));
-    if (!ok)
-      fail("dataset {}: {} has an element type of class {} and {} bytes: expected float32, "
-           "float64 or an integer of 1, 2, 4 or 8 bytes",
-           where, name, static_cast<int>(cls), size);
+    const auto problem = type.ok() ? number_type_problem(type.get()) : "no readable type";
+    if (!problem.empty())
+      fail("dataset {}: {} has {}: expected float32, float64 or an integer of 1, 2, 4 or 8 "
+           "bytes",
+           where, name, problem);
   }
   auto shape = dataset_shape(ds, where, name);
   const uint64_t bytes = element_count(shape, memory_element_size(ds), where, name) *

@@ -231,8 +231,8 @@ TEST(data_reader, DeclaredSizesAreCheckedBeforeReading) {
   // (tests/fuzz/corpus/dataset_reader/hdf5-huge-element-type: a corrupt element size made
   // H5Dread ask for 4 GiB).
   expect_error([&] { DatasetReader r(file["text_obs"]); },
-               {file["text_obs"], "data/demo_1/obs", "object has an element type of class 3 and "
-                "64 bytes"});
+               {file["text_obs"], "data/demo_1/obs",
+                "object has a type of class 3 (64 bytes), not a number"});
   // Under the size bound, but stored in no chunk at all: it would read 151 MB of fill values.
   expect_error(
       [&] { DatasetReader r(file["sparse"]); },
