@@ -50,6 +50,12 @@ target_compile_definitions(fuzz_graph_file PRIVATE FDP_SOURCE_DIR="${PROJECT_SOU
 # A dataset from an HDF5 file image in memory (the fuzz build needs data/ for it).
 if(TARGET fdp::data)
   fdp_fuzz_target(dataset_reader SOURCES dataset_reader_fuzz.cc DEPS fdp::data)
+  # Its corpus holds files that make libhdf5 ask malloc for more than ASan allows (the request
+  # fails, libhdf5 reports it): under FDP_SANITIZE that must return null, not abort.
+  if(NOT FDP_FUZZ)
+    set_tests_properties(fuzz.dataset_reader PROPERTIES ENVIRONMENT
+      "OMP_NUM_THREADS=1;ASAN_OPTIONS=detect_leaks=0:allocator_may_return_null=1")
+  endif()
 endif()
 # A task spec against the suite's compiled MJCFs (the fuzz build needs sim_worker/ for it).
 if(TARGET fdp::sim)

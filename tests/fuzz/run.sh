@@ -34,11 +34,14 @@ for t in "${targets[@]}"; do
   mkdir -p "$work" "$crashes"
   log=$build/fuzz_$t.log
   start=$SECONDS
-  # libhdf5 (not instrumented) asks malloc for absurd sizes while decoding corrupt metadata and
-  # turns the failure into an error the reader names: for its target a failed allocation is
-  # not a finding (memory actually used is still capped by -rss_limit_mb).
+  # libhdf5 (not instrumented) sizes metadata buffers by lengths read from the file before it
+  # checks them against the file's end: up to 4 GiB is allocated and freed untouched, a larger
+  # request fails and becomes an error the reader names. For its target neither is a finding;
+  # memory actually used is still capped by -rss_limit_mb.
   asan=$ASAN_OPTIONS extra=()
-  if [ "$t" = dataset_reader ]; then asan="$asan:allocator_may_return_null=1" extra=(-malloc_limit_mb=0); fi
+  if [ "$t" = dataset_reader ]; then
+    asan="$asan:allocator_may_return_null=1" extra=(-malloc_limit_mb=1000000)
+  fi
   if ASAN_OPTIONS=$asan "$build/tests/fuzz/fuzz_$t" -runs="$runs" -timeout=10 -rss_limit_mb=2048 \
        -print_final_stats=1 "${extra[@]}" -artifact_prefix="$crashes/" "$work" \
        "$here/tests/fuzz/corpus/$t" > "$log" 2>&1; then
