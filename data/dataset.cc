@@ -280,9 +280,10 @@ std::vector<size_t> declared_shape(hid_t ds, const std::string& where, const std
     Hid type(H5Dget_type(ds), H5Tclose);
     const auto problem = type.ok() ? number_type_problem(type.get()) : "no readable type";
     if (!problem.empty())
-      fail("dataset {}: {} has {}: expected float32, float64 or an integer of 1, 2, 4 or 8 "
-           "bytes",
-           where, name, problem);
+      fail(
+          "dataset {}: {} has {}: expected float32, float64 or an integer of 1, 2, 4 or 8 "
+          "bytes",
+          where, name, problem);
   }
   auto shape = dataset_shape(ds, where, name);
   const uint64_t bytes = element_count(shape, memory_element_size(ds), where, name) *

@@ -9,6 +9,7 @@
 //   and each of these for Cyclone and Fast DDS in secure mode (DDS-Security: authenticated,
 //   access-controlled, AES-GCM on every topic; PKI from deploy/security/make_pki.sh).
 // Domains 135-149. Prints markdown; docs/bench_graph.md holds the latest output.
+#include <signal.h>
 #include <torch/torch.h>
 #include <unistd.h>
 #include <CLI/CLI.hpp>
@@ -28,9 +29,11 @@
 #include "common/stats.h"
 #include "learner/parameter_publisher.h"
 #include "learner/plots.h"
+#include "policy/config.h"
 #include "policy/policy.h"
 #include "policy/single_component.h"
 #include "tests/graph/graph_harness.h"
+#include "tests/transport/child_process.h"
 #include "tests/transport/pki.h"
 
 namespace {
@@ -61,6 +64,8 @@ struct Options {
   double throughput_seconds = 5;
   int clients = 8;
   std::string only, plot;
+  bool unet = false;       // the U-Net graph section
+  bool eval_load = false;  // the latency-under-evaluation-load section
 };
 
 struct Row {
@@ -302,6 +307,79 @@ Row run_mix(const Mix& mix, int domain, const std::string& ckpt, const std::stri
   return row;
 }
 
+// A K=4 U-Net (64,128,256) graph on Cyclone: where four actors on the two cores meet one
+// in-process thread computing all four components.
+void unet_section(int domain, int iterations) {
+  const auto path = std::filesystem::temp_directory_path() /
+                    ("fdp_bench_graph_unet_" + std::to_string(getpid()) + ".pb");
+  auto config = fdp::policy::default_low_dim_config(22, 4, 4);
+  for (auto& c : *config.mutable_components()) {
+    c.clear_mlp();
+    for (int d : {64, 128, 256}) c.mutable_unet1d()->add_down_dims(d);
+  }
+  write_checkpoint_from_config(path.string(), config);
+  Row row;
+  {
+    auto local = fdp::policy::Policy::load(path.string());
+    GraphPlace place{domain, "bgu" + std::to_string(getpid()) + "_", Vendor::kCycloneDds,
+                     Vendor::kCycloneDds};
+    Graph g({FDP_ROUTER_BIN, FDP_ACTOR_BIN}, place, path.string());
+    g.start(4, {"--step-deadline-ms", "5000"});
+    GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix, "bench-client");
+    if (!client.wait_live(4, 120s)) throw std::runtime_error("U-Net graph not live");
+    latency(row, client, local, iterations);
+  }
+  std::filesystem::remove(path);
+  std::printf(
+      "\n## U-Net graph: K=4 unet1d(64,128,256), 10 DDIM steps, Cyclone (median ms, %d requests)"
+      "\n\n| in-process act(), 1 thread | distributed, 4 actors | ratio |\n|---|---|---|\n"
+      "| %.1f | %.1f | %.2f× |\n",
+      iterations, row.inproc / 1000, row.dist / 1000, row.dist / row.inproc);
+}
+
+// Request latency of one client while 4 simulation workers (fdp_sim eval --policy router, the
+// way workers load a graph: MuJoCo stepping plus requests) evaluate through the same graph,
+// against the same client on the idle graph in the same run.
+void eval_load_section(const std::string& ckpt, int domain, int iterations) {
+  GraphPlace place{domain, "bge" + std::to_string(getpid()) + "_", Vendor::kCycloneDds,
+                   Vendor::kCycloneDds};
+  Graph g({FDP_ROUTER_BIN, FDP_ACTOR_BIN}, place, ckpt);
+  g.start(4, {"--step-deadline-ms", "2000"});
+  GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix, "bench-client");
+  if (!client.wait_live(4, 60s)) throw std::runtime_error("eval-load graph not live");
+  auto measure = [&](int offset) {
+    std::vector<double> us;
+    for (int i = 0; i < iterations; ++i) {
+      const auto t0 = Clock::now();
+      auto r = client.act(random_observation(offset + i), {2, 22}, offset + i);
+      if (r && r->status == tp::Status::kOk) us.push_back(us_since(t0));
+    }
+    return us;
+  };
+  const auto idle = measure(0);
+  std::vector<std::unique_ptr<ChildProcess>> workers;
+  for (int w = 0; w < 4; ++w) {
+    workers.push_back(std::make_unique<ChildProcess>(std::vector<std::string>{
+        FDP_SIM_BIN, "eval", "--task", "reach", "--episodes", "1000", "--policy", "router",
+        "--threads", "1", "--seed", std::to_string(2000000 + 1000 * w), "--dds", "cyclonedds",
+        "--domain", std::to_string(place.domain), "--topic-prefix", place.prefix}));
+  }
+  std::this_thread::sleep_for(3s);  // the workers find the router and start stepping
+  const auto loaded = measure(100000);
+  if (auto s = client.stats("router")) {
+    std::printf("\n(router batch size p50 under load: %.0f)", (*s)["batch_size_p50"]);
+  }
+  for (auto& w : workers) w->kill(SIGINT);
+  for (auto& w : workers) w->wait(10s);
+  const double a = fdp::stats::median(idle), b = fdp::stats::median(loaded);
+  std::printf(
+      "\n## Latency under evaluation load: K=4 mlp(w128,d3), Cyclone, one client, while 4 "
+      "fdp_sim eval workers step episodes through the same graph (median µs, %d requests each)"
+      "\n\n| idle graph | under evaluation load | ratio |\n|---|---|---|\n| %.0f | %.0f | "
+      "%.2f× |\n",
+      iterations, a, b, b / a);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -313,6 +391,9 @@ int main(int argc, char** argv) {
   app.add_option("--only", o.only,
                  "run only these mixes, comma-separated: cyclone, fast, mixed-fc, mixed-cf, "
                  "cyclone-secure, fast-secure");
+  app.add_flag("--unet", o.unet, "also the U-Net graph section (K=4 unet1d(64,128,256))");
+  app.add_flag("--eval-load", o.eval_load,
+               "also the latency of one client while 4 fdp_sim eval workers use the graph");
   app.add_option("--plot", o.plot,
                  "also write the latency distributions: PREFIX_latency.png (requests) and "
                  "PREFIX_round_trip.png (one actor)");
@@ -419,6 +500,8 @@ int main(int argc, char** argv) {
                                                 "latency (us, log scale)", trips));
     std::printf("\nplots: %s_latency.png, %s_round_trip.png\n", o.plot.c_str(), o.plot.c_str());
   }
+  if (o.unet) unet_section(147, std::max(20, o.iterations / 10));
+  if (o.eval_load) eval_load_section(ckpt, 148, o.iterations);
   std::printf("\nload average at end: %s\n", load_average().c_str());
   std::filesystem::remove(ckpt);
   std::filesystem::remove(tiny);

@@ -83,7 +83,7 @@ for arm in ("continual", "continual.replay"):
     assert s["tasks"] == ["reach", "button-press", "pick-place", "door-open"], s["tasks"]
     assert "door-open" not in s["groups"]["stage 1 (K=5)"], s["groups"]["stage 1 (K=5)"]
 sp = json.load(open(os.path.join(results, "specialisation.json")))
-assert sorted(sp["groups"]) == sorted(["λ=0", "λ=0, top-2", "λ=0.1", "λ=0.1, top-2"]), sp["groups"]
+assert sorted(sp["groups"]) == sorted([f"λ={l}{k}" for l in ("0", "0.1") for k in ("", ", top-2", ", top-1")]), sp["groups"]
 assert "| 0.1 | " in open(os.path.join(results, "specialisation.md")).read()
 md = open(os.path.join(results, "multitask.md")).read()
 assert "| **mean over tasks** |" in md and "held-out" in md, md
