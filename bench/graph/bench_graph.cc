@@ -358,6 +358,7 @@ void eval_load_section(const std::string& ckpt, int domain, int iterations) {
   };
   const auto idle = measure(0);
   std::vector<std::unique_ptr<ChildProcess>> workers;
+  setenv("FDP_PROGRESS", "off", 1);  // the workers' progress bars are not this report's
   for (int w = 0; w < 4; ++w) {
     workers.push_back(std::make_unique<ChildProcess>(std::vector<std::string>{
         FDP_SIM_BIN, "eval", "--task", "reach", "--episodes", "1000", "--policy", "router",
@@ -366,18 +367,17 @@ void eval_load_section(const std::string& ckpt, int domain, int iterations) {
   }
   std::this_thread::sleep_for(3s);  // the workers find the router and start stepping
   const auto loaded = measure(100000);
-  if (auto s = client.stats("router")) {
-    std::printf("\n(router batch size p50 under load: %.0f)", (*s)["batch_size_p50"]);
-  }
+  double batch = 0;
+  if (auto s = client.stats("router")) batch = (*s)["batch_size_p50"];
   for (auto& w : workers) w->kill(SIGINT);
   for (auto& w : workers) w->wait(10s);
   const double a = fdp::stats::median(idle), b = fdp::stats::median(loaded);
   std::printf(
       "\n## Latency under evaluation load: K=4 mlp(w128,d3), Cyclone, one client, while 4 "
       "fdp_sim eval workers step episodes through the same graph (median µs, %d requests each)"
-      "\n\n| idle graph | under evaluation load | ratio |\n|---|---|---|\n| %.0f | %.0f | "
-      "%.2f× |\n",
-      iterations, a, b, b / a);
+      "\n\n| idle graph | under evaluation load | ratio | router batch size p50 under load "
+      "|\n|---|---|---|---|\n| %.0f | %.0f | %.2f× | %.0f |\n",
+      iterations, a, b, b / a, batch);
 }
 
 }  // namespace
