@@ -94,7 +94,8 @@ sim::EvalReport evaluate_checkpoint(const std::string& checkpoint,
                                       act.steps > 0 ? fmt::format(", {} steps", act.steps) : "");
   options.threads = 1;  // LibTorch has its own threads
   options.show_progress = true;
-  auto shared = std::make_shared<policy::Policy>(policy::Policy::load(checkpoint));
+  auto shared =
+      std::make_shared<policy::Policy>(policy::Policy::load(checkpoint, {.training_state = false}));
   if (shared->config().encoder().has_image()) {
     render_for(*shared, options);
     options.policy_detail += fmt::format(", {}x{} frames", options.width, options.height);
@@ -172,7 +173,8 @@ sim::EvalReport evaluate_checkpoint(const std::string& checkpoint,
 void write_router_weights_plot(const std::string& checkpoint,
                                const std::shared_ptr<const sim::Task>& task, uint64_t seed,
                                const std::string& png) {
-  auto policy = std::make_shared<policy::Policy>(policy::Policy::load(checkpoint));
+  auto policy =
+      std::make_shared<policy::Policy>(policy::Policy::load(checkpoint, {.training_state = false}));
   learner::plot::LineChart chart;
   for (int64_t i = 0; i < policy->num_components(); ++i)
     chart.series.push_back({fmt::format("component {}", i), {}, {}});

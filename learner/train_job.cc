@@ -246,7 +246,7 @@ AdaptSummary run_adaptation(const AdaptJobOptions& o) {
 
 OfflineEval evaluate_offline(const std::string& checkpoint, const std::vector<std::string>& data,
                              int64_t max_windows, uint64_t seed) {
-  auto policy = policy::Policy::load(checkpoint);
+  auto policy = policy::Policy::load(checkpoint, {.training_state = false});
   std::unique_ptr<DatasetBatches> windows;
   try {
     windows = std::make_unique<DatasetBatches>(data, policy.config(), "valid");
