@@ -25,6 +25,7 @@
 #include <thread>
 
 #include "common/error.h"
+#include "common/stats.h"
 #include "sim_worker/remote/router_policy.h"
 #include "sim_worker/suite.h"
 #include "tests/deploy/launch_harness.h"
@@ -72,12 +73,6 @@ std::string error_kind(const std::string& what) {
   }
   while (!k.empty() && k.back() == ' ') k.pop_back();
   return k.empty() ? "(empty message)" : k;
-}
-
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(q * v.size()))];
 }
 
 void client(int index, std::shared_ptr<fdp::sim::remote::RouterLink> link,
@@ -232,15 +227,17 @@ process {{ name: "actor" role: ACTOR binary: "{}" count: {}
   fmt::print("| late replies to superseded attempts (ignored) | {} |\n", ledger.stats.stale);
   fmt::print("| kills: actor / router | {} / {} |\n", actor_kills, router_kills);
   fmt::print("| restarts by fdp_launch | {} |\n", restarts);
-  const double calm50 = percentile(ledger.calm_ms, 0.5), chaos50 = percentile(ledger.chaos_ms, 0.5);
+  namespace st = fdp::stats;
+  const double calm50 = st::median(ledger.calm_ms), calm99 = st::percentile(ledger.calm_ms, 0.99);
+  const double chaos50 = st::median(ledger.chaos_ms),
+               chaos99 = st::percentile(ledger.chaos_ms, 0.99);
   fmt::print(
       "| act() p50 / p99, first {} calls (no kills yet: the baseline) | {:.1f} / {:.1f} ms |\n",
-      ledger.calm_ms.size(), calm50, percentile(ledger.calm_ms, 0.99));
+      ledger.calm_ms.size(), calm50, calm99);
   fmt::print(
       "| act() p50 / p99, under kills | {:.1f} / {:.1f} ms ({:.2f}x / {:.1f}x the baseline) |\n",
-      chaos50, percentile(ledger.chaos_ms, 0.99), chaos50 / std::max(calm50, 1e-9),
-      percentile(ledger.chaos_ms, 0.99) / std::max(percentile(ledger.calm_ms, 0.99), 1e-9));
-  fmt::print("| act() slowest under kills | {:.0f} ms |\n", percentile(ledger.chaos_ms, 1.0));
+      chaos50, chaos99, chaos50 / std::max(calm50, 1e-9), chaos99 / std::max(calm99, 1e-9));
+  fmt::print("| act() slowest under kills | {:.0f} ms |\n", st::percentile(ledger.chaos_ms, 1.0));
   fmt::print("| RSS, fdp_launch start -> end | {:.1f} -> {:.1f} MiB |\n", launcher_rss_start,
              launcher_rss_end);
   fmt::print("| RSS, the clients' process start -> end | {:.1f} -> {:.1f} MiB |\n", self_rss_start,
