@@ -3,7 +3,13 @@
 #include <gtest/gtest.h>
 #include <spdlog/sinks/base_sink.h>
 
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <filesystem>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -44,6 +50,23 @@ void fail_tests_on_mujoco_warnings() {
   sim->sinks().push_back(std::make_shared<MujocoWarningSink>());
 }
 
+// ctest runs every test in its own process, two at a time, and testing::TempDir() is "/tmp/"
+// for all of them: two CheckpointTest processes saving "/tmp/ckpt.pb" at once saw each other's
+// temporary files. Each process gets a private directory (TempDir() reads TEST_TMPDIR on every
+// call), named by its pid so a leftover points at the test that left it.
+std::filesystem::path make_private_temp_dir() {
+  const char* base = std::getenv("TEST_TMPDIR");
+  if (base == nullptr || *base == '\0') base = std::getenv("TMPDIR");
+  if (base == nullptr || *base == '\0') base = "/tmp";
+  std::string tmpl = std::string(base) + "/fdp-test-" + std::to_string(::getpid()) + "-XXXXXX";
+  if (::mkdtemp(tmpl.data()) == nullptr) {
+    std::fprintf(stderr, "test_main: cannot create %s: %s\n", tmpl.c_str(), std::strerror(errno));
+    std::exit(2);
+  }
+  ::setenv("TEST_TMPDIR", tmpl.c_str(), 1);
+  return tmpl;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -54,5 +77,9 @@ int main(int argc, char** argv) {
   if (sim->level() > spdlog::level::warn) sim->set_level(spdlog::level::warn);
   fail_tests_on_mujoco_warnings();
   testing::InitGoogleTest(&argc, argv);
-  return RUN_ALL_TESTS();
+  const auto temp_dir = make_private_temp_dir();
+  const int rc = RUN_ALL_TESTS();
+  std::error_code ignored;
+  std::filesystem::remove_all(temp_dir, ignored);
+  return rc;
 }
