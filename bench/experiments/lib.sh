@@ -10,15 +10,25 @@
 #   exp_train_seconds DATA STEPS "SEEDS" CONFIG...  -> wall seconds of those finished runs, summed
 #   exp_plot_pooled OUT.png "LABEL,..." "REPORTS..." ...  -> success plot, each group pooled
 #
-# A run's key is a hash of its inputs: the config (comments aside), the datasets' contents, the
-# steps and seed (and the base checkpoint for adaptation; the checkpoint and flags for an
-# evaluation).
+# A run's key is a hash of what defines it: the config (comments aside), the datasets (by how
+# they were collected: task, count, flags; a dataset from elsewhere by its bytes), the steps and
+# seed (and the base run for adaptation; the run and flags for an evaluation), so the same
+# run has the same key on any machine.
 # Training resumes from its last checkpoint (fdp_learner --resume), and a finished run is
 # marked done. Every run uses one thread, so two share the machine's two cores.
+#
+# The cache (out/experiments) holds checkpoints and does not outlive the machine; the archive
+# (docs/results/runs, committed) keeps the light part of every finished run: its spec, wall
+# seconds, metrics, the head of its log and, for an evaluation, its report. A run found in the
+# archive is not run again: an evaluation is restored from it, and a training run is trained
+# again only if something still needs its checkpoint (an evaluation or adaptation that is not
+# archived, a plot). Keys leave the code out, as the cache's always did: after a change to how
+# fdp trains or evaluates, delete the archived runs it invalidates (docs/results/runs/*/KEY).
 set -euo pipefail
 exp_root=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 exp_build=${FDP_BUILD_DIR:-$exp_root/build}
 exp_cache=${FDP_EXPERIMENT_CACHE:-$exp_root/out/experiments}
+exp_archive=${FDP_EXPERIMENT_ARCHIVE:-$exp_root/docs/results/runs}
 exp_jobs=${FDP_EXPERIMENT_JOBS:-2}
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
 mkdir -p "$exp_cache/data" "$exp_cache/runs" "$exp_cache/evals"
@@ -27,13 +37,24 @@ fdp_learner=$exp_build/learner/fdp_learner
 
 exp_log() { echo "[$(date -u +%T)] $*" >&2; }
 exp_hash() { sha256sum | cut -c1-16; }
-# The contents of comma-separated dataset specs (PATH or PATH:N).
+# Comma-separated dataset specs (PATH or PATH:N): a collected dataset by its recipe (PATH.key,
+# written by collect_data; collection is seeded), any other by its contents.
 exp_data_hash() {
-  local spec
+  local spec path
   for spec in ${1//,/ }; do
     echo "$spec" | sed 's/.*://; t; s/.*/all/'
-    sha256sum "${spec%:[0-9]*}" | cut -c1-64
+    path=${spec%:[0-9]*}
+    if [ -s "$path.key" ]; then cat "$path.key"; else sha256sum "$path" | cut -c1-64; fi
   done | exp_hash
+}
+
+# What a checkpoint is: the key of the run that trained it (the same on every machine), or the
+# bytes of one from elsewhere.
+exp_checkpoint_id() {
+  local dir
+  dir=$(dirname "$1")
+  if [ "$(dirname "$dir")" = "$exp_cache/runs" ]; then echo "run $(basename "$dir")"
+  else sha256sum "$1" | cut -c1-64; fi
 }
 
 # A config without its comments and blank lines: what defines the policy.
@@ -44,6 +65,7 @@ collect_data() {  # TASK N [fdp_sim collect flags, e.g. --images 48x48]
   local tag=""
   [ $# -gt 0 ] && tag=-$(echo "$*" | tr -c 'a-zA-Z0-9\n' '_')
   local out=$exp_cache/data/$task-$n$tag.hdf5
+  echo "collect $task $n $*" > "$out.key"
   if [ ! -s "$out" ]; then
     exp_log "collect $task x $n $*"
     "$fdp_sim" collect --task "$task" --episodes "$n" --out "$out" --threads 1 "$@" > "$out.log" 2>&1
@@ -86,6 +108,7 @@ exp_once() {
     echo $((earlier + SECONDS - t0)) > "$dir/seconds"
     rm -f "$dir/attempt_started"
     touch "$dir/done"
+    exp_archive_store "$dir"
   else
     exp_log "FAILED: $* (log: $dir/log)"
     return 1
@@ -99,6 +122,68 @@ exp_lock_abandoned() {
   [ -n "$owner" ] && ! kill -0 "$owner" 2>/dev/null
 }
 
+# The archive's copy of run DIR (runs/KEY or evals/KEY): spec (paths relative to the
+# checkout), seconds, metrics, report and the first 64 KiB of the log; replaced atomically.
+exp_archive_store() {
+  local dir=$1 f
+  local dest
+  dest=$exp_archive/$(basename "$(dirname "$dir")")/$(basename "$dir")
+  local tmp=$dest.tmp.$BASHPID
+  rm -rf "$tmp"
+  mkdir -p "$tmp"
+  sed "s#$exp_root/##g" "$dir/spec" > "$tmp/spec"
+  for f in seconds metrics.jsonl report.json; do
+    if [ -e "$dir/$f" ]; then cp "$dir/$f" "$tmp/"; fi
+  done
+  if [ -e "$dir/log" ]; then head -c 65536 "$dir/log" > "$tmp/log"; fi
+  touch "$tmp/done"
+  rm -rf "$dest"
+  mv "$tmp" "$dest"
+}
+
+# Fills run DIR from the archive if it holds that run: an evaluation is then done; a training
+# or adaptation run is marked archived (its checkpoint is made only if asked for, by
+# exp_checkpoint). Fails if the archive does not hold it.
+exp_archive_restore() {
+  local dir=$1 f
+  local src
+  src=$exp_archive/$(basename "$(dirname "$dir")")/$(basename "$dir")
+  [ -e "$src/done" ] || return 1
+  for f in seconds metrics.jsonl report.json log; do
+    if [ -e "$src/$f" ]; then cp "$src/$f" "$dir/"; fi
+  done
+  if [ -e "$dir/report.json" ]; then touch "$dir/done"; else touch "$dir/archived"; fi
+}
+
+# Runs run DIR's recorded command (DIR/cmd, one argument per line) for real, after making the
+# checkpoint it starts from (DIR/needs), if any.
+exp_run_recorded() {
+  local dir=$1 args
+  [ -e "$dir/done" ] && return 0
+  if [ -s "$dir/needs" ]; then exp_checkpoint "$(cat "$dir/needs")" > /dev/null || return 1; fi
+  # What the archive restored belongs to the earlier run; this one writes its own.
+  if [ -e "$dir/archived" ]; then rm -f "$dir/archived" "$dir/seconds" "$dir/metrics.jsonl" "$dir/log"; fi
+  mapfile -t args < "$dir/cmd"
+  exp_log "$(head -1 "$dir/spec") $(sed -n '2,9s/ /=/p' "$dir/spec" | tr '\n' ' ')-> $dir"
+  exp_once "$dir" "${args[@]}"
+}
+
+# CKPT (a train_run or adapt_run result), trained now if the archive let it be skipped so far.
+exp_checkpoint() {
+  local ckpt=$1
+  if [ ! -e "$ckpt" ]; then exp_run_recorded "$(dirname "$ckpt")" >&2; fi
+  echo "$ckpt"
+}
+
+# A training or adaptation run in DIR with command "$@": recorded, then run unless the archive
+# already holds it; prints the checkpoint's path.
+exp_run() {
+  local dir=$1; shift
+  printf '%s\n' "$@" > "$dir/cmd"
+  if [ ! -e "$dir/done" ] && ! exp_archive_restore "$dir"; then exp_run_recorded "$dir" >&2; fi
+  echo "$dir/model.pb"
+}
+
 train_run() {  # CONFIG DATA STEPS SEED
   local config=$1 data=$2 steps=$3 seed=$4
   local key
@@ -107,17 +192,15 @@ train_run() {  # CONFIG DATA STEPS SEED
   mkdir -p "$dir"
   printf 'train\nconfig %s\ndata %s\nsteps %s\nseed %s\n' "$config" "$data" "$steps" "$seed" \
     > "$dir/spec"
-  [ -e "$dir/done" ] || exp_log "train $(basename "$config") seed $seed, $steps steps -> $dir"
-  exp_once "$dir" "$fdp_learner" train --config "$config" --data "$data" --steps "$steps" \
+  exp_run "$dir" "$fdp_learner" train --config "$config" --data "$data" --steps "$steps" \
     --seed "$seed" --out "$dir/model.pb" --resume --metrics "$dir/metrics.jsonl" \
     --checkpoint-every 500 --val-every 500
-  echo "$dir/model.pb"
 }
 
 adapt_run() {  # BASE MODE DATA STEPS SEED [REPLAY]
   local base=$1 mode=$2 data=$3 steps=$4 seed=$5 replay=${6:-}
   local key
-  key=$( { sha256sum "$base" | cut -c1-64; exp_data_hash "$data";
+  key=$( { exp_checkpoint_id "$base"; exp_data_hash "$data";
            [ -n "$replay" ] && exp_data_hash "$replay"; echo "adapt $mode $steps $seed"; } | exp_hash)
   local dir=$exp_cache/runs/$key
   mkdir -p "$dir"
@@ -126,21 +209,23 @@ adapt_run() {  # BASE MODE DATA STEPS SEED [REPLAY]
   local args=(adapt --from "$base" --mode "$mode" --data "$data" --steps "$steps"
               --out "$dir/model.pb" --metrics "$dir/metrics.jsonl")
   [ -n "$replay" ] && args+=(--replay "$replay")
-  [ -e "$dir/done" ] || exp_log "adapt $mode, $steps steps -> $dir"
+  echo "$base" > "$dir/needs"
   # Adaptation has no resume: an interrupted one starts again.
-  exp_once "$dir" "$fdp_learner" "${args[@]}"
-  echo "$dir/model.pb"
+  exp_run "$dir" "$fdp_learner" "${args[@]}"
 }
 
 eval_run() {  # CKPT TASKS EPISODES [flags...]
   local ckpt=$1 tasks=$2 episodes=$3; shift 3
   local key
-  key=$( { sha256sum "$ckpt" | cut -c1-64; echo "eval $tasks $episodes $*"; } | exp_hash)
+  key=$( { exp_checkpoint_id "$ckpt"; echo "eval $tasks $episodes $*"; } | exp_hash)
   local dir=$exp_cache/evals/$key
   mkdir -p "$dir"
   printf 'eval\ncheckpoint %s\ntasks %s\nepisodes %s\nflags %s\n' "$ckpt" "$tasks" "$episodes" \
     "$*" > "$dir/spec"
-  [ -e "$dir/done" ] || exp_log "eval $(basename "$(dirname "$ckpt")") on $tasks $*"
+  if [ ! -e "$dir/done" ] && ! exp_archive_restore "$dir"; then
+    exp_checkpoint "$ckpt" > /dev/null
+    exp_log "eval $(basename "$(dirname "$ckpt")") on $tasks $*"
+  fi
   exp_once "$dir" "$fdp_learner" eval --checkpoint "$ckpt" --task "$tasks" \
     --episodes "$episodes" --json "$dir/report.json" "$@"
   echo "$dir/report.json"

@@ -7,13 +7,22 @@
 #   bench/experiments/multitask.sh   -> docs/results/multitask.{md,json,png} (DDPM-100),
 #                                       docs/results/multitask.ddim.{md,json} (DDIM-10)
 #   SEEDS="1 2 3 4 5" STEPS=8000 EPISODES=40 FDP_CONFIG=... DP_CONFIG=... MOE_CONFIG=... to
-#   change the protocol; MOE_CONFIG=none leaves the MoE arm out.
+#   change the protocol; ARMS="fdp dp moe" (the default) picks the arms, e.g. ARMS=moe
+#   RESULTS_DIR=out/moe to train and table one arm alone; MOE_CONFIG=none leaves the MoE arm out.
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 exp_protocol
-labels=("FDP K=4" "DP") configs=("${FDP_CONFIG:-$exp_root/learner/configs/fdp_k4.pbtxt}"
-                                 "${DP_CONFIG:-$exp_root/learner/configs/dp.pbtxt}")
-moe_config=${MOE_CONFIG:-$exp_root/learner/configs/moe.pbtxt}
-[ "$moe_config" = none ] || { labels+=("MoE"); configs+=("$moe_config"); }
+labels=() configs=()
+for arm in ${ARMS:-fdp dp moe}; do
+  case $arm in
+    fdp) labels+=("FDP K=4") configs+=("${FDP_CONFIG:-$exp_root/learner/configs/fdp_k4.pbtxt}") ;;
+    dp) labels+=("DP") configs+=("${DP_CONFIG:-$exp_root/learner/configs/dp.pbtxt}") ;;
+    moe)
+      moe_config=${MOE_CONFIG:-$exp_root/learner/configs/moe.pbtxt}
+      [ "$moe_config" = none ] || { labels+=("MoE"); configs+=("$moe_config"); } ;;
+    *) echo "multitask.sh: unknown arm '$arm' in ARMS (fdp, dp, moe)" >&2; exit 2 ;;
+  esac
+done
+[ ${#configs[@]} -gt 0 ] || { echo "multitask.sh: ARMS='${ARMS:-}' names no arm" >&2; exit 2; }
 out=$results/multitask
 t0=$SECONDS
 for s in $seeds; do

@@ -14,7 +14,7 @@ for s in $seeds; do
   "$fdp_learner" plot-router --out "$results/router_heatmap_seed$s.png" \
     --json "$(eval_run "$(train_run "$fdp_config" "$data" "$steps" "$s")" "$tasks" "$episodes")"
 done
-first=$(train_run "$fdp_config" "$data" "$steps" "${seeds%% *}")
+first=$(exp_checkpoint "$(train_run "$fdp_config" "$data" "$steps" "${seeds%% *}")")
 for t in ${tasks//,/ }; do
   "$fdp_learner" plot-weights --checkpoint "$first" --task "$t" --seed 1000000 \
     --out "$results/router_weights_$t.png"

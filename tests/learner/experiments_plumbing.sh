@@ -2,14 +2,15 @@
 # The experiment scripts end to end at toy scale (a few dozen steps, a few episodes, CI configs,
 # a private cache): multitask, top-k, adaptation, component count, training length, continual
 # and the router's picture collect, train (two seeds), adapt, evaluate on held-out seeds,
-# tabulate and plot; a second invocation trains nothing (every run is cached). Checks the
-# plumbing, not the numbers.
+# tabulate and plot; a second invocation trains nothing (every run is cached), nor does a third
+# on an empty cache (every run is archived). Checks the plumbing, not the numbers.
 #   experiments_plumbing.sh SOURCE_DIR BUILD_DIR
 set -euo pipefail
 src=$1 build=$2
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 export FDP_BUILD_DIR=$build FDP_EXPERIMENT_CACHE=$work/cache RESULTS_DIR=$work/results
+export FDP_EXPERIMENT_ARCHIVE=$work/archive
 export TASKS=reach,button-press DEMOS=4 STEPS=40 EPISODES=2 SEEDS="1 2"
 export FDP_CONFIG=$src/learner/configs/fdp_k4_ci.pbtxt DP_CONFIG=$src/learner/configs/dp_ci.pbtxt
 sed 's/^  batch_size: 64/  batch_size: 64\n  component_dropout: 0.5/' "$FDP_CONFIG" > "$work/dropout_ci.pbtxt"
@@ -93,5 +94,26 @@ PY
 for e in multitask.sh adaptation.sh continual.sh specialisation.sh; do
   "$src/bench/experiments/$e" >> "$work/second.log" 2>&1
 done
-if grep -E "\] (train|eval|collect) " "$work/second.log"; then echo "FAIL: re-ran cached work"; exit 1; fi
+if grep -E "\] (train|adapt|eval|collect) " "$work/second.log"; then echo "FAIL: re-ran cached work"; exit 1; fi
+# A fresh machine (no cache, no checkpoints) with the archive: the tables come back the same and
+# nothing trains or evaluates, until a plot asks for a checkpoint (router.sh's episode weights):
+# then exactly that run trains again.
+mkdir "$work/before"
+cp "$RESULTS_DIR"/{multitask,adaptation,continual,specialisation}.json "$work/before/"
+rm -rf "$FDP_EXPERIMENT_CACHE"
+for e in multitask.sh adaptation.sh continual.sh specialisation.sh; do
+  "$src/bench/experiments/$e" >> "$work/third.log" 2>&1 || { cat "$work/third.log"; exit 1; }
+done
+if grep -E "\] (train|adapt|eval) " "$work/third.log"; then echo "FAIL: re-ran archived work"; exit 1; fi
+/usr/bin/python3 - "$work/before" "$RESULTS_DIR" <<'PY'
+import json, os, sys
+before, after = sys.argv[1:]
+for f in sorted(os.listdir(before)):
+    a, b = (json.load(open(os.path.join(d, f))) for d in (before, after))
+    assert a["groups"] == b["groups"], (f, a["groups"], b["groups"])
+print("archive ok")
+PY
+"$src/bench/experiments/router.sh" >> "$work/fourth.log" 2>&1 || { cat "$work/fourth.log"; exit 1; }
+[ "$(grep -cE "\] train " "$work/fourth.log")" = 1 ] || { cat "$work/fourth.log"; echo "FAIL: router.sh should train its one plotted run"; exit 1; }
+if grep -E "\] (adapt|eval) " "$work/fourth.log"; then echo "FAIL: re-ran archived work"; exit 1; fi
 echo "experiments-plumbing-ok"
