@@ -7,8 +7,10 @@
 //      (target >= 4x);
 //   4. peak resident memory of the router and actors while serving;
 //   and each of these for Cyclone and Fast DDS in secure mode (DDS-Security: authenticated,
-//   access-controlled, AES-GCM on every topic; PKI from deploy/security/make_pki.sh).
-// Domains 135-149. Prints markdown; docs/bench_graph.md holds the latest output.
+//   access-controlled, AES-GCM on every topic; PKI from deploy/security/make_pki.sh);
+//   optional sections: a U-Net graph (--unet), latency under evaluation load (--eval-load) and
+//   top-2 of K=4 against all four, in process and distributed (--topk).
+// Domains 135-151. Prints markdown; docs/bench_graph.md holds the latest output.
 #include <signal.h>
 #include <torch/torch.h>
 #include <unistd.h>
@@ -66,6 +68,7 @@ struct Options {
   std::string only, plot;
   bool unet = false;       // the U-Net graph section
   bool eval_load = false;  // the latency-under-evaluation-load section
+  bool topk = false;       // the top-k section
 };
 
 struct Row {
@@ -307,9 +310,8 @@ Row run_mix(const Mix& mix, int domain, const std::string& ckpt, const std::stri
   return row;
 }
 
-// A K=4 U-Net (64,128,256) graph on Cyclone: where four actors on the two cores meet one
-// in-process thread computing all four components.
-void unet_section(int domain, int iterations) {
+// A K=4 unet1d(64,128,256) checkpoint of the bench's shape (obs 22, action 4); its path.
+std::string write_unet_checkpoint() {
   const auto path = std::filesystem::temp_directory_path() /
                     ("fdp_bench_graph_unet_" + std::to_string(getpid()) + ".pb");
   auto config = fdp::policy::default_low_dim_config(22, 4, 4);
@@ -318,12 +320,19 @@ void unet_section(int domain, int iterations) {
     for (int d : {64, 128, 256}) c.mutable_unet1d()->add_down_dims(d);
   }
   write_checkpoint_from_config(path.string(), config);
+  return path.string();
+}
+
+// A K=4 U-Net (64,128,256) graph on Cyclone: where four actors on the two cores meet one
+// in-process thread computing all four components.
+void unet_section(int domain, int iterations) {
+  const auto path = write_unet_checkpoint();
   Row row;
   {
-    auto local = fdp::policy::Policy::load(path.string());
+    auto local = fdp::policy::Policy::load(path);
     GraphPlace place{domain, "bgu" + std::to_string(getpid()) + "_", Vendor::kCycloneDds,
                      Vendor::kCycloneDds};
-    Graph g({FDP_ROUTER_BIN, FDP_ACTOR_BIN}, place, path.string());
+    Graph g({FDP_ROUTER_BIN, FDP_ACTOR_BIN}, place, path);
     g.start(4, {"--step-deadline-ms", "5000"});
     GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix, "bench-client");
     if (!client.wait_live(4, 120s)) throw std::runtime_error("U-Net graph not live");
@@ -380,6 +389,73 @@ void eval_load_section(const std::string& ckpt, int domain, int iterations) {
       iterations, a, b, b / a, batch);
 }
 
+// Top-2 of K=4 against all four on the same requests, interleaved: in process (act() with
+// top_k) and through a Cyclone graph of 4 actors, where the router asks only the actors of the
+// chosen components. Medians, us.
+struct TopkCell {
+  double inproc_all = 0, inproc_top2 = 0, dist_all = 0, dist_top2 = 0;
+  int failed = 0;
+};
+
+TopkCell topk_latency(const std::string& ckpt, int domain, const std::string& tag, int iterations,
+                      int deadline_ms) {
+  auto local = fdp::policy::Policy::load(ckpt);
+  GraphPlace place{domain, tag + std::to_string(getpid()) + "_", Vendor::kCycloneDds,
+                   Vendor::kCycloneDds};
+  Graph g({FDP_ROUTER_BIN, FDP_ACTOR_BIN}, place, ckpt);
+  g.start(4, {"--step-deadline-ms", std::to_string(deadline_ms)});
+  GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix, "bench-client");
+  if (!client.wait_live(4, 120s)) throw std::runtime_error("top-k graph not live: " + ckpt);
+  std::vector<double> ia, i2, da, d2;
+  fdp::policy::ActOptions top2;
+  top2.top_k = 2;
+  TopkCell cell;
+  for (int i = 0; i < iterations; ++i) {
+    const auto obs = random_observation(i);
+    fdp::policy::Observation ob;
+    ob.low_dim = torch::tensor(obs).reshape({1, 2, 22});
+    auto t0 = Clock::now();
+    local.act(ob, i);
+    ia.push_back(us_since(t0));
+    t0 = Clock::now();
+    local.act(ob, i, top2);
+    i2.push_back(us_since(t0));
+    for (uint32_t k : {0u, 2u}) {
+      t0 = Clock::now();
+      auto r = client.act(obs, {2, 22}, i, k);
+      if (!r || r->status != tp::Status::kOk || r->degraded) {
+        ++cell.failed;
+        continue;
+      }
+      (k == 0 ? da : d2).push_back(us_since(t0));
+    }
+  }
+  cell.inproc_all = fdp::stats::median(ia);
+  cell.inproc_top2 = fdp::stats::median(i2);
+  cell.dist_all = fdp::stats::median(da);
+  cell.dist_top2 = fdp::stats::median(d2);
+  return cell;
+}
+
+void topk_section(const std::string& mlp_ckpt, int domain, int iterations) {
+  const auto unet = write_unet_checkpoint();
+  const auto mlp = topk_latency(mlp_ckpt, domain, "bgk", iterations, 2000);
+  const int unet_iterations = std::max(20, iterations / 10);
+  const auto u = topk_latency(unet, domain + 1, "bgv", unet_iterations, 5000);
+  std::filesystem::remove(unet);
+  std::printf(
+      "\n## Top-2 of K=4 against all four, the same requests interleaved, Cyclone (median µs)"
+      "\n\n| components | requests | in process: all | top-2 | ratio | distributed (4 actors): "
+      "all | top-2 | ratio (target ≤ 0.55) | failed |\n|---|---|---|---|---|---|---|---|---|\n");
+  const auto row = [](const char* name, int n, const TopkCell& c) {
+    std::printf("| %s | %d | %.0f | %.0f | %.2f× | %.0f | %.0f | %.2f× | %d |\n", name, n,
+                c.inproc_all, c.inproc_top2, c.inproc_top2 / c.inproc_all, c.dist_all, c.dist_top2,
+                c.dist_top2 / c.dist_all, c.failed);
+  };
+  row("mlp(w128,d3)", iterations, mlp);
+  row("unet1d(64,128,256)", unet_iterations, u);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -394,6 +470,8 @@ int main(int argc, char** argv) {
   app.add_flag("--unet", o.unet, "also the U-Net graph section (K=4 unet1d(64,128,256))");
   app.add_flag("--eval-load", o.eval_load,
                "also the latency of one client while 4 fdp_sim eval workers use the graph");
+  app.add_flag("--topk", o.topk,
+               "also top-2 of K=4 against all four, in process and distributed (mlp and U-Net)");
   app.add_option("--plot", o.plot,
                  "also write the latency distributions: PREFIX_latency.png (requests) and "
                  "PREFIX_round_trip.png (one actor)");
@@ -502,6 +580,7 @@ int main(int argc, char** argv) {
   }
   if (o.unet) unet_section(147, std::max(20, o.iterations / 10));
   if (o.eval_load) eval_load_section(ckpt, 148, o.iterations);
+  if (o.topk) topk_section(ckpt, 150, o.iterations);
   std::printf("\nload average at end: %s\n", load_average().c_str());
   std::filesystem::remove(ckpt);
   std::filesystem::remove(tiny);
