@@ -9,7 +9,8 @@
 //   and each of these for Cyclone and Fast DDS in secure mode (DDS-Security: authenticated,
 //   access-controlled, AES-GCM on every topic; PKI from deploy/security/make_pki.sh);
 //   optional sections: a U-Net graph (--unet), latency under evaluation load (--eval-load) and
-//   top-2 of K=4 against all four, in process and distributed (--topk).
+//   top-2 of K=4 against all four, in process and distributed (--topk); and --profile FILE,
+//   which only records a system-wide perf profile of the messaging cell (bench/graph/profile.sh).
 // Domains 135-151. Prints markdown; docs/bench_graph.md holds the latest output.
 #include <signal.h>
 #include <torch/torch.h>
@@ -65,7 +66,8 @@ struct Options {
   int iterations = 200;
   double throughput_seconds = 5;
   int clients = 8;
-  std::string only, plot;
+  std::string only, plot, profile;
+  double profile_seconds = 10;
   bool unet = false;       // the U-Net graph section
   bool eval_load = false;  // the latency-under-evaluation-load section
   bool topk = false;       // the top-k section
@@ -437,6 +439,37 @@ TopkCell topk_latency(const std::string& ckpt, int domain, const std::string& ta
   return cell;
 }
 
+// The messaging cell alone (width-8 components, Cyclone, one client sending back to back) for
+// `seconds`, under `perf record -a` writing `out`: where a denoising step's time goes, per
+// process and library. Prints the requests answered and the router's step median.
+void profile_messaging(const std::string& tiny, int domain, const std::string& out,
+                       double seconds) {
+  GraphPlace place{domain, "bgp" + std::to_string(getpid()) + "_", Vendor::kCycloneDds,
+                   Vendor::kCycloneDds};
+  Graph g({FDP_ROUTER_BIN, FDP_ACTOR_BIN}, place, tiny);
+  g.start(4, {"--step-deadline-ms", "2000"});
+  GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix, "bench-client");
+  if (!client.wait_live(4, 60s)) throw std::runtime_error("profile graph not live");
+  for (int i = 0; i < 50; ++i) client.act(random_observation(i), {2, 22}, i);  // warm
+  ChildProcess perf({"/usr/bin/perf", "record", "-a", "-F", "1999", "-o", out});
+  std::this_thread::sleep_for(1s);  // perf is recording
+  int answered = 0;
+  const auto end = Clock::now() + std::chrono::duration<double>(seconds);
+  for (int i = 0; Clock::now() < end; ++i) {
+    auto r = client.act(random_observation(i), {2, 22}, i);
+    if (r && r->status == tp::Status::kOk) ++answered;
+  }
+  perf.kill(SIGINT);
+  perf.wait(30s);
+  std::this_thread::sleep_for(400ms);
+  double step = 0;
+  if (auto st = client.stats("router")) step = (*st)["step_p50_us"];
+  std::printf(
+      "profiled %.0f s: %d requests answered (10 denoising steps each), router step p50 "
+      "%.0f us; perf data in %s\n",
+      seconds, answered, step, out.c_str());
+}
+
 void topk_section(const std::string& mlp_ckpt, int domain, int iterations) {
   const auto unet = write_unet_checkpoint();
   const auto mlp = topk_latency(mlp_ckpt, domain, "bgk", iterations, 2000);
@@ -470,6 +503,9 @@ int main(int argc, char** argv) {
   app.add_flag("--unet", o.unet, "also the U-Net graph section (K=4 unet1d(64,128,256))");
   app.add_flag("--eval-load", o.eval_load,
                "also the latency of one client while 4 fdp_sim eval workers use the graph");
+  app.add_option("--profile", o.profile,
+                 "only profile the messaging cell with perf record -a into this file");
+  app.add_option("--profile-seconds", o.profile_seconds, "length of the profiled run");
   app.add_flag("--topk", o.topk,
                "also top-2 of K=4 against all four, in process and distributed (mlp and U-Net)");
   app.add_option("--plot", o.plot,
@@ -484,6 +520,12 @@ int main(int argc, char** argv) {
   const std::string tiny = (dir / ("fdp_bench_graph_tiny_" + std::to_string(getpid()) + ".pb"));
   write_test_checkpoint(ckpt, 4, 1, 128);
   write_test_checkpoint(tiny, 4, 1, 8);
+  if (!o.profile.empty()) {
+    profile_messaging(tiny, 151, o.profile, o.profile_seconds);
+    std::filesystem::remove(ckpt);
+    std::filesystem::remove(tiny);
+    return 0;
+  }
 
   const std::vector<Mix> mixes = {
       {"cyclone", "Cyclone", Vendor::kCycloneDds, Vendor::kCycloneDds},
