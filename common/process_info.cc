@@ -8,8 +8,8 @@
 namespace fdp::process {
 namespace {
 
-int64_t status_kib(const std::string& key) {
-  std::ifstream in("/proc/self/status");
+int64_t status_kib(const std::string& key, const std::string& file = "/proc/self/status") {
+  std::ifstream in(file);
   std::string line;
   while (std::getline(in, line)) {
     if (line.compare(0, key.size(), key) == 0 && line.size() > key.size() &&
@@ -27,6 +27,9 @@ int64_t status_kib(const std::string& key) {
 
 int64_t peak_rss_bytes() { return status_kib("VmHWM") * 1024; }
 int64_t current_rss_bytes() { return status_kib("VmRSS") * 1024; }
+int64_t current_rss_bytes(int pid) {
+  return status_kib("VmRSS", "/proc/" + std::to_string(pid) + "/status") * 1024;
+}
 
 std::string hostname() {
   char name[256] = {};

@@ -9,6 +9,8 @@ namespace fdp::process {
 // unavailable).
 int64_t peak_rss_bytes();
 int64_t current_rss_bytes();
+// Current resident set of another process (VmRSS of /proc/PID/status; 0 once it is gone).
+int64_t current_rss_bytes(int pid);
 
 std::string hostname();
 uint32_t pid();

@@ -18,13 +18,13 @@
 #include <chrono>
 #include <cmath>
 #include <ctime>
-#include <fstream>
 #include <map>
 #include <mutex>
 #include <random>
 #include <thread>
 
 #include "common/error.h"
+#include "common/process_info.h"
 #include "common/stats.h"
 #include "sim_worker/remote/router_policy.h"
 #include "sim_worker/suite.h"
@@ -46,14 +46,7 @@ struct Options {
 };
 
 // Resident set of a process in MiB (0 when it is gone).
-double rss_mib(pid_t pid) {
-  std::ifstream in(fmt::format("/proc/{}/status", pid));
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
-  }
-  return 0;
-}
+double rss_mib(pid_t pid) { return fdp::process::current_rss_bytes(pid) / (1024.0 * 1024.0); }
 
 // What the clients saw, act() call by act() call.
 struct Ledger {
