@@ -25,7 +25,9 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "common/runtime_env.h"
@@ -137,22 +139,34 @@ void publish_and_apply(Row& row, GraphClient& client, const std::string& checkpo
   row.apply_ms = apply.percentile(0.5);
 }
 
+// The bench's observation i as act() takes it ([1, 2, 22]).
+fdp::policy::Observation local_observation(const std::vector<float>& obs) {
+  fdp::policy::Observation ob;
+  ob.low_dim = torch::tensor(obs).reshape({1, 2, 22});
+  return ob;
+}
+
+// One distributed request's latency (us), or nullopt (logged) if it was not answered in full.
+std::optional<double> timed_request(GraphClient& client, const std::vector<float>& obs, int i,
+                                    uint32_t top_k = 0) {
+  const auto t0 = Clock::now();
+  auto r = client.act(obs, {2, 22}, i, top_k);
+  if (!r || r->status != tp::Status::kOk || r->degraded) {
+    std::fprintf(stderr, "request %d (top-k %u) failed: %s\n", i, top_k,
+                 r ? r->error.c_str() : "timeout");
+    return std::nullopt;
+  }
+  return us_since(t0);
+}
+
 // Latency: alternating blocks of in-process and distributed requests on the same inputs.
 void latency(Row& row, GraphClient& client, fdp::policy::Policy& local, int iterations) {
   for (int i = 0; i < iterations; ++i) {
     const auto obs = random_observation(i);
-    fdp::policy::Observation ob;
-    ob.low_dim = torch::tensor(obs).reshape({1, 2, 22});
-    auto t0 = Clock::now();
-    local.act(ob, i);
+    const auto t0 = Clock::now();
+    local.act(local_observation(obs), i);
     row.inproc_us.push_back(us_since(t0));
-    t0 = Clock::now();
-    auto r = client.act(obs, {2, 22}, i);
-    if (!r || r->status != tp::Status::kOk || r->degraded) {
-      std::fprintf(stderr, "latency request %d failed: %s\n", i, r ? r->error.c_str() : "timeout");
-      continue;
-    }
-    row.dist_us.push_back(us_since(t0));
+    if (auto us = timed_request(client, obs, i)) row.dist_us.push_back(*us);
   }
   row.inproc = fdp::stats::median(row.inproc_us);
   row.dist = fdp::stats::median(row.dist_us);
@@ -312,6 +326,25 @@ Row run_mix(const Mix& mix, int domain, const std::string& ckpt, const std::stri
   return row;
 }
 
+// A Cyclone graph of fdp_router + 4 fdp_actor serving `checkpoint` on its own domain and prefix,
+// with a client that has seen all four components live.
+struct CycloneGraph {
+  GraphPlace place;
+  Graph graph;
+  std::unique_ptr<GraphClient> client;  // made once the graph has started
+  CycloneGraph(const std::string& checkpoint, int domain, const std::string& tag, int deadline_ms)
+      : place{domain, tag + std::to_string(getpid()) + "_", Vendor::kCycloneDds,
+              Vendor::kCycloneDds},
+        graph({FDP_ROUTER_BIN, FDP_ACTOR_BIN}, place, checkpoint) {
+    graph.start(4, {"--step-deadline-ms", std::to_string(deadline_ms)});
+    client = std::make_unique<GraphClient>(Vendor::kCycloneDds, place.domain, place.prefix,
+                                           "bench-client");
+    if (!client->wait_live(4, 120s)) {
+      throw std::runtime_error(tag + " graph not live: " + checkpoint);
+    }
+  }
+};
+
 // A K=4 unet1d(64,128,256) checkpoint of the bench's shape (obs 22, action 4); its path.
 std::string write_unet_checkpoint() {
   const auto path = std::filesystem::temp_directory_path() /
@@ -332,13 +365,8 @@ void unet_section(int domain, int iterations) {
   Row row;
   {
     auto local = fdp::policy::Policy::load(path);
-    GraphPlace place{domain, "bgu" + std::to_string(getpid()) + "_", Vendor::kCycloneDds,
-                     Vendor::kCycloneDds};
-    Graph g({FDP_ROUTER_BIN, FDP_ACTOR_BIN}, place, path);
-    g.start(4, {"--step-deadline-ms", "5000"});
-    GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix, "bench-client");
-    if (!client.wait_live(4, 120s)) throw std::runtime_error("U-Net graph not live");
-    latency(row, client, local, iterations);
+    CycloneGraph g(path, domain, "bgu", 5000);
+    latency(row, *g.client, local, iterations);
   }
   std::filesystem::remove(path);
   std::printf(
@@ -352,12 +380,9 @@ void unet_section(int domain, int iterations) {
 // way workers load a graph: MuJoCo stepping plus requests) evaluate through the same graph,
 // against the same client on the idle graph in the same run.
 void eval_load_section(const std::string& ckpt, int domain, int iterations) {
-  GraphPlace place{domain, "bge" + std::to_string(getpid()) + "_", Vendor::kCycloneDds,
-                   Vendor::kCycloneDds};
-  Graph g({FDP_ROUTER_BIN, FDP_ACTOR_BIN}, place, ckpt);
-  g.start(4, {"--step-deadline-ms", "2000"});
-  GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix, "bench-client");
-  if (!client.wait_live(4, 60s)) throw std::runtime_error("eval-load graph not live");
+  CycloneGraph g(ckpt, domain, "bge", 2000);
+  auto& client = *g.client;
+  const auto& place = g.place;
   auto measure = [&](int offset) {
     std::vector<double> us;
     for (int i = 0; i < iterations; ++i) {
@@ -402,20 +427,14 @@ struct TopkCell {
 TopkCell topk_latency(const std::string& ckpt, int domain, const std::string& tag, int iterations,
                       int deadline_ms) {
   auto local = fdp::policy::Policy::load(ckpt);
-  GraphPlace place{domain, tag + std::to_string(getpid()) + "_", Vendor::kCycloneDds,
-                   Vendor::kCycloneDds};
-  Graph g({FDP_ROUTER_BIN, FDP_ACTOR_BIN}, place, ckpt);
-  g.start(4, {"--step-deadline-ms", std::to_string(deadline_ms)});
-  GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix, "bench-client");
-  if (!client.wait_live(4, 120s)) throw std::runtime_error("top-k graph not live: " + ckpt);
+  CycloneGraph g(ckpt, domain, tag, deadline_ms);
   std::vector<double> ia, i2, da, d2;
   fdp::policy::ActOptions top2;
   top2.top_k = 2;
   TopkCell cell;
   for (int i = 0; i < iterations; ++i) {
     const auto obs = random_observation(i);
-    fdp::policy::Observation ob;
-    ob.low_dim = torch::tensor(obs).reshape({1, 2, 22});
+    const auto ob = local_observation(obs);
     auto t0 = Clock::now();
     local.act(ob, i);
     ia.push_back(us_since(t0));
@@ -423,13 +442,11 @@ TopkCell topk_latency(const std::string& ckpt, int domain, const std::string& ta
     local.act(ob, i, top2);
     i2.push_back(us_since(t0));
     for (uint32_t k : {0u, 2u}) {
-      t0 = Clock::now();
-      auto r = client.act(obs, {2, 22}, i, k);
-      if (!r || r->status != tp::Status::kOk || r->degraded) {
+      if (auto us = timed_request(*g.client, obs, i, k)) {
+        (k == 0 ? da : d2).push_back(*us);
+      } else {
         ++cell.failed;
-        continue;
       }
-      (k == 0 ? da : d2).push_back(us_since(t0));
     }
   }
   cell.inproc_all = fdp::stats::median(ia);
@@ -444,12 +461,8 @@ TopkCell topk_latency(const std::string& ckpt, int domain, const std::string& ta
 // process and library. Prints the requests answered and the router's step median.
 void profile_messaging(const std::string& tiny, int domain, const std::string& out,
                        double seconds) {
-  GraphPlace place{domain, "bgp" + std::to_string(getpid()) + "_", Vendor::kCycloneDds,
-                   Vendor::kCycloneDds};
-  Graph g({FDP_ROUTER_BIN, FDP_ACTOR_BIN}, place, tiny);
-  g.start(4, {"--step-deadline-ms", "2000"});
-  GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix, "bench-client");
-  if (!client.wait_live(4, 60s)) throw std::runtime_error("profile graph not live");
+  CycloneGraph g(tiny, domain, "bgp", 2000);
+  auto& client = *g.client;
   for (int i = 0; i < 50; ++i) client.act(random_observation(i), {2, 22}, i);  // warm
   ChildProcess perf({"/usr/bin/perf", "record", "-a", "-F", "1999", "-o", out});
   std::this_thread::sleep_for(1s);  // perf is recording

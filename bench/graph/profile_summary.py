@@ -42,29 +42,23 @@ for name, p in by_proc.most_common(12):
     print(f"| {name} | {len(count_proc[name])} | {pct(p)} |")
 
 graph = ("fdp_router", "fdp_actor", "fdp_bench_graph")
-print("\n| process | thread | % of all CPU time |\n|---|---|---|")
-threads = collections.Counter()
-for pid, tid, comm, period, sym, dso in samples:
-    name = process(pid, comm)
-    if name in graph:
-        threads[(name, comm)] += period
-for (name, comm), p in threads.most_common(16):
-    print(f"| {name} | {comm} | {pct(p)} |")
 
-print("\n| process | library (leaf frame) | % of all CPU time |\n|---|---|---|")
-dsos = collections.Counter()
-for pid, tid, comm, period, sym, dso in samples:
-    name = process(pid, comm)
-    if name in graph:
-        dsos[(name, dso)] += period
-for (name, dso), p in dsos.most_common(16):
-    print(f"| {name} | {dso} | {pct(p)} |")
 
-for proc in ("fdp_router", "fdp_actor"):
-    syms = collections.Counter()
+def breakdown(header, key, keep, rows):
+    """A table of the samples `keep` accepts, summed by `key`, the `rows` largest."""
+    total_by = collections.Counter()
     for pid, tid, comm, period, sym, dso in samples:
-        if process(pid, comm) == proc:
-            syms[(sym, dso)] += period
-    print(f"\n| {proc}: leaf function | library | % of all CPU time |\n|---|---|---|")
-    for (sym, dso), p in syms.most_common(12):
-        print(f"| `{sym[:70]}` | {dso} | {pct(p)} |")
+        name = process(pid, comm)
+        if keep(name):
+            total_by[key(name, comm, sym, dso)] += period
+    print(f"\n| {header} | % of all CPU time |\n|---|" + "---|" * header.count("|") + "---|")
+    for k, p in total_by.most_common(rows):
+        print("| " + " | ".join(k) + f" | {pct(p)} |")
+
+
+in_graph = lambda name: name in graph
+breakdown("process | thread", lambda n, comm, sym, dso: (n, comm), in_graph, 16)
+breakdown("process | library (leaf frame)", lambda n, comm, sym, dso: (n, dso), in_graph, 16)
+for proc in ("fdp_router", "fdp_actor"):
+    breakdown(f"{proc}: leaf function | library", lambda n, comm, sym, dso: (f"`{sym[:70]}`", dso),
+              lambda name, proc=proc: name == proc, 12)
