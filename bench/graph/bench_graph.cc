@@ -385,10 +385,8 @@ void eval_load_section(const std::string& ckpt, int domain, int iterations) {
   const auto& place = g.place;
   auto measure = [&](int offset) {
     std::vector<double> us;
-    for (int i = 0; i < iterations; ++i) {
-      const auto t0 = Clock::now();
-      auto r = client.act(random_observation(offset + i), {2, 22}, offset + i);
-      if (r && r->status == tp::Status::kOk) us.push_back(us_since(t0));
+    for (int i = offset; i < offset + iterations; ++i) {
+      if (auto t = timed_request(client, random_observation(i), i)) us.push_back(*t);
     }
     return us;
   };
