@@ -37,6 +37,12 @@ fdp_learner=$exp_build/learner/fdp_learner
 
 exp_log() { echo "[$(date -u +%T)] $*" >&2; }
 exp_hash() { sha256sum | cut -c1-16; }
+# Stdin to FILE by rename: sweeps running side by side rewrite the same small files (a dataset's
+# recipe, a run's spec) while others read them, and a reader must never see one half-written.
+exp_write() {
+  local tmp=$1.tmp.$BASHPID
+  cat > "$tmp" && mv -f "$tmp" "$1"
+}
 # Comma-separated dataset specs (PATH or PATH:N): a collected dataset by its recipe (PATH.key,
 # written by collect_data; collection is seeded), any other by its contents.
 exp_data_hash() {
@@ -65,7 +71,7 @@ collect_data() {  # TASK N [fdp_sim collect flags, e.g. --images 48x48]
   local tag=""
   [ $# -gt 0 ] && tag=-$(echo "$*" | tr -c 'a-zA-Z0-9\n' '_')
   local out=$exp_cache/data/$task-$n$tag.hdf5
-  echo "collect $task $n $*" > "$out.key"
+  echo "collect $task $n $*" | exp_write "$out.key"
   if [ ! -s "$out" ]; then
     exp_log "collect $task x $n $*"
     "$fdp_sim" collect --task "$task" --episodes "$n" --out "$out" --threads 1 "$@" > "$out.log" 2>&1
@@ -179,7 +185,7 @@ exp_checkpoint() {
 # already holds it; prints the checkpoint's path.
 exp_run() {
   local dir=$1; shift
-  printf '%s\n' "$@" > "$dir/cmd"
+  printf '%s\n' "$@" | exp_write "$dir/cmd"
   if [ ! -e "$dir/done" ] && ! exp_archive_restore "$dir"; then exp_run_recorded "$dir" >&2; fi
   echo "$dir/model.pb"
 }
@@ -191,7 +197,7 @@ train_run() {  # CONFIG DATA STEPS SEED
   local dir=$exp_cache/runs/$key
   mkdir -p "$dir"
   printf 'train\nconfig %s\ndata %s\nsteps %s\nseed %s\n' "$config" "$data" "$steps" "$seed" \
-    > "$dir/spec"
+    | exp_write "$dir/spec"
   exp_run "$dir" "$fdp_learner" train --config "$config" --data "$data" --steps "$steps" \
     --seed "$seed" --out "$dir/model.pb" --resume --metrics "$dir/metrics.jsonl" \
     --checkpoint-every 500 --val-every 500
@@ -205,11 +211,11 @@ adapt_run() {  # BASE MODE DATA STEPS SEED [REPLAY]
   local dir=$exp_cache/runs/$key
   mkdir -p "$dir"
   printf 'adapt\nbase %s\nmode %s\ndata %s\nreplay %s\nsteps %s\nseed %s\n' "$base" "$mode" \
-    "$data" "$replay" "$steps" "$seed" > "$dir/spec"
+    "$data" "$replay" "$steps" "$seed" | exp_write "$dir/spec"
   local args=(adapt --from "$base" --mode "$mode" --data "$data" --steps "$steps"
               --out "$dir/model.pb" --metrics "$dir/metrics.jsonl")
   [ -n "$replay" ] && args+=(--replay "$replay")
-  echo "$base" > "$dir/needs"
+  echo "$base" | exp_write "$dir/needs"
   # Adaptation has no resume: an interrupted one starts again.
   exp_run "$dir" "$fdp_learner" "${args[@]}"
 }
@@ -221,7 +227,7 @@ eval_run() {  # CKPT TASKS EPISODES [flags...]
   local dir=$exp_cache/evals/$key
   mkdir -p "$dir"
   printf 'eval\ncheckpoint %s\ntasks %s\nepisodes %s\nflags %s\n' "$ckpt" "$tasks" "$episodes" \
-    "$*" > "$dir/spec"
+    "$*" | exp_write "$dir/spec"
   if [ ! -e "$dir/done" ] && ! exp_archive_restore "$dir"; then
     exp_checkpoint "$ckpt" > /dev/null
     exp_log "eval $(basename "$(dirname "$ckpt")") on $tasks $*"

@@ -33,6 +33,12 @@ add_test(NAME learner_experiments_plumbing
 set_tests_properties(learner_experiments_plumbing PROPERTIES
   PASS_REGULAR_EXPRESSION "experiments-plumbing-ok" TIMEOUT 900)
 
+# The experiments' cache keys under concurrent sweeps (lib.sh's shared files written by rename).
+add_test(NAME learner_experiments_lib
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/experiments_lib.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(learner_experiments_lib PROPERTIES
+  PASS_REGULAR_EXPRESSION "experiments-lib-ok" TIMEOUT 300)
+
 # The adaptation recipe on a user's own task spec loaded from a file (not shipped by the suite).
 add_test(NAME learner_user_task
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/user_task.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
