@@ -72,12 +72,13 @@ RemoteScoreFunction::RemoteScoreFunction(std::string router_id,
                                          tp::Writer<tp::ScoreRequest> requests,
                                          ReplyMailbox& mailbox, const ComponentRegistry& registry,
                                          std::chrono::milliseconds step_deadline, bool renormalise)
-    : router_id_(std::move(router_id)),
-      requests_(std::move(requests)),
+    : requests_(std::move(requests)),
       mailbox_(mailbox),
       registry_(registry),
       step_deadline_(step_deadline),
-      renormalise_(renormalise) {}
+      renormalise_(renormalise) {
+  flight_.router_id = std::move(router_id);
+}
 
 void RemoteScoreFunction::wait_until_ready(const std::vector<int64_t>& live,
                                            std::chrono::milliseconds timeout) {
@@ -108,7 +109,7 @@ void RemoteScoreFunction::wait_until_ready(const std::vector<int64_t>& live,
   for (auto targets = pending(); !targets.empty(); targets = pending()) {
     if (Clock::now() >= next_ping) {
       tp::ScoreRequest ping;
-      ping.router_id = router_id_;
+      ping.router_id = flight_.router_id;
       ping.request_id = tp::kPingRequestId;
       ping.target_components = targets;
       requests_.write(ping);
@@ -120,7 +121,7 @@ void RemoteScoreFunction::wait_until_ready(const std::vector<int64_t>& live,
 }
 
 void RemoteScoreFunction::ping_reply(const tp::ScoreReply& r) {
-  if (r.router_id != router_id_ || r.request_id != tp::kPingRequestId) return;
+  if (r.router_id != flight_.router_id || r.request_id != tp::kPingRequestId) return;
   const int64_t c = r.component_index;
   auto p = pinging_.find(c);
   const auto who = registry_.serving(c);
@@ -135,22 +136,22 @@ void RemoteScoreFunction::ping_reply(const tp::ScoreReply& r) {
 
 void RemoteScoreFunction::begin(uint64_t batch_id, const std::vector<int64_t>& components,
                                 Clock::time_point deadline, const std::vector<int64_t>& live) {
-  batch_id_ = batch_id;
-  step_ = 0;
+  flight_.batch_id = batch_id;
+  flight_.step = 0;
   // Nothing held now answers this batch (its first request is not sent yet): replies to
   // earlier batches, or traffic received while idle.
   mailbox_.clear();
   deadline_ = deadline;
-  active_ = std::set<int64_t>(components.begin(), components.end());
-  probes_.clear();
+  flight_.awaited = std::set<int64_t>(components.begin(), components.end());
+  flight_.probes.clear();
   for (auto c : live) {
-    if (quarantined_.count(c) && !active_.count(c)) probes_.insert(c);
+    if (quarantined_.count(c) && !flight_.awaited.count(c)) flight_.probes.insert(c);
   }
   step_sent_.clear();
-  versions_.clear();
-  announced_.clear();
-  for (auto c : components) announced_[c] = registry_.announced_version(c);
-  dropped_.clear();
+  flight_.versions.clear();
+  flight_.announced.clear();
+  for (auto c : components) flight_.announced[c] = registry_.announced_version(c);
+  flight_.dropped.clear();
   lost_rows_.clear();
   events_.clear();
 }
@@ -171,33 +172,34 @@ const std::map<int64_t, std::string>& RemoteScoreFunction::quarantined() {
 }
 
 void RemoteScoreFunction::drop(int64_t component, const std::string& why) {
-  if (!active_.erase(component)) return;
-  dropped_.insert(component);
-  versions_.erase(component);
+  if (!flight_.awaited.erase(component)) return;
+  flight_.dropped.insert(component);
+  flight_.versions.erase(component);
   events_.push_back(why);
-  logger()->warn("batch {}: {}; left out for the rest of the batch", batch_id_, why);
+  logger()->warn("batch {}: {}; left out for the rest of the batch", flight_.batch_id, why);
 }
 
 std::map<int64_t, torch::Tensor> RemoteScoreFunction::run_step(const torch::Tensor& x,
                                                                int64_t timestep,
                                                                const torch::Tensor& cond) {
   tp::ScoreRequest req;
-  req.router_id = router_id_;
-  req.request_id = batch_id_;
-  req.step_index = step_;
+  req.router_id = flight_.router_id;
+  req.request_id = flight_.batch_id;
+  req.step_index = flight_.step;
   req.timestep = static_cast<uint32_t>(timestep);
   req.noisy_actions = to_vector(x);
   req.action_dims = dims_of(x.sizes());
   req.conditioning = to_vector(cond);
   req.conditioning_dims = dims_of(cond.sizes());
-  std::set<int64_t> targets = active_;
-  targets.insert(probes_.begin(), probes_.end());
+  std::set<int64_t> targets = flight_.awaited;
+  targets.insert(flight_.probes.begin(), flight_.probes.end());
   req.target_components.assign(targets.begin(), targets.end());
-  const size_t numel = req.noisy_actions.size();
+  flight_.numel = req.noisy_actions.size();
+  flight_.answered.clear();
 
   std::map<int64_t, torch::Tensor> got;
-  if (active_.empty()) {
-    ++step_;
+  if (flight_.awaited.empty()) {
+    ++flight_.step;
     return got;
   }
   const auto sent = Clock::now();
@@ -207,96 +209,90 @@ std::map<int64_t, torch::Tensor> RemoteScoreFunction::run_step(const torch::Tens
           (std::chrono::system_clock::now() + (until - sent)).time_since_epoch())
           .count());
   step_sent_.push_back(sent);
-  step_dims_ = req.action_dims;
+  flight_.dims = req.action_dims;
   requests_.write(req);
   auto last_received = sent;
-  while (got.size() < active_.size()) {
+  while (got.size() < flight_.awaited.size()) {
     // An actor whose liveliness was lost (or which began draining) will not answer.
     std::vector<int64_t> gone;
-    for (auto c : active_) {
+    for (auto c : flight_.awaited) {
       if (!got.count(c) && !registry_.is_live(c)) gone.push_back(c);
     }
     for (auto c : gone) {
-      drop(c, fmt::format("component {} gone (liveliness lost or draining) at step {}", c, step_));
+      drop(c, fmt::format("component {} gone (liveliness lost or draining) at step {}", c,
+                          flight_.step));
     }
-    if (got.size() >= active_.size()) break;
+    if (got.size() >= flight_.awaited.size()) break;
 
     for (auto& item : mailbox_.wait(until)) {
       const auto& r = item.reply;
-      if (r.router_id != router_id_) continue;  // another router's traffic
-      if (r.request_id == tp::kPingRequestId) {
-        ping_reply(r);
-        continue;
-      }
-      if (probes_.count(r.component_index) && r.request_id == batch_id_) {
-        probe_reply(r, item.received, numel);
-        continue;
-      }
-      if (r.request_id != batch_id_ || r.step_index != step_) {
-        ++drops_.late;
-        continue;
-      }
       const int64_t c = r.component_index;
-      if (!active_.count(c)) {
-        if (dropped_.count(c)) {
+      switch (check_reply(r, flight_)) {
+        case ReplyVerdict::kOtherRouter:
+          break;
+        case ReplyVerdict::kPing:
+          ping_reply(r);
+          break;
+        case ReplyVerdict::kProbe:
+          probe_reply(r, item.received);
+          break;
+        case ReplyVerdict::kLate:
           ++drops_.late;
-        } else {
+          break;
+        case ReplyVerdict::kUnknownComponent:
           ++drops_.unknown_component;
-          logger()->warn("batch {} step {}: dropped a reply from unknown component {}", batch_id_,
-                         step_, c);
+          logger()->warn("batch {} step {}: dropped a reply from unknown component {}",
+                         flight_.batch_id, flight_.step, c);
+          break;
+        case ReplyVerdict::kDuplicate:
+          ++drops_.duplicate;
+          break;
+        case ReplyVerdict::kErrorStatus:
+          ++drops_.error_status;
+          drop(c, fmt::format("component {} answered step {} with status {}: {}", c, flight_.step,
+                              static_cast<int>(r.status), r.error));
+          break;
+        case ReplyVerdict::kWrongShape:
+          ++drops_.wrong_length;
+          logger()->warn(
+              "batch {} step {}: dropped component {}'s reply: {} values with dims [{}], "
+              "expected {} with dims [{}]",
+              flight_.batch_id, flight_.step, c, r.eps.size(), fmt::join(r.eps_dims, ","),
+              flight_.numel, fmt::join(flight_.dims, ","));
+          break;
+        case ReplyVerdict::kNonFinite:
+          ++drops_.non_finite;
+          logger()->warn("batch {} step {}: dropped component {}'s reply: NaN or Inf in eps",
+                         flight_.batch_id, flight_.step, c);
+          break;
+        case ReplyVerdict::kStaleVersion: {
+          ++drops_.stale_version;
+          const auto known = flight_.versions.find(c);
+          logger()->warn(
+              "batch {} step {}: dropped component {}'s reply: parameter version {} (announced "
+              "{}, this batch {})",
+              flight_.batch_id, flight_.step, c, r.parameter_version, flight_.announced[c],
+              known == flight_.versions.end() ? std::string("-") : std::to_string(known->second));
+          break;
         }
-        continue;
+        case ReplyVerdict::kAccepted:
+          flight_.versions[c] = r.parameter_version;
+          flight_.answered.insert(c);
+          last_received = std::max(last_received, item.received);
+          got[c] = torch::from_blob(const_cast<float*>(r.eps.data()), x.sizes(), torch::kFloat32)
+                       .clone();
+          reply_times_[c].add(
+              std::chrono::duration<double, std::micro>(item.received - sent).count());
+          break;
       }
-      if (got.count(c)) {
-        ++drops_.duplicate;
-        continue;
-      }
-      if (r.status != tp::Status::kOk) {
-        ++drops_.error_status;
-        drop(c, fmt::format("component {} answered step {} with status {}: {}", c, step_,
-                            static_cast<int>(r.status), r.error));
-        continue;
-      }
-      if (r.eps.size() != numel || r.eps_dims != req.action_dims) {
-        ++drops_.wrong_length;
-        logger()->warn(
-            "batch {} step {}: dropped component {}'s reply: {} values with dims [{}], expected "
-            "{} with dims [{}]",
-            batch_id_, step_, c, r.eps.size(), fmt::join(r.eps_dims, ","), numel,
-            fmt::join(req.action_dims, ","));
-        continue;
-      }
-      if (!std::all_of(r.eps.begin(), r.eps.end(), [](float v) { return std::isfinite(v); })) {
-        ++drops_.non_finite;
-        logger()->warn("batch {} step {}: dropped component {}'s reply: NaN or Inf in eps",
-                       batch_id_, step_, c);
-        continue;
-      }
-      const uint64_t announced = announced_[c];
-      auto known = versions_.find(c);
-      if (r.parameter_version < announced ||
-          (known != versions_.end() && known->second != r.parameter_version)) {
-        ++drops_.stale_version;
-        logger()->warn(
-            "batch {} step {}: dropped component {}'s reply: parameter version {} (announced {}, "
-            "this batch {})",
-            batch_id_, step_, c, r.parameter_version, announced,
-            known == versions_.end() ? std::string("-") : std::to_string(known->second));
-        continue;
-      }
-      versions_[c] = r.parameter_version;
-      last_received = std::max(last_received, item.received);
-      got[c] =
-          torch::from_blob(const_cast<float*>(r.eps.data()), x.sizes(), torch::kFloat32).clone();
-      reply_times_[c].add(std::chrono::duration<double, std::micro>(item.received - sent).count());
     }
     if (Clock::now() >= until) break;
   }
-  if (got.size() == active_.size() && dropped_.empty()) {
+  if (got.size() == flight_.awaited.size() && flight_.dropped.empty()) {
     step_times_.add(std::chrono::duration<double, std::micro>(last_received - sent).count());
   }
   std::vector<int64_t> missed;
-  for (auto c : active_) {
+  for (auto c : flight_.awaited) {
     if (!got.count(c)) missed.push_back(c);
   }
   for (auto c : missed) {
@@ -310,19 +306,18 @@ std::map<int64_t, torch::Tensor> RemoteScoreFunction::run_step(const torch::Tens
       quarantined_[c] = who ? who->actor_id : "";
       drop(c, fmt::format("component {} missed the step {} deadline ({} ms); quarantined until "
                           "it answers a probe in time",
-                          c, step_, ms));
+                          c, flight_.step, ms));
     } else {
       drop(c, fmt::format("component {} missed the step {} deadline ({} ms) before ever "
                           "answering",
-                          c, step_, ms));
+                          c, flight_.step, ms));
     }
   }
-  ++step_;
+  ++flight_.step;
   return got;
 }
 
-void RemoteScoreFunction::probe_reply(const tp::ScoreReply& r, Clock::time_point received,
-                                      size_t numel) {
+void RemoteScoreFunction::probe_reply(const tp::ScoreReply& r, Clock::time_point received) {
   ++drops_.probe_replies;
   const int64_t c = r.component_index;
   // Counted as any reply would be; only a valid one can readmit.
@@ -334,13 +329,15 @@ void RemoteScoreFunction::probe_reply(const tp::ScoreReply& r, Clock::time_point
     ++drops_.late;
     return;
   }
-  if (r.eps.size() != numel || r.eps_dims != step_dims_) {
-    ++drops_.wrong_length;
-    return;
-  }
-  if (!std::all_of(r.eps.begin(), r.eps.end(), [](float v) { return std::isfinite(v); })) {
-    ++drops_.non_finite;
-    return;
+  switch (check_payload(r, flight_.numel, flight_.dims)) {
+    case ReplyVerdict::kAccepted:
+      break;
+    case ReplyVerdict::kNonFinite:
+      ++drops_.non_finite;
+      return;
+    default:  // kWrongShape (the status was checked above)
+      ++drops_.wrong_length;
+      return;
   }
   if (r.parameter_version < registry_.announced_version(c)) {
     ++drops_.stale_version;
@@ -351,7 +348,7 @@ void RemoteScoreFunction::probe_reply(const tp::ScoreReply& r, Clock::time_point
   logger()->info(
       "batch {}: quarantined component {} answered step {} in {:.1f} ms; readmitted "
       "from the next batch",
-      batch_id_, c, r.step_index, std::chrono::duration<double, std::milli>(took).count());
+      flight_.batch_id, c, r.step_index, std::chrono::duration<double, std::milli>(took).count());
 }
 
 torch::Tensor RemoteScoreFunction::compose_step(const torch::Tensor& x, int64_t timestep,
@@ -393,7 +390,7 @@ torch::Tensor RemoteScoreFunction::operator()(const torch::Tensor& x, int64_t ti
   std::vector<torch::Tensor> eps;
   for (auto c : components) {
     auto it = got.find(c);
-    if (it == got.end()) fail("component {} did not answer step {}", c, step_ - 1);
+    if (it == got.end()) fail("component {} did not answer step {}", c, flight_.step - 1);
     eps.push_back(it->second);
   }
   return torch::stack(eps);

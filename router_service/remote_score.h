@@ -27,6 +27,7 @@
 #include "common/stats.h"
 #include "policy/diffusion/sampler.h"
 #include "router_service/component_registry.h"
+#include "router_service/reply_check.h"
 #include "transport/participant.h"
 
 namespace fdp::router {
@@ -96,8 +97,8 @@ class RemoteScoreFunction : public policy::ScoreFunction {
                            const std::vector<int64_t>& components) override;
 
   // After the batch: components that answered every step, with their parameter versions.
-  const std::map<int64_t, uint64_t>& versions() const { return versions_; }
-  const std::set<int64_t>& dropped() const { return dropped_; }
+  const std::map<int64_t, uint64_t>& versions() const { return flight_.versions; }
+  const std::set<int64_t>& dropped() const { return flight_.dropped; }
   // Samples (batch rows) that lost every component of their plan: their result is invalid.
   const std::set<int64_t>& lost_rows() const { return lost_rows_; }
   // Why components were dropped, for the reply's error text and the log.
@@ -117,21 +118,20 @@ class RemoteScoreFunction : public policy::ScoreFunction {
   // A reply to a readiness ping: its actor is ready.
   void ping_reply(const transport::ScoreReply& r);
   // A quarantined component's reply: readmits it when valid and within the step deadline.
-  void probe_reply(const transport::ScoreReply& r, std::chrono::steady_clock::time_point received,
-                   size_t numel);
+  void probe_reply(const transport::ScoreReply& r, std::chrono::steady_clock::time_point received);
 
-  std::string router_id_;
   transport::Writer<transport::ScoreRequest> requests_;
   ReplyMailbox& mailbox_;
   const ComponentRegistry& registry_;
   std::chrono::milliseconds step_deadline_;
   bool renormalise_;  // softmax weights: rescale the survivors to sum 1; raw: keep them
 
-  uint64_t batch_id_ = 0;
-  uint32_t step_ = 0;
+  // This batch's step: what replies are checked against (router id, batch, step, who was
+  // asked, who answered, versions announced at the batch's start and answered since: a reply
+  // older than its announced version comes from weights the actor had already replaced; one
+  // announced mid-batch does not count, the actor answers a batch on the version it began with).
+  StepInFlight flight_;
   std::chrono::steady_clock::time_point deadline_;
-  std::set<int64_t> active_;
-  std::set<int64_t> probes_;  // quarantined components asked this batch, not awaited
   std::map<int64_t, std::string> quarantined_;  // across batches: component -> actor id
   std::map<int64_t, std::string> ready_;        // answered a ping: component -> actor id
   struct Pinging {
@@ -141,13 +141,6 @@ class RemoteScoreFunction : public policy::ScoreFunction {
   };
   std::map<int64_t, Pinging> pinging_;  // not ready yet
   std::vector<std::chrono::steady_clock::time_point> step_sent_;
-  std::vector<uint32_t> step_dims_;  // of this batch's steps (the same for every step)
-  std::map<int64_t, uint64_t> versions_;
-  // Each component's announced version when the batch began: a reply older than that comes
-  // from weights the actor had already replaced (a version announced mid-batch does not count:
-  // the actor answers a request in progress on the version it began with).
-  std::map<int64_t, uint64_t> announced_;
-  std::set<int64_t> dropped_;
   std::set<int64_t> lost_rows_;
   std::vector<std::string> events_;
   std::vector<int64_t> action_dims_;

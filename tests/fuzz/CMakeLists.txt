@@ -39,6 +39,10 @@ fdp_fuzz_target(action_request
 fdp_fuzz_target(score_request
   SOURCES score_request_fuzz.cc ${PROJECT_SOURCE_DIR}/actor/score_server.cc
   DEPS fdp::policy)
+# Score replies against a step in flight, through the router's reply check: no DDS.
+fdp_fuzz_target(score_reply
+  SOURCES score_reply_fuzz.cc ${PROJECT_SOURCE_DIR}/router_service/reply_check.cc
+  DEPS fdp::common)
 # A graph file through the launcher's parser; its sources (and the vendor names it checks
 # against) compiled in: no DDS.
 fdp_fuzz_target(graph_file

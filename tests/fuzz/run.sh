@@ -11,7 +11,7 @@ build=${BUILD:-$here/build-fuzz}
 runs=${RUNS:-1000000}
 targets=("$@")
 [ ${#targets[@]} -gt 0 ] || targets=(chunk_assembler signed_chunks checkpoint_module policy_config
-  action_request score_request graph_file dataset_reader task_spec)
+  action_request score_request score_reply graph_file dataset_reader task_spec)
 if ! command -v clang++ >/dev/null; then
   sudo=""; [ "$(id -u)" -eq 0 ] || sudo="sudo"
   $sudo apt-get update -qq

@@ -13,6 +13,10 @@ add_dependencies(fdp_graph_test fdp_router fdp_actor)
 # What the router accepts from a client, in process.
 fdp_test(fdp_graph_request_test SOURCES request_test.cc DEPS fdp::router_service TIMEOUT 60)
 
+# Which score replies a step accepts, rule by rule (router_service/reply_check.h).
+fdp_test(fdp_graph_reply_check_test SOURCES reply_check_test.cc DEPS fdp::router_service
+  TIMEOUT 60)
+
 # The router's reply checks in process, on replies the test hands it.
 fdp_test(fdp_graph_remote_score_test
   SOURCES remote_score_test.cc
