@@ -390,6 +390,9 @@ void eval_load_section(const std::string& ckpt, int domain, int iterations) {
     }
     return us;
   };
+  // Untimed first: a graph's first requests pay its caches and discovery (with 20 timed requests
+  // the idle figure once read slower than the loaded one).
+  for (int i = 900000; i < 900020; ++i) timed_request(client, random_observation(i), i);
   const auto idle = measure(0);
   std::vector<std::unique_ptr<ChildProcess>> workers;
   setenv("FDP_PROGRESS", "off", 1);  // the workers' progress bars are not this report's
