@@ -22,12 +22,15 @@
 #include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <sstream>
 #include <thread>
 
 #include "common/runtime_env.h"
@@ -68,8 +71,9 @@ struct Options {
   int iterations = 200;
   double throughput_seconds = 5;
   int clients = 8;
-  std::string only, plot, profile;
+  std::string only, plot, profile, ab_router;
   double profile_seconds = 10;
+  int ab_pairs = 5;
   bool unet = false;       // the U-Net graph section
   bool eval_load = false;  // the latency-under-evaluation-load section
   bool topk = false;       // the top-k section
@@ -332,10 +336,11 @@ struct CycloneGraph {
   GraphPlace place;
   Graph graph;
   std::unique_ptr<GraphClient> client;  // made once the graph has started
-  CycloneGraph(const std::string& checkpoint, int domain, const std::string& tag, int deadline_ms)
+  CycloneGraph(const std::string& checkpoint, int domain, const std::string& tag, int deadline_ms,
+               const std::string& router_bin = FDP_ROUTER_BIN)
       : place{domain, tag + std::to_string(getpid()) + "_", Vendor::kCycloneDds,
               Vendor::kCycloneDds},
-        graph({FDP_ROUTER_BIN, FDP_ACTOR_BIN}, place, checkpoint) {
+        graph({router_bin, FDP_ACTOR_BIN}, place, checkpoint) {
     graph.start(4, {"--step-deadline-ms", std::to_string(deadline_ms)});
     client = std::make_unique<GraphClient>(Vendor::kCycloneDds, place.domain, place.prefix,
                                            "bench-client");
@@ -484,6 +489,79 @@ void profile_messaging(const std::string& tiny, int domain, const std::string& o
       seconds, answered, step, out.c_str());
 }
 
+// What /proc says of a process: its main thread's voluntary context switches (the router's
+// denoising loop runs there) and the CPU time of all its threads, in seconds.
+struct ProcCounters {
+  double switches = 0, cpu_s = 0;
+};
+ProcCounters proc_counters(pid_t pid) {
+  ProcCounters c;
+  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
+  for (std::string line; std::getline(status, line);) {
+    if (line.rfind("voluntary_ctxt_switches:", 0) == 0) c.switches = std::stod(line.substr(24));
+  }
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  std::string all((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
+  std::istringstream fields(all.substr(all.rfind(')') + 2));  // after "pid (comm) "
+  std::vector<std::string> f{std::istream_iterator<std::string>(fields), {}};
+  if (f.size() > 12) c.cpu_s = (std::stod(f[11]) + std::stod(f[12])) / sysconf(_SC_CLK_TCK);
+  return c;
+}
+
+// The messaging cell with this build's router (A) and another router binary (B), alternating
+// `pairs` times, `seconds` each: per denoising step, the router's main-thread wake-ups
+// (voluntary context switches) and its CPU time, medians and the ratio B / A. For a change to
+// the router's step path, measured against the router before it in the same run.
+void router_ab(const std::string& tiny, int domain, const std::string& other, int pairs,
+               double seconds) {
+  struct Run {
+    double steps = 0, switches = 0, cpu_us = 0;
+  };
+  auto run = [&](const std::string& bin, const std::string& tag) {
+    CycloneGraph g(tiny, domain, tag, 2000, bin);
+    auto& client = *g.client;
+    for (int i = 0; i < 50; ++i) client.act(random_observation(i), {2, 22}, i);  // warm
+    const pid_t pid = g.graph.router()->pid();
+    const auto before = proc_counters(pid);
+    int answered = 0;
+    const auto end = Clock::now() + std::chrono::duration<double>(seconds);
+    for (int i = 0; Clock::now() < end; ++i) {
+      auto r = client.act(random_observation(i), {2, 22}, i);
+      if (r && r->status == tp::Status::kOk && !r->degraded) ++answered;
+    }
+    const auto after = proc_counters(pid);
+    Run out;
+    out.steps = answered * 10.0;
+    out.switches = (after.switches - before.switches) / out.steps;
+    out.cpu_us = (after.cpu_s - before.cpu_s) * 1e6 / out.steps;
+    return out;
+  };
+  std::printf(
+      "\n## Router A/B: this build's fdp_router (A) against %s (B), messaging cell, Cyclone, "
+      "%d pairs of %.0f s\n\n| run | A: steps | A: router wake-ups per step | A: router CPU per "
+      "step (µs) | B: steps | B: wake-ups per step | B: CPU per step (µs) |\n"
+      "|---|---|---|---|---|---|---|\n",
+      other.c_str(), pairs, seconds);
+  std::vector<double> aw, ac, bw, bc;
+  for (int i = 0; i < pairs; ++i) {
+    const auto a = run(FDP_ROUTER_BIN, "bga");
+    const auto b = run(other, "bgb");
+    aw.push_back(a.switches);
+    ac.push_back(a.cpu_us);
+    bw.push_back(b.switches);
+    bc.push_back(b.cpu_us);
+    std::printf("| %d | %.0f | %.2f | %.0f | %.0f | %.2f | %.0f |\n", i + 1, a.steps, a.switches,
+                a.cpu_us, b.steps, b.switches, b.cpu_us);
+    std::fflush(stdout);
+  }
+  const double maw = fdp::stats::median(aw), mac = fdp::stats::median(ac),
+               mbw = fdp::stats::median(bw), mbc = fdp::stats::median(bc);
+  std::printf(
+      "| **median** | | **%.2f** | **%.0f** | | **%.2f** | **%.0f** |\n\nB / A: wake-ups per "
+      "step %.2f×, router CPU per step %.2f×\n",
+      maw, mac, mbw, mbc, mbw / maw, mbc / mac);
+}
+
 void topk_section(const std::string& mlp_ckpt, int domain, int iterations) {
   const auto unet = write_unet_checkpoint();
   const auto mlp = topk_latency(mlp_ckpt, domain, "bgk", iterations, 2000);
@@ -520,6 +598,10 @@ int main(int argc, char** argv) {
   app.add_option("--profile", o.profile,
                  "only profile the messaging cell with perf record -a into this file");
   app.add_option("--profile-seconds", o.profile_seconds, "length of the profiled run");
+  app.add_option("--ab-router", o.ab_router,
+                 "only compare this build's fdp_router with the router binary given, alternating "
+                 "on the messaging cell (--ab-pairs runs each, --profile-seconds long)");
+  app.add_option("--ab-pairs", o.ab_pairs, "runs of each router in --ab-router");
   app.add_flag("--topk", o.topk,
                "also top-2 of K=4 against all four, in process and distributed (mlp and U-Net)");
   app.add_option("--plot", o.plot,
@@ -534,8 +616,16 @@ int main(int argc, char** argv) {
   const std::string tiny = (dir / ("fdp_bench_graph_tiny_" + std::to_string(getpid()) + ".pb"));
   write_test_checkpoint(ckpt, 4, 1, 128);
   write_test_checkpoint(tiny, 4, 1, 8);
-  if (!o.profile.empty()) {
-    profile_messaging(tiny, 151, o.profile, o.profile_seconds);
+  if (!o.ab_router.empty() || !o.profile.empty()) {
+    if (!o.ab_router.empty()) {
+      char date[32];
+      const auto now = std::time(nullptr);
+      std::strftime(date, sizeof date, "%Y-%m-%d %H:%M UTC", std::gmtime(&now));
+      std::printf("Run %s, load average %s\n", date, load_average().c_str());
+      router_ab(tiny, 152, o.ab_router, o.ab_pairs, o.profile_seconds);
+    } else {
+      profile_messaging(tiny, 151, o.profile, o.profile_seconds);
+    }
     std::filesystem::remove(ckpt);
     std::filesystem::remove(tiny);
     return 0;
