@@ -64,7 +64,9 @@ TEST_F(CheckpointTest, RoundTripIsBitwise) {
     auto pa = a.inference_model().module_parameters(module);
     auto pb_ = b.inference_model().module_parameters(module);
     // A loop over nothing would check nothing; only this config's encoder has no parameters.
-    if (module != "encoder") ASSERT_FALSE(pa.empty()) << module;
+    if (module != "encoder") {
+      ASSERT_FALSE(pa.empty()) << module;
+    }
     ASSERT_EQ(pa.size(), pb_.size()) << module;
     for (size_t i = 0; i < pa.size(); ++i) {
       EXPECT_EQ(pa[i].first, pb_[i].first) << module;
