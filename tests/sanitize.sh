@@ -11,7 +11,11 @@ build=${BUILD:-$here/build-asan}
 start=$SECONDS
 FDP_CMAKE_ARGS="-DFDP_SANITIZE=ON" "$here/deploy/setup.sh" "$build"
 built=$SECONDS
-export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=0:abort_on_error=1}
+# new_delete_type_mismatch=0: libfastrtps 2.9.1 as Debian builds it (statistics on) deletes a
+# StatisticsReaderImpl-derived reader (64 bytes) through RTPSReader's sized delete (56 bytes)
+# whenever a Fast DDS reader is deleted (found by this script on 2026-12-18); ASan cannot
+# suppress it by library, so the check is off for our code too.
+export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=0:abort_on_error=1:new_delete_type_mismatch=0}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 status=0
 ctest --test-dir "$build" -j "${FDP_TEST_JOBS:-2}" --output-on-failure --timeout 1800 "$@" || status=$?
