@@ -1,7 +1,6 @@
 #include "router_service/remote_score.h"
 
 #include <algorithm>
-#include <cmath>
 
 #include "common/error.h"
 #include "common/log.h"
