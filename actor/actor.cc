@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <thread>
 
+#include "common/bounded.h"
 #include "common/error.h"
 #include "common/log.h"
 #include "common/process_info.h"
@@ -94,9 +95,17 @@ void Actor::on_request(const tp::ScoreRequest& r) {
     std::lock_guard<std::mutex> lock(stats_mutex_);
     last_request_ = std::chrono::steady_clock::now();
     if (!draining_) {
-      if (r.step_index == 0 && !tp::is_readiness_ping(r)) started_[r.router_id] = r.request_id;
+      // An oversized router id is refused by handle(); it is not kept.
+      if (r.step_index == 0 && !tp::is_readiness_ping(r) &&
+          tp::id_problem("router_id", r.router_id).empty()) {
+        if (!started_.count(r.router_id)) {
+          bounded::make_room(started_, ScoreServer::kMaxPins,
+                             [](const Started& s) { return s.at; });
+        }
+        started_[r.router_id] = {r.request_id, last_request_};
+      }
     } else if (auto it = started_.find(r.router_id);
-               it == started_.end() || it->second != r.request_id) {
+               it == started_.end() || it->second.request_id != r.request_id) {
       // A request begun after the drain started: refuse it so the router does not wait.
       ++refused_;
       replies_.write(refusal(r, fmt::format("{} is draining", id_)));

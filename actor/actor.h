@@ -84,8 +84,12 @@ class Actor {
   std::mutex stats_mutex_;             // guards what follows
   transport::ComponentState state_ = transport::ComponentState::kStarting;
   // Each router's current request (a router runs one batch at a time): the one a drain lets
-  // finish.
-  std::map<std::string, uint64_t> started_;
+  // finish. At most ScoreServer::kMaxPins routers, least recently started dropped first.
+  struct Started {
+    uint64_t request_id = 0;
+    std::chrono::steady_clock::time_point at;
+  };
+  std::map<std::string, Started> started_;
   std::chrono::steady_clock::time_point last_request_;
   uint64_t served_ = 0, bad_requests_ = 0, refused_ = 0, pings_ = 0;
   uint64_t expired_ = 0;  // steps that arrived past their deadline, not computed

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "common/bounded.h"
 #include "common/error.h"
 
 namespace fdp::actor {
@@ -41,11 +42,7 @@ ScoreServer::Pin& ScoreServer::pin_for(const tp::ScoreRequest& r) {
     for (auto p = pins_.begin(); p != pins_.end();) {
       p = now - p->second.used > kPinIdle ? pins_.erase(p) : std::next(p);
     }
-    if (pins_.size() >= kMaxPins) {
-      pins_.erase(std::min_element(pins_.begin(), pins_.end(), [](const auto& a, const auto& b) {
-        return a.second.used < b.second.used;
-      }));
-    }
+    bounded::make_room(pins_, kMaxPins, [](const Pin& p) { return p.used; });
     it = pins_.emplace(r.router_id, Pin{}).first;
   }
   // This router's next request: it begins on the current weights.
@@ -60,6 +57,7 @@ ScoreServer::Pin& ScoreServer::pin_for(const tp::ScoreRequest& r) {
 }
 
 std::string ScoreServer::validate(const tp::ScoreRequest& r) const {
+  if (auto why = tp::id_problem("router_id", r.router_id); !why.empty()) return why;
   const auto& s = component_.shape;
   if (r.action_dims.size() != 3 || r.action_dims[0] == 0 || r.action_dims[1] != s.horizon ||
       r.action_dims[2] != s.action_dim) {

@@ -20,6 +20,13 @@ bool ComponentRegistry::usable(const Entry& e) const {
 void ComponentRegistry::on_announcement(const tp::ComponentAnnouncement& a,
                                         const tp::SampleInfo& info) {
   const int64_t index = a.component_index;
+  if (auto why = refusal(a, info); !why.empty()) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    // Logged at the 1st, 2nd, 4th, 8th... refusal: a flood costs a few lines, not one each.
+    if (const uint64_t n = ++refused_; (n & (n - 1)) == 0)
+      logger()->warn("announcement refused ({} so far): {}", n, why);
+    return;
+  }
   {
     std::lock_guard<std::mutex> lock(mutex_);
     auto& e = entries_[index];
@@ -33,14 +40,14 @@ void ComponentRegistry::on_announcement(const tp::ComponentAnnouncement& a,
       e.alive = true;
       const auto k = static_cast<int64_t>(hashes_.size());
       if (index >= k) {
-        if (warned_.insert({index, a.architecture_hash}).second) {
+        if (warn_once(index, a.architecture_hash)) {
           logger()->info(
               "{} serves component {}; this router weighs {} components (0..{}) and uses it once "
               "a streamed router with {} outputs arrives",
               a.actor_id, index, k, k - 1, index + 1);
         }
       } else if (a.architecture_hash != hashes_[index]) {
-        if (warned_.insert({index, a.architecture_hash}).second) {
+        if (warn_once(index, a.architecture_hash)) {
           logger()->warn(
               "ignoring {}: component {} has architecture hash {:016x}, the router's checkpoint "
               "{:016x}",
@@ -55,6 +62,27 @@ void ComponentRegistry::on_announcement(const tp::ComponentAnnouncement& a,
     }
   }
   if (on_change_) on_change_();
+}
+
+std::string ComponentRegistry::refusal(const tp::ComponentAnnouncement& a,
+                                       const tp::SampleInfo& info) {
+  if (a.component_index >= tp::kMaxComponents) {
+    return fmt::format("component index {} (at most {})", a.component_index,
+                       tp::kMaxComponents - 1);
+  }
+  if (!info.valid_data) return {};  // a disposal carries the key alone
+  if (auto why = tp::id_problem("actor_id", a.actor_id); !why.empty()) return why;
+  return tp::id_problem("host", a.host);
+}
+
+bool ComponentRegistry::warn_once(int64_t index, uint64_t hash) {
+  // The set is bounded too: past kMaxPeers pairs, nothing more is warned about.
+  return warned_.size() < tp::kMaxPeers && warned_.insert({index, hash}).second;
+}
+
+uint64_t ComponentRegistry::refused() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return refused_;
 }
 
 void ComponentRegistry::on_liveliness(const tp::LivelinessEvent& ev) {

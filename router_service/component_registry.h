@@ -49,6 +49,9 @@ class ComponentRegistry {
   // Called (outside the lock) after any change, e.g. to wake a thread waiting on replies.
   void set_on_change(std::function<void()> f) { on_change_ = std::move(f); }
   int64_t size() const;
+  // Announcements refused before they were kept: a component index at or above
+  // transport::kMaxComponents, an actor id or host longer than transport::kMaxIdBytes.
+  uint64_t refused() const;
 
  private:
   struct Entry {
@@ -58,11 +61,16 @@ class ComponentRegistry {
     bool alive = true;     // its writer's liveliness
   };
   bool usable(const Entry& e) const;
+  // Why an announcement is not kept, or empty.
+  static std::string refusal(const transport::ComponentAnnouncement& a,
+                             const transport::SampleInfo& info);
+  bool warn_once(int64_t index, uint64_t hash);  // requires mutex_
 
   std::vector<uint64_t> hashes_;
   mutable std::mutex mutex_;
   std::map<int64_t, Entry> entries_;
   std::set<std::pair<int64_t, uint64_t>> warned_;  // (index, hash) already warned about
+  uint64_t refused_ = 0;
   std::function<void()> on_change_;
 };
 

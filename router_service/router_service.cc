@@ -120,6 +120,12 @@ void RouterService::on_request(const tp::ActionRequest& r) {
     reply_error(r, tp::Status::kUnavailable, id_ + " is shutting down");
     return;
   }
+  // Refused before it is queued: the queue would keep up to max_queue copies of the id.
+  if (auto why = tp::id_problem("client_id", r.client_id); !why.empty()) {
+    ++refused_bad_id_;
+    reply_error(r, tp::Status::kBadRequest, why);
+    return;
+  }
   size_t depth = 0;
   {
     std::lock_guard<std::mutex> lock(queue_mutex_);
@@ -552,6 +558,7 @@ void RouterService::publish_statistics() {
   add("bad_requests", static_cast<double>(bad_requests_));
   add("expired_requests", static_cast<double>(expired_));
   add("refused_queue_full", static_cast<double>(refused_queue_full_.load()));
+  add("refused_bad_id", static_cast<double>(refused_bad_id_.load()));
   add("batches", static_cast<double>(batch_id_));
   add("batch_size_p50", batch_sizes_.percentile(0.5));
   add("batch_size_max", static_cast<double>(batch_max_));
@@ -562,6 +569,7 @@ void RouterService::publish_statistics() {
   add("step_p50_us", score_->step_times().percentile(0.5));
   add("step_p90_us", score_->step_times().percentile(0.9));
   add("live_components", static_cast<double>(registry_.live().size()));
+  add("announcements_refused", static_cast<double>(registry_.refused()));
   add("num_components", static_cast<double>(policy_.num_components()));
   add("growths", static_cast<double>(growths_));
   add("pending_growth",

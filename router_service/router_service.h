@@ -157,6 +157,7 @@ class RouterService {
   // (middleware threads).
   uint64_t expired_ = 0;
   std::atomic<uint64_t> refused_queue_full_{0};
+  std::atomic<uint64_t> refused_bad_id_{0};  // refused on arrival: an oversized client id
   RecentSamples latency_us_, batch_sizes_;
 };
 

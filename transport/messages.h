@@ -162,12 +162,49 @@ inline bool film_size_ok(uint32_t width, uint32_t height) {
   return width > 0 && height > 0 && width <= kMaxEpisodeVideoSide && height <= kMaxEpisodeVideoSide;
 }
 
+// What a receiver keeps of what peers say about themselves. DDS hands over strings and
+// sequences of any length, and a peer may invent a new id, component index or source for every
+// sample; so ids are refused above kMaxIdBytes before they are kept, queued or written to a
+// report, and per-peer state is kept for at most kMaxPeers peers and kMaxComponents component
+// indices (TopicQos::max_instances is the same for the DDS readers, transport/qos.h).
+inline constexpr size_t kMaxIdBytes = 256;        // ids, hosts, module, task and statistic names
+inline constexpr size_t kMaxPeers = 1024;         // routers, sources, workers per receiver
+inline constexpr uint32_t kMaxComponents = 1024;  // component indices [0, kMaxComponents)
+inline constexpr size_t kMaxErrorBytes = 4096;    // a peer's error text, as kept in a report
+// Empty when `value` is short enough to be an id, else why not, naming `field`.
+inline std::string id_problem(const char* field, const std::string& value) {
+  if (value.size() <= kMaxIdBytes) return {};
+  return std::string(field) + " has " + std::to_string(value.size()) + " bytes, at most " +
+         std::to_string(kMaxIdBytes);
+}
+// A peer's error text cut to kMaxErrorBytes (marked when cut).
+inline std::string bounded_error(const std::string& error) {
+  if (error.size() <= kMaxErrorBytes) return error;
+  return error.substr(0, kMaxErrorBytes) + "... (" + std::to_string(error.size()) + " bytes)";
+}
+
 struct Statistics {
   std::string source_id;
   int64_t time_ns = 0;
   std::vector<std::string> names;
   std::vector<double> values;
 };
+
+// At most this many values per Statistics sample (the router publishes about 40).
+inline constexpr size_t kMaxStatisticsValues = 256;
+// Empty when a Statistics sample is within bounds (source id and names no longer than
+// kMaxIdBytes, names and values aligned, at most kMaxStatisticsValues), else why not.
+inline std::string statistics_problem(const Statistics& s) {
+  if (auto why = id_problem("source_id", s.source_id); !why.empty()) return why;
+  if (s.names.size() != s.values.size() || s.names.size() > kMaxStatisticsValues) {
+    return std::to_string(s.names.size()) + " names and " + std::to_string(s.values.size()) +
+           " values (aligned, at most " + std::to_string(kMaxStatisticsValues) + ")";
+  }
+  for (const auto& n : s.names) {
+    if (auto why = id_problem("a statistic's name", n); !why.empty()) return why;
+  }
+  return {};
+}
 
 struct ParameterChunk {
   std::string module_name;

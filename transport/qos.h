@@ -23,6 +23,9 @@ struct TopicQos {
   Reliability reliability = Reliability::kReliable;
   Durability durability = Durability::kVolatile;
   int depth = 16;  // keep-last history depth (per instance for keyed topics)
+  // Instances a reader or writer keeps (keyed topics: one per component index), so that a peer
+  // inventing keys cannot grow a reader's history without bound; the same on both vendors.
+  int max_instances = 1024;
   // AUTOMATIC liveliness lease, offered by writers and requested by readers. A writer whose
   // process dies is reported not alive after about this long. Fast DDS writers assert it every
   // lease/4 (its default announcement period is infinite).

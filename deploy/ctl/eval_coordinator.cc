@@ -36,6 +36,7 @@ constexpr size_t kMaxInbox = 256;
 
 // Why a peer's result cannot be the answer to episode `e`, or "".
 std::string mismatch(const tp::EpisodeResult& r, const EpisodeOutcome& e) {
+  if (auto why = tp::id_problem("worker_id", r.worker_id); !why.empty()) return why;
   if (r.task_name != e.task || r.seed != e.seed)
     return fmt::format("it names task '{}' seed {}, the episode is '{}' seed {}",
                        r.task_name.substr(0, 64), r.seed, e.task, e.seed);
@@ -212,14 +213,14 @@ EvalOutcome run_evaluation(GraphMonitor& monitor, const EvalPlan& plan,
         continue;
       }
       if (!r.error.empty()) {
-        e.error = r.error;
+        e.error = tp::bounded_error(r.error);  // it goes into the report
         if (e.attempts >= static_cast<uint32_t>(settings.max_attempts)) {
           e.done = true;  // counted, as a failure that never ran
           ++counted;
           logger()->error("episode {} ({}): gave up after {} attempts: {}", e.index, e.task,
-                          e.attempts, r.error);
+                          e.attempts, e.error);
         } else {
-          requeue(e.index, "worker " + r.worker_id + ": " + r.error);
+          requeue(e.index, "worker " + r.worker_id + ": " + e.error);
         }
         continue;
       }

@@ -2,6 +2,7 @@
 
 #include <condition_variable>
 
+#include "common/bounded.h"
 #include "common/process_info.h"
 #include "transport/cli.h"
 
@@ -13,6 +14,11 @@ GraphMonitor::GraphMonitor(std::shared_ptr<tp::Participant> participant)
   control_ = participant_->create_writer<tp::ControlCommand>();
   tp::ReaderCallbacks<tp::ComponentAnnouncement> acb;
   acb.on_data = [this](const tp::ComponentAnnouncement& a, const tp::SampleInfo& info) {
+    // What a peer announces is kept only within bounds (transport/messages.h).
+    if (a.component_index >= tp::kMaxComponents) return;
+    if (info.valid_data &&
+        !(tp::id_problem("actor_id", a.actor_id).empty() && tp::id_problem("host", a.host).empty()))
+      return;
     {
       std::lock_guard<std::mutex> lock(mu_);
       auto& c = components_[a.component_index];
@@ -22,7 +28,8 @@ GraphMonitor::GraphMonitor(std::shared_ptr<tp::Participant> participant)
         c.announcement = a;
         c.present = true;
         c.alive = true;
-        publications_[info.publication] = a.component_index;
+        if (publications_.size() < tp::kMaxPeers || publications_.count(info.publication))
+          publications_[info.publication] = a.component_index;
       }
     }
     cv_.notify_all();
@@ -39,13 +46,14 @@ GraphMonitor::GraphMonitor(std::shared_ptr<tp::Participant> participant)
   announcements_ = participant_->create_reader<tp::ComponentAnnouncement>(acb);
   tp::ReaderCallbacks<tp::Statistics> scb;
   scb.on_data = [this](const tp::Statistics& s, const tp::SampleInfo& info) {
-    if (!info.valid_data) return;
+    if (!info.valid_data || !tp::statistics_problem(s).empty()) return;
     {
       std::lock_guard<std::mutex> lock(mu_);
+      if (!stats_.count(s.source_id))
+        bounded::make_room(stats_, tp::kMaxPeers, [](const StatsView& v) { return v.heard; });
       auto& v = stats_[s.source_id];
       v.values.clear();
-      for (size_t i = 0; i < s.names.size() && i < s.values.size(); ++i)
-        v.values[s.names[i]] = s.values[i];
+      for (size_t i = 0; i < s.names.size(); ++i) v.values[s.names[i]] = s.values[i];
       v.heard = std::chrono::steady_clock::now();
     }
     cv_.notify_all();

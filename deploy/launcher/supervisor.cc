@@ -16,6 +16,7 @@
 #include <memory>
 #include <optional>
 
+#include "common/bounded.h"
 #include "common/error.h"
 #include "common/log.h"
 #include "deploy/launcher/substitute.h"
@@ -359,9 +360,13 @@ struct Supervisor::State {
     const auto now = Clock::now();
     for (auto& [place, w] : watchers) {
       for (auto& s : w->reader.take_all()) {
-        for (size_t i = 0; i < s.data.names.size() && i < s.data.values.size(); ++i) {
-          if (s.data.names[i] == "live_components")
-            w->live[s.data.source_id] = {s.data.values[i], now};
+        if (!transport::statistics_problem(s.data).empty()) continue;
+        for (size_t i = 0; i < s.data.names.size(); ++i) {
+          if (s.data.names[i] != "live_components") continue;
+          if (!w->live.count(s.data.source_id))
+            bounded::make_room(w->live, transport::kMaxPeers,
+                               [](const auto& v) { return v.second; });
+          w->live[s.data.source_id] = {s.data.values[i], now};
         }
       }
     }

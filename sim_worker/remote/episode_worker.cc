@@ -56,6 +56,11 @@ EpisodeWorker::~EpisodeWorker() {
 
 void EpisodeWorker::on_request(const tp::EpisodeRequest& r) {
   if (r.worker_id != id_) return;
+  // Queued requests are kept whole: an oversized evaluation id is refused before.
+  if (auto why = tp::id_problem("eval_id", r.eval_id); !why.empty()) {
+    refuse(r, why);
+    return;
+  }
   {
     std::lock_guard<std::mutex> lock(mu_);
     if (queue_.size() < kMaxQueued) {
@@ -63,20 +68,27 @@ void EpisodeWorker::on_request(const tp::EpisodeRequest& r) {
       cv_.notify_all();
       return;
     }
-    ++failed_;
   }
   // A coordinator sends one episode at a time (and may repeat one it thinks lost): more than
   // kMaxQueued waiting is a flood. Answered at once, so the sender can place it elsewhere.
+  refuse(r, fmt::format("worker {} already has {} episodes queued; refused", id_, kMaxQueued));
+}
+
+void EpisodeWorker::refuse(const tp::EpisodeRequest& r, std::string why) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    ++failed_;
+  }
   tp::EpisodeResult m;
   m.worker_id = id_;
-  m.eval_id = r.eval_id;
+  m.eval_id = r.eval_id.substr(0, tp::kMaxIdBytes);
   m.episode_index = r.episode_index;
   m.attempt = r.attempt;
   m.task_name = r.task_name.substr(0, 64);
   m.seed = r.seed;
   m.policy = "router";
-  m.error = fmt::format("worker {} already has {} episodes queued; refused", id_, kMaxQueued);
-  logger()->warn("{}: {} episode {}: {}", id_, r.eval_id.substr(0, 64), r.episode_index, m.error);
+  m.error = std::move(why);
+  logger()->warn("{}: {} episode {}: {}", id_, m.eval_id.substr(0, 64), r.episode_index, m.error);
   link_->publish(m);
 }
 

@@ -51,6 +51,8 @@ class EpisodeWorker {
 
  private:
   void on_request(const transport::EpisodeRequest& r);
+  // Answers `r` at once with an error result (counted as failed) instead of running it.
+  void refuse(const transport::EpisodeRequest& r, std::string why);
   transport::EpisodeResult run(const transport::EpisodeRequest& r);
   void heartbeat_loop();
 

@@ -143,6 +143,23 @@ TEST(score_server, malformed_requests_pin_nothing) {
   EXPECT_EQ(server.pinned_requests(), 0u);
 }
 
+// A router id longer than transport::kMaxIdBytes is refused by name and pins nothing: a peer
+// could otherwise make the actor keep kMaxPins copies of megabyte-long ids.
+TEST(score_server, an_oversized_router_id_is_refused_by_name) {
+  const auto& ck = checkpoints();
+  ScoreServer server(policy::load_component(ck.a, 2));
+  const std::string id(tp::kMaxIdBytes + 1, 'r');
+  auto reply = server.handle(request(server.component(), id, 1, 0, 8));
+  ASSERT_TRUE(reply);
+  EXPECT_EQ(reply->status, tp::Status::kBadRequest);
+  EXPECT_NE(reply->error.find("router_id has 257 bytes, at most 256"), std::string::npos)
+      << reply->error;
+  EXPECT_EQ(server.pinned_requests(), 0u);
+  auto ok = server.handle(request(server.component(), id.substr(1), 1, 0, 8));
+  ASSERT_TRUE(ok);
+  EXPECT_EQ(ok->status, tp::Status::kOk) << ok->error;
+}
+
 // A request without data is a router's readiness ping: answered ok with the current version and
 // no eps, before any validation or pin (it used to be a kBadRequest, logged as a warning).
 TEST(score_server, a_readiness_ping_is_answered_ok_without_computing) {

@@ -560,6 +560,80 @@ TEST(graph, malformed_requests_get_error_replies) {
   expect_reply(3, tp::Status::kOk, "");
 }
 
+// A peer may invent a new id, host or component index for every sample, of any length. The
+// router and the actor used to keep each: a queued request's client id, an actor's record of
+// every router id it saw, a registry entry per announced index (Cyclone's readers kept an
+// instance per index too). Now oversized ids are refused by name, indices from
+// transport::kMaxComponents on are ignored and counted, and the graph keeps serving.
+TEST(graph, invented_ids_and_component_indices_are_refused_while_serving) {
+  GraphPlace place{131, prefix("badid"), Vendor::kCycloneDds, Vendor::kCycloneDds};
+  Graph g(kBin, place, checkpoint_k4());
+  g.start_router();
+  g.start_actor(0);
+  GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix);
+  ASSERT_TRUE(client.wait_live(1, 60s));
+
+  const std::string long_id(tp::kMaxIdBytes + 1, 'x');
+  GraphClient hostile(Vendor::kCycloneDds, place.domain, place.prefix, long_id);
+  ASSERT_TRUE(hostile.wait_round_trip(30s));
+  auto refused = hostile.act(random_observation(1), {2, 22}, 1);
+  ASSERT_TRUE(refused) << "a request with a " << long_id.size() << "-byte client id unanswered";
+  EXPECT_EQ(refused->status, tp::Status::kBadRequest);
+  EXPECT_NE(refused->error.find("client_id has 257 bytes, at most 256"), std::string::npos)
+      << refused->error;
+
+  auto& p = client.participant();
+  auto announce = p.create_writer<tp::ComponentAnnouncement>();
+  tp::ComponentAnnouncement far;
+  far.component_index = tp::kMaxComponents;  // one past the last index kept
+  far.state = tp::ComponentState::kServing;
+  far.actor_id = "hostile";
+  announce.write(far);
+  tp::ComponentAnnouncement long_host = far;
+  long_host.component_index = 1;
+  long_host.host = long_id;
+  announce.write(long_host);
+  auto s = client.wait_stats(
+      "router",
+      [](const auto& m) {
+        return m.count("announcements_refused") && m.at("announcements_refused") >= 2;
+      },
+      20s);
+  ASSERT_TRUE(s);
+  EXPECT_EQ(s->at("announcements_refused"), 2);
+  EXPECT_EQ(s->at("live_components"), 1);  // component 1 with the long host is not used
+  EXPECT_GE(s->at("refused_bad_id"), 2);   // wait_round_trip's probes and the request
+
+  auto score_requests = p.create_writer<tp::ScoreRequest>();
+  auto score_replies = p.create_reader<tp::ScoreReply>();
+  ASSERT_TRUE(score_requests.wait_for_matched(1, 20s));  // the actor
+  const auto shape = policy::component_shape(policy::Policy::load(checkpoint_k4()).config());
+  tp::ScoreRequest r;  // well formed but for its router id
+  r.router_id = long_id;
+  r.request_id = 7;
+  r.timestep = 50;
+  r.noisy_actions.assign(16 * 4, 0.2f);
+  r.action_dims = {1, 16, 4};
+  r.conditioning.assign(shape.cond_dim, 0.1f);
+  r.conditioning_dims = {1, static_cast<uint32_t>(shape.cond_dim)};
+  score_requests.write(r);
+  bool answered = false;
+  for (const auto until = Clock::now() + 10s; Clock::now() < until && !answered;) {
+    auto reply = score_replies.take_wait(100ms);
+    if (!reply || reply->data.request_id != 7 || reply->data.router_id != long_id) continue;
+    answered = true;
+    EXPECT_EQ(reply->data.status, tp::Status::kBadRequest);
+    EXPECT_NE(reply->data.error.find("router_id has 257 bytes"), std::string::npos)
+        << reply->data.error;
+  }
+  EXPECT_TRUE(answered) << "no score reply to the request with a long router id";
+
+  auto good = client.act(random_observation(2), {2, 22}, 1);
+  ASSERT_TRUE(good);
+  EXPECT_EQ(good->status, tp::Status::kOk) << good->error;
+  EXPECT_EQ(good->components_used, (std::vector<uint32_t>{0}));
+}
+
 // Sends `n` requests at once (observations from `seed0` on); `deadlines` maps a request's
 // position to its deadline_us. Returns the request ids in order.
 std::vector<uint64_t> send_burst(GraphClient& client, int n, uint64_t seed0,

@@ -165,5 +165,40 @@ TEST(remote_score, a_new_actor_is_pinged_until_it_answers_once) {
   EXPECT_EQ(pings.load(), after);
 }
 
+// What a peer announces is kept only within bounds: an index from kMaxComponents on (a hostile
+// peer could invent 2^32 of them) or an actor id or host longer than kMaxIdBytes is refused and
+// counted, and leaves no entry; a disposal of a far index is refused by its key alone.
+TEST(component_registry, announcements_out_of_bounds_are_refused_and_counted) {
+  ComponentRegistry registry{{kHash}};
+  auto far = announcement(1);
+  far.component_index = tp::kMaxComponents;
+  registry.on_announcement(far, tp::SampleInfo{});
+  EXPECT_FALSE(registry.serving(tp::kMaxComponents));
+  tp::SampleInfo disposal;
+  disposal.valid_data = false;
+  disposal.instance_state = tp::InstanceState::kDisposed;
+  registry.on_announcement(far, disposal);
+  registry.on_announcement(announcement(1, std::string(tp::kMaxIdBytes + 1, 'a')),
+                           tp::SampleInfo{});
+  auto long_host = announcement(1);
+  long_host.host = std::string(tp::kMaxIdBytes + 1, 'h');
+  registry.on_announcement(long_host, tp::SampleInfo{});
+  EXPECT_EQ(registry.refused(), 4u);
+  EXPECT_TRUE(registry.live().empty());
+  EXPECT_FALSE(registry.serving(0));
+
+  // At the bounds, both are kept.
+  auto edge = announcement(2, std::string(tp::kMaxIdBytes, 'a'));
+  edge.host = std::string(tp::kMaxIdBytes, 'h');
+  registry.on_announcement(edge, tp::SampleInfo{});
+  ASSERT_EQ(registry.live().size(), 1u);
+  EXPECT_EQ(registry.live()[0].parameter_version, 2u);
+  auto last = announcement(3);
+  last.component_index = tp::kMaxComponents - 1;
+  registry.on_announcement(last, tp::SampleInfo{});
+  EXPECT_TRUE(registry.serving(tp::kMaxComponents - 1));
+  EXPECT_EQ(registry.refused(), 4u);
+}
+
 }  // namespace
 }  // namespace fdp::router

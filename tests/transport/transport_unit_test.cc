@@ -54,6 +54,7 @@ TEST(transport_unit, qos_table) {
   auto ann = qos_for(TopicKind::kAnnouncement);
   EXPECT_EQ(ann.durability, Durability::kTransientLocal);
   EXPECT_EQ(ann.depth, 1);
+  EXPECT_EQ(ann.max_instances, static_cast<int>(kMaxComponents));  // the receivers' own bound
   for (auto k : {TopicKind::kRequest, TopicKind::kReply, TopicKind::kControl, TopicKind::kEvent,
                  TopicKind::kStatistics, TopicKind::kParameters}) {
     auto q = qos_for(k);
@@ -65,6 +66,34 @@ TEST(transport_unit, qos_table) {
   EXPECT_TRUE(MessageTraits<ComponentAnnouncement>::kKeyed);
   EXPECT_FALSE(MessageTraits<ScoreRequest>::kKeyed);
   EXPECT_STREQ(type_name(MessageType::kScoreReply), "fdp::msg::ScoreReply");
+}
+
+// What receivers keep of peers' ids and statistics (transport/messages.h), at and past the
+// bounds, with the offending field named.
+TEST(transport_unit, peer_strings_and_statistics_are_bounded) {
+  EXPECT_EQ(id_problem("router_id", std::string(kMaxIdBytes, 'a')), "");
+  EXPECT_EQ(id_problem("router_id", std::string(kMaxIdBytes + 1, 'a')),
+            "router_id has 257 bytes, at most 256");
+  EXPECT_EQ(bounded_error("short"), "short");
+  const auto cut = bounded_error(std::string(kMaxErrorBytes + 10, 'e'));
+  EXPECT_EQ(cut.substr(kMaxErrorBytes), "... (4106 bytes)");
+
+  Statistics s;
+  s.source_id = "router-1";
+  s.names = {"requests", "ok"};
+  s.values = {1, 2};
+  EXPECT_EQ(statistics_problem(s), "");
+  s.values.pop_back();
+  EXPECT_EQ(statistics_problem(s), "2 names and 1 values (aligned, at most 256)");
+  s.values = {1, 2};
+  s.names[1] = std::string(kMaxIdBytes + 1, 'n');
+  EXPECT_EQ(statistics_problem(s), "a statistic's name has 257 bytes, at most 256");
+  s.names.assign(kMaxStatisticsValues + 1, "x");
+  s.values.assign(kMaxStatisticsValues + 1, 0);
+  EXPECT_NE(statistics_problem(s), "");
+  s = {};
+  s.source_id = std::string(kMaxIdBytes + 1, 's');
+  EXPECT_EQ(statistics_problem(s), "source_id has 257 bytes, at most 256");
 }
 
 TEST(transport_unit, loopback_profiles_say_what_design_says) {

@@ -148,6 +148,7 @@ void apply_qos(dds_qos_t* q, const TopicQos& t) {
                              ? DDS_DURABILITY_TRANSIENT_LOCAL
                              : DDS_DURABILITY_VOLATILE);
   dds_qset_history(q, DDS_HISTORY_KEEP_LAST, t.depth);
+  dds_qset_resource_limits(q, t.depth * t.max_instances, t.max_instances, t.depth);
   dds_qset_liveliness(q, DDS_LIVELINESS_AUTOMATIC, to_dds(t.liveliness_lease));
 }
 

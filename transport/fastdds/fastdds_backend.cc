@@ -201,8 +201,8 @@ void apply_common_qos(Q& q, const TopicQos& t) {
   q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
   q.history().depth = t.depth;
   q.resource_limits().max_samples_per_instance = t.depth;
-  q.resource_limits().max_instances = 1024;
-  q.resource_limits().max_samples = t.depth * 1024;
+  q.resource_limits().max_instances = t.max_instances;
+  q.resource_limits().max_samples = t.depth * t.max_instances;
   q.resource_limits().allocated_samples = std::min(t.depth, 64);
   q.liveliness().kind = dds::AUTOMATIC_LIVELINESS_QOS;
   if (t.liveliness_lease.count() > 0) {
