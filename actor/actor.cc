@@ -9,6 +9,7 @@
 #include "common/bounded.h"
 #include "common/error.h"
 #include "common/log.h"
+#include "common/log_limit.h"
 #include "common/process_info.h"
 #include "policy/checkpoint.h"
 #include "policy/model.h"
@@ -133,7 +134,8 @@ void Actor::on_request(const tp::ScoreRequest& r) {
   if (reply->status == tp::Status::kDeadlineExceeded) {
     logger()->debug("{}: {}", id_, reply->error);  // routine after a stall; counted
   } else if (reply->status != tp::Status::kOk) {
-    logger()->warn("{}: {}", id_, reply->error);
+    if (auto n = request_log_.admit())
+      logger()->warn("{}: {}{}", id_, reply->error, log::left_out(*n));
   }
   // Just after start-up the router's reply reader may not be matched yet (discovery is
   // asynchronous); a reply written now would be lost.
@@ -148,8 +150,10 @@ void Actor::on_control(const tp::ControlCommand& c) {
   // What changes an actor's state must name it (its component or its id): one command without
   // a target must not freeze or stop every actor of a graph. Status requests may go to all.
   if (!named && c.command != tp::Command::kStatus) {
-    logger()->warn("{}: refused command {} ({}) from {}: it names no component or actor", id_,
-                   c.command_id, static_cast<int>(c.command), c.sender_id);
+    if (auto n = request_log_.admit())
+      logger()->warn("{}: refused command {} ({}) from {}: it names no component or actor{}", id_,
+                     c.command_id, static_cast<int>(c.command),
+                     c.sender_id.substr(0, tp::kMaxIdBytes), log::left_out(*n));
     ++control_refused_;
     return;
   }
@@ -220,7 +224,9 @@ void Actor::on_chunk(const tp::ParameterChunk& c) {
   if (frozen_) {
     if (c.chunk_index == 0) {
       ++updates_ignored_frozen_;
-      logger()->info("{}: frozen, ignoring version {} of {}", id_, c.version, mine);
+      if (auto n = stream_log_.admit())
+        logger()->info("{}: frozen, ignoring version {} of {}{}", id_, c.version, mine,
+                       log::left_out(*n));
     }
     return;
   }
@@ -228,8 +234,9 @@ void Actor::on_chunk(const tp::ParameterChunk& c) {
   auto module = assembler_.add(c, &error);
   if (!error.empty()) {
     ++updates_rejected_;
-    logger()->warn("{}: discarded a streamed version: {}; version {} keeps serving", id_, error,
-                   server_.parameter_version());
+    if (auto n = stream_log_.admit())
+      logger()->warn("{}: discarded a streamed version: {}; version {} keeps serving{}", id_, error,
+                     server_.parameter_version(), log::left_out(*n));
     return;
   }
   if (!module) return;  // more chunks to come
@@ -253,8 +260,9 @@ void Actor::on_chunk(const tp::ParameterChunk& c) {
     announce(state_);
   } catch (const std::exception& e) {
     ++updates_rejected_;
-    logger()->warn("{}: discarded a streamed version: {}; version {} keeps serving", id_, e.what(),
-                   server_.parameter_version());
+    if (auto n = stream_log_.admit())
+      logger()->warn("{}: discarded a streamed version: {}; version {} keeps serving{}", id_,
+                     e.what(), server_.parameter_version(), log::left_out(*n));
   }
 }
 

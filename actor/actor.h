@@ -22,6 +22,7 @@
 #include <utility>
 
 #include "actor/score_server.h"
+#include "common/log_limit.h"
 #include "common/stats.h"
 #include "transport/parameter_stream.h"
 #include "transport/participant.h"
@@ -99,6 +100,8 @@ class Actor {
   uint64_t updates_applied_ = 0, updates_rejected_ = 0, updates_ignored_frozen_ = 0;
   std::atomic<uint64_t> control_refused_{0};  // commands that named no target
   std::atomic<long> inject_delay_ms_{0};      // fault injection (kCustom "inject-delay-ms=N")
+  // Warnings peers can trigger at will: bad requests and commands; streamed versions refused.
+  log::Limit request_log_, stream_log_;
 };
 
 }  // namespace fdp::actor

@@ -4,6 +4,7 @@
 
 #include "common/error.h"
 #include "common/log.h"
+#include "common/log_limit.h"
 
 namespace fdp::router {
 namespace tp = fdp::transport;
@@ -240,8 +241,9 @@ std::map<int64_t, torch::Tensor> RemoteScoreFunction::run_step(const torch::Tens
           break;
         case ReplyVerdict::kUnknownComponent:
           ++drops_.unknown_component;
-          logger()->warn("batch {} step {}: dropped a reply from unknown component {}",
-                         flight_.batch_id, flight_.step, c);
+          if (auto n = reply_log_.admit())
+            logger()->warn("batch {} step {}: dropped a reply from unknown component {}{}",
+                           flight_.batch_id, flight_.step, c, log::left_out(*n));
           break;
         case ReplyVerdict::kDuplicate:
           ++drops_.duplicate;
@@ -249,29 +251,33 @@ std::map<int64_t, torch::Tensor> RemoteScoreFunction::run_step(const torch::Tens
         case ReplyVerdict::kErrorStatus:
           ++drops_.error_status;
           drop(c, fmt::format("component {} answered step {} with status {}: {}", c, flight_.step,
-                              static_cast<int>(r.status), r.error));
+                              static_cast<int>(r.status), tp::bounded_error(r.error)));
           break;
         case ReplyVerdict::kWrongShape:
           ++drops_.wrong_length;
-          logger()->warn(
-              "batch {} step {}: dropped component {}'s reply: {} values with dims [{}], "
-              "expected {} with dims [{}]",
-              flight_.batch_id, flight_.step, c, r.eps.size(), fmt::join(r.eps_dims, ","),
-              flight_.numel, fmt::join(flight_.dims, ","));
+          if (auto n = reply_log_.admit())
+            logger()->warn(
+                "batch {} step {}: dropped component {}'s reply: {} values with {} dims, "
+                "expected {} with dims [{}]{}",
+                flight_.batch_id, flight_.step, c, r.eps.size(), r.eps_dims.size(), flight_.numel,
+                fmt::join(flight_.dims, ","), log::left_out(*n));
           break;
         case ReplyVerdict::kNonFinite:
           ++drops_.non_finite;
-          logger()->warn("batch {} step {}: dropped component {}'s reply: NaN or Inf in eps",
-                         flight_.batch_id, flight_.step, c);
+          if (auto n = reply_log_.admit())
+            logger()->warn("batch {} step {}: dropped component {}'s reply: NaN or Inf in eps{}",
+                           flight_.batch_id, flight_.step, c, log::left_out(*n));
           break;
         case ReplyVerdict::kStaleVersion: {
           ++drops_.stale_version;
           const auto known = flight_.versions.find(c);
-          logger()->warn(
-              "batch {} step {}: dropped component {}'s reply: parameter version {} (announced "
-              "{}, this batch {})",
-              flight_.batch_id, flight_.step, c, r.parameter_version, flight_.announced[c],
-              known == flight_.versions.end() ? std::string("-") : std::to_string(known->second));
+          if (auto n = reply_log_.admit())
+            logger()->warn(
+                "batch {} step {}: dropped component {}'s reply: parameter version {} (announced "
+                "{}, this batch {}){}",
+                flight_.batch_id, flight_.step, c, r.parameter_version, flight_.announced[c],
+                known == flight_.versions.end() ? std::string("-") : std::to_string(known->second),
+                log::left_out(*n));
           break;
         }
         case ReplyVerdict::kAccepted:

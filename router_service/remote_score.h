@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "common/log_limit.h"
 #include "common/stats.h"
 #include "policy/diffusion/sampler.h"
 #include "router_service/component_registry.h"
@@ -146,6 +147,7 @@ class RemoteScoreFunction : public policy::ScoreFunction {
   std::vector<int64_t> action_dims_;
 
   DropCounters drops_;
+  log::Limit reply_log_;  // dropped replies: a peer can send them at will
   std::map<int64_t, RecentSamples> reply_times_;
   RecentSamples step_times_;
 };

@@ -214,7 +214,9 @@ void RouterService::on_chunk(const tp::ParameterChunk& ch) {
   auto m = assembler_.add(ch, &error);
   if (!error.empty()) {
     ++updates_rejected_;
-    logger()->warn("discarded a streamed version: {}; the current one keeps serving", error);
+    if (auto n = stream_log_.admit())
+      logger()->warn("discarded a streamed version: {}; the current one keeps serving{}", error,
+                     log::left_out(*n));
     return;
   }
   if (!m) return;
@@ -224,7 +226,8 @@ void RouterService::on_chunk(const tp::ParameterChunk& ch) {
     pending_modules_.back().param_version = m->version;
   } catch (const std::exception& e) {
     ++updates_rejected_;
-    logger()->warn("discarded a streamed version: {}", e.what());
+    if (auto n = stream_log_.admit())
+      logger()->warn("discarded a streamed version: {}{}", e.what(), log::left_out(*n));
   }
 }
 
@@ -268,7 +271,8 @@ void RouterService::apply_pending_modules() {
     } catch (const std::exception& e) {
       std::lock_guard<std::mutex> lock(modules_mutex_);
       ++updates_rejected_;
-      logger()->warn("discarded {}: {}", where, e.what());
+      if (auto n = stream_log_.admit())
+        logger()->warn("discarded {}: {}{}", where, e.what(), log::left_out(*n));
     }
   }
 }
@@ -307,7 +311,8 @@ void RouterService::try_grow() {
   } catch (const std::exception& e) {
     std::lock_guard<std::mutex> lock(modules_mutex_);
     ++updates_rejected_;
-    logger()->warn("discarded {}: {}", where, e.what());
+    if (auto n = stream_log_.admit())
+      logger()->warn("discarded {}: {}{}", where, e.what(), log::left_out(*n));
   }
   pending_growth_.reset();
 }
@@ -388,7 +393,9 @@ RouterService::Admitted RouterService::admit(std::vector<Pending>& batch) {
       out.rows.push_back(out.parsed.back().rows);
     } catch (const InputError& e) {
       ++bad_requests_;
-      logger()->warn("request {} from {}: {}", p.request.request_id, p.request.client_id, e.what());
+      if (auto n = request_log_.admit())
+        logger()->warn("request {} from {}: {}{}", p.request.request_id, p.request.client_id,
+                       e.what(), log::left_out(*n));
       reply_error(p.request, tp::Status::kBadRequest, e.what());
     }
   }

@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "common/log_limit.h"
 #include "common/stats.h"
 #include "policy/policy.h"
 #include "router_service/component_registry.h"
@@ -159,6 +160,8 @@ class RouterService {
   std::atomic<uint64_t> refused_queue_full_{0};
   std::atomic<uint64_t> refused_bad_id_{0};  // refused on arrival: an oversized client id
   RecentSamples latency_us_, batch_sizes_;
+  // Warnings peers can trigger at will: malformed requests, refused streamed versions.
+  log::Limit request_log_, stream_log_;
 };
 
 }  // namespace fdp::router

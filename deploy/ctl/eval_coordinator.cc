@@ -13,6 +13,7 @@
 #include "common/confidence.h"
 #include "common/error.h"
 #include "common/log.h"
+#include "common/log_limit.h"
 #include "common/process_info.h"
 
 namespace fdp::ctl {
@@ -126,6 +127,7 @@ EvalOutcome run_evaluation(GraphMonitor& monitor, const EvalPlan& plan,
   std::mutex mu;
   std::deque<tp::EpisodeResult> inbox;
   uint64_t overflowed = 0;  // results a flood pushed past kMaxInbox (under mu)
+  log::Limit refused_log;   // refused results: a peer can send them at will
   tp::ReaderCallbacks<tp::EpisodeResult> cb;
   cb.on_data = [&](const tp::EpisodeResult& r, const tp::SampleInfo& info) {
     if (!info.valid_data || r.eval_id != out.eval_id) return;
@@ -201,8 +203,9 @@ EvalOutcome run_evaluation(GraphMonitor& monitor, const EvalPlan& plan,
       auto& e = out.episodes[r.episode_index];
       if (const auto why = mismatch(r, e); !why.empty()) {
         ++out.refused;
-        logger()->warn("result for episode {} from {} refused: {}", r.episode_index,
-                       r.worker_id.substr(0, 64), why);
+        if (auto n = refused_log.admit())
+          logger()->warn("result for episode {} from {} refused: {}{}", r.episode_index,
+                         r.worker_id.substr(0, 64), why, log::left_out(*n));
         continue;
       }
       auto wit = workers.find(r.worker_id);

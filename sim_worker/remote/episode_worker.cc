@@ -88,7 +88,9 @@ void EpisodeWorker::refuse(const tp::EpisodeRequest& r, std::string why) {
   m.seed = r.seed;
   m.policy = "router";
   m.error = std::move(why);
-  logger()->warn("{}: {} episode {}: {}", id_, m.eval_id.substr(0, 64), r.episode_index, m.error);
+  if (auto n = refusal_log_.admit())
+    logger()->warn("{}: {} episode {}: {}{}", id_, m.eval_id.substr(0, 64), r.episode_index,
+                   m.error, log::left_out(*n));
   link_->publish(m);
 }
 

@@ -17,6 +17,7 @@
 #include <string>
 #include <thread>
 
+#include "common/log_limit.h"
 #include "sim_worker/remote/router_policy.h"
 #include "sim_worker/renderer.h"
 #include "transport/participant.h"
@@ -69,6 +70,7 @@ class EpisodeWorker {
   std::deque<transport::EpisodeRequest> queue_;
   bool busy_ = false;
   uint64_t done_ = 0, failed_ = 0;
+  log::Limit refusal_log_;  // refused requests: a peer can send them at will
   std::map<std::string, std::shared_ptr<const Task>> tasks_;  // serving thread only
   std::map<std::string, std::unique_ptr<Env>> envs_;          // serving thread only
   // Per task, bound to its model (so declared after tasks_: destroyed before it).

@@ -221,6 +221,10 @@ TEST(ctl_eval, ForgedResultsAndBadFilmsAreRefusedWhileTrueResultsCount) {
                            forged.success = true;
                            forged.attempt = r.attempt + 5;
                            out.push_back(forged);
+                           forged = ok;  // true in all but an id too long to keep or report
+                           forged.success = true;
+                           forged.worker_id.assign(tp::kMaxIdBytes + 1, 'w');
+                           out.push_back(forged);
                            if (r.video_width == 0) {
                              forged = ok;
                              forged.success = true;
@@ -253,7 +257,7 @@ TEST(ctl_eval, ForgedResultsAndBadFilmsAreRefusedWhileTrueResultsCount) {
     EXPECT_FALSE(e.success) << "a forged success was counted for seed " << e.seed;
     EXPECT_EQ(e.steps, 9u);
   }
-  EXPECT_EQ(outcome.refused, 3u * 3u + 1u) << "3 forgeries per episode and 1 unsolicited film";
+  EXPECT_EQ(outcome.refused, 3u * 4u + 1u) << "4 forgeries per episode and 1 unsolicited film";
   // The films asked for, at the size asked for; the third episode was not filmed.
   for (const auto& r : worker.requests_seen()) {
     const bool filmed = r.seed < 502;
