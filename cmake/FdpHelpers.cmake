@@ -38,6 +38,7 @@ function(fdp_test name)
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 300)
   endif()
+  fdp_scaled_timeout(ARG_TIMEOUT ${ARG_TIMEOUT})
   # An empty value would vanish from the list and shift the properties after it.
   # (A second ENVIRONMENT entry would need an escaped ';'; FDP_LOG_LEVEL=warn was meant here
   # but never applied, and some tests read info-level output.)
@@ -46,4 +47,34 @@ function(fdp_test name)
     list(APPEND props LABELS "${ARG_LABELS}")
   endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ${props})
+endfunction()
+
+# A sanitized build runs several times slower (tests/sanitize.sh): its test timeouts are
+# FDP_TIMEOUT_SCALE times the plain ones (default 5 with FDP_SANITIZE, else 1).
+function(fdp_scaled_timeout out seconds)
+  if(FDP_SANITIZE)
+    set(scale 5)
+    if(DEFINED FDP_TIMEOUT_SCALE)
+      set(scale ${FDP_TIMEOUT_SCALE})
+    endif()
+    math(EXPR seconds "${seconds} * ${scale}")
+  endif()
+  set(${out} ${seconds} PARENT_SCOPE)
+endfunction()
+
+# The same for the tests added with add_test (script tests set their own TIMEOUT) in the
+# calling directory: the last line of every tests/ CMakeLists.txt that calls add_test.
+function(fdp_scale_test_timeouts)
+  if(NOT FDP_SANITIZE)
+    return()
+  endif()
+  get_property(tests DIRECTORY PROPERTY TESTS)
+  foreach(t IN LISTS tests)
+    get_test_property(${t} TIMEOUT seconds)
+    if(NOT seconds)
+      set(seconds 1500)  # ctest's default
+    endif()
+    fdp_scaled_timeout(seconds ${seconds})
+    set_tests_properties(${t} PROPERTIES TIMEOUT ${seconds})
+  endforeach()
 endfunction()

@@ -52,3 +52,5 @@ if(TARGET fdp_sim AND TARGET fdp_ctl)
   set_tests_properties(programs_install PROPERTIES PASS_REGULAR_EXPRESSION "install-ok"
     TIMEOUT 300)
 endif()
+
+fdp_scale_test_timeouts()  # FDP_SANITIZE: cmake/FdpHelpers.cmake

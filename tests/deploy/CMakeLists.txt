@@ -48,3 +48,5 @@ if(TARGET fdp_launch AND TARGET fdp_ctl AND TARGET fdp_sim AND TARGET fdp_learne
   set_tests_properties(deploy_readme_graph PROPERTIES PASS_REGULAR_EXPRESSION "readme-graph-ok"
     TIMEOUT 900 RUN_SERIAL TRUE)
 endif()
+
+fdp_scale_test_timeouts()  # FDP_SANITIZE: cmake/FdpHelpers.cmake

@@ -66,3 +66,5 @@ if(TARGET fdp::sim)
   fdp_fuzz_target(task_spec SOURCES task_spec_fuzz.cc DEPS fdp::sim)
   target_compile_definitions(fuzz_task_spec PRIVATE FDP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
+
+fdp_scale_test_timeouts()  # FDP_SANITIZE: cmake/FdpHelpers.cmake

@@ -44,3 +44,5 @@ add_test(NAME learner_user_task
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/user_task.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
 set_tests_properties(learner_user_task PROPERTIES
   PASS_REGULAR_EXPRESSION "user-task-ok" TIMEOUT 600)
+
+fdp_scale_test_timeouts()  # FDP_SANITIZE: cmake/FdpHelpers.cmake

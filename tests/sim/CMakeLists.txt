@@ -44,3 +44,5 @@ if(TARGET fdp::sim_remote)
   target_compile_definitions(sim_router_policy_test PRIVATE FDP_SIM_EXE="$<TARGET_FILE:fdp_sim>")
   add_dependencies(sim_router_policy_test fdp_sim)
 endif()
+
+fdp_scale_test_timeouts()  # FDP_SANITIZE: cmake/FdpHelpers.cmake
