@@ -491,6 +491,20 @@ TEST(graph, malformed_replies_are_dropped_and_counted) {
   EXPECT_EQ((*s)["replies_ok"], 6);
 }
 
+// A well-formed score request for one chunk of checkpoint_k4's components.
+tp::ScoreRequest score_request(const std::string& router_id, uint64_t id) {
+  static const auto shape = policy::component_shape(policy::Policy::load(checkpoint_k4()).config());
+  tp::ScoreRequest r;
+  r.router_id = router_id;
+  r.request_id = id;
+  r.timestep = 50;
+  r.noisy_actions.assign(16 * 4, 0.2f);
+  r.action_dims = {1, 16, 4};
+  r.conditioning.assign(shape.cond_dim, 0.1f);
+  r.conditioning_dims = {1, static_cast<uint32_t>(shape.cond_dim)};
+  return r;
+}
+
 TEST(graph, malformed_requests_get_error_replies) {
   GraphPlace place{108, prefix("badreq"), Vendor::kCycloneDds, Vendor::kCycloneDds};
   Graph g(kBin, place, checkpoint_k4());
@@ -525,18 +539,7 @@ TEST(graph, malformed_requests_get_error_replies) {
   auto score_requests = p.create_writer<tp::ScoreRequest>();
   auto score_replies = p.create_reader<tp::ScoreReply>();
   ASSERT_TRUE(score_requests.wait_for_matched(1, 20s));  // the actor
-  const auto shape = policy::component_shape(policy::Policy::load(checkpoint_k4()).config());
-  auto make = [&](uint64_t id) {
-    tp::ScoreRequest r;
-    r.router_id = "test";
-    r.request_id = id;
-    r.timestep = 50;
-    r.noisy_actions.assign(16 * 4, 0.2f);
-    r.action_dims = {1, 16, 4};
-    r.conditioning.assign(shape.cond_dim, 0.1f);
-    r.conditioning_dims = {1, static_cast<uint32_t>(shape.cond_dim)};
-    return r;
-  };
+  auto make = [](uint64_t id) { return score_request("test", id); };
   auto expect_reply = [&](uint64_t id, tp::Status status, const std::string& text) {
     const auto until = Clock::now() + 10s;
     while (Clock::now() < until) {
@@ -607,16 +610,7 @@ TEST(graph, invented_ids_and_component_indices_are_refused_while_serving) {
   auto score_requests = p.create_writer<tp::ScoreRequest>();
   auto score_replies = p.create_reader<tp::ScoreReply>();
   ASSERT_TRUE(score_requests.wait_for_matched(1, 20s));  // the actor
-  const auto shape = policy::component_shape(policy::Policy::load(checkpoint_k4()).config());
-  tp::ScoreRequest r;  // well formed but for its router id
-  r.router_id = long_id;
-  r.request_id = 7;
-  r.timestep = 50;
-  r.noisy_actions.assign(16 * 4, 0.2f);
-  r.action_dims = {1, 16, 4};
-  r.conditioning.assign(shape.cond_dim, 0.1f);
-  r.conditioning_dims = {1, static_cast<uint32_t>(shape.cond_dim)};
-  score_requests.write(r);
+  score_requests.write(score_request(long_id, 7));       // well formed but for its router id
   bool answered = false;
   for (const auto until = Clock::now() + 10s; Clock::now() < until && !answered;) {
     auto reply = score_replies.take_wait(100ms);
