@@ -8,11 +8,15 @@
 # router weights (0: every task weighed alike; ln 4 = 1.386 at most) with the largest weight.
 #   bench/experiments/specialisation.sh -> docs/results/specialisation.{md,json},
 #                                          docs/results/router_heatmap_lambdaL_seedS.png
+#   STEPS other than 8000 -> docs/results/specialisation.stepsSTEPS.{md,json},
+#                            docs/results/router_heatmap_lambdaL_seedS.stepsSTEPS.png
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 exp_protocol
 fdp_config=${FDP_CONFIG:-$exp_root/learner/configs/fdp_k4.pbtxt}
 lambdas=${LAMBDAS:-0 0.1 1}
 t0=$SECONDS
+suffix=""  # the first table (8000 steps) keeps its names
+[ "$steps" != 8000 ] && suffix=.steps$steps
 mkdir -p "$exp_cache/configs"
 config_for() {  # LAMBDA -> the config file trained with it
   if [ "$1" = 0 ]; then echo "$fdp_config"; return; fi
@@ -47,9 +51,9 @@ for l in $lambdas; do
   groups+=(--group "λ=$l" "${all[@]}" --group "λ=$l, top-2" "${top2[@]}"
            --group "λ=$l, top-1" "${top1[@]}")
   rows+=("| $l | $(python3 "$exp_root/bench/experiments/results.py" routing "${all[@]}") |")
-  "$fdp_learner" plot-router --json "${all[0]}" --out "$results/router_heatmap_lambda${l}_seed${seeds%% *}.png"
+  "$fdp_learner" plot-router --json "${all[0]}" --out "$results/router_heatmap_lambda${l}_seed${seeds%% *}$suffix.png"
 done
-out=$results/specialisation
+out=$results/specialisation$suffix
 python3 "$exp_root/bench/experiments/results.py" table --md "$out.md" --json "$out.json" \
   --title "Router specialisation: FDP K=4 trained with the routing-information term (DDIM-10)" \
   --note "$(exp_machine); \`bench/experiments/specialisation.sh\`, $((SECONDS - t0)) s wall for this invocation (cached runs cost nothing)." \

@@ -32,7 +32,8 @@ run specialisation.sh
 for f in multitask.md multitask.json multitask.png topk.md topk.json adaptation.md adaptation.json \
   components.md components.json length.md length.json continual.md continual.json \
   continual.replay.md continual.replay.json router_heatmap_seed1.png router_weights_reach.png \
-  specialisation.md specialisation.json router_heatmap_lambda0.1_seed1.png; do
+  specialisation.steps40.md specialisation.steps40.json \
+  router_heatmap_lambda0.1_seed1.steps40.png; do
   [ -s "$RESULTS_DIR/$f" ] || { echo "FAIL: $f missing"; exit 1; }
 done
 /usr/bin/python3 - "$RESULTS_DIR" "$FDP_EXPERIMENT_CACHE" <<'PY'
@@ -83,9 +84,9 @@ for arm in ("continual", "continual.replay"):
     assert list(s["groups"]) == ["stage 0 (K=4)", "stage 1 (K=5)", "stage 2 (K=6)"], s["groups"]
     assert s["tasks"] == ["reach", "button-press", "pick-place", "door-open"], s["tasks"]
     assert "door-open" not in s["groups"]["stage 1 (K=5)"], s["groups"]["stage 1 (K=5)"]
-sp = json.load(open(os.path.join(results, "specialisation.json")))
+sp = json.load(open(os.path.join(results, "specialisation.steps40.json")))  # STEPS != 8000
 assert sorted(sp["groups"]) == sorted([f"λ={l}{k}" for l in ("0", "0.1") for k in ("", ", top-2", ", top-1")]), sp["groups"]
-assert "| 0.1 | " in open(os.path.join(results, "specialisation.md")).read()
+assert "| 0.1 | " in open(os.path.join(results, "specialisation.steps40.md")).read()
 md = open(os.path.join(results, "multitask.md")).read()
 assert "| **mean over tasks** |" in md and "held-out" in md, md
 print("tables ok")
@@ -99,7 +100,7 @@ if grep -E "\] (train|adapt|eval|collect) " "$work/second.log"; then echo "FAIL:
 # nothing trains or evaluates, until a plot asks for a checkpoint (router.sh's episode weights):
 # then exactly that run trains again.
 mkdir "$work/before"
-cp "$RESULTS_DIR"/{multitask,adaptation,continual,specialisation}.json "$work/before/"
+cp "$RESULTS_DIR"/{multitask,adaptation,continual,specialisation.steps40}.json "$work/before/"
 rm -rf "$FDP_EXPERIMENT_CACHE"
 for e in multitask.sh adaptation.sh continual.sh specialisation.sh; do
   "$src/bench/experiments/$e" >> "$work/third.log" 2>&1 || { cat "$work/third.log"; exit 1; }
