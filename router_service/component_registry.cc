@@ -20,11 +20,13 @@ bool ComponentRegistry::usable(const Entry& e) const {
 void ComponentRegistry::on_announcement(const tp::ComponentAnnouncement& a,
                                         const tp::SampleInfo& info) {
   const int64_t index = a.component_index;
-  if (auto why = refusal(a, info); !why.empty()) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    // Logged at the 1st, 2nd, 4th, 8th... refusal: a flood costs a few lines, not one each.
-    if (const uint64_t n = ++refused_; (n & (n - 1)) == 0)
-      logger()->warn("announcement refused ({} so far): {}", n, why);
+  if (auto why = tp::announcement_problem(a, info.valid_data); !why.empty()) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ++refused_;
+    }
+    if (auto n = refusal_log_.admit())
+      logger()->warn("announcement refused: {}{}", why, log::left_out(*n));
     return;
   }
   {
@@ -62,17 +64,6 @@ void ComponentRegistry::on_announcement(const tp::ComponentAnnouncement& a,
     }
   }
   if (on_change_) on_change_();
-}
-
-std::string ComponentRegistry::refusal(const tp::ComponentAnnouncement& a,
-                                       const tp::SampleInfo& info) {
-  if (a.component_index >= tp::kMaxComponents) {
-    return fmt::format("component index {} (at most {})", a.component_index,
-                       tp::kMaxComponents - 1);
-  }
-  if (!info.valid_data) return {};  // a disposal carries the key alone
-  if (auto why = tp::id_problem("actor_id", a.actor_id); !why.empty()) return why;
-  return tp::id_problem("host", a.host);
 }
 
 bool ComponentRegistry::warn_once(int64_t index, uint64_t hash) {

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "common/log_limit.h"
 #include "transport/participant.h"
 
 namespace fdp::router {
@@ -61,9 +62,6 @@ class ComponentRegistry {
     bool alive = true;     // its writer's liveliness
   };
   bool usable(const Entry& e) const;
-  // Why an announcement is not kept, or empty.
-  static std::string refusal(const transport::ComponentAnnouncement& a,
-                             const transport::SampleInfo& info);
   bool warn_once(int64_t index, uint64_t hash);  // requires mutex_
 
   std::vector<uint64_t> hashes_;
@@ -71,6 +69,7 @@ class ComponentRegistry {
   std::map<int64_t, Entry> entries_;
   std::set<std::pair<int64_t, uint64_t>> warned_;  // (index, hash) already warned about
   uint64_t refused_ = 0;
+  log::Limit refusal_log_;  // refused announcements: a peer can send them at will
   std::function<void()> on_change_;
 };
 

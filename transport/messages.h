@@ -177,6 +177,17 @@ inline std::string id_problem(const char* field, const std::string& value) {
   return std::string(field) + " has " + std::to_string(value.size()) + " bytes, at most " +
          std::to_string(kMaxIdBytes);
 }
+// Empty when an announcement is within bounds (index below kMaxComponents; with data, actor id
+// and host within kMaxIdBytes; a disposal carries the key alone), else why not.
+inline std::string announcement_problem(const ComponentAnnouncement& a, bool has_data) {
+  if (a.component_index >= kMaxComponents) {
+    return "component index " + std::to_string(a.component_index) + " (at most " +
+           std::to_string(kMaxComponents - 1) + ")";
+  }
+  if (!has_data) return {};
+  if (auto why = id_problem("actor_id", a.actor_id); !why.empty()) return why;
+  return id_problem("host", a.host);
+}
 // A peer's error text cut to kMaxErrorBytes (marked when cut).
 inline std::string bounded_error(const std::string& error) {
   if (error.size() <= kMaxErrorBytes) return error;

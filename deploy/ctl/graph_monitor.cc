@@ -15,10 +15,7 @@ GraphMonitor::GraphMonitor(std::shared_ptr<tp::Participant> participant)
   tp::ReaderCallbacks<tp::ComponentAnnouncement> acb;
   acb.on_data = [this](const tp::ComponentAnnouncement& a, const tp::SampleInfo& info) {
     // What a peer announces is kept only within bounds (transport/messages.h).
-    if (a.component_index >= tp::kMaxComponents) return;
-    if (info.valid_data &&
-        !(tp::id_problem("actor_id", a.actor_id).empty() && tp::id_problem("host", a.host).empty()))
-      return;
+    if (!tp::announcement_problem(a, info.valid_data).empty()) return;
     {
       std::lock_guard<std::mutex> lock(mu_);
       auto& c = components_[a.component_index];
