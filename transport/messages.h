@@ -166,7 +166,7 @@ inline bool film_size_ok(uint32_t width, uint32_t height) {
 // sequences of any length, and a peer may invent a new id, component index or source for every
 // sample; so ids are refused above kMaxIdBytes before they are kept, queued or written to a
 // report, and per-peer state is kept for at most kMaxPeers peers and kMaxComponents component
-// indices (TopicQos::max_instances is the same for the DDS readers, transport/qos.h).
+// indices (also the DDS readers' instance limit, TopicQos::max_instances in transport/qos.h).
 inline constexpr size_t kMaxIdBytes = 256;        // ids, hosts, module, task and statistic names
 inline constexpr size_t kMaxPeers = 1024;         // routers, sources, workers per receiver
 inline constexpr uint32_t kMaxComponents = 1024;  // component indices [0, kMaxComponents)

@@ -4,6 +4,8 @@
 #include <chrono>
 #include <string>
 
+#include "transport/messages.h"
+
 namespace fdp::transport {
 
 enum class TopicKind {
@@ -24,8 +26,10 @@ struct TopicQos {
   Durability durability = Durability::kVolatile;
   int depth = 16;  // keep-last history depth (per instance for keyed topics)
   // Instances a reader or writer keeps (keyed topics: one per component index), so that a peer
-  // inventing keys cannot grow a reader's history without bound; the same on both vendors.
-  int max_instances = 1024;
+  // inventing keys cannot grow a reader's history without bound; the same on both vendors. A
+  // keyed reader takes only keys below it (a vendor content filter), so that invented keys do
+  // not take the instances real components need.
+  int max_instances = static_cast<int>(kMaxComponents);
   // AUTOMATIC liveliness lease, offered by writers and requested by readers. A writer whose
   // process dies is reported not alive after about this long. Fast DDS writers assert it every
   // lease/4 (its default announcement period is infinite).

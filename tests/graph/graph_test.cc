@@ -567,7 +567,8 @@ TEST(graph, malformed_requests_get_error_replies) {
 // router and the actor used to keep each: a queued request's client id, an actor's record of
 // every router id it saw, a registry entry per announced index (Cyclone's readers kept an
 // instance per index too). Now oversized ids are refused by name, indices from
-// transport::kMaxComponents on are ignored and counted, and the graph keeps serving.
+// transport::kMaxComponents on never reach the router (its reader takes only keys below its
+// instance limit), oversized announcements are ignored and counted, and the graph keeps serving.
 TEST(graph, invented_ids_and_component_indices_are_refused_while_serving) {
   GraphPlace place{131, prefix("badid"), Vendor::kCycloneDds, Vendor::kCycloneDds};
   Graph g(kBin, place, checkpoint_k4());
@@ -599,11 +600,12 @@ TEST(graph, invented_ids_and_component_indices_are_refused_while_serving) {
   auto s = client.wait_stats(
       "router",
       [](const auto& m) {
-        return m.count("announcements_refused") && m.at("announcements_refused") >= 2;
+        return m.count("announcements_refused") && m.at("announcements_refused") >= 1;
       },
       20s);
   ASSERT_TRUE(s);
-  EXPECT_EQ(s->at("announcements_refused"), 2);
+  // The far index, written first by the same writer, was filtered before the router saw it.
+  EXPECT_EQ(s->at("announcements_refused"), 1);
   EXPECT_EQ(s->at("live_components"), 1);  // component 1 with the long host is not used
   EXPECT_GE(s->at("refused_bad_id"), 2);   // wait_round_trip's probes and the request
 

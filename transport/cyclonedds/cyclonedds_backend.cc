@@ -289,6 +289,7 @@ class CycloneParticipant : public Participant {
   Vendor vendor() const override { return Vendor::kCycloneDds; }
   int domain() const override { return domain_; }
   const ParticipantOptions& options() const override { return options_; }
+  dds_entity_t raw() const { return participant_; }
   dds_entity_t publisher() const { return publisher_; }
   dds_entity_t subscriber() const { return subscriber_; }
   std::string context(const std::string& topic) const {
@@ -411,6 +412,18 @@ class CycloneReader : public ReaderCore<Plain> {
       : ReaderCore<Plain>(std::move(hooks)), participant_(std::move(p)), topic_(topic) {
     ctx_ = participant_->context(topic_);
     dds_entity_t t = participant_->topic(topic_, Gen<Plain>::desc());
+    if constexpr (MessageTraits<Plain>::kKeyed) {
+      // Keyed readers take only keys below their max_instances, so that a peer inventing keys
+      // cannot fill the instance table before a real component announces (a sample refused for
+      // want of an instance is lost); Cyclone applies a topic's filter before a sample takes an
+      // instance. A filter belongs to a topic entity, so the reader gets one of its own.
+      t = check(dds_create_topic(participant_->raw(), Gen<Plain>::desc(), topic_.c_str(), nullptr,
+                                 nullptr),
+                "dds_create_topic", ctx_);
+      own_topic_ = t;
+      key_bound_ = static_cast<uint32_t>(qos.max_instances);
+      dds_set_topic_filter_and_arg(t, &CycloneReader::key_below, &key_bound_);
+    }
     Qos q;
     apply_qos(q.q, qos);
     Listener l(this);
@@ -422,7 +435,10 @@ class CycloneReader : public ReaderCore<Plain> {
                            "dds_create_reader", ctx_);
     reader_.store(r);
   }
-  ~CycloneReader() override { dds_delete(reader_.load()); }
+  ~CycloneReader() override {
+    dds_delete(reader_.load());
+    if (own_topic_ != 0) dds_delete(own_topic_);
+  }
 
   MatchEvent matched() const override {
     dds_subscription_matched_status_t st;
@@ -455,6 +471,10 @@ class CycloneReader : public ReaderCore<Plain> {
   }
 
  private:
+  // The key of fdp's one keyed type (ComponentAnnouncement) is its component index.
+  static bool key_below(const void* sample, void* bound) {
+    return static_cast<const C*>(sample)->component_index < *static_cast<const uint32_t*>(bound);
+  }
   void adopt(dds_entity_t reader) {
     dds_entity_t expected = 0;
     reader_.compare_exchange_strong(expected, reader);
@@ -482,6 +502,8 @@ class CycloneReader : public ReaderCore<Plain> {
   std::string topic_;
   std::string ctx_;
   std::atomic<dds_entity_t> reader_{0};
+  dds_entity_t own_topic_ = 0;  // keyed topics: the filtered topic entity
+  uint32_t key_bound_ = 0;
 };
 
 std::shared_ptr<WriterBase> CycloneParticipant::make_writer(MessageType type,

@@ -18,6 +18,9 @@
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/ContentFilteredTopic.hpp>
+#include <fastdds/dds/topic/IContentFilter.hpp>
+#include <fastdds/dds/topic/IContentFilterFactory.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <functional>
 #include <map>
@@ -188,6 +191,53 @@ uint64_t handle_id(const dds::InstanceHandle_t& h) {
   return x;
 }
 
+// Keyed readers take only keys below their max_instances, so that a peer inventing keys cannot
+// fill a reader's instance table before a real component announces (a sample refused for want
+// of an instance is lost). A content filter runs before a sample takes an instance. The key of
+// fdp's one keyed type is its first member (ComponentAnnouncement::component_index, uint32), so
+// it stands right after the 4-byte encapsulation header of its final-struct CDR, in the
+// endianness that header names; the same bytes Fast DDS computes the instance from.
+constexpr const char* kKeyBelowFilter = "FDP_KEY_BELOW";
+class KeyBelowFilter final : public dds::IContentFilter {
+ public:
+  explicit KeyBelowFilter(uint32_t bound) : bound_(bound) {}
+  bool evaluate(const SerializedPayload& payload, const FilterSampleInfo&,
+                const GUID_t&) const override {
+    // A dispose or unregister from Fast DDS carries its key in the key hash alone; it is
+    // evaluated with an empty payload and passes (it takes no instance the reader lacks).
+    if (payload.length < 8) return true;
+    const uint8_t* k = payload.data + 4;
+    const uint32_t key =
+        (payload.data[1] & 1)
+            ? uint32_t(k[0]) | uint32_t(k[1]) << 8 | uint32_t(k[2]) << 16 | uint32_t(k[3]) << 24
+            : uint32_t(k[3]) | uint32_t(k[2]) << 8 | uint32_t(k[1]) << 16 | uint32_t(k[0]) << 24;
+    return key < bound_;
+  }
+
+ private:
+  uint32_t bound_;
+};
+class KeyBelowFilterFactory : public dds::IContentFilterFactory {
+ public:
+  ReturnCode_t create_content_filter(const char*, const char*, const dds::TopicDataType*,
+                                     const char*, const ParameterSeq& parameters,
+                                     dds::IContentFilter*& filter) override {
+    if (parameters.length() != 1) return ReturnCode_t::RETCODE_BAD_PARAMETER;
+    char* end = nullptr;
+    const unsigned long bound = std::strtoul(parameters[0], &end, 10);
+    if (end == parameters[0] || *end != '\0' || bound > UINT32_MAX) {
+      return ReturnCode_t::RETCODE_BAD_PARAMETER;
+    }
+    delete static_cast<KeyBelowFilter*>(filter);
+    filter = new KeyBelowFilter(static_cast<uint32_t>(bound));
+    return ReturnCode_t::RETCODE_OK;
+  }
+  ReturnCode_t delete_content_filter(const char*, dds::IContentFilter* filter) override {
+    delete static_cast<KeyBelowFilter*>(filter);
+    return ReturnCode_t::RETCODE_OK;
+  }
+};
+
 class FastParticipant;
 
 template <typename Q>
@@ -266,6 +316,12 @@ class FastParticipant : public Participant {
 
   dds::Topic* topic(const std::string& name, const char* type_name,
                     const std::function<dds::TypeSupport()>& make_type);
+  // A reader's own view of `related` that takes only keys below `bound` (see KeyBelowFilter);
+  // deleted after its reader with delete_filtered_topic.
+  dds::ContentFilteredTopic* filtered_topic(dds::Topic* related, uint32_t bound);
+  void delete_filtered_topic(dds::ContentFilteredTopic* t) {
+    participant_->delete_contentfilteredtopic(t);
+  }
   dds::Publisher* publisher() { return publisher_; }
   dds::Subscriber* subscriber() { return subscriber_; }
   std::string context(const std::string& topic) const {
@@ -290,6 +346,8 @@ class FastParticipant : public Participant {
   dds::Subscriber* subscriber_ = nullptr;
   std::mutex mutex_;
   std::map<std::string, dds::Topic*> topics_;
+  KeyBelowFilterFactory key_below_factory_;  // outlives participant_ (deleted in the destructor)
+  std::atomic<int> filtered_topics_{0};
   std::set<std::string> registered_types_;
 };
 
@@ -321,6 +379,8 @@ void FastParticipant::init() {
     pub_qos.partition().push_back(options_.partition.c_str());
     sub_qos.partition().push_back(options_.partition.c_str());
   }
+  check(participant_->register_content_filter_factory(kKeyBelowFilter, &key_below_factory_),
+        "register_content_filter_factory", context(""));
   publisher_ = check_ptr(participant_->create_publisher(pub_qos), "create_publisher", context(""));
   subscriber_ =
       check_ptr(participant_->create_subscriber(sub_qos), "create_subscriber", context(""));
@@ -332,6 +392,14 @@ FastParticipant::~FastParticipant() {
   if (!participant_) return;
   participant_->delete_contained_entities();
   dds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+}
+
+dds::ContentFilteredTopic* FastParticipant::filtered_topic(dds::Topic* related, uint32_t bound) {
+  const std::string name =
+      fmt::format("{}/key_below_{}_{}", related->get_name(), bound, filtered_topics_.fetch_add(1));
+  return check_ptr(participant_->create_contentfilteredtopic(
+                       name, related, "key < %0", {std::to_string(bound)}, kKeyBelowFilter),
+                   "create_contentfilteredtopic", context(related->get_name()));
 }
 
 dds::Topic* FastParticipant::topic(const std::string& name, const char* type_name,
@@ -448,15 +516,22 @@ class FastReader : public ReaderCore<Plain>, public dds::DataReaderListener {
     apply_common_qos(rq, qos);
     auto mask = dds::StatusMask::data_available()
                 << dds::StatusMask::subscription_matched() << dds::StatusMask::liveliness_changed();
+    dds::TopicDescription* description = t;
+    if constexpr (MessageTraits<Plain>::kKeyed) {
+      filtered_ = participant_->filtered_topic(t, static_cast<uint32_t>(qos.max_instances));
+      description = filtered_;
+    }
     // Listener calls may come before create_datareader returns: they pass the reader in.
-    dds::DataReader* r = check_ptr(participant_->subscriber()->create_datareader(t, rq, this, mask),
-                                   "create_datareader", ctx_);
+    dds::DataReader* r =
+        check_ptr(participant_->subscriber()->create_datareader(description, rq, this, mask),
+                  "create_datareader", ctx_);
     reader_.store(r);
   }
   ~FastReader() override {
     dds::DataReader* r = reader_.load();
     r->set_listener(nullptr);
     participant_->subscriber()->delete_datareader(r);
+    if (filtered_) participant_->delete_filtered_topic(filtered_);
   }
 
   MatchEvent matched() const override {
@@ -511,6 +586,7 @@ class FastReader : public ReaderCore<Plain>, public dds::DataReaderListener {
   std::string topic_;
   std::string ctx_;
   std::atomic<dds::DataReader*> reader_{nullptr};
+  dds::ContentFilteredTopic* filtered_ = nullptr;  // keyed topics
 };
 
 std::shared_ptr<WriterBase> FastParticipant::make_writer(MessageType type, const std::string& topic,
