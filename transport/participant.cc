@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "common/log.h"
+#include "common/log_limit.h"
 #include "common/paths.h"
 #include "transport/detail/backends.h"
 
@@ -17,6 +18,26 @@
 #endif
 
 namespace fdp::transport {
+
+namespace detail {
+void vendor_log(int level, const char* vendor, const std::string& line) {
+  auto log = fdp::log::get("transport");
+  const auto lvl = static_cast<spdlog::level::level_enum>(level);
+  if (lvl < spdlog::level::warn) {
+    log->log(lvl, "{} {}", vendor, line);
+    return;
+  }
+  static fdp::log::Limit fastdds(20), cyclonedds(20);
+  auto& limit = std::string_view(vendor) == "fastdds" ? fastdds : cyclonedds;
+  const auto left_out = limit.admit();
+  if (!left_out) return;
+  if (*left_out > 0) {
+    log->log(lvl, "{} {} ({} earlier {} lines left out)", vendor, line, *left_out, vendor);
+  } else {
+    log->log(lvl, "{} {}", vendor, line);
+  }
+}
+}  // namespace detail
 
 void throw_middleware_error(const char* vendor, const std::string& operation,
                             const std::string& context, int code, const std::string& code_name) {

@@ -8,7 +8,14 @@
 
 #include <filesystem>
 #include <fstream>
+#include <thread>
 
+#include <dds/dds.h>
+#include <spdlog/sinks/ringbuffer_sink.h>
+
+#include <fastdds/dds/log/Log.hpp>
+
+#include "common/log.h"
 #include "transport/cli.h"
 #include "transport/detail/backends.h"
 #include "transport/fastdds_shm.h"
@@ -132,6 +139,45 @@ TEST(transport_unit, multi_interface_profiles_substitute_lists) {
   EXPECT_EQ(fast.find("@FDP"), std::string::npos);
   o.peers = {"not-an-ip"};
   EXPECT_THROW(detail::load_profile(Vendor::kCycloneDds, o, "z"), fdp::InputError);
+}
+
+// A peer can make a vendor warn at will (a malformed packet, a refused sample: one line each).
+// Each vendor's own log reaches the "transport" logger through log::Limit: a flood of 1000
+// warnings writes at most 20 lines a second, and the next line says how many were left out.
+// Before, each was written. Both vendors' real log paths (routed as a participant routes them).
+TEST(transport_unit, a_vendor_warning_flood_is_rate_limited) {
+  auto sink = std::make_shared<spdlog::sinks::ringbuffer_sink_mt>(4096);
+  auto log = fdp::log::get("transport");
+  log->sinks().push_back(sink);
+  ParticipantOptions loopback;
+  detail::validate_fastdds_profile(loopback);          // routes Fast DDS's log
+  detail::validate_cyclonedds_profile(loopback, 231);  // and Cyclone's
+  const auto count = [&](const std::string& marker) {
+    int n = 0;
+    for (const auto& line : sink->last_formatted()) n += line.find(marker) != std::string::npos;
+    return n;
+  };
+  for (int i = 0; i < 1000; ++i) EPROSIMA_LOG_WARNING(TEST, "fdp-flood-fast " << i);
+  eprosima::fastdds::dds::Log::Flush();
+  for (int i = 0; i < 1000; ++i)
+    dds_log(DDS_LC_WARNING, __FILE__, __LINE__, __func__, "fdp-flood-cyclone %d\n", i);
+  const int fast = count("fdp-flood-fast"), cyclone = count("fdp-flood-cyclone");
+  EXPECT_GE(fast, 1);
+  EXPECT_LE(fast, 40);  // 20 a second; the flood may straddle a second's edge
+  EXPECT_GE(cyclone, 1);
+  EXPECT_LE(cyclone, 40);
+  // A second on, the next line of each says how many were left out.
+  std::this_thread::sleep_for(std::chrono::milliseconds(1100));
+  EPROSIMA_LOG_WARNING(TEST, "fdp-flood-fast last");
+  eprosima::fastdds::dds::Log::Flush();
+  dds_log(DDS_LC_WARNING, __FILE__, __LINE__, __func__, "fdp-flood-cyclone last\n");
+  EXPECT_EQ(
+      count(fmt::format("fdp-flood-fast last ({} earlier fastdds lines left out)", 1000 - fast)),
+      1);
+  EXPECT_EQ(count(fmt::format("fdp-flood-cyclone last ({} earlier cyclonedds lines left out)",
+                              1000 - cyclone)),
+            1);
+  log->sinks().pop_back();
 }
 
 // The middleware itself accepts every shipped profile (a typo in a file that tests never use for

@@ -32,23 +32,24 @@ dds_return_t check(dds_return_t rc, const std::string& operation, const std::str
 void cyclone_log_sink(void*, const dds_log_data_t* d) {
   std::string msg(d->message, d->size);
   while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
-  auto log = fdp::log::get("transport");
   if (d->priority & (DDS_LC_FATAL | DDS_LC_ERROR)) {
-    log->error("cyclonedds {}", msg);
+    vendor_log(spdlog::level::err, "cyclonedds", msg);
   } else if (d->priority & DDS_LC_WARNING) {
-    log->warn("cyclonedds {}", msg);
+    vendor_log(spdlog::level::warn, "cyclonedds", msg);
     // What this warning means in an fdp graph, once per process.
     static std::once_flag hint;
     if (msg.find("Failed to convert octet sequence to ASN1 integer") != std::string::npos) {
       std::call_once(hint, [&] {
-        log->error(
-            "cyclonedds: a Fast DDS peer failed the secure handshake: Fast DDS 2.9 and Cyclone "
-            "DDS 0.10 encode the key agreement differently (eProsima/Fast-DDS#3802), so a secure "
-            "graph must use one vendor");
+        fdp::log::get("transport")
+            ->error(
+                "cyclonedds: a Fast DDS peer failed the secure handshake: Fast DDS 2.9 and Cyclone "
+                "DDS 0.10 encode the key agreement differently (eProsima/Fast-DDS#3802), so a "
+                "secure "
+                "graph must use one vendor");
       });
     }
   } else {
-    log->debug("cyclonedds {}", msg);
+    vendor_log(spdlog::level::debug, "cyclonedds", msg);
   }
 }
 

@@ -29,6 +29,12 @@ inline std::string security_context(const ParticipantOptions& o) {
   return ", secure as '" + o.security_role + "' (" + o.security_dir + ")";
 }
 
+// Writes one line of a vendor's own log to the "transport" logger at `level` (spdlog's).
+// Warnings and errors a peer can make a vendor write at will (a malformed packet, a refused
+// sample) are admitted 20 a second per vendor; the next line written says how many were left
+// out (common/log_limit.h).
+void vendor_log(int level, const char* vendor, const std::string& line);
+
 // Folder the profiles are read from (options.profile_dir, FDP_DDS_PROFILE_DIR, source tree).
 std::string profile_dir(const ParticipantOptions& options);
 

@@ -92,11 +92,11 @@ P* check_ptr(P* p, const std::string& operation, const std::string& context) {
 class SpdlogConsumer : public dds::LogConsumer {
  public:
   void Consume(const dds::Log::Entry& e) override {
-    auto log = fdp::log::get("transport");
     const char* cat = e.context.category ? e.context.category : "";
+    const std::string line = fmt::format("[{}] {}", cat, e.message);
     switch (e.kind) {
       case dds::Log::Error:
-        log->error("fastdds [{}] {}", cat, e.message);
+        vendor_log(spdlog::level::err, "fastdds", line);
         break;
       case dds::Log::Warning:
         // Cyclone writers of keyless topics send a key-only unregister when deleted; Fast DDS
@@ -105,13 +105,13 @@ class SpdlogConsumer : public dds::LogConsumer {
         // arrived in the handshake; reliable delivery resends them.
         if (e.message.find("too large key-only data") != std::string::npos ||
             e.message.find("No key material yet") != std::string::npos) {
-          log->debug("fastdds [{}] {}", cat, e.message);
+          vendor_log(spdlog::level::debug, "fastdds", line);
         } else {
-          log->warn("fastdds [{}] {}", cat, e.message);
+          vendor_log(spdlog::level::warn, "fastdds", line);
         }
         break;
       default:
-        log->debug("fastdds [{}] {}", cat, e.message);
+        vendor_log(spdlog::level::debug, "fastdds", line);
     }
   }
 };
