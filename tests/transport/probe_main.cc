@@ -7,7 +7,10 @@
 //   fdp_transport_probe --dds V --domain D --prefix P --mode announce --component N [...]
 //       Publishes a ComponentAnnouncement (transient-local) for each N with this pid, then
 //       prints "READY". Commands: "dispose N", "unregister N", "announce N VERSION", "exit";
-//       each answered "OK <command>".
+//       each answered "OK <command>". "flood FIRST COUNT" announces COUNT invented indices from
+//       FIRST on another writer (one that keeps 4x the instances ours do, as a hostile peer's
+//       would), then disposes the odd and unregisters the even ones ("flood FIRST COUNT
+//       nodispose": writes only).
 //   --mode echo --echo-id I: ScoreRequest echoes become ScoreReply with component_index I on
 //       P+"fdp_score_reply" (benchmark fan-out), read from P+"fdp_score_request".
 //   --fastdds-shm: add Fast DDS's shared-memory transport (benchmark).
@@ -168,6 +171,7 @@ int run(const Args& a) {
     fdp::fail("unknown --mode {} (echo|announce)", a.mode);
   }
   say("READY");
+  std::vector<tp::Writer<tp::ComponentAnnouncement>> floods;
   std::string line;
   while (std::getline(std::cin, line)) {
     std::istringstream in(line);
@@ -177,7 +181,25 @@ int run(const Args& a) {
     uint32_t c = 0;
     uint64_t v = 1;
     in >> c >> v;
-    if (cmd == "dispose" && ann) {
+    if (cmd == "flood" && ann) {
+      std::string option;
+      in >> option;
+      auto qos = tp::qos_for(tp::TopicKind::kAnnouncement);
+      qos.max_instances *= 4;
+      auto flood = p->create_writer<tp::ComponentAnnouncement>(
+          tp::MessageTraits<tp::ComponentAnnouncement>::kDefaultTopic, qos);
+      flood.wait_for_matched(1, std::chrono::seconds(10));
+      for (uint64_t i = 0; i < v; ++i) flood.write(announcement(c + i, 1));
+      for (uint64_t i = 0; option != "nodispose" && i < v; ++i) {
+        if (i % 2) {
+          flood.dispose(announcement(c + i, 1));
+        } else {
+          flood.unregister(announcement(c + i, 1));
+        }
+      }
+      // The writer stays, as a hostile peer's would: its instances stay registered.
+      floods.push_back(std::move(flood));
+    } else if (cmd == "dispose" && ann) {
       ann.dispose(announcement(c, 1));
     } else if (cmd == "unregister" && ann) {
       ann.unregister(announcement(c, 1));

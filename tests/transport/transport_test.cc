@@ -367,6 +367,46 @@ TEST_P(transport_pairs, kill9_seen_through_liveliness) {
   EXPECT_EQ(count_fastdds_shm_files(), shm_before);
 }
 
+// A peer that announces more invented component indices than a reader keeps instances (a writer
+// of its own, not limited like ours) must not crowd out a real component announced after it:
+// the reader keeps room for every index a graph can have. Before, the real announcement was
+// lost on both vendors' readers.
+TEST_P(transport_pairs, invented_announcement_keys_do_not_crowd_out_real_ones) {
+  const Pair pr = GetParam();
+  const int domain = 156 + pr.index;
+  const std::string prefix = unique_prefix("flood");
+  auto p = tp::make_participant(pr.local, domain, local_options(prefix));
+  AnnouncementLog log;
+  tp::ReaderCallbacks<tp::ComponentAnnouncement> cb;
+  cb.on_data = [&](const auto& a, const auto& i) { log.add(a, i); };
+  auto reader = p->create_reader<tp::ComponentAnnouncement>(cb);
+  auto probe = start_probe(pr.peer, domain, prefix, {"--mode", "announce", "--component", "7"});
+  ASSERT_TRUE(probe);
+  ASSERT_TRUE(log.wait_for([](const auto& s) { return s.data.component_index == 7; }, 10s));
+  // 2048 invented indices, then disposes and unregisters of them. Not a Fast DDS writer's
+  // disposes into a Cyclone reader: they carry the key hash alone, and Cyclone DDS 0.10.2 gives
+  // a dispose of an unknown key without data an instance without asking the topic's filter (it
+  // filters only samples with data), so such a flood still fills it (docs/reliability.md).
+  // fdp's Cyclone writers dispose with the whole sample.
+  const bool disposes = !(pr.local == Vendor::kCycloneDds && pr.peer == Vendor::kFastDds);
+  const std::string flood =
+      fmt::format("flood 100000 {}{}", 2 * tp::kMaxComponents, disposes ? "" : " nodispose");
+  probe->write_line(flood);
+  ASSERT_TRUE(probe->expect_line("OK " + flood, 30s));
+  // A real component announced afterwards arrives.
+  probe->write_line("announce 3 5");
+  ASSERT_TRUE(probe->expect_line("OK announce 3 5", 5s));
+  EXPECT_TRUE(log.wait_for(
+      [](const auto& s) {
+        return s.info.valid_data && s.data.component_index == 3 && s.data.parameter_version == 5;
+      },
+      10s))
+      << "the real announcement of component 3 did not arrive after "
+      << log.count([](const auto&) { return true; }) << " samples";
+  EXPECT_EQ(log.count([](const auto& s) { return s.data.component_index >= tp::kMaxComponents; }),
+            0);
+}
+
 TEST_P(transport_pairs, other_domain_not_heard) {
   const Pair pr = GetParam();
   const int domain = 180 + 2 * pr.index;
@@ -522,75 +562,6 @@ TEST(transport_in_process, throwing_callback_is_contained) {
       three = cv.wait_for(lock, 200ms, [&] { return calls >= 3; });
     }
     EXPECT_TRUE(three) << tp::to_string(reader_vendor) << " reader: " << calls << " deliveries";
-  }
-}
-
-// A peer that announces more invented component indices than a reader keeps instances (a writer
-// of its own, not limited like ours) must not crowd out a real component announced after it:
-// the reader keeps room for every index a graph can have. Both vendors' readers, the flood from
-// the other vendor, and Cyclone's from Cyclone (not Fast DDS's from Fast DDS: two Fast DDS
-// participants in one process can deadlock, transport/README.md).
-TEST(transport_in_process, invented_announcement_keys_do_not_crowd_out_real_ones) {
-  int domain = 156;
-  for (const auto& [reader_vendor, flood_vendor] :
-       {std::pair{Vendor::kFastDds, Vendor::kCycloneDds},
-        {Vendor::kCycloneDds, Vendor::kFastDds},
-        {Vendor::kCycloneDds, Vendor::kCycloneDds}}) {
-    SCOPED_TRACE(fmt::format("reader {}, flood from {}", tp::to_string(reader_vendor),
-                             tp::to_string(flood_vendor)));
-    const std::string prefix = unique_prefix("flood");
-    ++domain;
-    auto rp = tp::make_participant(reader_vendor, domain, local_options(prefix));
-    AnnouncementLog log;
-    tp::ReaderCallbacks<tp::ComponentAnnouncement> cb;
-    cb.on_data = [&](const auto& a, const auto& i) { log.add(a, i); };
-    auto reader = rp->create_reader<tp::ComponentAnnouncement>(cb);
-
-    auto fp = tp::make_participant(flood_vendor, domain, local_options(prefix));
-    auto qos = tp::qos_for(tp::TopicKind::kAnnouncement);
-    qos.max_instances = 4 * qos.max_instances;
-    auto flood = fp->create_writer<tp::ComponentAnnouncement>(
-        tp::MessageTraits<tp::ComponentAnnouncement>::kDefaultTopic, qos);
-    ASSERT_TRUE(flood.wait_for_matched(1, 10s));
-    const uint32_t invented = 2 * tp::kMaxComponents;
-    auto a = make_announcement();
-    for (uint32_t i = 0; i < invented; ++i) {
-      a.component_index = 100000 + i;
-      flood.write(a);
-    }
-    // Then disposes and unregisters of them, which must not take instances either. Not a Fast
-    // DDS writer's into a Cyclone reader: its disposes carry the key hash alone, and Cyclone DDS
-    // 0.10.2 gives a dispose of an unknown key without data an instance without asking the
-    // topic's filter (it filters only samples with data), so such a flood still fills it
-    // (docs/reliability.md). fdp's Cyclone writers dispose with the whole sample.
-    const bool disposes =
-        !(reader_vendor == Vendor::kCycloneDds && flood_vendor == Vendor::kFastDds);
-    for (uint32_t i = 0; disposes && i < invented; ++i) {
-      a.component_index = 100000 + i;
-      if (i % 2) {
-        flood.dispose(a);
-      } else {
-        flood.unregister(a);
-      }
-    }
-    // A real index from the same writer after the flood: once it is in, so is the flood (one
-    // reliable writer's samples arrive in order).
-    a.component_index = 7;
-    flood.write(a);
-    ASSERT_TRUE(log.wait_for([](const auto& s) { return s.data.component_index == 7; }, 10s))
-        << "the flood writer's own real index did not arrive";
-
-    auto real = fp->create_writer<tp::ComponentAnnouncement>();  // a new actor's
-    a.component_index = 3;
-    a.actor_id = "actor-3";
-    real.write(a);
-    EXPECT_TRUE(log.wait_for(
-        [](const auto& s) {
-          return s.info.valid_data && s.data.component_index == 3 && s.data.actor_id == "actor-3";
-        },
-        10s))
-        << "the real announcement of component 3 did not arrive after "
-        << log.count([](const auto&) { return true; }) << " invented ones";
   }
 }
 
