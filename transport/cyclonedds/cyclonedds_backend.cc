@@ -42,10 +42,9 @@ void cyclone_log_sink(void*, const dds_log_data_t* d) {
       std::call_once(hint, [&] {
         fdp::log::get("transport")
             ->error(
-                "cyclonedds: a Fast DDS peer failed the secure handshake: Fast DDS 2.9 and Cyclone "
-                "DDS 0.10 encode the key agreement differently (eProsima/Fast-DDS#3802), so a "
-                "secure "
-                "graph must use one vendor");
+                "cyclonedds: a Fast DDS peer failed the secure handshake: Fast DDS 2.9 and "
+                "Cyclone DDS 0.10 encode the key agreement differently (eProsima/Fast-DDS#3802), "
+                "so a secure graph must use one vendor");
       });
     }
   } else {
