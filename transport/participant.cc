@@ -20,21 +20,21 @@
 namespace fdp::transport {
 
 namespace detail {
-void vendor_log(int level, const char* vendor, const std::string& line) {
+void vendor_log(Vendor vendor, spdlog::level::level_enum level, const std::string& line) {
   auto log = fdp::log::get("transport");
-  const auto lvl = static_cast<spdlog::level::level_enum>(level);
-  if (lvl < spdlog::level::warn) {
-    log->log(lvl, "{} {}", vendor, line);
+  if (!log->should_log(level)) return;
+  const char* name = to_string(vendor);
+  if (level < spdlog::level::warn) {
+    log->log(level, "{} {}", name, line);
     return;
   }
-  static fdp::log::Limit fastdds(20), cyclonedds(20);
-  auto& limit = std::string_view(vendor) == "fastdds" ? fastdds : cyclonedds;
-  const auto left_out = limit.admit();
+  static fdp::log::Limit limits[2] = {fdp::log::Limit(20), fdp::log::Limit(20)};
+  const auto left_out = limits[vendor == Vendor::kFastDds ? 0 : 1].admit();
   if (!left_out) return;
   if (*left_out > 0) {
-    log->log(lvl, "{} {} ({} earlier {} lines left out)", vendor, line, *left_out, vendor);
+    log->log(level, "{} {} ({} earlier {} lines left out)", name, line, *left_out, name);
   } else {
-    log->log(lvl, "{} {}", vendor, line);
+    log->log(level, "{} {}", name, line);
   }
 }
 }  // namespace detail

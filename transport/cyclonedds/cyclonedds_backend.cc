@@ -33,9 +33,9 @@ void cyclone_log_sink(void*, const dds_log_data_t* d) {
   std::string msg(d->message, d->size);
   while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
   if (d->priority & (DDS_LC_FATAL | DDS_LC_ERROR)) {
-    vendor_log(spdlog::level::err, "cyclonedds", msg);
+    vendor_log(Vendor::kCycloneDds, spdlog::level::err, msg);
   } else if (d->priority & DDS_LC_WARNING) {
-    vendor_log(spdlog::level::warn, "cyclonedds", msg);
+    vendor_log(Vendor::kCycloneDds, spdlog::level::warn, msg);
     // What this warning means in an fdp graph, once per process.
     static std::once_flag hint;
     if (msg.find("Failed to convert octet sequence to ASN1 integer") != std::string::npos) {
@@ -48,7 +48,7 @@ void cyclone_log_sink(void*, const dds_log_data_t* d) {
       });
     }
   } else {
-    vendor_log(spdlog::level::debug, "cyclonedds", msg);
+    vendor_log(Vendor::kCycloneDds, spdlog::level::debug, msg);
   }
 }
 

@@ -3,6 +3,7 @@
 #include <memory>
 #include <string>
 
+#include "common/log.h"
 #include "transport/participant.h"
 
 namespace fdp::transport::detail {
@@ -29,11 +30,11 @@ inline std::string security_context(const ParticipantOptions& o) {
   return ", secure as '" + o.security_role + "' (" + o.security_dir + ")";
 }
 
-// Writes one line of a vendor's own log to the "transport" logger at `level` (spdlog's).
-// Warnings and errors a peer can make a vendor write at will (a malformed packet, a refused
-// sample) are admitted 20 a second per vendor; the next line written says how many were left
-// out (common/log_limit.h).
-void vendor_log(int level, const char* vendor, const std::string& line);
+// Writes one line of a vendor's own log to the "transport" logger at `level`. Warnings and
+// errors a peer can make a vendor write at will (a malformed packet, a refused sample) are
+// admitted 20 a second per vendor; the next line written says how many were left out
+// (common/log_limit.h).
+void vendor_log(Vendor vendor, spdlog::level::level_enum level, const std::string& line);
 
 // Folder the profiles are read from (options.profile_dir, FDP_DDS_PROFILE_DIR, source tree).
 std::string profile_dir(const ParticipantOptions& options);

@@ -96,7 +96,7 @@ class SpdlogConsumer : public dds::LogConsumer {
     const std::string line = fmt::format("[{}] {}", cat, e.message);
     switch (e.kind) {
       case dds::Log::Error:
-        vendor_log(spdlog::level::err, "fastdds", line);
+        vendor_log(Vendor::kFastDds, spdlog::level::err, line);
         break;
       case dds::Log::Warning:
         // Cyclone writers of keyless topics send a key-only unregister when deleted; Fast DDS
@@ -105,13 +105,13 @@ class SpdlogConsumer : public dds::LogConsumer {
         // arrived in the handshake; reliable delivery resends them.
         if (e.message.find("too large key-only data") != std::string::npos ||
             e.message.find("No key material yet") != std::string::npos) {
-          vendor_log(spdlog::level::debug, "fastdds", line);
+          vendor_log(Vendor::kFastDds, spdlog::level::debug, line);
         } else {
-          vendor_log(spdlog::level::warn, "fastdds", line);
+          vendor_log(Vendor::kFastDds, spdlog::level::warn, line);
         }
         break;
       default:
-        vendor_log(spdlog::level::debug, "fastdds", line);
+        vendor_log(Vendor::kFastDds, spdlog::level::debug, line);
     }
   }
 };
@@ -158,6 +158,13 @@ FDP_FOR_EACH_MESSAGE(FDP_GEN)
 #undef FDP_TO
 #undef FDP_FROM
 
+// A uint32 stored at p, little-endian or big-endian (CDR names which in its encapsulation).
+uint32_t load_u32(const uint8_t* p, bool little_endian) {
+  return little_endian
+             ? uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 | uint32_t(p[3]) << 24
+             : uint32_t(p[3]) | uint32_t(p[2]) << 8 | uint32_t(p[1]) << 16 | uint32_t(p[0]) << 24;
+}
+
 // Key fields of an instance from its handle (a key of at most 16 bytes is its own keyhash:
 // big-endian CDR). Only ComponentAnnouncement is keyed. A key-only message from Cyclone DDS
 // (unregister) reaches Fast DDS 2.9 with the raw serialized key as handle: encapsulation header
@@ -167,20 +174,12 @@ template <typename Plain>
 void key_from_handle(const dds::InstanceHandle_t&, Plain&) {}
 template <>
 void key_from_handle(const dds::InstanceHandle_t& h, ComponentAnnouncement& p) {
-  auto be = [&](int i) {
-    return (uint32_t(h.value[i]) << 24) | (uint32_t(h.value[i + 1]) << 16) |
-           (uint32_t(h.value[i + 2]) << 8) | uint32_t(h.value[i + 3]);
-  };
-  auto le = [&](int i) {
-    return (uint32_t(h.value[i + 3]) << 24) | (uint32_t(h.value[i + 2]) << 16) |
-           (uint32_t(h.value[i + 1]) << 8) | uint32_t(h.value[i]);
-  };
   const bool encapsulated =
       h.value[0] == 0 && (h.value[1] == 0 || h.value[1] == 1) && h.value[2] == 0 && h.value[3] == 0;
   if (encapsulated) {
-    p.component_index = h.value[1] == 1 ? le(4) : be(4);
+    p.component_index = load_u32(h.value + 4, h.value[1] == 1);
   } else {
-    p.component_index = be(0);
+    p.component_index = load_u32(h.value, false);
   }
 }
 
@@ -206,12 +205,7 @@ class KeyBelowFilter final : public dds::IContentFilter {
     // A dispose or unregister from Fast DDS carries its key in the key hash alone; it is
     // evaluated with an empty payload and passes (it takes no instance the reader lacks).
     if (payload.length < 8) return true;
-    const uint8_t* k = payload.data + 4;
-    const uint32_t key =
-        (payload.data[1] & 1)
-            ? uint32_t(k[0]) | uint32_t(k[1]) << 8 | uint32_t(k[2]) << 16 | uint32_t(k[3]) << 24
-            : uint32_t(k[3]) | uint32_t(k[2]) << 8 | uint32_t(k[1]) << 16 | uint32_t(k[0]) << 24;
-    return key < bound_;
+    return load_u32(payload.data + 4, payload.data[1] & 1) < bound_;
   }
 
  private:
@@ -222,7 +216,11 @@ class KeyBelowFilterFactory : public dds::IContentFilterFactory {
   ReturnCode_t create_content_filter(const char*, const char*, const dds::TopicDataType*,
                                      const char*, const ParameterSeq& parameters,
                                      dds::IContentFilter*& filter) override {
-    if (parameters.length() != 1) return ReturnCode_t::RETCODE_BAD_PARAMETER;
+    // Also called for a remote reader's filter (writer-side filtering): its parameters are a
+    // peer's, checked like any other input.
+    if (parameters.length() != 1 || parameters[0] == nullptr) {
+      return ReturnCode_t::RETCODE_BAD_PARAMETER;
+    }
     char* end = nullptr;
     const unsigned long bound = std::strtoul(parameters[0], &end, 10);
     if (end == parameters[0] || *end != '\0' || bound > UINT32_MAX) {
