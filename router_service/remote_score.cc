@@ -5,6 +5,7 @@
 #include "common/error.h"
 #include "common/log.h"
 #include "common/log_limit.h"
+#include "policy/diffusion/compose.h"
 
 namespace fdp::router {
 namespace tp = fdp::transport;
@@ -12,13 +13,9 @@ using Clock = std::chrono::steady_clock;
 namespace {
 auto logger() { return log::get("router"); }
 
-std::vector<float> to_vector(const torch::Tensor& t) {
-  auto c = t.contiguous();
-  return {c.data_ptr<float>(), c.data_ptr<float>() + c.numel()};
-}
-template <typename T>
-std::vector<uint32_t> dims_of(const T& sizes) {
-  return std::vector<uint32_t>(sizes.begin(), sizes.end());
+void assign_values(std::vector<float>& to, const torch::Tensor& t) {
+  auto c = t.to(torch::kFloat32).contiguous();
+  to.assign(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
 }
 }  // namespace
 
@@ -179,25 +176,27 @@ void RemoteScoreFunction::drop(int64_t component, const std::string& why) {
   logger()->warn("batch {}: {}; left out for the rest of the batch", flight_.batch_id, why);
 }
 
-std::map<int64_t, torch::Tensor> RemoteScoreFunction::run_step(const torch::Tensor& x,
-                                                               int64_t timestep,
-                                                               const torch::Tensor& cond) {
-  tp::ScoreRequest req;
+std::map<int64_t, std::vector<float>> RemoteScoreFunction::run_step(const torch::Tensor& x,
+                                                                    int64_t timestep,
+                                                                    const torch::Tensor& cond) {
+  // One request object for the router's life: assign() reuses its buffers, so a step
+  // allocates nothing for the values it sends.
+  auto& req = step_request_;
   req.router_id = flight_.router_id;
   req.request_id = flight_.batch_id;
   req.step_index = flight_.step;
   req.timestep = static_cast<uint32_t>(timestep);
-  req.noisy_actions = to_vector(x);
-  req.action_dims = dims_of(x.sizes());
-  req.conditioning = to_vector(cond);
-  req.conditioning_dims = dims_of(cond.sizes());
+  assign_values(req.noisy_actions, x);
+  req.action_dims.assign(x.sizes().begin(), x.sizes().end());
+  assign_values(req.conditioning, cond);
+  req.conditioning_dims.assign(cond.sizes().begin(), cond.sizes().end());
   std::set<int64_t> targets = flight_.awaited;
   targets.insert(flight_.probes.begin(), flight_.probes.end());
   req.target_components.assign(targets.begin(), targets.end());
   flight_.numel = req.noisy_actions.size();
   flight_.answered.clear();
 
-  std::map<int64_t, torch::Tensor> got;
+  std::map<int64_t, std::vector<float>> got;
   if (flight_.awaited.empty()) {
     ++flight_.step;
     return got;
@@ -284,8 +283,7 @@ std::map<int64_t, torch::Tensor> RemoteScoreFunction::run_step(const torch::Tens
           flight_.versions[c] = r.parameter_version;
           flight_.answered.insert(c);
           last_received = std::max(last_received, item.received);
-          got[c] = torch::from_blob(const_cast<float*>(r.eps.data()), x.sizes(), torch::kFloat32)
-                       .clone();
+          got[c] = std::move(item.reply.eps);  // checked; the mailbox gave us the copy
           reply_times_[c].add(
               std::chrono::duration<double, std::micro>(item.received - sent).count());
           break;
@@ -360,45 +358,60 @@ torch::Tensor RemoteScoreFunction::compose_step(const torch::Tensor& x, int64_t 
                                                 const torch::Tensor& cond,
                                                 const policy::ComponentPlan& plan) {
   auto got = run_step(x, timestep, cond);
-  const size_t n = plan.components.size();
-  std::vector<torch::Tensor> eps(n);
-  std::vector<float> answered(n, 0.f);
+  const int64_t n = static_cast<int64_t>(plan.components.size());
+  const int64_t rows = x.size(0), chunk = x.numel() / std::max<int64_t>(rows, 1);
+  auto weights = plan.weights.to(torch::kFloat32).contiguous();
+  FDP_ASSERT(weights.dim() == 2 && weights.size(0) == rows && weights.size(1) == n,
+             "plan weights [{}] for {} rows and {} components", fmt::join(weights.sizes(), ","),
+             rows, n);
+  std::vector<float> w(weights.data_ptr<float>(), weights.data_ptr<float>() + rows * n);
+  std::vector<const float*> eps(n);
+  std::vector<char> answered(n, 0);
   bool all = true;
-  for (size_t i = 0; i < n; ++i) {
+  for (int64_t i = 0; i < n; ++i) {
     auto it = got.find(plan.components[i]);
-    if (it != got.end()) {
-      eps[i] = it->second;
-      answered[i] = 1.f;
-    } else {
-      eps[i] = torch::zeros_like(x);
-      all = false;
+    answered[i] = it != got.end();
+    all = all && answered[i];
+    eps[i] = answered[i] ? it->second.data() : nullptr;
+  }
+  const std::vector<float> zeros(all ? 0 : rows * chunk, 0.f);
+  if (!all) {
+    // Leave out what did not answer; a sample whose whole plan is gone is lost. The survivors'
+    // weights are rescaled to keep the row's total (softmax: 1) when renormalising.
+    for (int64_t i = 0; i < n; ++i) {
+      if (!answered[i]) eps[i] = zeros.data();
+    }
+    for (int64_t r = 0; r < rows; ++r) {
+      float total = 0.f, live = 0.f;
+      for (int64_t i = 0; i < n; ++i) {
+        total += w[r * n + i];
+        if (!answered[i]) w[r * n + i] = 0.f;
+        live += w[r * n + i];
+      }
+      if (live == 0.f) lost_rows_.insert(r);
+      const float scale = !renormalise_ ? 1.f : live != 0.f ? total / live : 0.f;
+      for (int64_t i = 0; i < n; ++i) w[r * n + i] *= scale;
     }
   }
-  if (all) return policy::compose(torch::stack(eps), plan.weights);
-  // Leave out what did not answer; a sample whose whole plan is gone is lost.
-  auto w = plan.weights * torch::tensor(answered).unsqueeze(0);
-  auto live_sum = w.sum(1);
-  auto lost = (live_sum == 0).nonzero().flatten();
-  for (int64_t i = 0; i < lost.numel(); ++i) lost_rows_.insert(lost[i].item<int64_t>());
-  if (renormalise_) {
-    auto scale =
-        torch::where(live_sum != 0, plan.weights.sum(1) / live_sum, torch::zeros_like(live_sum));
-    w = w * scale.unsqueeze(1);
-  }
-  return policy::compose(torch::stack(eps), w);
+  auto out = torch::empty(x.sizes(), torch::kFloat32);
+  policy::compose_into(eps.data(), n, w.data(), rows, chunk, out.data_ptr<float>());
+  return out;
 }
 
 torch::Tensor RemoteScoreFunction::operator()(const torch::Tensor& x, int64_t timestep,
                                               const torch::Tensor& cond,
                                               const std::vector<int64_t>& components) {
   auto got = run_step(x, timestep, cond);
-  std::vector<torch::Tensor> eps;
-  for (auto c : components) {
-    auto it = got.find(c);
-    if (it == got.end()) fail("component {} did not answer step {}", c, flight_.step - 1);
-    eps.push_back(it->second);
+  std::vector<int64_t> dims{static_cast<int64_t>(components.size())};
+  dims.insert(dims.end(), x.sizes().begin(), x.sizes().end());
+  auto out = torch::empty(dims, torch::kFloat32);
+  for (size_t i = 0; i < components.size(); ++i) {
+    auto it = got.find(components[i]);
+    if (it == got.end())
+      fail("component {} did not answer step {}", components[i], flight_.step - 1);
+    std::copy(it->second.begin(), it->second.end(), out.data_ptr<float>() + i * x.numel());
   }
-  return torch::stack(eps);
+  return out;
 }
 
 }  // namespace fdp::router

@@ -113,8 +113,9 @@ class RemoteScoreFunction : public policy::ScoreFunction {
 
  private:
   // Publishes the step and collects valid eps per component until all answered or deadline.
-  std::map<int64_t, torch::Tensor> run_step(const torch::Tensor& x, int64_t timestep,
-                                            const torch::Tensor& cond);
+  // (Each reply's eps as it arrived, [B, H, A] row-major.)
+  std::map<int64_t, std::vector<float>> run_step(const torch::Tensor& x, int64_t timestep,
+                                                 const torch::Tensor& cond);
   void drop(int64_t component, const std::string& why);
   // A reply to a readiness ping: its actor is ready.
   void ping_reply(const transport::ScoreReply& r);
@@ -144,7 +145,7 @@ class RemoteScoreFunction : public policy::ScoreFunction {
   std::vector<std::chrono::steady_clock::time_point> step_sent_;
   std::set<int64_t> lost_rows_;
   std::vector<std::string> events_;
-  std::vector<int64_t> action_dims_;
+  transport::ScoreRequest step_request_;  // reused: see run_step
 
   DropCounters drops_;
   log::Limit reply_log_;  // dropped replies: a peer can send them at will

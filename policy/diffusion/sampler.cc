@@ -6,6 +6,7 @@
 #include <set>
 
 #include "common/error.h"
+#include "policy/diffusion/compose.h"
 #include "policy/nn/stacked_layers.h"
 
 namespace fdp::policy {
@@ -52,18 +53,24 @@ torch::Tensor compose(const torch::Tensor& eps, const torch::Tensor& weights) {
   if (!loop) return (eps * weights.t().unsqueeze(-1).unsqueeze(-1)).sum(0);
   // The same sum as one loop (four operators otherwise, at every denoising step).
   const int64_t n = eps.size(0), b = eps.size(1), chunk = eps.size(2) * eps.size(3);
-  auto out = torch::zeros({b, eps.size(2), eps.size(3)}, torch::kFloat32);
-  const float *ep = eps.data_ptr<float>(), *wp = weights.data_ptr<float>();
-  float* op = out.data_ptr<float>();
+  auto out = torch::empty({b, eps.size(2), eps.size(3)}, torch::kFloat32);
+  std::vector<const float*> parts(n);
+  for (int64_t i = 0; i < n; ++i) parts[i] = eps.data_ptr<float>() + i * b * chunk;
+  compose_into(parts.data(), n, weights.data_ptr<float>(), b, chunk, out.data_ptr<float>());
+  return out;
+}
+
+void compose_into(const float* const* eps, int64_t n, const float* weights, int64_t rows,
+                  int64_t chunk, float* out) {
+  std::fill(out, out + rows * chunk, 0.f);
   for (int64_t i = 0; i < n; ++i) {
-    for (int64_t r = 0; r < b; ++r) {
-      const float w = wp[r * n + i];
-      const float* e = ep + (i * b + r) * chunk;
-      float* o = op + r * chunk;
+    for (int64_t r = 0; r < rows; ++r) {
+      const float w = weights[r * n + i];
+      const float* e = eps[i] + r * chunk;
+      float* o = out + r * chunk;
       for (int64_t j = 0; j < chunk; ++j) o[j] += w * e[j];
     }
   }
-  return out;
 }
 
 SeededNoise::SeededNoise(const std::vector<uint64_t>& seeds, const std::vector<int64_t>& counts)

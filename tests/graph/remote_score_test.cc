@@ -18,9 +18,10 @@ using namespace std::chrono_literals;
 constexpr uint64_t kHash = 0xabcdef;
 const std::string kRouter = "router-test";
 
-tp::ComponentAnnouncement announcement(uint64_t version, const std::string& actor = "actor0-test") {
+tp::ComponentAnnouncement announcement(uint64_t version, const std::string& actor = "actor0-test",
+                                       uint32_t component = 0) {
   tp::ComponentAnnouncement a;
-  a.component_index = 0;
+  a.component_index = component;
   a.architecture_hash = kHash;
   a.parameter_version = version;
   a.state = tp::ComponentState::kServing;
@@ -29,12 +30,12 @@ tp::ComponentAnnouncement announcement(uint64_t version, const std::string& acto
 }
 
 tp::ScoreReply reply(uint64_t batch, uint32_t step, uint64_t version, const torch::Tensor& x,
-                     float value) {
+                     float value, uint32_t component = 0) {
   tp::ScoreReply r;
   r.router_id = kRouter;
   r.request_id = batch;
   r.step_index = step;
-  r.component_index = 0;
+  r.component_index = component;
   r.parameter_version = version;
   r.eps.assign(x.numel(), value);
   r.eps_dims.assign(x.sizes().begin(), x.sizes().end());
@@ -44,10 +45,10 @@ tp::ScoreReply reply(uint64_t batch, uint32_t step, uint64_t version, const torc
 struct Fixture {
   std::shared_ptr<tp::Participant> participant;
   ReplyMailbox mailbox;
-  ComponentRegistry registry{{kHash}};
+  ComponentRegistry registry;
   std::unique_ptr<RemoteScoreFunction> score;
   torch::Tensor x = torch::zeros({1, 16, 4}), cond = torch::zeros({1, 8});
-  Fixture() {
+  explicit Fixture(size_t components = 1) : registry(std::vector<uint64_t>(components, kHash)) {
     tp::ParticipantOptions o;
     o.topic_prefix = fmt::format("p{}_remote_score_", getpid());
     participant = tp::make_participant(tp::Vendor::kCycloneDds, 121, o);
@@ -94,6 +95,42 @@ TEST(remote_score, replies_older_than_announced_or_changing_version_are_stale) {
   f.mailbox.push(reply(3, 1, 7, f.x, 0.25f));  // not the version this batch began with
   EXPECT_THROW((*f.score)(f.x, 9, f.cond, {0}), std::exception);
   EXPECT_EQ(f.score->drops().stale_version, 2u);
+}
+
+// The composed score is sum_i w_i eps_i over the replies, and when a component does not answer
+// the others' weights are rescaled to keep each row's total; a row whose plan only had the
+// missing component is lost. Closed-form values: eps 0.4 and -0.2 everywhere.
+TEST(remote_score, composes_the_replies_and_rescales_the_survivors_of_a_missing_component) {
+  Fixture f(2);
+  const auto x = torch::zeros({2, 16, 4});
+  const auto cond = torch::zeros({2, 8});
+  f.registry.on_announcement(announcement(5, "actor0-test", 0), tp::SampleInfo{});
+  f.registry.on_announcement(announcement(5, "actor1-test", 1), tp::SampleInfo{});
+  policy::ComponentPlan plan{{0, 1}, torch::tensor({0.25f, 0.75f, 0.5f, 0.5f}).reshape({2, 2})};
+
+  f.score->begin(7, {0, 1}, std::chrono::steady_clock::now() + 10s);
+  f.mailbox.push(reply(7, 0, 5, x, 0.4f, 0));
+  f.mailbox.push(reply(7, 0, 5, x, -0.2f, 1));
+  auto both = f.score->compose_step(x, 10, cond, plan);
+  ASSERT_EQ(both.sizes(), x.sizes());
+  EXPECT_NEAR(both[0].max().item<float>(), 0.25f * 0.4f - 0.75f * 0.2f, 1e-7);
+  EXPECT_NEAR(both[0].min().item<float>(), 0.25f * 0.4f - 0.75f * 0.2f, 1e-7);
+  EXPECT_NEAR(both[1].max().item<float>(), 0.5f * 0.4f - 0.5f * 0.2f, 1e-7);
+  EXPECT_TRUE(f.score->lost_rows().empty());
+
+  // Component 1 drains during the next batch: row 0 keeps 0.25 + 0.75 on component 0.
+  policy::ComponentPlan lopsided{{0, 1}, torch::tensor({0.25f, 0.75f, 0.f, 1.f}).reshape({2, 2})};
+  f.score->begin(8, {0, 1}, std::chrono::steady_clock::now() + 10s);
+  f.mailbox.push(reply(8, 0, 5, x, 0.4f, 0));
+  tp::ComponentAnnouncement gone = announcement(5, "actor1-test", 1);
+  gone.state = tp::ComponentState::kDraining;
+  f.registry.on_announcement(gone, tp::SampleInfo{});
+  auto one = f.score->compose_step(x, 10, cond, lopsided);
+  EXPECT_EQ(f.score->dropped(), std::set<int64_t>{1});
+  EXPECT_NEAR(one[0].min().item<float>(), 0.4f, 1e-7);
+  EXPECT_NEAR(one[0].max().item<float>(), 0.4f, 1e-7);
+  EXPECT_EQ(one[1].abs().max().item<float>(), 0.f) << "row 1 had only component 1";
+  EXPECT_EQ(f.score->lost_rows(), std::set<int64_t>{1});
 }
 
 // Replies nobody waits for (an idle router; any peer may publish them) are held up to
