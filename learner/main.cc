@@ -128,6 +128,15 @@ int main(int argc, char** argv) {
   success_plot->add_option("--json", plot.reports, "eval --json reports, comma-separated")
       ->required();
   success_plot->add_option("--labels", plot.labels, "one label per report, comma-separated");
+  auto* results_plot = app.add_subcommand(
+      "plot-results", "one row of experiment tables (results.py JSON) across their columns as PNG");
+  results_plot
+      ->add_option("--json", plot.reports,
+                   "tables written by bench/experiments/results.py, comma-separated")
+      ->required();
+  results_plot->add_option("--labels", plot.labels, "one label per table, comma-separated");
+  results_plot->add_option("--row", plot.row, "the row: mean (over tasks, default) or a task");
+  results_plot->add_option("--title", plot.title, "the chart's title (default: the first table's)");
   auto* weights_plot = app.add_subcommand(
       "plot-weights", "router weight of each component over one episode (in process) as PNG");
   weights_plot->add_option("--checkpoint", plot.checkpoint, "checkpoint")->required();
@@ -138,7 +147,7 @@ int main(int argc, char** argv) {
   router_plot
       ->add_option("--json", plot.reports, "fdp_learner eval --json reports, comma-separated")
       ->required();
-  for (auto* cmd : {loss_plot, success_plot, weights_plot, router_plot})
+  for (auto* cmd : {loss_plot, success_plot, results_plot, weights_plot, router_plot})
     cmd->add_option("--out", plot.out, "PNG to write")->required();
 
   return fdp::program::run(app, argc, argv, [&]() -> int {
@@ -152,6 +161,7 @@ int main(int argc, char** argv) {
     if (*eval_cmd) return cli::eval(eval);
     if (*loss_plot) return cli::plot_loss(plot);
     if (*success_plot) return cli::plot_success(plot);
+    if (*results_plot) return cli::plot_results(plot);
     if (*weights_plot) return cli::plot_weights(plot);
     if (*router_plot) return cli::plot_router(plot);
     return 0;

@@ -355,6 +355,70 @@ BarChart success_chart(const std::vector<std::string>& reports,
   return chart;
 }
 
+BarChart results_chart(const std::vector<std::string>& tables,
+                       const std::vector<std::string>& labels, const std::string& row) {
+  constexpr size_t kMaxColumns = 256;  // a table is a file: bound what it sizes
+  if (tables.empty()) fail("plot-results: no results tables given");
+  if (!labels.empty() && labels.size() != tables.size()) {
+    fail("plot-results: {} labels for {} tables (give one label per table, or none)", labels.size(),
+         tables.size());
+  }
+  BarChart chart;
+  chart.y_label = row == "mean" ? "success rate, mean over tasks (+- s.e. over seeds)"
+                                : fmt::format("success rate on {} (+- s.e. over seeds)", row);
+  const double none = std::numeric_limits<double>::quiet_NaN();
+  std::vector<std::map<std::string, std::pair<double, double>>> per_table;
+  for (size_t i = 0; i < tables.size(); ++i) {
+    const auto& path = tables[i];
+    const auto j = json::read_file(path, "results table");
+    if (!j.is_object() || !j.contains("groups") || !j["groups"].is_object()) {
+      fail(
+          "results table {}: no \"groups\" object (tables come from "
+          "bench/experiments/results.py table)",
+          path);
+    }
+    const auto& groups = j["groups"];
+    if (groups.size() > kMaxColumns)
+      fail("results table {}: {} columns, more than {}", path, groups.size(), kMaxColumns);
+    if (i == 0) chart.title = json::get_or<std::string>(j, "title", path, "results table " + path);
+    std::map<std::string, std::pair<double, double>> cells;
+    for (const auto& [column, g] : groups.items()) {
+      const std::string where = fmt::format("results table {}: column '{}'", path, column);
+      if (!g.is_object()) fail("{}: not an object", where);
+      if (std::find(chart.categories.begin(), chart.categories.end(), column) ==
+          chart.categories.end())
+        chart.categories.push_back(column);
+      if (!g.contains(row)) continue;
+      const std::string cell = fmt::format("{}, row '{}'", where, row);
+      const double mean = json::get<double>(g[row], "mean", cell);
+      const double se = json::get_or<double>(g[row], "se", none, cell);
+      if (std::isfinite(mean) && (mean < 0 || mean > 1))
+        fail("{}: mean {} is not a success rate in [0, 1]", cell, mean);
+      if (std::isfinite(se) && (se < 0 || se > 1))
+        fail("{}: standard error {} is not in [0, 1]", cell, se);
+      cells[column] = {mean, se};
+    }
+    per_table.push_back(std::move(cells));
+    chart.groups.push_back(i < labels.size() ? labels[i] : path);
+  }
+  if (std::all_of(per_table.begin(), per_table.end(), [](const auto& t) { return t.empty(); }))
+    fail("plot-results: no column of {} has a row '{}'", fmt::join(tables, ", "), row);
+  for (const auto& cells : per_table) {
+    std::vector<double> v, lo, hi;
+    for (const auto& column : chart.categories) {
+      auto it = cells.find(column);
+      const auto [mean, se] = it == cells.end() ? std::pair{none, none} : it->second;
+      v.push_back(mean);
+      lo.push_back(std::isfinite(se) ? std::max(0.0, mean - se) : none);
+      hi.push_back(std::isfinite(se) ? std::min(1.0, mean + se) : none);
+    }
+    chart.values.push_back(v);
+    chart.lower.push_back(lo);
+    chart.upper.push_back(hi);
+  }
+  return chart;
+}
+
 Heatmap router_heatmap(const std::vector<std::string>& reports) {
   constexpr int kMaxHeatmapComponents = 1024;
   static const std::string kPrefix = "router_weight.";

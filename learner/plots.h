@@ -3,6 +3,7 @@
 //   - training loss and validation MSE against the step (from a --metrics JSON-lines log);
 //   - the router weight of each component over one episode;
 //   - per-task success rates with 95% Wilson intervals, one bar per report (FDP vs DP...);
+//   - one row of experiment tables (bench/experiments/results.py) across their columns;
 //   - a task x component heatmap of mean router weights (from evaluation reports);
 //   - distributions (benchmarks' latencies) as percentile curves.
 // Files are written atomically (temporary file, then rename).
@@ -63,6 +64,12 @@ LineChart loss_chart(const std::string& metrics_jsonl);
 // Per-task success of evaluation reports (fdp_learner eval / fdp_sim eval --json).
 BarChart success_chart(const std::vector<std::string>& report_json,
                        const std::vector<std::string>& labels);
+// One row ("mean": the mean over tasks, or a task) of experiment tables written by
+// bench/experiments/results.py (JSON: "groups" {column: {row: {"mean", "se"}}}), one bar per
+// column and table, error bars ± one standard error over training seeds. A column without the
+// row (a task not yet seen at that stage) has no bar.
+BarChart results_chart(const std::vector<std::string>& table_json,
+                       const std::vector<std::string>& labels, const std::string& row);
 // Distributions (latencies): each set's sorted samples against their percentile, the Hazen
 // position 100 (i + 0.5) / n of the i-th smallest; log y. An empty set (not measured) is left out.
 LineChart quantile_chart(std::string title, std::string y_label,

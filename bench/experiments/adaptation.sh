@@ -3,7 +3,7 @@
 # 25 demos, multitask.sh's checkpoint of the same seed) adapted to 4 new tasks x 10 demos with
 # each strategy, then evaluated on the new tasks and on the base's tasks (held-out seeds); and
 # new-component and full again with a replay buffer of 5 demos of every base task.
-#   bench/experiments/adaptation.sh   -> docs/results/adaptation.{md,json} (+ .base_tasks.json)
+#   bench/experiments/adaptation.sh   -> docs/results/adaptation.{md,json,png} (+ .base_tasks.json)
 #   NEW_TASKS=... NEW_DEMOS=10 ADAPT_STEPS=3000 REPLAY_DEMOS=5 SEEDS="1" to change the protocol
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 SEEDS=${SEEDS:-1} exp_protocol
@@ -86,3 +86,5 @@ python3 "$exp_root/bench/experiments/results.py" table --md "$out.old.md" --json
   printf '%s\n' "${fractions[@]}"
 } >> "$out.md"
 rm -f "$out.old.md"
+exp_plot_table "$out.png" "Adaptation to new tasks: mean over the new and over the base tasks" \
+  "new tasks,base tasks afterwards" "$out.json" "$out.base_tasks.json"

@@ -2,7 +2,7 @@
 # Component count: FDP with K = 2..6 components of the shipped size (mlp width 128, depth 3: a
 # fixed budget per component, so the total grows with K) on the multitask set, evaluated on
 # held-out seeds. The paper finds success flat after K = 4.
-#   bench/experiments/components.sh   -> docs/results/components.{md,json}
+#   bench/experiments/components.sh   -> docs/results/components.{md,json,png}
 #   KS="2 3 4 5 6" SEEDS="1" to change the sweep
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 SEEDS=${SEEDS:-1} exp_protocol
@@ -39,3 +39,4 @@ python3 "$exp_root/bench/experiments/results.py" table --md "$out.md" --json "$o
   --note "$(exp_machine); \`bench/experiments/components.sh\`, $((SECONDS - t0)) s wall for this invocation (cached runs cost nothing)." \
   --note "\`${shipped#$exp_root/}\` with K copies of its component ($(grep -m1 '^components ' "$shipped" | sed 's/components //')); $steps steps at the config's batch; training seeds $seeds; $demos demos per task; $episodes held-out episodes per task and seed." \
   "${groups[@]}"
+exp_plot_table "$out.png" "Component count: mean over tasks" "FDP with K components" "$out.json"

@@ -3,7 +3,7 @@
 # new task at a time, each added as one new component (new-component adaptation, the earlier
 # components frozen), up to 12 components; after every stage every task seen so far is evaluated
 # on held-out seeds. Two arms: without replay, and with a buffer of 5 demos of every earlier task.
-#   bench/experiments/continual.sh   -> docs/results/continual.{md,json} (+ continual.replay.*)
+#   bench/experiments/continual.sh   -> docs/results/continual.{md,json,png} (+ continual.replay.*)
 #   BASE_TASKS=... ADDED_TASKS=... STAGE_STEPS=2000 REPLAY_DEMOS=5 to change the protocol
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 SEEDS=${SEEDS:-1} TASKS=${BASE_TASKS:-reach,push,drawer-open,button-press} exp_protocol
@@ -64,3 +64,6 @@ for arm in none replay; do
     --note "Stage 0: \`${config#$exp_root/}\` on $tasks ($demos demos each, $steps steps). Stage i adds task i of $added ($demos demos, $stage_steps steps of new-component adaptation). Each column: every task seen so far; training seeds $seeds; $episodes held-out episodes per task and seed; the mean row is over the tasks seen by then." \
     "${groups[@]}"
 done
+exp_plot_table "$results/continual.png" "Continual: mean over the tasks seen after each stage" \
+  "no replay,replay of $replay_demos demos" \
+  "$results/continual.json" "$results/continual.replay.json"

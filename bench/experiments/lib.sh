@@ -9,6 +9,7 @@
 #   exp_protocol                   the shared protocol's settings and datasets (see below)
 #   exp_train_seconds DATA STEPS "SEEDS" CONFIG...  -> wall seconds of those finished runs, summed
 #   exp_plot_pooled OUT.png "LABEL,..." "REPORTS..." ...  -> success plot, each group pooled
+#   exp_plot_table OUT.png TITLE "LABEL,..." TABLE.json ...  -> the tables' mean row, their columns
 #
 # A run's key is a hash of what defines it: the config (comments aside), the datasets (by how
 # they were collected: task, count, flags; a dataset from elsewhere by its bytes), the steps and
@@ -287,4 +288,10 @@ exp_plot_pooled() {  # OUT.png "LABEL A,LABEL B" "reports of A" "reports of B" .
   done
   "$fdp_learner" plot-success --json "$(IFS=,; echo "${pooled[*]}")" --labels "$labels" --out "$png"
   rm -f "${pooled[@]}"
+}
+
+exp_plot_table() {  # OUT.png TITLE "LABEL A,LABEL B" A.json B.json ...: tables from results.py
+  local png=$1 title=$2 labels=$3; shift 3
+  "$fdp_learner" plot-results --json "$(IFS=,; echo "$*")" --labels "$labels" --title "$title" \
+    --out "$png"
 }

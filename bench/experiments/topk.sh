@@ -5,7 +5,7 @@
 # same for FDP K=4 trained with component dropout 0.5 (configs/fdp_k4_dropout.pbtxt, seeds
 # $DROPOUT_SEEDS, default 1; DROPOUT_SEEDS="" leaves that arm out), so that subsets of
 # components were trained as policies.
-#   bench/experiments/topk.sh   -> docs/results/topk.{md,json}
+#   bench/experiments/topk.sh   -> docs/results/topk.{md,json,png}
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 exp_protocol
 fdp_config=${FDP_CONFIG:-$exp_root/learner/configs/fdp_k4.pbtxt}
@@ -62,3 +62,4 @@ python3 "$exp_root/bench/experiments/results.py" table --md "$out.md" --json "$o
   echo "|---|---|"
   printf '%s\n' "${latency_rows[@]}"
 } >> "$out.md"
+exp_plot_table "$out.png" "Top-k of K=4 at inference: mean over tasks" "FDP K=4" "$out.json"

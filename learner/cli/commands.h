@@ -59,11 +59,12 @@ int eval(EvalArgs& args);
 
 // plot-loss, plot-success, plot-weights, plot-router: one PNG at `out`.
 struct PlotArgs {
-  std::string out, metrics, reports, labels, checkpoint, task;
+  std::string out, metrics, reports, labels, checkpoint, task, row = "mean", title;
   uint64_t seed = data::kFirstEvalSeed;
 };
 int plot_loss(const PlotArgs& args);
 int plot_success(const PlotArgs& args);
+int plot_results(const PlotArgs& args);
 int plot_weights(const PlotArgs& args);
 int plot_router(const PlotArgs& args);
 

@@ -24,6 +24,13 @@ int plot_success(const PlotArgs& a) {
   return wrote(a);
 }
 
+int plot_results(const PlotArgs& a) {
+  auto chart = plot::results_chart(split_list(a.reports), split_list(a.labels), a.row);
+  if (!a.title.empty()) chart.title = a.title;
+  plot::write_bar_chart(a.out, chart);
+  return wrote(a);
+}
+
 int plot_weights(const PlotArgs& a) {
   write_router_weights_plot(a.checkpoint, sim::load_task(a.task), a.seed, a.out);
   return wrote(a);

@@ -29,9 +29,10 @@ LENGTHS="40 60" SEEDS=1 run length.sh
 run continual.sh
 run router.sh
 run specialisation.sh
-for f in multitask.md multitask.json multitask.png topk.md topk.json adaptation.md adaptation.json \
-  components.md components.json length.md length.json continual.md continual.json \
-  continual.replay.md continual.replay.json router_heatmap_seed1.png router_weights_reach.png \
+for f in multitask.md multitask.json multitask.png topk.md topk.json topk.png adaptation.md \
+  adaptation.json adaptation.png components.md components.json components.png length.md \
+  length.json continual.md continual.json continual.replay.md continual.replay.json continual.png \
+  router_heatmap_seed1.png router_weights_reach.png \
   specialisation.steps40.md specialisation.steps40.json \
   router_heatmap_lambda0.1_seed1.steps40.png; do
   [ -s "$RESULTS_DIR/$f" ] || { echo "FAIL: $f missing"; exit 1; }

@@ -226,6 +226,66 @@ TEST(Plots, SuccessChartCountsEveryTaskOfEveryReport) {
   fs::remove(png);
 }
 
+// An experiment table's row across its columns: the values and ± s.e. the JSON holds, clipped
+// to [0, 1]; a column or table without the row has no bar (a row no table has is refused); a
+// malformed table is refused by name.
+TEST(Plots, ResultsChartDrawsOneRowOfExperimentTables) {
+  const auto a = temp("continual.json").string(), b = temp("continual.replay.json").string();
+  std::ofstream(a) << R"({"title": "Continual", "groups": {
+    "stage 0": {"reach": {"mean": 0.9, "se": 0.2}, "mean": {"mean": 0.6, "se": 0.02}},
+    "stage 1": {"reach": {"mean": 0.0, "se": 0.0}, "mean": {"mean": 0.25, "se": null}}}})";
+  std::ofstream(b) << R"({"title": "Continual, replay", "groups": {
+    "stage 0": {"mean": {"mean": 0.6, "se": 0.02}},
+    "stage 1": {"mean": {"mean": 0.55, "se": 0.04}}}})";
+  auto chart = results_chart({a, b}, {"no replay", "replay"}, "mean");
+  EXPECT_EQ(chart.title, "Continual");
+  EXPECT_EQ(chart.categories, (std::vector<std::string>{"stage 0", "stage 1"}));
+  EXPECT_EQ(chart.groups, (std::vector<std::string>{"no replay", "replay"}));
+  EXPECT_EQ(chart.values[0], (std::vector<double>{0.6, 0.25}));
+  EXPECT_EQ(chart.values[1], (std::vector<double>{0.6, 0.55}));
+  EXPECT_NEAR(chart.lower[1][1], 0.51, 1e-12);
+  EXPECT_NEAR(chart.upper[1][1], 0.59, 1e-12);
+  EXPECT_TRUE(std::isnan(chart.lower[0][1])) << "no standard error: no error bar";
+  auto reach = results_chart({a, b}, {}, "reach");
+  EXPECT_EQ(reach.groups, (std::vector<std::string>{a, b}));
+  EXPECT_NEAR(reach.upper[0][0], 1.0, 1e-12) << "0.9 + 0.2 clipped to a rate";
+  EXPECT_NEAR(reach.lower[0][0], 0.7, 1e-12);
+  EXPECT_TRUE(std::isnan(reach.values[1][0])) << "b has no reach row: not measured, not 0";
+  const auto png = temp("results.png").string();
+  write_bar_chart(png, chart);
+  const cv::Mat img = cv::imread(png);
+  ASSERT_FALSE(img.empty());
+  Frame f;
+  f.bottom = 110;
+  f.x1 = 2;
+  EXPECT_TRUE(has_colour_near(img, f.px(1.6), f.py(0.5), 1, 0));   // stage 1, replay: 0.55
+  EXPECT_FALSE(has_colour_near(img, f.px(1.2), f.py(0.3), 0, 0));  // stage 1, no replay: 0.25
+  EXPECT_TRUE(has_colour_near(img, f.px(1.2), f.py(0.2), 0, 0));
+
+  auto refused = [&](const std::string& text, const std::string& row, const std::string& says) {
+    const auto bad = temp("bad.json").string();
+    std::ofstream(bad) << text;
+    try {
+      results_chart({bad}, {}, row);
+      ADD_FAILURE() << "accepted " << text;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(bad), std::string::npos) << e.what();
+    }
+    fs::remove(bad);
+  };
+  refused(R"({"title": "x"})", "mean", "no \"groups\"");
+  refused(R"({"groups": {"K=2": {"mean": {"mean": 1.5}}}})", "mean", "column 'K=2', row 'mean'");
+  refused(R"({"groups": {"K=2": {"mean": {"mean": "high"}}}})", "mean", "column 'K=2'");
+  refused(R"({"groups": {"K=2": {"mean": {"mean": 0.5, "se": -1}}}})", "mean", "standard error");
+  refused(R"({"groups": {"K=2": {"mean": {"mean": 0.5}}}})", "push", "has a row 'push'");
+  refused(R"({"groups": {"K=2": )", "mean", "results table");
+  EXPECT_THROW(results_chart({a, b}, {"one"}, "mean"), Error);
+  fs::remove(a);
+  fs::remove(b);
+  fs::remove(png);
+}
+
 TEST(Plots, RouterWeightsOfAnEpisodeFromTheCli) {
   auto config =
       policy::load_config(std::string(FDP_SOURCE_DIR) + "/learner/configs/fdp_k4_ci.pbtxt");
