@@ -16,6 +16,10 @@
       H(mean over tasks of w_task) - mean over tasks of H(w_task) in nats (0: every task gets
       the same weights; ln K at most) and the largest mean weight; prints
       "I ± se | max w" over the reports (one per training seed).
+  results.py budget RUNS_DIR
+      The wall time of every finished run archived in RUNS_DIR (docs/results/runs): a
+      Markdown table of seconds summed per kind of run (training by config, steps and
+      dataset count; adaptation by mode, steps and replay; evaluations), with run counts.
 
 Python's standard library only (Debian's python3)."""
 import json
@@ -183,6 +187,43 @@ def routing(argv):
     print(f"{spread} | {max(peaks):.2f}")
 
 
+def budget(argv):
+    import os
+    if len(argv) != 1:
+        sys.exit("usage: results.py budget RUNS_DIR")
+    root = argv[0]
+    rows, total = {}, [0, 0]
+    for sub in ("runs", "evals"):
+        base = os.path.join(root, sub)
+        for key in sorted(os.listdir(base)) if os.path.isdir(base) else []:
+            d = os.path.join(base, key)
+            if not os.path.exists(os.path.join(d, "done")):
+                continue
+            lines = open(os.path.join(d, "spec")).read().splitlines()
+            spec = dict(l.split(" ", 1) for l in lines[1:] if " " in l)
+            seconds = int(open(os.path.join(d, "seconds")).read().split()[0])
+            data = spec.get("data", "")
+            if lines[0] == "train":
+                what = "train %s, %s steps, %d datasets%s" % (
+                    os.path.basename(spec["config"]), spec["steps"], len(data.split(",")),
+                    " (images)" if "images" in data else "")
+            elif lines[0] == "adapt":
+                what = "adapt %s, %s steps%s" % (spec["mode"], spec["steps"],
+                                                  ", replay" if spec.get("replay") else "")
+            else:
+                what = "eval" + (" " + spec["flags"] if spec.get("flags") else "")
+            row = rows.setdefault(what, [0, 0])
+            row[0] += seconds
+            row[1] += 1
+            total[0] += seconds
+            total[1] += 1
+    print("| runs | count | seconds (sum) | hours |")
+    print("|---|---|---|---|")
+    for what, (sec, n) in sorted(rows.items()):
+        print("| %s | %d | %d | %.2f |" % (what, n, sec, sec / 3600))
+    print("| **all** | **%d** | **%d** | **%.2f** |" % (total[1], total[0], total[0] / 3600))
+
+
 def finite(value):
     """NaN (e.g. the standard error of one seed) is not JSON: null."""
     if isinstance(value, float) and not math.isfinite(value):
@@ -202,7 +243,8 @@ def write_json(out, value):
 
 
 if __name__ == "__main__":
-    commands = {"table": table, "pool": pool, "select": select, "routing": routing}
+    commands = {"table": table, "pool": pool, "select": select, "routing": routing,
+                "budget": budget}
     if len(sys.argv) < 2 or sys.argv[1] not in commands:
         sys.exit(__doc__)
     commands[sys.argv[1]](sys.argv[2:])
