@@ -115,6 +115,15 @@ for f in sorted(os.listdir(before)):
     assert a["groups"] == b["groups"], (f, a["groups"], b["groups"])
 print("archive ok")
 PY
+# The budget counts every archived run once: 12 trainings, 22 adaptations, and the evaluations.
+python3 "$src/bench/experiments/results.py" budget "$FDP_EXPERIMENT_ARCHIVE" > "$work/budget.md"
+runs=$(find "$FDP_EXPERIMENT_ARCHIVE" -name done | wc -l)
+grep -qE "^\| \*\*all\*\* \| \*\*$runs\*\* \|" "$work/budget.md" ||
+  { cat "$work/budget.md"; echo "FAIL: budget should count the $runs archived runs"; exit 1; }
+[ "$(awk -F'|' '/^\| train /{n += $3} END {print n}' "$work/budget.md")" = 12 ] ||
+  { cat "$work/budget.md"; echo "FAIL: budget should count 12 trainings"; exit 1; }
+[ "$(awk -F'|' '/^\| adapt /{n += $3} END {print n}' "$work/budget.md")" = 22 ] ||
+  { cat "$work/budget.md"; echo "FAIL: budget should count 22 adaptations"; exit 1; }
 "$src/bench/experiments/router.sh" >> "$work/fourth.log" 2>&1 || { cat "$work/fourth.log"; exit 1; }
 [ "$(grep -cE "\] train " "$work/fourth.log")" = 1 ] || { cat "$work/fourth.log"; echo "FAIL: router.sh should train its one plotted run"; exit 1; }
 if grep -E "\] (adapt|eval) " "$work/fourth.log"; then echo "FAIL: re-ran archived work"; exit 1; fi
