@@ -41,6 +41,18 @@ bool has_colour_near(const cv::Mat& img, int x, int y, size_t series, int radius
   return false;
 }
 
+// A bar chart drawn to a PNG and read back, and the frame write_bar_chart draws it in.
+cv::Mat drawn(const BarChart& chart, const fs::path& png) {
+  write_bar_chart(png.string(), chart);
+  return cv::imread(png.string());
+}
+Frame bar_frame(const BarChart& chart) {
+  Frame f;
+  f.bottom = 110;
+  f.x1 = double(chart.categories.size());
+  return f;
+}
+
 TEST(Confidence, WilsonIntervalMatchesTheClosedForm) {
   // (p + z²/2n ± z sqrt(p(1-p)/n + z²/4n²)) / (1 + z²/n), z = 1.96.
   auto [lo, hi] = wilson_interval(5, 10);
@@ -206,14 +218,11 @@ TEST(Plots, SuccessChartCountsEveryTaskOfEveryReport) {
   EXPECT_EQ(chart.values[1][1], 0.5);
   EXPECT_NEAR(chart.lower[1][1], 0.2366, 1e-4);
   EXPECT_NEAR(chart.upper[1][1], 0.7634, 1e-4);
-  const auto png = temp("success.png").string();
-  write_bar_chart(png, chart);
-  const cv::Mat img = cv::imread(png);
+  const auto png = temp("success.png");
+  const cv::Mat img = drawn(chart, png);
   ASSERT_FALSE(img.empty());
   // Bars: group g of category c spans [c + 0.1 + 0.4 g, c + 0.1 + 0.4 (g + 1)) in data units.
-  Frame f;
-  f.bottom = 110;
-  f.x1 = 2;
+  const Frame f = bar_frame(chart);
   EXPECT_TRUE(has_colour_near(img, f.px(0.2), f.py(0.4), 0, 0));    // reach, FDP: 0.8 high
   EXPECT_TRUE(has_colour_near(img, f.px(1.6), f.py(0.25), 1, 0));   // door-open, DP: 0.5
   EXPECT_FALSE(has_colour_near(img, f.px(1.25), f.py(0.3), 0, 0));  // door-open FDP ends at 0.2
@@ -251,13 +260,10 @@ TEST(Plots, ResultsChartDrawsOneRowOfExperimentTables) {
   EXPECT_NEAR(reach.upper[0][0], 1.0, 1e-12) << "0.9 + 0.2 clipped to a rate";
   EXPECT_NEAR(reach.lower[0][0], 0.7, 1e-12);
   EXPECT_TRUE(std::isnan(reach.values[1][0])) << "b has no reach row: not measured, not 0";
-  const auto png = temp("results.png").string();
-  write_bar_chart(png, chart);
-  const cv::Mat img = cv::imread(png);
+  const auto png = temp("results.png");
+  const cv::Mat img = drawn(chart, png);
   ASSERT_FALSE(img.empty());
-  Frame f;
-  f.bottom = 110;
-  f.x1 = 2;
+  const Frame f = bar_frame(chart);
   EXPECT_TRUE(has_colour_near(img, f.px(1.6), f.py(0.5), 1, 0));   // stage 1, replay: 0.55
   EXPECT_FALSE(has_colour_near(img, f.px(1.2), f.py(0.3), 0, 0));  // stage 1, no replay: 0.25
   EXPECT_TRUE(has_colour_near(img, f.px(1.2), f.py(0.2), 0, 0));
