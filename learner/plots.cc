@@ -311,14 +311,27 @@ LineChart loss_chart(const std::string& metrics_jsonl) {
   return chart;
 }
 
+namespace {
+// One legend entry per input file: its label, or its path when no labels are given.
+std::vector<std::string> group_names(const char* command, const std::vector<std::string>& inputs,
+                                     const std::vector<std::string>& labels, const char* what) {
+  if (!labels.empty() && labels.size() != inputs.size()) {
+    fail("{}: {} labels for {} {} (give one label per {}, or none)", command, labels.size(),
+         inputs.size(), what, what);
+  }
+  return labels.empty() ? inputs : labels;
+}
+void add_category(BarChart& chart, const std::string& name) {
+  if (std::find(chart.categories.begin(), chart.categories.end(), name) == chart.categories.end())
+    chart.categories.push_back(name);
+}
+}  // namespace
+
 BarChart success_chart(const std::vector<std::string>& reports,
                        const std::vector<std::string>& labels) {
   if (reports.empty()) fail("plot-success: no evaluation reports given");
-  if (!labels.empty() && labels.size() != reports.size()) {
-    fail("plot-success: {} labels for {} reports (give one label per report, or none)",
-         labels.size(), reports.size());
-  }
   BarChart chart;
+  chart.groups = group_names("plot-success", reports, labels, "reports");
   chart.title = "success rate per task (95% Wilson intervals)";
   chart.y_label = "success rate";
   std::vector<std::map<std::string, std::pair<long, long>>> per_report;
@@ -328,12 +341,9 @@ BarChart success_chart(const std::vector<std::string>& reports,
     if (file.tasks.empty()) fail("evaluation report {}: no tasks", reports[r]);
     for (const auto& t : file.tasks) {
       tasks[t.task] = {long(t.successes), long(t.episodes)};
-      if (std::find(chart.categories.begin(), chart.categories.end(), t.task) ==
-          chart.categories.end())
-        chart.categories.push_back(t.task);
+      add_category(chart, t.task);
     }
     per_report.push_back(std::move(tasks));
-    chart.groups.push_back(r < labels.size() ? labels[r] : reports[r]);
   }
   // A task a report did not evaluate (or whose episodes all failed to run) has no bar: NaN.
   const double none = std::numeric_limits<double>::quiet_NaN();
@@ -358,12 +368,10 @@ BarChart success_chart(const std::vector<std::string>& reports,
 BarChart results_chart(const std::vector<std::string>& tables,
                        const std::vector<std::string>& labels, const std::string& row) {
   constexpr size_t kMaxColumns = 256;  // a table is a file: bound what it sizes
+  constexpr size_t kMaxName = 200;     // a column name is drawn on a canvas its length sizes
   if (tables.empty()) fail("plot-results: no results tables given");
-  if (!labels.empty() && labels.size() != tables.size()) {
-    fail("plot-results: {} labels for {} tables (give one label per table, or none)", labels.size(),
-         tables.size());
-  }
   BarChart chart;
+  chart.groups = group_names("plot-results", tables, labels, "tables");
   chart.y_label = row == "mean" ? "success rate, mean over tasks (+- s.e. over seeds)"
                                 : fmt::format("success rate on {} (+- s.e. over seeds)", row);
   const double none = std::numeric_limits<double>::quiet_NaN();
@@ -383,11 +391,13 @@ BarChart results_chart(const std::vector<std::string>& tables,
     if (i == 0) chart.title = json::get_or<std::string>(j, "title", path, "results table " + path);
     std::map<std::string, std::pair<double, double>> cells;
     for (const auto& [column, g] : groups.items()) {
+      if (column.size() > kMaxName) {
+        fail("results table {}: a column name of {} bytes, more than {}", path, column.size(),
+             kMaxName);
+      }
       const std::string where = fmt::format("results table {}: column '{}'", path, column);
       if (!g.is_object()) fail("{}: not an object", where);
-      if (std::find(chart.categories.begin(), chart.categories.end(), column) ==
-          chart.categories.end())
-        chart.categories.push_back(column);
+      add_category(chart, column);
       if (!g.contains(row)) continue;
       const std::string cell = fmt::format("{}, row '{}'", where, row);
       const double mean = json::get<double>(g[row], "mean", cell);
@@ -399,7 +409,6 @@ BarChart results_chart(const std::vector<std::string>& tables,
       cells[column] = {mean, se};
     }
     per_table.push_back(std::move(cells));
-    chart.groups.push_back(i < labels.size() ? labels[i] : path);
   }
   if (std::all_of(per_table.begin(), per_table.end(), [](const auto& t) { return t.empty(); }))
     fail("plot-results: no column of {} has a row '{}'", fmt::join(tables, ", "), row);

@@ -24,6 +24,7 @@
 Python's standard library only (Debian's python3)."""
 import json
 import math
+import os
 import sys
 
 
@@ -113,7 +114,6 @@ def table(argv):
         f.write("\n".join(lines) + "\n")
     with open(js + ".tmp", "w") as f:
         json.dump(finite(out), f, indent=1, allow_nan=False)
-    import os
     os.replace(md + ".tmp", md)
     os.replace(js + ".tmp", js)
     print("\n".join(lines))
@@ -188,7 +188,6 @@ def routing(argv):
 
 
 def budget(argv):
-    import os
     if len(argv) != 1:
         sys.exit("usage: results.py budget RUNS_DIR")
     root = argv[0]
@@ -199,15 +198,24 @@ def budget(argv):
             d = os.path.join(base, key)
             if not os.path.exists(os.path.join(d, "done")):
                 continue
-            lines = open(os.path.join(d, "spec")).read().splitlines()
-            spec = dict(l.split(" ", 1) for l in lines[1:] if " " in l)
-            seconds = int(open(os.path.join(d, "seconds")).read().split()[0])
+            try:
+                lines = open(os.path.join(d, "spec")).read().splitlines()
+                spec = dict(l.split(" ", 1) for l in lines[1:] if " " in l)
+                seconds = int(open(os.path.join(d, "seconds")).read().split()[0])
+                kind = lines[0]
+                keys = {"train": ("config", "steps"), "adapt": ("mode", "steps"), "eval": ()}[kind]
+                missing = [k for k in keys if k not in spec]
+                if missing or seconds < 0:
+                    raise ValueError("no %s in spec" % ",".join(missing) if missing
+                                     else "seconds %d" % seconds)
+            except (OSError, IndexError, KeyError, ValueError) as e:
+                sys.exit("results.py budget: archived run %s: %s (%s)" % (d, type(e).__name__, e))
             data = spec.get("data", "")
-            if lines[0] == "train":
+            if kind == "train":
                 what = "train %s, %s steps, %d datasets%s" % (
                     os.path.basename(spec["config"]), spec["steps"], len(data.split(",")),
                     " (images)" if "images" in data else "")
-            elif lines[0] == "adapt":
+            elif kind == "adapt":
                 what = "adapt %s, %s steps%s" % (spec["mode"], spec["steps"],
                                                   ", replay" if spec.get("replay") else "")
             else:
@@ -238,7 +246,6 @@ def finite(value):
 def write_json(out, value):
     with open(out + ".tmp", "w") as f:
         json.dump(finite(value), f, allow_nan=False)
-    import os
     os.replace(out + ".tmp", out)
 
 

@@ -286,6 +286,8 @@ TEST(Plots, ResultsChartDrawsOneRowOfExperimentTables) {
   refused(R"({"groups": {"K=2": {"mean": {"mean": 0.5, "se": -1}}}})", "mean", "standard error");
   refused(R"({"groups": {"K=2": {"mean": {"mean": 0.5}}}})", "push", "has a row 'push'");
   refused(R"({"groups": {"K=2": )", "mean", "results table");
+  refused(fmt::format(R"({{"groups": {{"{}": {{}}}}}})", std::string(201, 'k')), "mean",
+          "a column name of 201 bytes");
   EXPECT_THROW(results_chart({a, b}, {"one"}, "mean"), Error);
   fs::remove(a);
   fs::remove(b);
