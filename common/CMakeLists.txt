@@ -2,7 +2,7 @@
 find_package(BLAS REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 fdp_library(common
-  SOURCES log.cc error.cc runtime_env.cc process_info.cc signals.cc atomic_file.cc json.cc program.cc progress.cc paths.cc
+  SOURCES log.cc error.cc runtime_env.cc process_info.cc signals.cc atomic_file.cc json.cc program.cc progress.cc paths.cc isolated.cc
   DEPS spdlog::spdlog Threads::Threads nlohmann_json::nlohmann_json
   PRIVATE_DEPS ${BLAS_LIBRARIES})
 # --version: the project version and the commit built, in a library of its own that only the

@@ -4,16 +4,19 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <limits>
 #include <mutex>
 #include <numeric>
 #include <random>
 
 #include "common/error.h"
+#include "common/isolated.h"
 #include "common/log.h"
 
 namespace fdp::data {
@@ -443,7 +446,43 @@ void DatasetWriter::commit(double valid_fraction, uint64_t split_seed) {
 // ---------------------------------------------------------------------------------------------
 // Reader
 
-DatasetReader::DatasetReader(std::string path) : path_(std::move(path)) {
+namespace {
+// Runs `open_and_read` in a child process (DatasetReader::Isolation) and refuses the file,
+// naming it, unless the child read it without an error; an error the child threw is rethrown
+// as it was.
+void check_in_child(const std::string& path, const std::function<void()>& open_and_read) {
+  const auto o =
+      isolated::run(open_and_read, std::chrono::seconds(DatasetReader::kCheckTimeoutSeconds));
+  using Kind = isolated::Outcome::Kind;
+  switch (o.kind) {
+    case Kind::kOk:
+      return;
+    case Kind::kError:
+      throw InputError(o.message);
+    case Kind::kCrashed:
+      fail(
+          "dataset {}: reading it crashed the HDF5 library in the process that checks a file "
+          "first ({}): the file is corrupt or hostile and is refused",
+          path, o.message);
+    case Kind::kTimedOut:
+      fail(
+          "dataset {}: the process that checks a file first did not finish within {} s ({}): "
+          "the file is refused",
+          path, DatasetReader::kCheckTimeoutSeconds, o.message);
+    case Kind::kNotStarted:
+      fail("dataset {}: cannot start the process that checks a file first: {}", path, o.message);
+  }
+}
+}  // namespace
+
+DatasetReader::DatasetReader(std::string path, Isolation isolation) : path_(std::move(path)) {
+  if (isolation == Isolation::kCheckInChild) {
+    std::error_code ec;
+    const auto bytes = std::filesystem::file_size(path_, ec);
+    const bool whole = !ec && bytes <= kWholeCheckBytes;
+    check_in_child(path_,
+                   [&] { DatasetReader(path_, Isolation::kInProcess).read_everything(whole); });
+  }
   quiet_hdf5();
   if (!std::filesystem::exists(path_)) fail("dataset {}: no such file", path_);
   if (H5Fis_hdf5(path_.c_str()) <= 0) {
@@ -455,8 +494,14 @@ DatasetReader::DatasetReader(std::string path) : path_(std::move(path)) {
   index();
 }
 
-DatasetReader::DatasetReader(std::string name, const void* image, size_t size)
+DatasetReader::DatasetReader(std::string name, const void* image, size_t size, Isolation isolation)
     : path_(std::move(name)) {
+  if (isolation == Isolation::kCheckInChild) {
+    check_in_child(path_, [&] {
+      DatasetReader(path_, image, size, Isolation::kInProcess)
+          .read_everything(size <= kWholeCheckBytes);
+    });
+  }
   quiet_hdf5();
   static constexpr char kSignature[] = "\x89HDF\r\n\x1a\n";
   if (size < 8 || std::memcmp(image, kSignature, 8) != 0)
@@ -662,6 +707,40 @@ Demo DatasetReader::attributes(const std::string& demo) const {
 }
 
 Demo DatasetReader::read(const std::string& demo, const std::vector<std::string>& obs_keys) const {
+  std::vector<std::string> keys = obs_keys;
+  if (keys.empty())
+    for (const auto& kv : info(demo).obs_shapes) keys.push_back(kv.first);
+  return read_keys(demo, keys);
+}
+
+void DatasetReader::read_everything(bool whole) const {
+  env_args();
+  for (const char* m : {"train", "valid"})
+    if (has_mask(m)) mask(m);
+  for (const auto& d : demo_names_) {
+    if (whole) {
+      read(d);
+      continue;
+    }
+    // Low-dim arrays whole; of an image array its first and last row (its chunk index, filter
+    // pipeline and both ends of its extent) rather than gigabytes of frames.
+    std::vector<std::string> numbers, images;
+    for (const auto& [key, shape] : info(d).obs_shapes) {
+      Hid ds(H5Dopen2(file_, ("data/" + d + "/obs/" + key).c_str(), H5P_DEFAULT), H5Dclose);
+      Hid type(ds.ok() ? H5Dget_type(ds.get()) : -1, H5Tclose);
+      (type.ok() && is_uint8(type.get()) ? images : numbers).push_back(key);
+    }
+    read_keys(d, numbers);
+    for (const auto& key : images) {
+      const size_t rows = info(d).obs_shapes.at(key)[0];
+      if (rows == 0) continue;
+      read_rows_u8(d, key, 0, 1);
+      read_rows_u8(d, key, rows - 1, 1);
+    }
+  }
+}
+
+Demo DatasetReader::read_keys(const std::string& demo, const std::vector<std::string>& keys) const {
   const DemoInfo& inf = info(demo);
   const std::string where = path_ + ", group data/" + demo;
   Hid g(H5Gopen2(file_, ("data/" + demo).c_str(), H5P_DEFAULT), H5Gclose);
@@ -680,9 +759,6 @@ Demo DatasetReader::read(const std::string& demo, const std::vector<std::string>
     else
       d.states = std::move(a);
   }
-  std::vector<std::string> keys = obs_keys;
-  if (keys.empty())
-    for (const auto& kv : inf.obs_shapes) keys.push_back(kv.first);
   if (!keys.empty()) {
     if (!exists(g.get(), "obs")) fail("dataset {}: no obs group (wanted obs/{})", where, keys[0]);
     Hid obs(H5Gopen2(g.get(), "obs", H5P_DEFAULT), H5Gclose);

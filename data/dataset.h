@@ -82,11 +82,24 @@ struct DemoInfo {
 
 class DatasetReader {
  public:
+  // How a file is opened. kCheckInChild (the default): before this process calls libhdf5 on
+  // it, a throw-away child process (common/isolated.h) opens it and reads every part this
+  // reader can read (every array whole below kWholeCheckBytes on disk, above it every attribute,
+  // mask and low-dim array and the first and last row of each image array); a file that
+  // crashes or hangs libhdf5 there (a corrupt object header overflows its heap: found by
+  // fuzzing, tests/fuzz/crashes/dataset_reader) is refused by name, and a file the child
+  // refuses gets the child's own named error. kInProcess: this process only (the child's
+  // own open).
+  enum class Isolation { kCheckInChild, kInProcess };
+  static constexpr uint64_t kWholeCheckBytes = uint64_t(256) << 20;
+  static constexpr int kCheckTimeoutSeconds = 120;
+
   // Opens and validates the structure (shapes and attributes; no bulk data read).
-  explicit DatasetReader(std::string path);
+  explicit DatasetReader(std::string path, Isolation isolation = Isolation::kCheckInChild);
   // The same for a file held in memory (an HDF5 file image: received, or a fuzzer's input);
   // `name` stands for the path in errors. The bytes are copied.
-  DatasetReader(std::string name, const void* image, size_t size);
+  DatasetReader(std::string name, const void* image, size_t size,
+                Isolation isolation = Isolation::kCheckInChild);
   ~DatasetReader();
   DatasetReader(const DatasetReader&) = delete;
   DatasetReader& operator=(const DatasetReader&) = delete;
@@ -106,12 +119,17 @@ class DatasetReader {
   // bytes), read as a hyperslab: a whole image sequence is never loaded for a few frames.
   std::vector<uint8_t> read_rows_u8(const std::string& demo, const std::string& key, size_t first,
                                     size_t count) const;
+  // Reads every part of the file and discards it, throwing the first error: what the checking
+  // child of kCheckInChild does. whole: every array entire; otherwise the env_args, masks,
+  // attributes and low-dim arrays entire and the first and last row of every image array.
+  void read_everything(bool whole) const;
 
  private:
   // Indexes the demos and checks the structure; closes the file when it throws, as the
   // destructor of a half-constructed reader never runs.
   void index();
   void index_demos();
+  Demo read_keys(const std::string& demo, const std::vector<std::string>& obs_keys) const;
 
   std::string path_;
   int64_t file_ = -1;

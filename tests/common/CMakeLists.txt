@@ -4,3 +4,4 @@ fdp_test(common_temp_dir_test SOURCES temp_dir_test.cc DEPS fdp::common TIMEOUT 
 fdp_test(common_process_info_test SOURCES process_info_test.cc DEPS fdp::common TIMEOUT 60)
 fdp_test(common_bounded_test SOURCES bounded_test.cc DEPS fdp::common TIMEOUT 60)
 fdp_test(common_log_limit_test SOURCES log_limit_test.cc DEPS fdp::common TIMEOUT 60)
+fdp_test(common_isolated_test SOURCES isolated_test.cc DEPS fdp::common TIMEOUT 60)

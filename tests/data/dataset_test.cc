@@ -3,6 +3,7 @@
 // or inconsistent files with the file, the group and the reason.
 #include <gtest/gtest.h>
 #include <hdf5.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdlib>
@@ -314,6 +315,81 @@ TEST(data_reader, ARefusedFileIsClosed) {
   const auto before = open_files();
   for (int i = 0; i < 5; ++i) expect_error([&] { DatasetReader r(mask); }, {mask, "mask/valid"});
   EXPECT_EQ(open_files(), before);
+}
+
+// A file that makes libhdf5 itself overflow its heap (H5Aexists decoding a corrupt object
+// header; found by fuzzing; nothing checkable before the call prevents it) is read first by a
+// throw-away child. Under ASan the child dies on the overflow and the file is refused by name,
+// this process never having called libhdf5 on it (before, the test process died); without ASan
+// the overflow is a silent read and the file is refused or read. Either way this process goes
+// on reading good files, and no checking child is left behind.
+TEST(data_reader, AFileThatCrashesTheHdf5LibraryIsRefusedAndTheReaderGoesOn) {
+  const std::string crasher = FDP_HDF5_CRASHER;
+  const auto bytes = bytes_of(crasher);
+  ASSERT_GT(bytes.size(), 1000u) << crasher;
+  bool refused = false;
+  std::string error;
+  try {
+    DatasetReader r("crasher.hdf5", bytes.data(), bytes.size());
+    r.read_everything(true);
+  } catch (const InputError& e) {
+    refused = true;
+    error = e.what();
+    EXPECT_NE(error.find("crasher.hdf5"), std::string::npos) << error;
+  }
+#if defined(__SANITIZE_ADDRESS__)
+  EXPECT_TRUE(refused);
+  EXPECT_NE(error.find("crashed the HDF5 library"), std::string::npos) << error;
+#else
+  (void)refused;
+#endif
+  TempDir dir;
+  const auto path = dir.file("good.hdf5");
+  {
+    DatasetWriter w(path, "{}");
+    for (int i = 0; i < 3; ++i) w.add(make_demo(5 + i, i));
+    w.commit(0.34);
+  }
+  DatasetReader good(path);
+  EXPECT_EQ(good.read("demo_2").num_samples(), 7u);
+  EXPECT_EQ(::waitpid(-1, nullptr, WNOHANG), -1) << "a checking child was left";
+}
+
+// The check a child runs reads what a reader can read: entire, or (above
+// kWholeCheckBytes) everything but the middle rows of image arrays; a file cut short fails it by
+// name either way, and a file the child refuses gets the child's own error, as an in-process
+// open would give it.
+TEST(data_reader, TheCheckReadsEveryPartAndPassesOnTheChildsError) {
+  TempDir dir;
+  const auto path = dir.file("d.hdf5");
+  {
+    DatasetWriter w(path, "{\"env\": 1}");
+    for (int i = 0; i < 4; ++i) w.add(make_demo(30 + i, i));
+    w.commit(0.25);
+  }
+  DatasetReader r(path, DatasetReader::Isolation::kInProcess);
+  r.read_everything(true);
+  r.read_everything(false);
+  const auto bytes = bytes_of(path);
+  const auto cut = bytes.substr(0, bytes.size() * 3 / 4);
+  for (bool whole : {true, false}) {
+    expect_error(
+        [&] {
+          DatasetReader c("cut.hdf5", cut.data(), cut.size(), DatasetReader::Isolation::kInProcess);
+          c.read_everything(whole);
+        },
+        {"cut.hdf5"});
+  }
+  // The same refusal through the child: its message, not a crash report.
+  try {
+    DatasetReader c("cut.hdf5", cut.data(), cut.size());
+    c.read_everything(true);
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()).find("process that checks"), std::string::npos) << e.what();
+  }
+  const auto text = dir.file("text.hdf5");
+  std::ofstream(text) << "not hdf5 at all";
+  expect_error([&] { DatasetReader c(text); }, {text, "not an HDF5 file"});
 }
 
 }  // namespace

@@ -1,0 +1,122 @@
+#include "common/isolated.h"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <exception>
+
+#include <fmt/format.h>
+
+namespace fdp::isolated {
+namespace {
+
+constexpr int kExitError = 3;  // work threw; its message is on the pipe
+
+void write_all(int fd, const char* p, size_t n) {
+  while (n > 0) {
+    const ssize_t w = ::write(fd, p, n);
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) return;
+    p += w;
+    n -= static_cast<size_t>(w);
+  }
+}
+
+[[noreturn]] void child(int fd, const std::function<void()>& work) {
+  ::signal(SIGPIPE, SIG_IGN);
+  int code = 0;
+  try {
+    work();
+  } catch (const std::exception& e) {
+    const std::string what = e.what();
+    write_all(fd, what.data(), std::min(what.size(), kMaxMessageBytes));
+    code = kExitError;
+  } catch (...) {
+    const char what[] = "an exception that is not a std::exception";
+    write_all(fd, what, sizeof what - 1);
+    code = kExitError;
+  }
+  ::_exit(code);
+}
+
+std::string describe(int status) {
+  if (WIFSIGNALED(status)) {
+    const int sig = WTERMSIG(status);
+    return fmt::format("killed by signal {} ({})", sig, ::strsignal(sig));
+  }
+  return fmt::format("exited with status {}", WEXITSTATUS(status));
+}
+
+}  // namespace
+
+Outcome run(const std::function<void()>& work, std::chrono::milliseconds timeout) {
+  Outcome out;
+  int fds[2];
+  if (::pipe2(fds, O_CLOEXEC) != 0) {
+    out.kind = Outcome::Kind::kNotStarted;
+    out.message = fmt::format("pipe: {}", std::strerror(errno));
+    return out;
+  }
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    out.kind = Outcome::Kind::kNotStarted;
+    out.message = fmt::format("fork: {}", std::strerror(errno));
+    ::close(fds[0]);
+    ::close(fds[1]);
+    return out;
+  }
+  if (pid == 0) {
+    ::close(fds[0]);
+    child(fds[1], work);
+  }
+  ::close(fds[1]);
+  // Read the child's message until it closes the pipe (it exits) or the time is up.
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  bool timed_out = false;
+  char buf[512];
+  while (true) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        deadline - std::chrono::steady_clock::now());
+    if (left.count() <= 0) {
+      timed_out = true;
+      break;
+    }
+    pollfd p{fds[0], POLLIN, 0};
+    const int r = ::poll(&p, 1, static_cast<int>(std::min<int64_t>(left.count(), 1 << 30)));
+    if (r < 0 && errno == EINTR) continue;
+    if (r == 0) continue;  // the loop re-checks the deadline
+    const ssize_t n = ::read(fds[0], buf, sizeof buf);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;  // EOF: the child is gone (or going)
+    if (out.message.size() < kMaxMessageBytes) {
+      out.message.append(buf,
+                         std::min(static_cast<size_t>(n), kMaxMessageBytes - out.message.size()));
+    }
+  }
+  ::close(fds[0]);
+  if (timed_out) ::kill(pid, SIGKILL);
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (timed_out) {
+    out.kind = Outcome::Kind::kTimedOut;
+    out.message = fmt::format("still running after {} ms; killed", timeout.count());
+  } else if (WIFEXITED(status) && WEXITSTATUS(status) == 0) {
+    out.kind = Outcome::Kind::kOk;
+    out.message.clear();
+  } else if (WIFEXITED(status) && WEXITSTATUS(status) == kExitError) {
+    out.kind = Outcome::Kind::kError;
+  } else {
+    out.kind = Outcome::Kind::kCrashed;
+    out.message = describe(status);
+  }
+  return out;
+}
+
+}  // namespace fdp::isolated

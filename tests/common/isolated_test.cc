@@ -1,0 +1,76 @@
+// isolated::run: work in a forked child; what it returns, throws, dies of or hangs in comes
+// back as an outcome, and this process is untouched.
+#include "common/isolated.h"
+
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <stdexcept>
+#include <string>
+#include <thread>
+
+namespace fdp {
+namespace {
+using namespace std::chrono_literals;
+using Kind = isolated::Outcome::Kind;
+
+TEST(isolated, work_that_returns_is_ok_and_runs_in_another_process) {
+  int touched = 0;
+  const pid_t parent = ::getpid();
+  const auto o = isolated::run(
+      [&] {
+        touched = 1;  // the child's copy
+        if (::getpid() == parent) throw std::runtime_error("ran in the parent");
+      },
+      10s);
+  EXPECT_EQ(o.kind, Kind::kOk) << o.message;
+  EXPECT_EQ(o.message, "");
+  EXPECT_EQ(touched, 0);
+}
+
+TEST(isolated, an_exception_comes_back_with_its_message_bounded) {
+  auto o = isolated::run([] { throw std::runtime_error("dataset x.hdf5: no group 'data'"); }, 10s);
+  EXPECT_EQ(o.kind, Kind::kError);
+  EXPECT_EQ(o.message, "dataset x.hdf5: no group 'data'");
+  o = isolated::run([] { throw std::runtime_error(std::string(100000, 'e')); }, 10s);
+  EXPECT_EQ(o.kind, Kind::kError);
+  EXPECT_EQ(o.message, std::string(isolated::kMaxMessageBytes, 'e'));
+  o = isolated::run([] { throw 7; }, 10s);
+  EXPECT_EQ(o.kind, Kind::kError);
+  EXPECT_NE(o.message.find("not a std::exception"), std::string::npos) << o.message;
+}
+
+TEST(isolated, a_child_that_dies_is_named_by_its_signal_or_status) {
+  auto o = isolated::run([] { ::kill(::getpid(), SIGKILL); }, 10s);
+  EXPECT_EQ(o.kind, Kind::kCrashed);
+  EXPECT_NE(o.message.find("signal 9"), std::string::npos) << o.message;
+  // A segfault (under ASan its handler reports it and the child exits or aborts instead).
+  o = isolated::run([] { ::raise(SIGSEGV); }, 10s);
+  EXPECT_EQ(o.kind, Kind::kCrashed) << o.message;
+  o = isolated::run([] { std::abort(); }, 10s);
+  EXPECT_EQ(o.kind, Kind::kCrashed);
+  EXPECT_NE(o.message.find("signal 6"), std::string::npos) << o.message;
+  // What a sanitizer does without abort_on_error: a report, then exit(1).
+  o = isolated::run([] { ::_exit(1); }, 10s);
+  EXPECT_EQ(o.kind, Kind::kCrashed);
+  EXPECT_EQ(o.message, "exited with status 1");
+}
+
+TEST(isolated, a_child_that_hangs_is_killed_at_the_timeout_and_reaped) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto o = isolated::run([] { std::this_thread::sleep_for(60s); }, 300ms);
+  const auto took = std::chrono::steady_clock::now() - t0;
+  EXPECT_EQ(o.kind, Kind::kTimedOut);
+  EXPECT_NE(o.message.find("300 ms"), std::string::npos) << o.message;
+  EXPECT_GE(took, 300ms);
+  EXPECT_LT(took, 20s);
+  // Reaped: no child of this process is left, not even a zombie.
+  EXPECT_EQ(::waitpid(-1, nullptr, WNOHANG), -1);
+  EXPECT_EQ(errno, ECHILD);
+}
+
+}  // namespace
+}  // namespace fdp
