@@ -13,6 +13,9 @@
 
 #include <fmt/format.h>
 
+// A sanitizer's hook, present only in a sanitized build (weak: null otherwise).
+extern "C" void __sanitizer_set_death_callback(void (*)(void)) __attribute__((weak));
+
 namespace fdp::isolated {
 namespace {
 
@@ -29,6 +32,11 @@ void write_all(int fd, const char* p, size_t n) {
 }
 
 [[noreturn]] void child(int fd, const std::function<void()>& work) {
+  // The child dies of its own crash, not through the handlers it inherited: a fuzzer's would
+  // record the parent's input as a crash (it did, for every input libhdf5 crashed on), a
+  // program's would run its shutdown.
+  for (int sig : {SIGSEGV, SIGBUS, SIGILL, SIGFPE, SIGABRT}) ::signal(sig, SIG_DFL);
+  if (__sanitizer_set_death_callback) __sanitizer_set_death_callback(nullptr);
   ::signal(SIGPIPE, SIG_IGN);
   int code = 0;
   try {

@@ -38,11 +38,12 @@ for t in "${targets[@]}"; do
   # checks them against the file's end: up to 4 GiB is allocated and freed untouched, a larger
   # request fails and becomes an error the reader names. For its target neither is a finding;
   # memory actually used is still capped by -rss_limit_mb.
-  # Under ASan such a 4 GiB allocation costs ~10 s (its shadow memory; 0.02 s without ASan), so
-  # that target's timeout is longer.
+  # Under ASan such a 4 GiB allocation costs ~5 s (its shadow memory; 0.02 s without ASan), and
+  # the reader does it twice (in the child that checks a file first, then itself: 11.6 s for
+  # one input here), so that target's timeout is longer.
   asan=$ASAN_OPTIONS extra=() timeout=10
   if [ "$t" = dataset_reader ]; then
-    asan="$asan:allocator_may_return_null=1" extra=(-malloc_limit_mb=1000000) timeout=60
+    asan="$asan:allocator_may_return_null=1" extra=(-malloc_limit_mb=1000000) timeout=120
   fi
   if ASAN_OPTIONS=$asan "$build/tests/fuzz/fuzz_$t" -runs="$runs" -timeout=$timeout -rss_limit_mb=2048 \
        -print_final_stats=1 "${extra[@]}" -artifact_prefix="$crashes/" "$work" \
