@@ -7,8 +7,9 @@
 # Test timeouts are 5x the plain build's (FDP_TIMEOUT_SCALE, cmake/FdpHelpers.cmake). Every run
 # appends its ctest lines to BUILD/sanitize.log; RESUME=1 runs only the tests that have not
 # passed in an earlier run in BUILD (by name, at whatever commit that run was), so a run stopped
-# by the end of a session continues in the next.
-#   tests/sanitize.sh [ctest args]      BUILD=... FDP_JOBS=... FDP_TEST_JOBS=... RESUME=1
+# by the end of a session continues in the next. SANITIZE_LOG=FILE keeps the log elsewhere:
+# docs/sanitize.log is the committed one, so a fresh machine resumes where the last one stopped.
+#   tests/sanitize.sh [ctest args]      BUILD=... FDP_JOBS=... FDP_TEST_JOBS=... RESUME=1 SANITIZE_LOG=...
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build=${BUILD:-$here/build-asan}
@@ -21,7 +22,7 @@ built=$SECONDS
 # suppress it by library, so the check is off for our code too.
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=0:abort_on_error=1:new_delete_type_mismatch=0}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
-log=$build/sanitize.log
+log=${SANITIZE_LOG:-$build/sanitize.log}
 only=()
 if [ "${RESUME:-0}" = 1 ] && [ -f "$log" ]; then
   # "12/361 Test  #12: NAME .....   Passed   1.23 sec" (a parameterised NAME has spaces).

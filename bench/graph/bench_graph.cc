@@ -9,9 +9,13 @@
 //   and each of these for Cyclone and Fast DDS in secure mode (DDS-Security: authenticated,
 //   access-controlled, AES-GCM on every topic; PKI from deploy/security/make_pki.sh);
 //   optional sections: a U-Net graph (--unet), latency under evaluation load (--eval-load) and
-//   top-2 of K=4 against all four, in process and distributed (--topk); and --profile FILE,
-//   which only records a system-wide perf profile of the messaging cell (bench/graph/profile.sh).
-// Domains 135-151. Prints markdown; docs/bench_graph.md holds the latest output.
+//   top-2 of K=4 against all four, in process and distributed (--topk), one core per process by
+//   pinning (--pinned: what the per-step and U-Net figures would be with a core each); and
+//   --profile FILE, which only records a system-wide perf profile of the messaging cell
+//   (bench/graph/profile.sh).
+// Domains 135-155. Prints markdown; docs/bench_graph.md holds the latest output.
+#include <dirent.h>
+#include <sched.h>
 #include <signal.h>
 #include <torch/torch.h>
 #include <unistd.h>
@@ -77,6 +81,7 @@ struct Options {
   bool unet = false;       // the U-Net graph section
   bool eval_load = false;  // the latency-under-evaluation-load section
   bool topk = false;       // the top-k section
+  bool pinned = false;     // the one-core-per-process section
 };
 
 struct Row {
@@ -330,31 +335,32 @@ Row run_mix(const Mix& mix, int domain, const std::string& ckpt, const std::stri
   return row;
 }
 
-// A Cyclone graph of fdp_router + 4 fdp_actor serving `checkpoint` on its own domain and prefix,
-// with a client that has seen all four components live.
+// A Cyclone graph of fdp_router + `actors` fdp_actor (one per component of `checkpoint`) on its
+// own domain and prefix, with a client that has seen every component live.
 struct CycloneGraph {
   GraphPlace place;
   Graph graph;
   std::unique_ptr<GraphClient> client;  // made once the graph has started
   CycloneGraph(const std::string& checkpoint, int domain, const std::string& tag, int deadline_ms,
-               const std::string& router_bin = FDP_ROUTER_BIN)
+               const std::string& router_bin = FDP_ROUTER_BIN, int actors = 4)
       : place{domain, tag + std::to_string(getpid()) + "_", Vendor::kCycloneDds,
               Vendor::kCycloneDds},
         graph({router_bin, FDP_ACTOR_BIN}, place, checkpoint) {
-    graph.start(4, {"--step-deadline-ms", std::to_string(deadline_ms)});
+    graph.start(actors, {"--step-deadline-ms", std::to_string(deadline_ms)});
     client = std::make_unique<GraphClient>(Vendor::kCycloneDds, place.domain, place.prefix,
                                            "bench-client");
-    if (!client->wait_live(4, 120s)) {
+    if (!client->wait_live(actors, 120s)) {
       throw std::runtime_error(tag + " graph not live: " + checkpoint);
     }
   }
 };
 
-// A K=4 unet1d(64,128,256) checkpoint of the bench's shape (obs 22, action 4); its path.
-std::string write_unet_checkpoint() {
+// A K-component unet1d(64,128,256) checkpoint of the bench's shape (obs 22, action 4); its path.
+std::string write_unet_checkpoint(int components = 4) {
   const auto path = std::filesystem::temp_directory_path() /
-                    ("fdp_bench_graph_unet_" + std::to_string(getpid()) + ".pb");
-  auto config = fdp::policy::default_low_dim_config(22, 4, 4);
+                    ("fdp_bench_graph_unet" + std::to_string(components) + "_" +
+                     std::to_string(getpid()) + ".pb");
+  auto config = fdp::policy::default_low_dim_config(22, 4, components);
   for (auto& c : *config.mutable_components()) {
     c.clear_mlp();
     for (int d : {64, 128, 256}) c.mutable_unet1d()->add_down_dims(d);
@@ -562,6 +568,135 @@ void router_ab(const std::string& tiny, int domain, const std::string& other, in
       maw, mac, mbw, mbc, mbw / maw, mbc / mac);
 }
 
+// Pins every thread of process `pid` (0: this one) to `cpus` (empty: every CPU). Threads made
+// later inherit it from the thread that makes them.
+void pin(pid_t pid, const std::vector<int>& cpus) {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  const long n = sysconf(_SC_NPROCESSORS_ONLN);
+  for (long c = 0; c < n; ++c) {
+    if (cpus.empty() || std::find(cpus.begin(), cpus.end(), c) != cpus.end()) CPU_SET(c, &set);
+  }
+  const std::string dir =
+      "/proc/" + (pid == 0 ? std::string("self") : std::to_string(pid)) + "/task";
+  DIR* d = opendir(dir.c_str());
+  if (!d) throw std::runtime_error("cannot list " + dir);
+  while (dirent* e = readdir(d)) {
+    if (e->d_name[0] == '.') continue;
+    if (sched_setaffinity(std::atoi(e->d_name), sizeof set, &set) != 0) {
+      std::fprintf(stderr, "sched_setaffinity(%s) failed\n", e->d_name);
+    }
+  }
+  closedir(d);
+}
+
+// One core per process where two cores allow it, against the scheduler's choice, on the same
+// graph in alternating blocks: (1) router -> 1 actor (width-8): router and this client on CPU 0,
+// the actor on CPU 1: one core per process for the step; (2) router -> 4 actors: the router and
+// client on CPU 0, the four actors sharing CPU 1; (3) a K=2 U-Net graph, each actor on a core
+// of its own, against act() on one thread in this process: the U-Net ratio with a core per
+// actor. Per block: the router's step median (its statistics, a window of 4096 steps, fresh
+// each block of >= 410 requests) and the request median.
+void pinned_section(int domain, int iterations, int pairs) {
+  const auto dir = std::filesystem::temp_directory_path();
+  const std::string tiny1 = dir / ("fdp_bench_graph_tiny1_" + std::to_string(getpid()) + ".pb");
+  const std::string tiny4 = dir / ("fdp_bench_graph_tiny4_" + std::to_string(getpid()) + ".pb");
+  write_test_checkpoint(tiny1, 1, 1, 8);
+  write_test_checkpoint(tiny4, 4, 1, 8);
+  const int n = std::max(iterations, 450);  // > 4096 steps: the step statistics are this block's
+  struct Cell {
+    std::vector<double> step_free, step_pinned, req_free, req_pinned;
+  };
+  auto messaging = [&](const std::string& ckpt, int actors, const std::string& tag, int dom) {
+    CycloneGraph cg(ckpt, dom, tag, 2000, FDP_ROUTER_BIN, actors);
+    auto& g = cg.graph;
+    auto& client = *cg.client;
+    for (int i = 0; i < 50; ++i) client.act(random_observation(i), {2, 22}, i);  // warm
+    Cell cell;
+    for (int p = 0; p < 2 * pairs; ++p) {
+      const bool pinned = p % 2 == 1;
+      pin(0, pinned ? std::vector<int>{0} : std::vector<int>{});
+      pin(g.router()->pid(), pinned ? std::vector<int>{0} : std::vector<int>{});
+      for (int a = 0; a < actors; ++a) {
+        pin(g.actor(a)->pid(), pinned ? std::vector<int>{1} : std::vector<int>{});
+      }
+      std::vector<double> us;
+      for (int i = 0; i < n; ++i) {
+        if (auto t = timed_request(client, random_observation(p * n + i), p * n + i)) {
+          us.push_back(*t);
+        }
+      }
+      std::this_thread::sleep_for(300ms);
+      double step = 0;
+      if (auto st = client.stats("router")) step = (*st)["step_p50_us"];
+      (pinned ? cell.step_pinned : cell.step_free).push_back(step);
+      (pinned ? cell.req_pinned : cell.req_free).push_back(fdp::stats::median(us));
+    }
+    pin(0, {});
+    return cell;
+  };
+  const auto k1 = messaging(tiny1, 1, "bgq", domain);
+  const auto k4 = messaging(tiny4, 4, "bgr", domain + 1);
+  std::filesystem::remove(tiny1);
+  std::filesystem::remove(tiny4);
+
+  // U-Net K=2: in process on one thread against the graph, free or one core per actor.
+  const auto unet = write_unet_checkpoint(2);
+  std::vector<double> in_free, in_pinned, dist_free, dist_pinned;
+  {
+    auto local = fdp::policy::Policy::load(unet);
+    CycloneGraph g(unet, domain + 2, "bgw", 5000, FDP_ROUTER_BIN, 2);
+    const int m = std::max(10, iterations / 20);
+    for (int i = 0; i < 3; ++i) timed_request(*g.client, random_observation(i), i);  // warm
+    for (int p = 0; p < 2 * pairs; ++p) {
+      const bool pinned = p % 2 == 1;
+      for (int a = 0; a < 2; ++a) {
+        pin(g.graph.actor(a)->pid(), pinned ? std::vector<int>{a} : std::vector<int>{});
+      }
+      std::vector<double> in, dist;
+      for (int i = 0; i < m; ++i) {
+        const auto obs = random_observation(1000 + p * m + i);
+        const auto t0 = Clock::now();
+        local.act(local_observation(obs), i);
+        in.push_back(us_since(t0));
+        if (auto t = timed_request(*g.client, obs, i)) dist.push_back(*t);
+      }
+      (pinned ? in_pinned : in_free).push_back(fdp::stats::median(in));
+      (pinned ? dist_pinned : dist_free).push_back(fdp::stats::median(dist));
+    }
+  }
+  std::filesystem::remove(unet);
+  using fdp::stats::median;
+  std::printf(
+      "\n## One core per process by pinning (2 cores), Cyclone, %d blocks of each arrangement "
+      "alternating on the same graph (median of the blocks' medians)\n\n"
+      "| graph | scheduler's choice | pinned | pinned / free | how pinned "
+      "|\n|---|---|---|---|---|\n",
+      pairs);
+  std::printf(
+      "| router → 1 actor, width 8: router's step (µs) | %.0f | %.0f | %.2f× | router + client "
+      "CPU 0, actor CPU 1 |\n",
+      median(k1.step_free), median(k1.step_pinned), median(k1.step_pinned) / median(k1.step_free));
+  std::printf("| … request, 10 steps (µs) | %.0f | %.0f | %.2f× | |\n", median(k1.req_free),
+              median(k1.req_pinned), median(k1.req_pinned) / median(k1.req_free));
+  std::printf(
+      "| router → 4 actors, width 8: router's step (µs) | %.0f | %.0f | %.2f× | router + client "
+      "CPU 0, 4 actors CPU 1 |\n",
+      median(k4.step_free), median(k4.step_pinned), median(k4.step_pinned) / median(k4.step_free));
+  std::printf("| … request, 10 steps (µs) | %.0f | %.0f | %.2f× | |\n", median(k4.req_free),
+              median(k4.req_pinned), median(k4.req_pinned) / median(k4.req_free));
+  std::printf(
+      "| K=2 unet1d(64,128,256), 10 DDIM steps: in-process act(), 1 thread (ms) | %.1f | %.1f | "
+      "| (this process not pinned) |\n",
+      median(in_free) / 1000, median(in_pinned) / 1000);
+  std::printf(
+      "| … distributed, 2 actors (ms) | %.1f | %.1f | %.2f× | actor i on CPU i, router free |\n",
+      median(dist_free) / 1000, median(dist_pinned) / 1000,
+      median(dist_pinned) / median(dist_free));
+  std::printf("| … distributed / in-process | %.2f× | %.2f× | | |\n",
+              median(dist_free) / median(in_free), median(dist_pinned) / median(in_pinned));
+}
+
 void topk_section(const std::string& mlp_ckpt, int domain, int iterations) {
   const auto unet = write_unet_checkpoint();
   const auto mlp = topk_latency(mlp_ckpt, domain, "bgk", iterations, 2000);
@@ -604,6 +739,8 @@ int main(int argc, char** argv) {
   app.add_option("--ab-pairs", o.ab_pairs, "runs of each router in --ab-router");
   app.add_flag("--topk", o.topk,
                "also top-2 of K=4 against all four, in process and distributed (mlp and U-Net)");
+  app.add_flag("--pinned", o.pinned,
+               "also one core per process by pinning (router -> 1 and 4 actors; a K=2 U-Net)");
   app.add_option("--plot", o.plot,
                  "also write the latency distributions: PREFIX_latency.png (requests) and "
                  "PREFIX_round_trip.png (one actor)");
@@ -727,6 +864,7 @@ int main(int argc, char** argv) {
   if (o.unet) unet_section(147, std::max(20, o.iterations / 10));
   if (o.eval_load) eval_load_section(ckpt, 148, o.iterations);
   if (o.topk) topk_section(ckpt, 150, o.iterations);
+  if (o.pinned) pinned_section(153, o.iterations, 3);
   std::printf("\nload average at end: %s\n", load_average().c_str());
   std::filesystem::remove(ckpt);
   std::filesystem::remove(tiny);
