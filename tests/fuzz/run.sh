@@ -5,10 +5,14 @@
 # tests/fuzz/crashes/<target>/; once fixed, copy it into tests/fuzz/corpus/<target>/ so ctest
 # replays it (fuzz.<target>) in the default build from then on.
 #   tests/fuzz/run.sh [TARGET...]        RUNS=... BUILD=... (default build-fuzz)
+# MAX_SECONDS=S also stops each target after S seconds (libFuzzer's -max_total_time): the row
+# then shows the executions reached, fewer than RUNS.
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 build=${BUILD:-$here/build-fuzz}
 runs=${RUNS:-1000000}
+max_time=()
+[ -z "${MAX_SECONDS:-}" ] || max_time=(-max_total_time="$MAX_SECONDS")
 targets=("$@")
 [ ${#targets[@]} -gt 0 ] || targets=(chunk_assembler signed_chunks checkpoint_module policy_config
   action_request score_request score_reply graph_file dataset_reader task_spec)
@@ -46,7 +50,7 @@ for t in "${targets[@]}"; do
     asan="$asan:allocator_may_return_null=1" extra=(-malloc_limit_mb=1000000) timeout=120
   fi
   if ASAN_OPTIONS=$asan "$build/tests/fuzz/fuzz_$t" -runs="$runs" -timeout=$timeout -rss_limit_mb=2048 \
-       -print_final_stats=1 "${extra[@]}" -artifact_prefix="$crashes/" "$work" \
+       -print_final_stats=1 "${extra[@]}" "${max_time[@]}" -artifact_prefix="$crashes/" "$work" \
        "$here/tests/fuzz/corpus/$t" > "$log" 2>&1; then
     result=ok
   else
