@@ -673,18 +673,15 @@ void pinned_section(int domain, int iterations, int pairs) {
       "| graph | scheduler's choice | pinned | pinned / free | how pinned "
       "|\n|---|---|---|---|---|\n",
       pairs);
-  std::printf(
-      "| router → 1 actor, width 8: router's step (µs) | %.0f | %.0f | %.2f× | router + client "
-      "CPU 0, actor CPU 1 |\n",
-      median(k1.step_free), median(k1.step_pinned), median(k1.step_pinned) / median(k1.step_free));
-  std::printf("| … request, 10 steps (µs) | %.0f | %.0f | %.2f× | |\n", median(k1.req_free),
-              median(k1.req_pinned), median(k1.req_pinned) / median(k1.req_free));
-  std::printf(
-      "| router → 4 actors, width 8: router's step (µs) | %.0f | %.0f | %.2f× | router + client "
-      "CPU 0, 4 actors CPU 1 |\n",
-      median(k4.step_free), median(k4.step_pinned), median(k4.step_pinned) / median(k4.step_free));
-  std::printf("| … request, 10 steps (µs) | %.0f | %.0f | %.2f× | |\n", median(k4.req_free),
-              median(k4.req_pinned), median(k4.req_pinned) / median(k4.req_free));
+  const auto messaging_rows = [](const char* graph, const Cell& c, const char* how) {
+    std::printf("| %s, width 8: router's step (µs) | %.0f | %.0f | %.2f× | %s |\n", graph,
+                median(c.step_free), median(c.step_pinned),
+                median(c.step_pinned) / median(c.step_free), how);
+    std::printf("| … request, 10 steps (µs) | %.0f | %.0f | %.2f× | |\n", median(c.req_free),
+                median(c.req_pinned), median(c.req_pinned) / median(c.req_free));
+  };
+  messaging_rows("router → 1 actor", k1, "router + client CPU 0, actor CPU 1");
+  messaging_rows("router → 4 actors", k4, "router + client CPU 0, 4 actors CPU 1");
   std::printf(
       "| K=2 unet1d(64,128,256), 10 DDIM steps: in-process act(), 1 thread (ms) | %.1f | %.1f | "
       "| (this process not pinned) |\n",
