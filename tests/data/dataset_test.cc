@@ -75,6 +75,14 @@ void expect_error(const std::function<void()>& f, const std::vector<std::string>
   }
 }
 
+// A committed dataset of `demos` demos of make_demo, the i-th `first_length + i` steps long.
+void write_demos(const std::string& path, const std::string& env_args, int demos, int first_length,
+                 double valid_fraction) {
+  DatasetWriter w(path, env_args);
+  for (int i = 0; i < demos; ++i) w.add(make_demo(first_length + i, i));
+  w.commit(valid_fraction);
+}
+
 void run_python(const std::string& kind, const std::string& out) {
   const std::string cmd =
       std::string(FDP_PYTHON3) + " " + FDP_ROBOMIMIC_WRITER + " " + kind + " " + out;
@@ -278,11 +286,7 @@ std::string bytes_of(const std::string& path) {
 TEST(data_reader, FileImageInMemoryReadsAsTheFile) {
   TempDir dir;
   const auto path = dir.file("d.hdf5");
-  {
-    DatasetWriter w(path, "{\"env\": 1}");
-    for (int i = 0; i < 3; ++i) w.add(make_demo(20 + i, i));
-    w.commit(0.34);
-  }
+  write_demos(path, "{\"env\": 1}", 3, 20, 0.34);
   const auto bytes = bytes_of(path);
   DatasetReader from_file(path), from_memory("received.hdf5", bytes.data(), bytes.size());
   ASSERT_EQ(from_memory.demos(), from_file.demos());
@@ -345,11 +349,7 @@ TEST(data_reader, AFileThatCrashesTheHdf5LibraryIsRefusedAndTheReaderGoesOn) {
 #endif
   TempDir dir;
   const auto path = dir.file("good.hdf5");
-  {
-    DatasetWriter w(path, "{}");
-    for (int i = 0; i < 3; ++i) w.add(make_demo(5 + i, i));
-    w.commit(0.34);
-  }
+  write_demos(path, "{}", 3, 5, 0.34);
   DatasetReader good(path);
   EXPECT_EQ(good.read("demo_2").num_samples(), 7u);
   EXPECT_EQ(::waitpid(-1, nullptr, WNOHANG), -1) << "a checking child was left";
@@ -362,11 +362,7 @@ TEST(data_reader, AFileThatCrashesTheHdf5LibraryIsRefusedAndTheReaderGoesOn) {
 TEST(data_reader, TheCheckReadsEveryPartAndPassesOnTheChildsError) {
   TempDir dir;
   const auto path = dir.file("d.hdf5");
-  {
-    DatasetWriter w(path, "{\"env\": 1}");
-    for (int i = 0; i < 4; ++i) w.add(make_demo(30 + i, i));
-    w.commit(0.25);
-  }
+  write_demos(path, "{\"env\": 1}", 4, 30, 0.25);
   DatasetReader r(path, DatasetReader::Isolation::kInProcess);
   r.read_everything(true);
   r.read_everything(false);
@@ -381,12 +377,16 @@ TEST(data_reader, TheCheckReadsEveryPartAndPassesOnTheChildsError) {
         {"cut.hdf5"});
   }
   // The same refusal through the child: its message, not a crash report.
+  bool refused = false;
   try {
     DatasetReader c("cut.hdf5", cut.data(), cut.size());
     c.read_everything(true);
   } catch (const InputError& e) {
+    refused = true;
+    EXPECT_NE(std::string(e.what()).find("cut.hdf5"), std::string::npos) << e.what();
     EXPECT_EQ(std::string(e.what()).find("process that checks"), std::string::npos) << e.what();
   }
+  EXPECT_TRUE(refused);
   const auto text = dir.file("text.hdf5");
   std::ofstream(text) << "not hdf5 at all";
   expect_error([&] { DatasetReader c(text); }, {text, "not an HDF5 file"});
