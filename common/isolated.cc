@@ -13,6 +13,8 @@
 
 #include <fmt/format.h>
 
+#include "common/process_info.h"
+
 // A sanitizer's hook, present only in a sanitized build (weak: null otherwise).
 extern "C" void __sanitizer_set_death_callback(void (*)(void)) __attribute__((weak));
 
@@ -63,8 +65,12 @@ std::string describe(int status) {
 
 }  // namespace
 
-Outcome run(const std::function<void()>& work, std::chrono::milliseconds timeout) {
+Outcome run(const std::function<void()>& work, std::chrono::milliseconds timeout,
+            int64_t max_added_resident_bytes) {
   Outcome out;
+  // The child starts with this process's pages (shared until written): its limit is relative.
+  const int64_t rss_limit =
+      max_added_resident_bytes > 0 ? process::current_rss_bytes() + max_added_resident_bytes : 0;
   int fds[2];
   if (::pipe2(fds, O_CLOEXEC) != 0) {
     out.kind = Outcome::Kind::kNotStarted;
@@ -87,6 +93,7 @@ Outcome run(const std::function<void()>& work, std::chrono::milliseconds timeout
   // Read the child's message until it closes the pipe (it exits) or the time is up.
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   bool timed_out = false;
+  int64_t over_memory = 0;  // the resident set seen over the limit
   char buf[512];
   while (true) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
@@ -96,9 +103,20 @@ Outcome run(const std::function<void()>& work, std::chrono::milliseconds timeout
       break;
     }
     pollfd p{fds[0], POLLIN, 0};
-    const int r = ::poll(&p, 1, static_cast<int>(std::min<int64_t>(left.count(), 1 << 30)));
+    const int64_t wait_ms =
+        std::min<int64_t>(left.count(), rss_limit > 0 ? kMemoryPollMs : 1 << 30);
+    const int r = ::poll(&p, 1, static_cast<int>(wait_ms));
     if (r < 0 && errno == EINTR) continue;
-    if (r == 0) continue;  // the loop re-checks the deadline
+    if (r == 0) {  // the loop re-checks the deadline; and the child's memory
+      if (rss_limit > 0) {
+        const int64_t rss = process::current_rss_bytes(pid);
+        if (rss > rss_limit) {
+          over_memory = rss;
+          break;
+        }
+      }
+      continue;
+    }
     const ssize_t n = ::read(fds[0], buf, sizeof buf);
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0) break;  // EOF: the child is gone (or going)
@@ -108,13 +126,18 @@ Outcome run(const std::function<void()>& work, std::chrono::milliseconds timeout
     }
   }
   ::close(fds[0]);
-  if (timed_out) ::kill(pid, SIGKILL);
+  if (timed_out || over_memory > 0) ::kill(pid, SIGKILL);
   int status = 0;
   while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
   }
   if (timed_out) {
     out.kind = Outcome::Kind::kTimedOut;
     out.message = fmt::format("still running after {} ms; killed", timeout.count());
+  } else if (over_memory > 0) {
+    out.kind = Outcome::Kind::kOverMemory;
+    out.message = fmt::format(
+        "its resident set grew by {} MiB, more than the {} MiB allowed; killed",
+        (over_memory - rss_limit + max_added_resident_bytes) >> 20, max_added_resident_bytes >> 20);
   } else if (WIFEXITED(status) && WEXITSTATUS(status) == 0) {
     out.kind = Outcome::Kind::kOk;
     out.message.clear();

@@ -452,7 +452,8 @@ namespace {
 // as it was.
 void check_in_child(const std::string& path, const std::function<void()>& open_and_read) {
   const auto o =
-      isolated::run(open_and_read, std::chrono::seconds(DatasetReader::kCheckTimeoutSeconds));
+      isolated::run(open_and_read, std::chrono::seconds(DatasetReader::kCheckTimeoutSeconds),
+                    DatasetReader::kCheckMemoryBytes);
   using Kind = isolated::Outcome::Kind;
   switch (o.kind) {
     case Kind::kOk:
@@ -469,6 +470,11 @@ void check_in_child(const std::string& path, const std::function<void()>& open_a
           "dataset {}: the process that checks a file first did not finish within {} s ({}): "
           "the file is refused",
           path, DatasetReader::kCheckTimeoutSeconds, o.message);
+    case Kind::kOverMemory:
+      fail(
+          "dataset {}: reading it in the process that checks a file first took more memory than "
+          "any of its demos can need ({}): the file is corrupt or hostile and is refused",
+          path, o.message);
     case Kind::kNotStarted:
       fail("dataset {}: cannot start the process that checks a file first: {}", path, o.message);
   }

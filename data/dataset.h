@@ -88,11 +88,14 @@ class DatasetReader {
   // mask and low-dim array and the first and last row of each image array); a file that
   // crashes or hangs libhdf5 there (a corrupt object header overflows its heap: found by
   // fuzzing, tests/fuzz/crashes/dataset_reader) is refused by name, and a file the child
-  // refuses gets the child's own named error. kInProcess: this process only (the child's
+  // refuses gets the child's own named error; a child whose resident set grows by more than
+  // kCheckMemoryBytes (it reads one demo at a time; a 20 KB file made libhdf5 write 3 GiB) is
+  // killed and the file refused. kInProcess: this process only (the child's
   // own open).
   enum class Isolation { kCheckInChild, kInProcess };
   static constexpr uint64_t kWholeCheckBytes = uint64_t(256) << 20;
   static constexpr int kCheckTimeoutSeconds = 120;
+  static constexpr int64_t kCheckMemoryBytes = int64_t(1) << 30;
 
   // Opens and validates the structure (shapes and attributes; no bulk data read).
   explicit DatasetReader(std::string path, Isolation isolation = Isolation::kCheckInChild);

@@ -8,6 +8,8 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstring>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -70,6 +72,32 @@ TEST(isolated, a_child_that_hangs_is_killed_at_the_timeout_and_reaped) {
   // Reaped: no child of this process is left, not even a zombie.
   EXPECT_EQ(::waitpid(-1, nullptr, WNOHANG), -1);
   EXPECT_EQ(errno, ECHILD);
+}
+
+// Memory is counted from this process's resident set at the fork (the child shares it), and only
+// what the child writes counts: an allocation it never touches is not the limit's business.
+TEST(isolated, a_child_that_writes_more_memory_than_allowed_is_killed) {
+  constexpr int64_t kMiB = 1 << 20;
+  const auto write = [](int64_t bytes) {
+    return [bytes] {
+      std::unique_ptr<char[]> p(new char[bytes]);
+      std::memset(p.get(), 1, bytes);
+      std::this_thread::sleep_for(200ms);  // long enough to be seen at its largest
+      if (p[bytes - 1] != 1) throw std::runtime_error("lost a write");
+    };
+  };
+  const auto t0 = std::chrono::steady_clock::now();
+  auto o = isolated::run(write(512 * kMiB), 30s, 64 * kMiB);
+  EXPECT_EQ(o.kind, Kind::kOverMemory) << o.message;
+  EXPECT_NE(o.message.find("more than the 64 MiB allowed"), std::string::npos) << o.message;
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, 20s);
+  o = isolated::run(write(16 * kMiB), 30s, 64 * kMiB);
+  EXPECT_EQ(o.kind, Kind::kOk) << o.message;
+  o = isolated::run([] { std::unique_ptr<char[]> untouched(new char[1 << 30]); }, 30s, 64 * kMiB);
+  EXPECT_EQ(o.kind, Kind::kOk) << o.message;
+  o = isolated::run(write(512 * kMiB), 30s);  // no limit
+  EXPECT_EQ(o.kind, Kind::kOk) << o.message;
+  EXPECT_EQ(::waitpid(-1, nullptr, WNOHANG), -1);
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include <map>
 
 #include "common/error.h"
+#include "common/process_info.h"
 #include "data/dataset.h"
 
 namespace fdp::data {
@@ -352,6 +353,27 @@ TEST(data_reader, AFileThatCrashesTheHdf5LibraryIsRefusedAndTheReaderGoesOn) {
   write_demos(path, "{}", 3, 5, 0.34);
   DatasetReader good(path);
   EXPECT_EQ(good.read("demo_2").num_samples(), 7u);
+  EXPECT_EQ(::waitpid(-1, nullptr, WNOHANG), -1) << "a checking child was left";
+}
+
+// A 20,800-byte file (found by fuzzing) on which libhdf5 allocates 3 GiB and writes more than
+// 2 GiB of it: the checking child is killed once it has grown by kCheckMemoryBytes and the
+// file is refused by name, this process never having read it (before, the fuzzer stopped on its
+// memory limit, and a learner handed the file would have used the 3 GiB itself).
+TEST(data_reader, AFileThatMakesTheHdf5LibraryUseGigabytesIsRefusedWithoutUsingThemHere) {
+  const auto bytes = bytes_of(FDP_HDF5_MEMORY_HOG);
+  ASSERT_EQ(bytes.size(), 20800u);
+  const int64_t rss_before = process::current_rss_bytes();
+  try {
+    DatasetReader r("hog.hdf5", bytes.data(), bytes.size());
+    r.read_everything(true);
+    ADD_FAILURE() << "the file was read";
+  } catch (const InputError& e) {
+    const std::string error = e.what();
+    EXPECT_NE(error.find("hog.hdf5"), std::string::npos) << error;
+    EXPECT_NE(error.find("more than the 1024 MiB allowed"), std::string::npos) << error;
+  }
+  EXPECT_LT(process::current_rss_bytes() - rss_before, int64_t(100) << 20);
   EXPECT_EQ(::waitpid(-1, nullptr, WNOHANG), -1) << "a checking child was left";
 }
 
