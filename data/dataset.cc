@@ -502,6 +502,10 @@ DatasetReader::DatasetReader(std::string path, Isolation isolation) : path_(std:
 
 DatasetReader::DatasetReader(std::string name, const void* image, size_t size, Isolation isolation)
     : path_(std::move(name)) {
+  // Before any child: bytes that are not an HDF5 image cost no fork.
+  static constexpr char kSignature[] = "\x89HDF\r\n\x1a\n";
+  if (size < 8 || std::memcmp(image, kSignature, 8) != 0)
+    fail("dataset {}: not an HDF5 file image ({} bytes, no signature at offset 0)", path_, size);
   if (isolation == Isolation::kCheckInChild) {
     check_in_child(path_, [&] {
       DatasetReader(path_, image, size, Isolation::kInProcess)
@@ -509,9 +513,6 @@ DatasetReader::DatasetReader(std::string name, const void* image, size_t size, I
     });
   }
   quiet_hdf5();
-  static constexpr char kSignature[] = "\x89HDF\r\n\x1a\n";
-  if (size < 8 || std::memcmp(image, kSignature, 8) != 0)
-    fail("dataset {}: not an HDF5 file image ({} bytes, no signature at offset 0)", path_, size);
   Hid fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
   // The core driver serves the file from memory; no backing store is ever written.
   if (!fapl.ok() || H5Pset_fapl_core(fapl.get(), 1 << 16, 0) < 0 ||

@@ -6,7 +6,9 @@
 # replays it (fuzz.<target>) in the default build from then on.
 #   tests/fuzz/run.sh [TARGET...]        RUNS=... BUILD=... (default build-fuzz)
 # MAX_SECONDS=S also stops each target after S seconds (libFuzzer's -max_total_time): the row
-# then shows the executions reached, fewer than RUNS.
+# then shows the executions reached, fewer than RUNS. JOBS=N runs N fuzzers on the target at
+# once (libFuzzer's -jobs, sharing its corpus; RUNS/N each) and counts their executions together.
+# The corpus grows in BUILD/corpus/<target> and a later run goes on from it.
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 build=${BUILD:-$here/build-fuzz}
@@ -43,21 +45,31 @@ for t in "${targets[@]}"; do
   # request fails and becomes an error the reader names. For its target neither is a finding;
   # memory actually used is still capped by -rss_limit_mb.
   # Under ASan such a 4 GiB allocation costs ~5 s (its shadow memory; 0.02 s without ASan), and
-  # the reader does it twice (in the child that checks a file first, then itself: 11.6 s for
-  # one input here), so that target's timeout is longer.
+  # the reader does it twice (in the child that checks a file first, then itself), so requests
+  # above 1 GiB fail at once (null, which libhdf5 reports as an error: 5x the executions per
+  # second). Its children crash in libhdf5 on 3% of inputs and each prints an ASan report:
+  # unsymbolized (re-run a crasher to read its stack), and a small quarantine keeps the parent
+  # small, as every input forks it.
   asan=$ASAN_OPTIONS extra=() timeout=10
   if [ "$t" = dataset_reader ]; then
-    asan="$asan:allocator_may_return_null=1" extra=(-malloc_limit_mb=1000000) timeout=120
+    asan="$asan:allocator_may_return_null=1:max_allocation_size_mb=1024:symbolize=0"
+    asan="$asan:quarantine_size_mb=16"
+    extra=(-malloc_limit_mb=1000000) timeout=120
   fi
-  if ASAN_OPTIONS=$asan "$build/tests/fuzz/fuzz_$t" -runs="$runs" -timeout=$timeout -rss_limit_mb=2048 \
-       -print_final_stats=1 "${extra[@]}" "${max_time[@]}" -artifact_prefix="$crashes/" "$work" \
-       "$here/tests/fuzz/corpus/$t" > "$log" 2>&1; then
+  jobs=${JOBS:-1}
+  [ "$jobs" -le 1 ] || extra+=(-jobs="$jobs" -workers="$jobs")
+  rm -f "$build"/fuzz-*.log
+  if (cd "$build" && ASAN_OPTIONS=$asan "$build/tests/fuzz/fuzz_$t" -runs=$((runs / jobs)) \
+       -timeout=$timeout -rss_limit_mb=2048 -print_final_stats=1 "${extra[@]}" "${max_time[@]}" \
+       -artifact_prefix="$crashes/" "$work" "$here/tests/fuzz/corpus/$t") > "$log" 2>&1; then
     result=ok
   else
     result="**failed** (see tests/fuzz/crashes/$t)"
     status=1
   fi
-  execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
+  # With JOBS each fuzzer writes its own log (fuzz-<job>.log) and the statistics are there.
+  [ "$jobs" -le 1 ] || cat "$build"/fuzz-*.log >> "$log"
+  execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | awk '{n += $1} END {print n}')
   echo "| $t | ${execs:-?} | $((SECONDS - start)) | $result | $stamp |" >> "$rows"
   echo "fuzz $t: ${execs:-?} executions, $result"
 done
