@@ -69,6 +69,19 @@ for t in "${targets[@]}"; do
   fi
   # With JOBS each fuzzer writes its own log (fuzz-<job>.log) and the statistics are there.
   [ "$jobs" -le 1 ] || cat "$build"/fuzz-*.log >> "$log"
+  # The reports of children that died (the dataset reader's checking child): contained when
+  # the fault is libhdf5's, a finding when it is in fdp's code (the containment would hide it).
+  bin=$build/tests/fuzz/fuzz_$t
+  if grep -q "ERROR: AddressSanitizer\|runtime error:" "$log"; then
+    python3 "$here/tests/fuzz/child_reports.py" --self-test "$bin" > /dev/null
+    if sorted=$(python3 "$here/tests/fuzz/child_reports.py" "$bin" "$log"); then
+      [ "$result" != ok ] || result="ok; children's reports: $(echo "$sorted" | tail -1)"
+    else
+      result="**failed**: a sanitizer report in fdp code ($log)"
+      status=1
+    fi
+    echo "$sorted" > "$build/reports_$t.txt"
+  fi
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | awk '{n += $1} END {print n}')
   echo "| $t | ${execs:-?} | $((SECONDS - start)) | $result | $stamp |" >> "$rows"
   echo "fuzz $t: ${execs:-?} executions, $result"
