@@ -275,6 +275,40 @@ size_t element_count(const std::vector<size_t>& shape, size_t element_size,
 constexpr uint64_t kMaxExpansion = 1100;
 constexpr uint64_t kSmallArrayBytes = uint64_t(1) << 20;  // below this, no storage check
 
+// "" when every element of dataset `ds` (of extents `shape`, non-empty) has storage written;
+// else what is missing. A chunked dataset must hold every chunk its extents span (its storage
+// size cannot tell: compression makes it smaller), a contiguous one its whole block.
+std::string unwritten_storage(hid_t ds, const std::vector<size_t>& shape) {
+  Hid dcpl(H5Dget_create_plist(ds), H5Pclose);
+  if (!dcpl.ok()) return "of unknown layout";
+  const H5D_layout_t layout = H5Pget_layout(dcpl.get());
+  if (layout == H5D_COMPACT) return "";
+  if (layout == H5D_CONTIGUOUS) {
+    H5D_space_status_t status = H5D_SPACE_STATUS_ERROR;
+    if (H5Dget_space_status(ds, &status) < 0) return "of unknown storage state";
+    return status == H5D_SPACE_STATUS_ALLOCATED ? "" : "never written";
+  }
+  if (layout != H5D_CHUNKED)
+    return fmt::format("of layout {}, not compact, contiguous or chunked",
+                       static_cast<int>(layout));
+  std::vector<hsize_t> chunk(shape.size());
+  if (H5Pget_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data()) !=
+      static_cast<int>(chunk.size()))
+    return "chunked without a chunk shape of its rank";
+  uint64_t needed = 1;  // extents are bounded (element_count), so this cannot overflow
+  for (size_t i = 0; i < shape.size(); ++i) {
+    if (chunk[i] == 0) return "chunked with a zero chunk extent";
+    needed *= (shape[i] + chunk[i] - 1) / chunk[i];
+  }
+  hsize_t written = 0;
+  Hid space(H5Dget_space(ds), H5Sclose);
+  if (!space.ok() || H5Dget_num_chunks(ds, space.get(), &written) < 0)
+    return "of unknown storage state";
+  if (written >= needed) return "";
+  return written == 0 ? "never written"
+                      : fmt::format("only partly written ({} of its {} chunks)", written, needed);
+}
+
 // The extents of dataset `name`, checked as element_count does and against the bytes the file
 // stores for it.
 std::vector<size_t> declared_shape(hid_t ds, const std::string& where, const std::string& name) {
@@ -291,6 +325,15 @@ std::vector<size_t> declared_shape(hid_t ds, const std::string& where, const std
   auto shape = dataset_shape(ds, where, name);
   const uint64_t bytes = element_count(shape, memory_element_size(ds), where, name) *
                          uint64_t{memory_element_size(ds)};
+  // Unwritten storage reads as the fill value: a partly written array (a writer that stopped)
+  // would pass its zeros off as demonstration data, and a hostile one costs its reader a fill
+  // of every declared byte.
+  if (bytes > 0) {
+    const std::string problem = unwritten_storage(ds, shape);
+    if (!problem.empty())
+      fail("dataset {}: {} (shape [{}]) is {}: its unwritten part would be read as fill values",
+           where, name, fmt::join(shape, ", "), problem);
+  }
   const uint64_t stored = H5Dget_storage_size(ds);
   if (bytes > kSmallArrayBytes && bytes / kMaxExpansion > stored)
     fail(

@@ -216,8 +216,8 @@ TEST(data_reader, InconsistentFilesFailWithFileGroupAndReason) {
 TEST(data_reader, DeclaredSizesAreCheckedBeforeReading) {
   TempDir dir;
   std::map<std::string, std::string> file;
-  for (const char* kind :
-       {"array_attr", "array_str_attr", "mask_2d", "overflow", "huge", "sparse", "text_obs"}) {
+  for (const char* kind : {"array_attr", "array_str_attr", "mask_2d", "overflow", "huge", "sparse",
+                           "text_obs", "partial"}) {
     file[kind] = dir.file(std::string(kind) + ".hdf5");
     run_python(kind, file[kind]);
   }
@@ -244,9 +244,13 @@ TEST(data_reader, DeclaredSizesAreCheckedBeforeReading) {
                {file["text_obs"], "data/demo_1/obs",
                 "object has a type of class 3 (64 bytes), not a number"});
   // Under the size bound, but stored in no chunk at all: it would read 151 MB of fill values.
+  expect_error([&] { DatasetReader r(file["sparse"]); },
+               {file["sparse"], "data/demo_1/obs", "object (shape [9, 2097152]) is never written"});
+  // One chunk of nine never written: its row read as zeros, passed off as a demonstration's
+  // (before, the file was read).
   expect_error(
-      [&] { DatasetReader r(file["sparse"]); },
-      {file["sparse"], "data/demo_1/obs", "object declares shape [9, 2097152]", "stores 0 bytes"});
+      [&] { DatasetReader r(file["partial"]); },
+      {file["partial"], "data/demo_1/obs", "object (shape [9, 10]) is only partly written (8 of its 9 chunks)"});
 }
 
 TEST(data_reader, TruncatedAndForeignFilesFail) {

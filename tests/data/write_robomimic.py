@@ -19,6 +19,8 @@
     write_robomimic.py sparse OUT        demo_1's obs/object declares [9, 2**21] float64
                                          (chunked, nothing stored): 151 MB of fill values
                                          from a file of kilobytes
+    write_robomimic.py partial OUT       demo_1's obs/object (chunked, a row per chunk) has its
+                                         last row never written: it would read as zeros
 
 Values: obs/robot0_eef_pos[t, j] = 100 * i + t + j / 10, obs/object[t, j] = -(i + t * 0.5 + j),
 actions[t, j] = i + t / 100 + j / 1000 for demo_<i>.
@@ -52,6 +54,9 @@ def write(path, kind):
                 g.create_dataset("obs/object", data=np.full((n, 10), b"x" * 64, dtype="S64"))
             elif kind == "sparse" and i == 1:
                 g.create_dataset("obs/object", shape=(n, 2**21), chunks=(1, 1024), dtype="f8")
+            elif kind == "partial" and i == 1:
+                ds = g.create_dataset("obs/object", shape=obj.shape, chunks=(1, 10), dtype="f8")
+                ds[: n - 1] = obj[: n - 1]
             elif kind == "huge" and i == 1:
                 g.create_dataset("obs/object", shape=(n, 2**34), chunks=(1, 1024), dtype="f8")
             else:
