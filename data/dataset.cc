@@ -275,10 +275,19 @@ size_t element_count(const std::vector<size_t>& shape, size_t element_size,
 constexpr uint64_t kMaxExpansion = 1100;
 constexpr uint64_t kSmallArrayBytes = uint64_t(1) << 20;  // below this, no storage check
 
-// "" when every element of dataset `ds` (of extents `shape`, non-empty) has storage written;
-// else what is missing. A chunked dataset must hold every chunk its extents span (its storage
-// size cannot tell: compression makes it smaller), a contiguous one its whole block.
-std::string unwritten_storage(hid_t ds, const std::vector<size_t>& shape) {
+// A chunk is read whole into a buffer of its size (and filled first): a file of kilobytes that
+// declares chunks of 800 MB made every read of it fill 800 MB (found by fuzzing). fdp's writer
+// uses a row per chunk; robomimic's files use at most a few MiB.
+constexpr uint64_t kMaxChunkBytes = uint64_t(64) << 20;
+
+// "" when dataset `ds` (of extents `shape`, non-empty, `element_size` bytes per element once
+// read) has all its storage written in chunks a reader can afford; else what is wrong, and why
+// it matters. Unwritten storage reads as the fill value: a partly written array (a writer that
+// stopped) would pass its zeros off as demonstration data. A chunked dataset must hold every
+// chunk its extents span (its storage size cannot tell: compression makes it smaller), a
+// contiguous one its whole block.
+std::string storage_problem(hid_t ds, const std::vector<size_t>& shape, size_t element_size) {
+  constexpr const char* kFill = ": its unwritten part would be read as fill values";
   Hid dcpl(H5Dget_create_plist(ds), H5Pclose);
   if (!dcpl.ok()) return "of unknown layout";
   const H5D_layout_t layout = H5Pget_layout(dcpl.get());
@@ -286,7 +295,7 @@ std::string unwritten_storage(hid_t ds, const std::vector<size_t>& shape) {
   if (layout == H5D_CONTIGUOUS) {
     H5D_space_status_t status = H5D_SPACE_STATUS_ERROR;
     if (H5Dget_space_status(ds, &status) < 0) return "of unknown storage state";
-    return status == H5D_SPACE_STATUS_ALLOCATED ? "" : "never written";
+    return status == H5D_SPACE_STATUS_ALLOCATED ? "" : std::string("never written") + kFill;
   }
   if (layout != H5D_CHUNKED)
     return fmt::format("of layout {}, not compact, contiguous or chunked",
@@ -295,18 +304,28 @@ std::string unwritten_storage(hid_t ds, const std::vector<size_t>& shape) {
   if (H5Pget_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data()) !=
       static_cast<int>(chunk.size()))
     return "chunked without a chunk shape of its rank";
-  uint64_t needed = 1;  // extents are bounded (element_count), so this cannot overflow
+  uint64_t needed = 1, chunk_bytes = element_size;
   for (size_t i = 0; i < shape.size(); ++i) {
     if (chunk[i] == 0) return "chunked with a zero chunk extent";
+    // Extents are bounded (element_count), so `needed` cannot overflow; a chunk's are not.
     needed *= (shape[i] + chunk[i] - 1) / chunk[i];
+    chunk_bytes = chunk[i] > kMaxChunkBytes
+                      ? kMaxChunkBytes + 1
+                      : std::min<uint64_t>(chunk_bytes * chunk[i], kMaxChunkBytes + 1);
   }
+  if (chunk_bytes > kMaxChunkBytes)
+    return fmt::format(
+        "chunked in [{}]: more than {} bytes per chunk, each of which a read allocates and fills",
+        fmt::join(chunk, ", "), kMaxChunkBytes);
   hsize_t written = 0;
   Hid space(H5Dget_space(ds), H5Sclose);
   if (!space.ok() || H5Dget_num_chunks(ds, space.get(), &written) < 0)
     return "of unknown storage state";
   if (written >= needed) return "";
-  return written == 0 ? "never written"
-                      : fmt::format("only partly written ({} of its {} chunks)", written, needed);
+  return (written == 0
+              ? std::string("never written")
+              : fmt::format("only partly written ({} of its {} chunks)", written, needed)) +
+         kFill;
 }
 
 // The extents of dataset `name`, checked as element_count does and against the bytes the file
@@ -329,10 +348,9 @@ std::vector<size_t> declared_shape(hid_t ds, const std::string& where, const std
   // would pass its zeros off as demonstration data, and a hostile one costs its reader a fill
   // of every declared byte.
   if (bytes > 0) {
-    const std::string problem = unwritten_storage(ds, shape);
+    const std::string problem = storage_problem(ds, shape, memory_element_size(ds));
     if (!problem.empty())
-      fail("dataset {}: {} (shape [{}]) is {}: its unwritten part would be read as fill values",
-           where, name, fmt::join(shape, ", "), problem);
+      fail("dataset {}: {} (shape [{}]) is {}", where, name, fmt::join(shape, ", "), problem);
   }
   const uint64_t stored = H5Dget_storage_size(ds);
   if (bytes > kSmallArrayBytes && bytes / kMaxExpansion > stored)
@@ -516,8 +534,8 @@ void check_in_child(const std::string& path, const std::function<void()>& open_a
     case Kind::kOverMemory:
       fail(
           "dataset {}: reading it in the process that checks a file first took more memory than "
-          "any of its demos can need ({}): the file is corrupt or hostile and is refused",
-          path, o.message);
+          "the check allows ({}; its own buffers stay under {} MiB): the file is refused",
+          path, o.message, DatasetReader::kCheckSlabBytes >> 20);
     case Kind::kNotStarted:
       fail("dataset {}: cannot start the process that checks a file first: {}", path, o.message);
   }
@@ -768,12 +786,10 @@ void DatasetReader::read_everything(bool whole) const {
   for (const char* m : {"train", "valid"})
     if (has_mask(m)) mask(m);
   for (const auto& d : demo_names_) {
-    if (whole) {
-      read(d);
-      continue;
-    }
-    // Low-dim arrays whole; of an image array its first and last row (its chunk index, filter
-    // pipeline and both ends of its extent) rather than gigabytes of frames.
+    // Low-dim arrays whole. Of an image array, whole: every row, in slabs of at most
+    // kCheckSlabBytes, so the checking child's memory stays within kCheckMemoryBytes however
+    // long the demo; otherwise its first and last row (its chunk index, filter pipeline and both
+    // ends of its extent) rather than gigabytes of frames.
     std::vector<std::string> numbers, images;
     for (const auto& [key, shape] : info(d).obs_shapes) {
       Hid ds(H5Dopen2(file_, ("data/" + d + "/obs/" + key).c_str(), H5P_DEFAULT), H5Dclose);
@@ -782,10 +798,18 @@ void DatasetReader::read_everything(bool whole) const {
     }
     read_keys(d, numbers);
     for (const auto& key : images) {
-      const size_t rows = info(d).obs_shapes.at(key)[0];
+      const auto& shape = info(d).obs_shapes.at(key);
+      const size_t rows = shape[0];
       if (rows == 0) continue;
-      read_rows_u8(d, key, 0, 1);
-      read_rows_u8(d, key, rows - 1, 1);
+      if (!whole) {
+        read_rows_u8(d, key, 0, 1);
+        read_rows_u8(d, key, rows - 1, 1);
+        continue;
+      }
+      size_t row_bytes = 1;
+      for (size_t i = 1; i < shape.size(); ++i) row_bytes *= shape[i];  // bounded at open
+      const size_t slab = std::max<size_t>(1, kCheckSlabBytes / std::max<size_t>(row_bytes, 1));
+      for (size_t r = 0; r < rows; r += slab) read_rows_u8(d, key, r, std::min(slab, rows - r));
     }
   }
 }

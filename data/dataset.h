@@ -84,18 +84,19 @@ class DatasetReader {
  public:
   // How a file is opened. kCheckInChild (the default): before this process calls libhdf5 on
   // it, a throw-away child process (common/isolated.h) opens it and reads every part this
-  // reader can read (every array whole below kWholeCheckBytes on disk, above it every attribute,
-  // mask and low-dim array and the first and last row of each image array); a file that
+  // reader can read (every array entire below kWholeCheckBytes on disk, above it every
+  // attribute, mask and low-dim array and the first and last row of each image array); a file that
   // crashes or hangs libhdf5 there (a corrupt object header overflows its heap: found by
   // fuzzing, tests/fuzz/crashes/dataset_reader) is refused by name, and a file the child
   // refuses gets the child's own named error; a child whose resident set grows by more than
-  // kCheckMemoryBytes (it reads one demo at a time; a 20 KB file made libhdf5 write 3 GiB) is
-  // killed and the file refused. kInProcess: this process only (the child's
-  // own open).
+  // kCheckMemoryBytes (it holds one demo's low-dim arrays and at most kCheckSlabBytes of image
+  // rows at a time; a 20 KB file made libhdf5 write 3 GiB) is killed and the file refused.
+  // kInProcess: this process only (the child's own open).
   enum class Isolation { kCheckInChild, kInProcess };
   static constexpr uint64_t kWholeCheckBytes = uint64_t(256) << 20;
   static constexpr int kCheckTimeoutSeconds = 120;
   static constexpr int64_t kCheckMemoryBytes = int64_t(1) << 30;
+  static constexpr size_t kCheckSlabBytes = size_t(64) << 20;  // image rows read at once
 
   // Opens and validates the structure (shapes and attributes; no bulk data read).
   explicit DatasetReader(std::string path, Isolation isolation = Isolation::kCheckInChild);
@@ -123,8 +124,8 @@ class DatasetReader {
   std::vector<uint8_t> read_rows_u8(const std::string& demo, const std::string& key, size_t first,
                                     size_t count) const;
   // Reads every part of the file and discards it, throwing the first error: what the checking
-  // child of kCheckInChild does. whole: every array entire; otherwise the env_args, masks,
-  // attributes and low-dim arrays entire and the first and last row of every image array.
+  // child of kCheckInChild does: the env_args, masks, attributes and low-dim arrays entire, and
+  // of every image array, whole: every row (kCheckSlabBytes at a time); else its first and last.
   void read_everything(bool whole) const;
 
  private:

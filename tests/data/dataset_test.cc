@@ -217,7 +217,7 @@ TEST(data_reader, DeclaredSizesAreCheckedBeforeReading) {
   TempDir dir;
   std::map<std::string, std::string> file;
   for (const char* kind : {"array_attr", "array_str_attr", "mask_2d", "overflow", "huge", "sparse",
-                           "text_obs", "partial"}) {
+                           "text_obs", "partial", "big_chunks"}) {
     file[kind] = dir.file(std::string(kind) + ".hdf5");
     run_python(kind, file[kind]);
   }
@@ -248,9 +248,14 @@ TEST(data_reader, DeclaredSizesAreCheckedBeforeReading) {
                {file["sparse"], "data/demo_1/obs", "object (shape [9, 2097152]) is never written"});
   // One chunk of nine never written: its row read as zeros, passed off as a demonstration's
   // (before, the file was read).
+  expect_error([&] { DatasetReader r(file["partial"]); },
+               {file["partial"], "data/demo_1/obs",
+                "object (shape [9, 10]) is only partly written (8 of its 9 chunks)"});
+  // Every chunk is read whole into a buffer of its size: 128 MiB for each row of 80 bytes.
   expect_error(
-      [&] { DatasetReader r(file["partial"]); },
-      {file["partial"], "data/demo_1/obs", "object (shape [9, 10]) is only partly written (8 of its 9 chunks)"});
+      [&] { DatasetReader r(file["big_chunks"]); },
+      {file["big_chunks"], "data/demo_1/obs", "object (shape [9, 10]) is chunked in [1, 16777216]",
+       "more than 67108864 bytes per chunk"});
 }
 
 TEST(data_reader, TruncatedAndForeignFilesFail) {
@@ -360,10 +365,12 @@ TEST(data_reader, AFileThatCrashesTheHdf5LibraryIsRefusedAndTheReaderGoesOn) {
   EXPECT_EQ(::waitpid(-1, nullptr, WNOHANG), -1) << "a checking child was left";
 }
 
-// A 20,800-byte file (found by fuzzing) on which libhdf5 allocates 3 GiB and writes more than
-// 2 GiB of it: the checking child is killed once it has grown by kCheckMemoryBytes and the
-// file is refused by name, this process never having read it (before, the fuzzer stopped on its
-// memory limit, and a learner handed the file would have used the 3 GiB itself).
+// A 20,800-byte file (found by fuzzing) on which libhdf5 allocated 3 GiB and wrote more than
+// 2 GiB of it: an image array chunked in [1, 268435460, 4, 3], a chunk libhdf5 allocates and
+// fills to read any row. Refused by name, by the chunk bound, in the checking child (whose
+// memory limit, 1 GiB, killed it before the bound existed), this process never having read it
+// (before either, the fuzzer stopped on its memory limit, and a learner handed the file would
+// have used the 3 GiB itself).
 TEST(data_reader, AFileThatMakesTheHdf5LibraryUseGigabytesIsRefusedWithoutUsingThemHere) {
   const auto bytes = bytes_of(FDP_HDF5_MEMORY_HOG);
   ASSERT_EQ(bytes.size(), 20800u);
@@ -375,7 +382,7 @@ TEST(data_reader, AFileThatMakesTheHdf5LibraryUseGigabytesIsRefusedWithoutUsingT
   } catch (const InputError& e) {
     const std::string error = e.what();
     EXPECT_NE(error.find("hog.hdf5"), std::string::npos) << error;
-    EXPECT_NE(error.find("more than the 1024 MiB allowed"), std::string::npos) << error;
+    EXPECT_NE(error.find("chunked in [1, 268435460, 4, 3]"), std::string::npos) << error;
   }
   EXPECT_LT(process::current_rss_bytes() - rss_before, int64_t(100) << 20);
   EXPECT_EQ(::waitpid(-1, nullptr, WNOHANG), -1) << "a checking child was left";

@@ -21,6 +21,8 @@
                                          from a file of kilobytes
     write_robomimic.py partial OUT       demo_1's obs/object (chunked, a row per chunk) has its
                                          last row never written: it would read as zeros
+    write_robomimic.py big_chunks OUT    demo_1's obs/object (extendible) in chunks of
+                                         [1, 2**24] float64: 128 MiB allocated per row read
 
 Values: obs/robot0_eef_pos[t, j] = 100 * i + t + j / 10, obs/object[t, j] = -(i + t * 0.5 + j),
 actions[t, j] = i + t / 100 + j / 1000 for demo_<i>.
@@ -57,6 +59,10 @@ def write(path, kind):
             elif kind == "partial" and i == 1:
                 ds = g.create_dataset("obs/object", shape=obj.shape, chunks=(1, 10), dtype="f8")
                 ds[: n - 1] = obj[: n - 1]
+            elif kind == "big_chunks" and i == 1:
+                ds = g.create_dataset("obs/object", shape=obj.shape, maxshape=(None, None),
+                                      chunks=(1, 2**24), dtype="f8")
+                ds[...] = obj
             elif kind == "huge" and i == 1:
                 g.create_dataset("obs/object", shape=(n, 2**34), chunks=(1, 1024), dtype="f8")
             else:
