@@ -782,21 +782,29 @@ Demo DatasetReader::read(const std::string& demo, const std::vector<std::string>
 }
 
 void DatasetReader::read_everything(bool whole) const {
+  // Elements per row of a uint8 array: its bytes per row (extents bounded at open).
+  const auto row_bytes = [](const std::vector<size_t>& shape) {
+    size_t n = 1;
+    for (size_t i = 1; i < shape.size(); ++i) n *= shape[i];
+    return n;
+  };
   env_args();
   for (const char* m : {"train", "valid"})
     if (has_mask(m)) mask(m);
   for (const auto& d : demo_names_) {
-    // Low-dim arrays whole. Of an image array, whole: every row, in slabs of at most
-    // kCheckSlabBytes, so the checking child's memory stays within kCheckMemoryBytes however
-    // long the demo; otherwise its first and last row (its chunk index, filter pipeline and both
-    // ends of its extent) rather than gigabytes of frames.
-    std::vector<std::string> numbers, images;
+    // Low-dim arrays whole. Of an image array, whole: the array entire up to kCheckSlabBytes,
+    // above that every row in slabs of that size (the checking child's memory stays within
+    // kCheckMemoryBytes however long the demo); otherwise its first and last row (its chunk
+    // index, filter pipeline and both ends of its extent) rather than gigabytes of frames.
+    std::vector<std::string> entire, images;
     for (const auto& [key, shape] : info(d).obs_shapes) {
       Hid ds(H5Dopen2(file_, ("data/" + d + "/obs/" + key).c_str(), H5P_DEFAULT), H5Dclose);
       Hid type(ds.ok() ? H5Dget_type(ds.get()) : -1, H5Tclose);
-      (type.ok() && is_uint8(type.get()) ? images : numbers).push_back(key);
+      const bool image = type.ok() && is_uint8(type.get());
+      const bool small = shape.empty() || shape[0] * row_bytes(shape) <= kCheckSlabBytes;
+      (!image || (whole && small) ? entire : images).push_back(key);
     }
-    read_keys(d, numbers);
+    read_keys(d, entire);
     for (const auto& key : images) {
       const auto& shape = info(d).obs_shapes.at(key);
       const size_t rows = shape[0];
@@ -806,9 +814,8 @@ void DatasetReader::read_everything(bool whole) const {
         read_rows_u8(d, key, rows - 1, 1);
         continue;
       }
-      size_t row_bytes = 1;
-      for (size_t i = 1; i < shape.size(); ++i) row_bytes *= shape[i];  // bounded at open
-      const size_t slab = std::max<size_t>(1, kCheckSlabBytes / std::max<size_t>(row_bytes, 1));
+      const size_t slab =
+          std::max<size_t>(1, kCheckSlabBytes / std::max<size_t>(row_bytes(shape), 1));
       for (size_t r = 0; r < rows; r += slab) read_rows_u8(d, key, r, std::min(slab, rows - r));
     }
   }

@@ -93,7 +93,13 @@ TEST(isolated, a_child_that_writes_more_memory_than_allowed_is_killed) {
   EXPECT_LT(std::chrono::steady_clock::now() - t0, 20s);
   o = isolated::run(write(16 * kMiB), 30s, 64 * kMiB);
   EXPECT_EQ(o.kind, Kind::kOk) << o.message;
-  o = isolated::run([] { std::unique_ptr<char[]> untouched(new char[1 << 30]); }, 30s, 64 * kMiB);
+  // 256 MiB reserved, one page written (under ASan its shadow adds 32 MiB at most).
+  o = isolated::run(
+      [] {
+        std::unique_ptr<char[]> reserved(new char[256 * kMiB]);
+        static_cast<volatile char*>(reserved.get())[0] = 1;
+      },
+      30s, 64 * kMiB);
   EXPECT_EQ(o.kind, Kind::kOk) << o.message;
   o = isolated::run(write(512 * kMiB), 30s);  // no limit
   EXPECT_EQ(o.kind, Kind::kOk) << o.message;
