@@ -67,8 +67,15 @@ for t in "${targets[@]}"; do
     result="**failed** (see tests/fuzz/crashes/$t)"
     status=1
   fi
-  # With JOBS each fuzzer writes its own log (fuzz-<job>.log) and the statistics are there.
-  [ "$jobs" -le 1 ] || cat "$build"/fuzz-*.log >> "$log"
+  # With JOBS each fuzzer writes its own log (fuzz-<job>.log) and the statistics are there (a
+  # fuzzer stopped by a signal prints them twice: the last count of each log is its own).
+  count() { sed -n 's/^stat::number_of_executed_units: *//p' "$1" | tail -1; }
+  if [ "$jobs" -le 1 ]; then
+    execs=$(count "$log")
+  else
+    execs=$(for f in "$build"/fuzz-*.log; do count "$f"; done | awk '{n += $1} END {print n}')
+    cat "$build"/fuzz-*.log >> "$log"
+  fi
   # The reports of children that died (the dataset reader's checking child): contained when
   # the fault is libhdf5's, a finding when it is in fdp's code (the containment would hide it).
   bin=$build/tests/fuzz/fuzz_$t
@@ -82,7 +89,6 @@ for t in "${targets[@]}"; do
     fi
     echo "$sorted" > "$build/reports_$t.txt"
   fi
-  execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | awk '{n += $1} END {print n}')
   echo "| $t | ${execs:-?} | $((SECONDS - start)) | $result | $stamp |" >> "$rows"
   echo "fuzz $t: ${execs:-?} executions, $result"
 done
