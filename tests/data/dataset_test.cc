@@ -425,5 +425,52 @@ TEST(data_reader, TheCheckReadsEveryPartAndPassesOnTheChildsError) {
   expect_error([&] { DatasetReader c(text); }, {text, "not an HDF5 file"});
 }
 
+// An image array above kCheckSlabBytes is checked in slabs of rows, and every row is read: a
+// corrupt chunk in its middle fails the whole check (in the child, by its own error), while
+// the quick check of the first and last rows passes it.
+TEST(data_reader, TheCheckReadsEveryRowOfAnImageArrayLargerThanASlab) {
+  TempDir dir;
+  const auto path = dir.file("long.hdf5");
+  constexpr size_t kRows = 5600, kRow = 64 * 64 * 3;  // 68.8 MB: two slabs and a part
+  static_assert(kRows * kRow > DatasetReader::kCheckSlabBytes);
+  {
+    Demo d = make_demo(kRows, 0);
+    d.obs[1] = {"agentview_image",
+                Array::bytes({kRows, 64, 64, 3}, std::vector<uint8_t>(kRows * kRow, 9))};
+    DatasetWriter w(path, "{}");
+    w.add(d);
+    w.commit(0.0);
+  }
+  DatasetReader(path, DatasetReader::Isolation::kInProcess).read_everything(true);
+  // Where the middle row's chunk is stored (fdp's writer: one row per chunk), then garbage there.
+  haddr_t address = 0;
+  hsize_t stored = 0;
+  {
+    hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    hid_t ds = H5Dopen2(f, "data/demo_0/obs/agentview_image", H5P_DEFAULT);
+    hsize_t offset[4] = {0, 0, 0, 0};
+    unsigned filter_mask = 0;
+    hid_t space = H5Dget_space(ds);
+    ASSERT_GE(H5Dget_chunk_info(ds, space, kRows / 2, offset, &filter_mask, &address, &stored), 0);
+    EXPECT_EQ(offset[0], kRows / 2);
+    H5Sclose(space);
+    H5Dclose(ds);
+    H5Fclose(f);
+  }
+  ASSERT_GT(stored, 0u);
+  {
+    std::fstream io(path, std::ios::in | std::ios::out | std::ios::binary);
+    io.seekp(static_cast<std::streamoff>(address));
+    const std::string garbage(stored, '\xff');
+    io.write(garbage.data(), static_cast<std::streamsize>(garbage.size()));
+  }
+  DatasetReader(path, DatasetReader::Isolation::kInProcess).read_everything(false);
+  expect_error(
+      [&] { DatasetReader(path, DatasetReader::Isolation::kInProcess).read_everything(true); },
+      {path, "agentview_image"});
+  // The default reader's child runs the whole check (the file is below kWholeCheckBytes).
+  expect_error([&] { DatasetReader r(path); }, {path, "agentview_image"});
+}
+
 }  // namespace
 }  // namespace fdp::data
