@@ -98,7 +98,8 @@ done
   echo
   echo "Machine: $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(nproc --all) cores."
   echo "Produced by \`tests/fuzz/run.sh\`: libFuzzer with ASan (leaks on) and UBSan (no recovery),"
-  echo "RUNS executions per target (default 1,000,000), from the committed corpus."
+  echo "RUNS executions per target (default 1,000,000), from the committed corpus and BUILD's; with"
+  echo "JOBS=N, N fuzzers at once, their executions summed. A row stopped by MAX_SECONDS shows fewer."
   echo
   echo "| target | executions | seconds | result | date, commit |"
   echo "|---|---|---|---|---|"
