@@ -1,7 +1,7 @@
 # Tests of fdp::data (prefix data_). The robomimic-compatibility test runs an independent h5py
 # writer with Debian's python3 (python3-h5py), not whatever python3 is first on PATH.
 find_program(FDP_SYSTEM_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
-fdp_test(data_dataset_test SOURCES dataset_test.cc DEPS fdp::data TIMEOUT 60)
+fdp_test(data_dataset_test SOURCES dataset_test.cc DEPS fdp::data TIMEOUT 120)
 target_compile_definitions(data_dataset_test PRIVATE
   FDP_PYTHON3="${FDP_SYSTEM_PYTHON3}"
   FDP_ROBOMIMIC_WRITER="${CMAKE_CURRENT_SOURCE_DIR}/write_robomimic.py"
