@@ -385,7 +385,7 @@ std::vector<std::string> list_children(hid_t group) {
 
 }  // namespace
 
-size_t Array::row_size() const {
+size_t Array::row_size(const std::vector<size_t>& shape) {
   size_t n = 1;
   for (size_t i = 1; i < shape.size(); ++i) n *= shape[i];
   return n;
@@ -782,12 +782,6 @@ Demo DatasetReader::read(const std::string& demo, const std::vector<std::string>
 }
 
 void DatasetReader::read_everything(bool whole) const {
-  // Elements per row of a uint8 array: its bytes per row (extents bounded at open).
-  const auto row_bytes = [](const std::vector<size_t>& shape) {
-    size_t n = 1;
-    for (size_t i = 1; i < shape.size(); ++i) n *= shape[i];
-    return n;
-  };
   env_args();
   for (const char* m : {"train", "valid"})
     if (has_mask(m)) mask(m);
@@ -801,7 +795,7 @@ void DatasetReader::read_everything(bool whole) const {
       Hid ds(H5Dopen2(file_, ("data/" + d + "/obs/" + key).c_str(), H5P_DEFAULT), H5Dclose);
       Hid type(ds.ok() ? H5Dget_type(ds.get()) : -1, H5Tclose);
       const bool image = type.ok() && is_uint8(type.get());
-      const bool small = shape.empty() || shape[0] * row_bytes(shape) <= kCheckSlabBytes;
+      const bool small = shape.empty() || shape[0] * Array::row_size(shape) <= kCheckSlabBytes;
       (!image || (whole && small) ? entire : images).push_back(key);
     }
     read_keys(d, entire);
@@ -815,7 +809,7 @@ void DatasetReader::read_everything(bool whole) const {
         continue;
       }
       const size_t slab =
-          std::max<size_t>(1, kCheckSlabBytes / std::max<size_t>(row_bytes(shape), 1));
+          std::max<size_t>(1, kCheckSlabBytes / std::max<size_t>(Array::row_size(shape), 1));
       for (size_t r = 0; r < rows; r += slab) read_rows_u8(d, key, r, std::min(slab, rows - r));
     }
   }

@@ -32,7 +32,8 @@ struct Array {
   std::vector<uint8_t> u8;  // values when dtype is kUint8
 
   size_t rows() const { return shape.empty() ? 0 : shape[0]; }
-  size_t row_size() const;
+  size_t row_size() const { return row_size(shape); }
+  static size_t row_size(const std::vector<size_t>& shape);  // elements per row of that shape
   static Array float64(std::vector<size_t> shape, std::vector<double> values);
   static Array bytes(std::vector<size_t> shape, std::vector<uint8_t> values);
 };
