@@ -342,11 +342,13 @@ struct CycloneGraph {
   Graph graph;
   std::unique_ptr<GraphClient> client;  // made once the graph has started
   CycloneGraph(const std::string& checkpoint, int domain, const std::string& tag, int deadline_ms,
-               const std::string& router_bin = FDP_ROUTER_BIN, int actors = 4)
+               const std::string& router_bin = FDP_ROUTER_BIN, int actors = 4,
+               std::vector<std::string> router_args = {})
       : place{domain, tag + std::to_string(getpid()) + "_", Vendor::kCycloneDds,
               Vendor::kCycloneDds},
         graph({router_bin, FDP_ACTOR_BIN}, place, checkpoint) {
-    graph.start(actors, {"--step-deadline-ms", std::to_string(deadline_ms)});
+    router_args.insert(router_args.begin(), {"--step-deadline-ms", std::to_string(deadline_ms)});
+    graph.start(actors, router_args);
     client = std::make_unique<GraphClient>(Vendor::kCycloneDds, place.domain, place.prefix,
                                            "bench-client");
     if (!client->wait_live(actors, 120s)) {
@@ -389,9 +391,15 @@ void unet_section(int domain, int iterations) {
 
 // Request latency of one client while 4 simulation workers (fdp_sim eval --policy router, the
 // way workers load a graph: MuJoCo stepping plus requests) evaluate through the same graph,
-// against the same client on the idle graph in the same run.
-void eval_load_section(const std::string& ckpt, int domain, int iterations) {
-  CycloneGraph g(ckpt, domain, "bge", 2000);
+// against the same client on the idle graph, for a router serving one batch at a time
+// (--lanes 1, the baseline) and the default two lanes, one graph after the other in the same run.
+struct EvalLoadCell {
+  double idle = 0, loaded = 0, batch = 0, in_flight_max = 0;
+};
+
+EvalLoadCell eval_load(const std::string& ckpt, int domain, int iterations, int lanes) {
+  CycloneGraph g(ckpt, domain, "bge" + std::to_string(lanes), 2000, FDP_ROUTER_BIN, 4,
+                 {"--lanes", std::to_string(lanes)});
   auto& client = *g.client;
   const auto& place = g.place;
   auto measure = [&](int offset) {
@@ -415,17 +423,34 @@ void eval_load_section(const std::string& ckpt, int domain, int iterations) {
   }
   std::this_thread::sleep_for(3s);  // the workers find the router and start stepping
   const auto loaded = measure(100000);
-  double batch = 0;
-  if (auto s = client.stats("router")) batch = (*s)["batch_size_p50"];
+  EvalLoadCell cell;
+  if (auto s = client.stats("router")) {
+    cell.batch = (*s)["batch_size_p50"];
+    cell.in_flight_max = (*s)["batches_in_flight_max"];
+  }
   for (auto& w : workers) w->kill(SIGINT);
   for (auto& w : workers) w->wait(10s);
-  const double a = fdp::stats::median(idle), b = fdp::stats::median(loaded);
+  cell.idle = fdp::stats::median(idle);
+  cell.loaded = fdp::stats::median(loaded);
+  return cell;
+}
+
+void eval_load_section(const std::string& ckpt, int domain, int iterations) {
   std::printf(
       "\n## Latency under evaluation load: K=4 mlp(w128,d3), Cyclone, one client, while 4 "
       "fdp_sim eval workers step episodes through the same graph (median µs, %d requests each)"
-      "\n\n| idle graph | under evaluation load | ratio | router batch size p50 under load "
-      "|\n|---|---|---|---|\n| %.0f | %.0f | %.2f× | %.0f |\n",
-      iterations, a, b, b / a, batch);
+      "\n\n| router | idle graph | under evaluation load | ratio | under load vs --lanes 1 | "
+      "router batch size p50 under load | batches in flight (max) |\n"
+      "|---|---|---|---|---|---|---|\n",
+      iterations);
+  double baseline = 0;
+  for (int lanes : {1, 2}) {
+    const auto c = eval_load(ckpt, domain, iterations, lanes);
+    if (lanes == 1) baseline = c.loaded;
+    std::printf("| --lanes %d | %.0f | %.0f | %.2f× | %.2f× | %.0f | %.0f |\n", lanes, c.idle,
+                c.loaded, c.loaded / c.idle, c.loaded / baseline, c.batch, c.in_flight_max);
+    std::fflush(stdout);
+  }
 }
 
 // Top-2 of K=4 against all four on the same requests, interleaved: in process (act() with
