@@ -402,15 +402,17 @@ void RouterService::serve(Lane& lane, std::vector<Pending>& batch) {
     apply_updates();
     model.lock();
   }
-  struct InFlight {
-    std::atomic<int>& n;
-    explicit InFlight(std::atomic<int>& count, std::atomic<int>& max) : n(count) {
-      const int now = ++n;
-      for (int m = max.load(); now > m && !max.compare_exchange_weak(m, now);) {
-      }
+  {
+    std::lock_guard<std::mutex> lock(samples_mutex_);
+    in_flight_max_ = std::max(in_flight_max_, ++in_flight_);
+  }
+  struct Done {
+    RouterService& r;
+    ~Done() {
+      std::lock_guard<std::mutex> lock(r.samples_mutex_);
+      --r.in_flight_;
     }
-    ~InFlight() { --n; }
-  } in_flight(in_flight_, in_flight_max_);
+  } done{*this};
   auto& score = *lane.score;
   requests_total_ += batch.size();
   const auto admitted = admit(batch);
@@ -662,12 +664,12 @@ void RouterService::publish_statistics() {
   add("refused_bad_id", static_cast<double>(refused_bad_id_.load()));
   add("batches", static_cast<double>(batch_id_));
   add("lanes", static_cast<double>(lanes_.size()));
-  add("batches_in_flight_max", static_cast<double>(in_flight_max_));
   add("queue_depth", static_cast<double>(queued));
   {
     std::lock_guard<std::mutex> lock(samples_mutex_);
     add("batch_size_p50", batch_sizes_.percentile(0.5));
     add("batch_size_max", static_cast<double>(batch_max_));
+    add("batches_in_flight_max", static_cast<double>(in_flight_max_));
     add("latency_p50_us", latency_us_.percentile(0.5));
     add("latency_p90_us", latency_us_.percentile(0.9));
     add("latency_p99_us", latency_us_.percentile(0.99));

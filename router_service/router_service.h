@@ -195,10 +195,10 @@ class RouterService {
   std::atomic<uint64_t> expired_{0};
   std::atomic<uint64_t> refused_queue_full_{0};
   std::atomic<uint64_t> refused_bad_id_{0};  // refused on arrival: an oversized client id
-  std::mutex samples_mutex_;                 // guards the three below
+  std::mutex samples_mutex_;                 // guards the four below
   RecentSamples latency_us_, batch_sizes_;
   uint64_t batch_max_ = 0;
-  std::atomic<int> in_flight_{0}, in_flight_max_{0};  // batches being served
+  int in_flight_ = 0, in_flight_max_ = 0;  // batches being served (now, at most so far)
   // Warnings peers can trigger at will: malformed requests, refused streamed versions.
   log::Limit request_log_, stream_log_;
 };
