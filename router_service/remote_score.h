@@ -124,7 +124,6 @@ class RemoteScoreFunction : public policy::ScoreFunction {
   const std::vector<std::string>& events() const { return events_; }
 
   DropCounters drops() const;
-  ScoreRecords& records() { return *records_; }
 
  private:
   // Publishes the step and collects valid eps per component until all answered or deadline.

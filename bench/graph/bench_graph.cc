@@ -3,8 +3,8 @@
 //   1. latency at batch 1, K=4, 10 DDIM steps: distributed vs in-process act() (target <= 1.3x);
 //   2. messaging per denoising step, router -> 4 actors -> router, with near-zero compute (a
 //      width-8 checkpoint; target <= 150 us median), beside a plain round trip to one actor;
-//   3. throughput with 8 concurrent clients: batched router vs one request at a time
-//      (target >= 4x);
+//   3. throughput with 8 concurrent clients: batched router (two lanes, and one) vs one request
+//      at a time (target >= 4x);
 //   4. peak resident memory of the router and actors while serving;
 //   and each of these for Cyclone and Fast DDS in secure mode (DDS-Security: authenticated,
 //   access-controlled, AES-GCM on every topic; PKI from deploy/security/make_pki.sh);
@@ -86,10 +86,11 @@ struct Options {
 
 struct Row {
   std::string mix;
-  double inproc = 0, dist = 0;               // latency medians, us
-  double step = 0, step90 = 0, rtt = 0;      // messaging, us
-  double compute = 0, compute_tiny = 0;      // actor compute per step (slowest actor's median), us
-  double tput_batched = 0, tput_single = 0;  // replies/s
+  double inproc = 0, dist = 0;           // latency medians, us
+  double step = 0, step90 = 0, rtt = 0;  // messaging, us
+  double compute = 0, compute_tiny = 0;  // actor compute per step (slowest actor's median), us
+  // replies/s: batched (the default lanes), batched on one lane, one request at a time
+  double tput_batched = 0, tput_one_lane = 0, tput_single = 0;
   double batch_p50 = 0;
   double router_rss = 0, actor_rss = 0;            // MB, peak
   double publish_ms = 0, apply_ms = 0;             // one full parameter version (median of repeats)
@@ -296,11 +297,17 @@ Row run_mix(const Mix& mix, int domain, const std::string& ckpt, const std::stri
         row.compute = std::max(row.compute, (*s)["compute_p50_us"]);
       }
     }
-    g.stop_router();
-    client.forget_stats();
-    g.start_router({"--step-deadline-ms", "2000", "--max-batch", "1"});
-    if (!client.wait_live(4, 60s)) throw std::runtime_error(mix.name + ": router not back");
-    std::this_thread::sleep_for(500ms);  // its reply writer matches our reader too
+    auto restart_router = [&](std::vector<std::string> args) {
+      g.stop_router();
+      client.forget_stats();
+      args.insert(args.begin(), {"--step-deadline-ms", "2000"});
+      g.start_router(args);
+      if (!client.wait_live(4, 60s)) throw std::runtime_error(mix.name + ": router not back");
+      std::this_thread::sleep_for(500ms);  // its reply writer matches our reader too
+    };
+    restart_router({"--lanes", "1"});
+    row.tput_one_lane = throughput(client, mix.name, o.clients, o.throughput_seconds);
+    restart_router({"--lanes", "1", "--max-batch", "1"});
     row.tput_single = throughput(client, mix.name, o.clients, o.throughput_seconds);
     // Cyclone: two Fast DDS participants in one process can deadlock (see throughput()).
     // Secure: not measured. The publisher would need a second, learner identity in this
@@ -838,11 +845,13 @@ int main(int argc, char** argv) {
   }
   std::printf("\n## Throughput, %d concurrent clients (replies/s)\n\n", o.clients);
   std::printf(
-      "| vendors | batched | one at a time | ratio (target ≥ 4) | batch size median "
-      "|\n|---|---|---|---|---|\n");
+      "| vendors | batched, 2 lanes | batched, 1 lane | one at a time | 2 lanes / 1 lane | "
+      "batched / one at a time (target ≥ 4) | batch size median |\n"
+      "|---|---|---|---|---|---|---|\n");
   for (const auto& r : rows) {
-    std::printf("| %s | %.0f | %.0f | %.2f× | %.0f |\n", r.mix.c_str(), r.tput_batched,
-                r.tput_single, r.tput_batched / r.tput_single, r.batch_p50);
+    std::printf("| %s | %.0f | %.0f | %.0f | %.2f× | %.2f× | %.0f |\n", r.mix.c_str(),
+                r.tput_batched, r.tput_one_lane, r.tput_single, r.tput_batched / r.tput_one_lane,
+                r.tput_batched / r.tput_single, r.batch_p50);
   }
   std::printf("\n## Peak resident memory while serving (MB)\n\n");
   std::printf(
