@@ -22,10 +22,6 @@ int main(int argc, char** argv) {
   app.add_option("--checkpoint", options.checkpoint, "policy checkpoint (.pb)")->required();
   app.add_option("--max-batch", options.max_batch, "requests batched into one denoising loop")
       ->check(CLI::PositiveNumber);
-  app.add_option("--lanes", options.lanes,
-                 "batches in flight at once (serving threads): a request that arrives while a "
-                 "batch waits on the actors is served at once")
-      ->check(CLI::Range(1, fdp::router::RouterOptions::kMaxLanes));
   int batch_window_us = 5000;
   app.add_option(
          "--batch-window-us", batch_window_us,

@@ -68,21 +68,13 @@ std::deque<ReplyMailbox::Item> ReplyMailbox::wait(Clock::time_point until) {
 RemoteScoreFunction::RemoteScoreFunction(std::string router_id,
                                          tp::Writer<tp::ScoreRequest> requests,
                                          ReplyMailbox& mailbox, const ComponentRegistry& registry,
-                                         std::chrono::milliseconds step_deadline, bool renormalise,
-                                         std::shared_ptr<ScoreRecords> records)
+                                         std::chrono::milliseconds step_deadline, bool renormalise)
     : requests_(std::move(requests)),
       mailbox_(mailbox),
       registry_(registry),
       step_deadline_(step_deadline),
-      renormalise_(renormalise),
-      records_(std::move(records)) {
-  FDP_ASSERT(records_ != nullptr, "RemoteScoreFunction without records");
+      renormalise_(renormalise) {
   flight_.router_id = std::move(router_id);
-}
-
-DropCounters RemoteScoreFunction::drops() const {
-  std::lock_guard<std::mutex> lock(records_->mutex);
-  return records_->drops;
 }
 
 void RemoteScoreFunction::wait_until_ready(const std::vector<int64_t>& live,
@@ -149,11 +141,8 @@ void RemoteScoreFunction::begin(uint64_t batch_id, const std::vector<int64_t>& c
   deadline_ = deadline;
   flight_.awaited = std::set<int64_t>(components.begin(), components.end());
   flight_.probes.clear();
-  {
-    std::lock_guard<std::mutex> lock(records_->mutex);
-    for (auto c : live) {
-      if (records_->quarantined.count(c) && !flight_.awaited.count(c)) flight_.probes.insert(c);
-    }
+  for (auto c : live) {
+    if (quarantined_.count(c) && !flight_.awaited.count(c)) flight_.probes.insert(c);
   }
   step_sent_.clear();
   flight_.versions.clear();
@@ -164,21 +153,19 @@ void RemoteScoreFunction::begin(uint64_t batch_id, const std::vector<int64_t>& c
   events_.clear();
 }
 
-std::map<int64_t, std::string> RemoteScoreFunction::quarantined() {
-  std::lock_guard<std::mutex> lock(records_->mutex);
-  auto& quarantined = records_->quarantined;
-  for (auto q = quarantined.begin(); q != quarantined.end();) {
+const std::map<int64_t, std::string>& RemoteScoreFunction::quarantined() {
+  for (auto q = quarantined_.begin(); q != quarantined_.end();) {
     const auto now = registry_.serving(q->first);
     if (now && now->actor_id != q->second) {
       // A restarted or replaced actor is a new process: it starts with a clean record.
       logger()->info("component {} is served by {} now, not {}: out of quarantine", q->first,
                      now->actor_id, q->second);
-      q = quarantined.erase(q);
+      q = quarantined_.erase(q);
     } else {
       ++q;
     }
   }
-  return quarantined;
+  return quarantined_;
 }
 
 void RemoteScoreFunction::drop(int64_t component, const std::string& why) {
@@ -187,75 +174,6 @@ void RemoteScoreFunction::drop(int64_t component, const std::string& why) {
   flight_.versions.erase(component);
   events_.push_back(why);
   logger()->warn("batch {}: {}; left out for the rest of the batch", flight_.batch_id, why);
-}
-
-void RemoteScoreFunction::on_step_reply(ReplyMailbox::Item& item, Clock::time_point sent,
-                                        std::map<int64_t, std::vector<float>>& got,
-                                        Clock::time_point& last_received) {
-  const auto& r = item.reply;
-  const int64_t c = r.component_index;
-  switch (check_reply(r, flight_)) {
-    case ReplyVerdict::kOtherRouter:
-      break;
-    case ReplyVerdict::kPing:
-      ping_reply(r);
-      break;
-    case ReplyVerdict::kProbe:
-      probe_reply(r, item.received);
-      break;
-    case ReplyVerdict::kLate:
-      ++records_->drops.late;
-      break;
-    case ReplyVerdict::kUnknownComponent:
-      ++records_->drops.unknown_component;
-      if (auto n = reply_log_.admit())
-        logger()->warn("batch {} step {}: dropped a reply from unknown component {}{}",
-                       flight_.batch_id, flight_.step, c, log::left_out(*n));
-      break;
-    case ReplyVerdict::kDuplicate:
-      ++records_->drops.duplicate;
-      break;
-    case ReplyVerdict::kErrorStatus:
-      ++records_->drops.error_status;
-      drop(c, fmt::format("component {} answered step {} with status {}: {}", c, flight_.step,
-                          static_cast<int>(r.status), tp::bounded_error(r.error)));
-      break;
-    case ReplyVerdict::kWrongShape:
-      ++records_->drops.wrong_length;
-      if (auto n = reply_log_.admit())
-        logger()->warn(
-            "batch {} step {}: dropped component {}'s reply: {} values with {} dims, "
-            "expected {} with dims [{}]{}",
-            flight_.batch_id, flight_.step, c, r.eps.size(), r.eps_dims.size(), flight_.numel,
-            fmt::join(flight_.dims, ","), log::left_out(*n));
-      break;
-    case ReplyVerdict::kNonFinite:
-      ++records_->drops.non_finite;
-      if (auto n = reply_log_.admit())
-        logger()->warn("batch {} step {}: dropped component {}'s reply: NaN or Inf in eps{}",
-                       flight_.batch_id, flight_.step, c, log::left_out(*n));
-      break;
-    case ReplyVerdict::kStaleVersion: {
-      ++records_->drops.stale_version;
-      const auto known = flight_.versions.find(c);
-      if (auto n = reply_log_.admit())
-        logger()->warn(
-            "batch {} step {}: dropped component {}'s reply: parameter version {} (announced "
-            "{}, this batch {}){}",
-            flight_.batch_id, flight_.step, c, r.parameter_version, flight_.announced[c],
-            known == flight_.versions.end() ? std::string("-") : std::to_string(known->second),
-            log::left_out(*n));
-      break;
-    }
-    case ReplyVerdict::kAccepted:
-      flight_.versions[c] = r.parameter_version;
-      flight_.answered.insert(c);
-      last_received = std::max(last_received, item.received);
-      got[c] = std::move(item.reply.eps);  // checked; the mailbox gave us the copy
-      records_->reply_times[c].add(
-          std::chrono::duration<double, std::micro>(item.received - sent).count());
-      break;
-  }
 }
 
 std::map<int64_t, std::vector<float>> RemoteScoreFunction::run_step(const torch::Tensor& x,
@@ -305,30 +223,90 @@ std::map<int64_t, std::vector<float>> RemoteScoreFunction::run_step(const torch:
     }
     if (got.size() >= flight_.awaited.size()) break;
 
-    auto items = mailbox_.wait(until);
-    std::lock_guard<std::mutex> lock(records_->mutex);
-    for (auto& item : items) on_step_reply(item, sent, got, last_received);
+    for (auto& item : mailbox_.wait(until)) {
+      const auto& r = item.reply;
+      const int64_t c = r.component_index;
+      switch (check_reply(r, flight_)) {
+        case ReplyVerdict::kOtherRouter:
+          break;
+        case ReplyVerdict::kPing:
+          ping_reply(r);
+          break;
+        case ReplyVerdict::kProbe:
+          probe_reply(r, item.received);
+          break;
+        case ReplyVerdict::kLate:
+          ++drops_.late;
+          break;
+        case ReplyVerdict::kUnknownComponent:
+          ++drops_.unknown_component;
+          if (auto n = reply_log_.admit())
+            logger()->warn("batch {} step {}: dropped a reply from unknown component {}{}",
+                           flight_.batch_id, flight_.step, c, log::left_out(*n));
+          break;
+        case ReplyVerdict::kDuplicate:
+          ++drops_.duplicate;
+          break;
+        case ReplyVerdict::kErrorStatus:
+          ++drops_.error_status;
+          drop(c, fmt::format("component {} answered step {} with status {}: {}", c, flight_.step,
+                              static_cast<int>(r.status), tp::bounded_error(r.error)));
+          break;
+        case ReplyVerdict::kWrongShape:
+          ++drops_.wrong_length;
+          if (auto n = reply_log_.admit())
+            logger()->warn(
+                "batch {} step {}: dropped component {}'s reply: {} values with {} dims, "
+                "expected {} with dims [{}]{}",
+                flight_.batch_id, flight_.step, c, r.eps.size(), r.eps_dims.size(), flight_.numel,
+                fmt::join(flight_.dims, ","), log::left_out(*n));
+          break;
+        case ReplyVerdict::kNonFinite:
+          ++drops_.non_finite;
+          if (auto n = reply_log_.admit())
+            logger()->warn("batch {} step {}: dropped component {}'s reply: NaN or Inf in eps{}",
+                           flight_.batch_id, flight_.step, c, log::left_out(*n));
+          break;
+        case ReplyVerdict::kStaleVersion: {
+          ++drops_.stale_version;
+          const auto known = flight_.versions.find(c);
+          if (auto n = reply_log_.admit())
+            logger()->warn(
+                "batch {} step {}: dropped component {}'s reply: parameter version {} (announced "
+                "{}, this batch {}){}",
+                flight_.batch_id, flight_.step, c, r.parameter_version, flight_.announced[c],
+                known == flight_.versions.end() ? std::string("-") : std::to_string(known->second),
+                log::left_out(*n));
+          break;
+        }
+        case ReplyVerdict::kAccepted:
+          flight_.versions[c] = r.parameter_version;
+          flight_.answered.insert(c);
+          last_received = std::max(last_received, item.received);
+          got[c] = std::move(item.reply.eps);  // checked; the mailbox gave us the copy
+          reply_times_[c].add(
+              std::chrono::duration<double, std::micro>(item.received - sent).count());
+          break;
+      }
+    }
     if (Clock::now() >= until) break;
   }
-  std::lock_guard<std::mutex> lock(records_->mutex);
   if (got.size() == flight_.awaited.size() && flight_.dropped.empty()) {
-    records_->step_times.add(
-        std::chrono::duration<double, std::micro>(last_received - sent).count());
+    step_times_.add(std::chrono::duration<double, std::micro>(last_received - sent).count());
   }
   std::vector<int64_t> missed;
   for (auto c : flight_.awaited) {
     if (!got.count(c)) missed.push_back(c);
   }
   for (auto c : missed) {
-    ++records_->drops.missed_deadline;
+    ++drops_.missed_deadline;
     const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(until - sent).count();
     // Only an actor that has answered this router before is quarantined: a new one's first
     // replies can be lost while discovery completes (its reply writer not yet matched to our
     // reader), which says nothing about its speed.
-    if (auto t = records_->reply_times.find(c);
-        t != records_->reply_times.end() && t->second.count() > 0) {
+    if (reply_times_.count(c) && reply_times_[c].count() > 0) {
       const auto who = registry_.serving(c);
-      records_->quarantined[c] = who ? who->actor_id : "";
+      quarantined_[c] = who ? who->actor_id : "";
       drop(c, fmt::format("component {} missed the step {} deadline ({} ms); quarantined until "
                           "it answers a probe in time",
                           c, flight_.step, ms));
@@ -343,33 +321,33 @@ std::map<int64_t, std::vector<float>> RemoteScoreFunction::run_step(const torch:
 }
 
 void RemoteScoreFunction::probe_reply(const tp::ScoreReply& r, Clock::time_point received) {
-  ++records_->drops.probe_replies;
+  ++drops_.probe_replies;
   const int64_t c = r.component_index;
   // Counted as any reply would be; only a valid one can readmit.
   if (r.status != tp::Status::kOk) {
-    if (r.status != tp::Status::kDeadlineExceeded) ++records_->drops.error_status;
+    if (r.status != tp::Status::kDeadlineExceeded) ++drops_.error_status;
     return;
   }
   if (r.step_index >= step_sent_.size()) {
-    ++records_->drops.late;
+    ++drops_.late;
     return;
   }
   switch (check_payload(r, flight_.numel, flight_.dims)) {
     case ReplyVerdict::kAccepted:
       break;
     case ReplyVerdict::kNonFinite:
-      ++records_->drops.non_finite;
+      ++drops_.non_finite;
       return;
     default:  // kWrongShape (the status was checked above)
-      ++records_->drops.wrong_length;
+      ++drops_.wrong_length;
       return;
   }
   if (r.parameter_version < registry_.announced_version(c)) {
-    ++records_->drops.stale_version;
+    ++drops_.stale_version;
     return;
   }
   const auto took = received - step_sent_[r.step_index];
-  if (took > step_deadline_ || !records_->quarantined.erase(c)) return;
+  if (took > step_deadline_ || !quarantined_.erase(c)) return;
   logger()->info(
       "batch {}: quarantined component {} answered step {} in {:.1f} ms; readmitted "
       "from the next batch",

@@ -12,10 +12,6 @@
 // actor costs one missed step, not one per batch. It stays a probe: every batch still sends it its
 // steps without waiting for it, and a valid reply within the step deadline readmits it from the
 // next batch. Each step carries its deadline, so an actor that wakes up late skips expired work.
-//
-// A router serves several batches at once (lanes, RouterService): each lane has its own
-// RemoteScoreFunction, router id and mailbox, and all share one ScoreRecords, so a component
-// quarantined by one lane is left out by every lane's next batch.
 #include <torch/torch.h>
 
 #include <chrono>
@@ -23,7 +19,6 @@
 #include <cstdint>
 #include <deque>
 #include <map>
-#include <memory>
 #include <mutex>
 #include <set>
 #include <string>
@@ -75,24 +70,11 @@ class ReplyMailbox {
   uint64_t overflowed_ = 0;
 };
 
-// What a router's lanes share: the quarantine and the reply statistics. Every access holds
-// `mutex`.
-struct ScoreRecords {
-  std::mutex mutex;
-  std::map<int64_t, std::string> quarantined;  // component -> the actor that missed a deadline
-  DropCounters drops;
-  // Reply time (request written -> reply received) of each component.
-  std::map<int64_t, RecentSamples> reply_times;
-  // Whole step (request written -> last reply), for steps every asked component answered.
-  RecentSamples step_times;
-};
-
 class RemoteScoreFunction : public policy::ScoreFunction {
  public:
   RemoteScoreFunction(std::string router_id, transport::Writer<transport::ScoreRequest> requests,
                       ReplyMailbox& mailbox, const ComponentRegistry& registry,
-                      std::chrono::milliseconds step_deadline, bool renormalise,
-                      std::shared_ptr<ScoreRecords> records = std::make_shared<ScoreRecords>());
+                      std::chrono::milliseconds step_deadline, bool renormalise);
 
   // Discovery is asynchronous and runs per endpoint pair: an actor's announcement can arrive
   // before this router's request writer has matched the actor's request reader, or the actor's
@@ -107,7 +89,7 @@ class RemoteScoreFunction : public policy::ScoreFunction {
              std::chrono::steady_clock::time_point deadline, const std::vector<int64_t>& live = {});
   // Components left out of batches since they missed a step deadline (until a probe answers in
   // time, or another actor serves the component: checked here), with the actor that missed it.
-  std::map<int64_t, std::string> quarantined();
+  const std::map<int64_t, std::string>& quarantined();
 
   torch::Tensor compose_step(const torch::Tensor& x, int64_t timestep, const torch::Tensor& cond,
                              const policy::ComponentPlan& plan) override;
@@ -123,7 +105,11 @@ class RemoteScoreFunction : public policy::ScoreFunction {
   // Why components were dropped, for the reply's error text and the log.
   const std::vector<std::string>& events() const { return events_; }
 
-  DropCounters drops() const;
+  DropCounters& drops() { return drops_; }
+  // Reply time (request written -> reply received) of each component.
+  std::map<int64_t, RecentSamples>& reply_times() { return reply_times_; }
+  // Whole step (request written -> last reply), for steps every asked component answered.
+  RecentSamples& step_times() { return step_times_; }
 
  private:
   // Publishes the step and collects valid eps per component until all answered or deadline.
@@ -134,12 +120,7 @@ class RemoteScoreFunction : public policy::ScoreFunction {
   // A reply to a readiness ping: its actor is ready.
   void ping_reply(const transport::ScoreReply& r);
   // A quarantined component's reply: readmits it when valid and within the step deadline.
-  // Requires records_->mutex.
   void probe_reply(const transport::ScoreReply& r, std::chrono::steady_clock::time_point received);
-  // One reply received during a step; requires records_->mutex.
-  void on_step_reply(ReplyMailbox::Item& item, std::chrono::steady_clock::time_point sent,
-                     std::map<int64_t, std::vector<float>>& got,
-                     std::chrono::steady_clock::time_point& last_received);
 
   transport::Writer<transport::ScoreRequest> requests_;
   ReplyMailbox& mailbox_;
@@ -153,8 +134,8 @@ class RemoteScoreFunction : public policy::ScoreFunction {
   // announced mid-batch does not count, the actor answers a batch on the version it began with).
   StepInFlight flight_;
   std::chrono::steady_clock::time_point deadline_;
-  std::shared_ptr<ScoreRecords> records_;
-  std::map<int64_t, std::string> ready_;  // answered a ping: component -> actor id
+  std::map<int64_t, std::string> quarantined_;  // across batches: component -> actor id
+  std::map<int64_t, std::string> ready_;        // answered a ping: component -> actor id
   struct Pinging {
     std::string actor_id;
     std::chrono::steady_clock::time_point since;
@@ -166,7 +147,10 @@ class RemoteScoreFunction : public policy::ScoreFunction {
   std::vector<std::string> events_;
   transport::ScoreRequest step_request_;  // reused: see run_step
 
+  DropCounters drops_;
   log::Limit reply_log_;  // dropped replies: a peer can send them at will
+  std::map<int64_t, RecentSamples> reply_times_;
+  RecentSamples step_times_;
 };
 
 }  // namespace fdp::router

@@ -46,31 +46,20 @@ RouterService::RouterService(const RouterOptions& options,
     fail("--steps {}: expected 0 (config) or 1..{}", options_.steps,
          policy_.schedule().train_steps());
   }
-  if (options_.lanes < 1 || options_.lanes > RouterOptions::kMaxLanes) {
-    fail("--lanes {}: expected 1..{}", options_.lanes, RouterOptions::kMaxLanes);
-  }
   refuse_if_another_router();
   if (!options_.learner_key.empty()) {
     assembler_ = tp::ChunkAssembler(tp::ModuleVerifier::load(options_.learner_key));
   }
-  registry_.set_on_change([this] {
-    for (auto& lane : lanes_) lane->mailbox.wake();
-  });
+  registry_.set_on_change([this] { mailbox_.wake(); });
   replies_ = participant_->create_writer<tp::ActionReply>();
   statistics_ = participant_->create_writer<tp::Statistics>();
-  records_ = std::make_shared<ScoreRecords>();
-  for (int i = 0; i < options_.lanes; ++i) {
-    auto lane = std::make_unique<Lane>();
-    lane->id = i == 0 ? id_ : fmt::format("{}.{}", id_, i);
-    lane->score = std::make_unique<RemoteScoreFunction>(
-        lane->id, participant_->create_writer<tp::ScoreRequest>(), lane->mailbox, registry_,
-        options_.step_deadline, policy_.inference_model().router()->softmax_mode(), records_);
-    lanes_.push_back(std::move(lane));
-  }
+  score_ = std::make_unique<RemoteScoreFunction>(
+      id_, participant_->create_writer<tp::ScoreRequest>(), mailbox_, registry_,
+      options_.step_deadline, policy_.inference_model().router()->softmax_mode());
 
   tp::ReaderCallbacks<tp::ScoreReply> scb;
   scb.on_data = [this](const tp::ScoreReply& r, const tp::SampleInfo& info) {
-    if (info.valid_data) on_score_reply(r);
+    if (info.valid_data) mailbox_.push(r);
   };
   score_replies_ = participant_->create_reader<tp::ScoreReply>(scb);
   tp::ReaderCallbacks<tp::ComponentAnnouncement> acb;
@@ -94,28 +83,13 @@ RouterService::RouterService(const RouterOptions& options,
   parameters_ = participant_->create_reader<tp::ParameterChunk>(pcb);
   const auto& c = policy_.config();
   logger()->info(
-      "{}: {} with {} components, {} {} steps, {} lane{}, on domain {}", id_, options_.checkpoint,
+      "{}: {} with {} components, {} {} steps, on domain {}", id_, options_.checkpoint,
       c.components_size(), options_.steps > 0 ? options_.steps : c.scheduler().inference_steps(),
       options_.ddpm || c.scheduler().kind() == pb::SchedulerConfig::DDPM ? "DDPM" : "DDIM",
-      options_.lanes, options_.lanes == 1 ? "" : "s", participant_->domain());
+      participant_->domain());
 }
 
-RouterService::~RouterService() {
-  stop();
-  for (auto& lane : lanes_) {
-    if (lane->thread.joinable()) lane->thread.join();
-  }
-}
-
-void RouterService::on_score_reply(const tp::ScoreReply& r) {
-  // Each lane's replies go to its own mailbox; another router's traffic is not held at all.
-  for (auto& lane : lanes_) {
-    if (lane->id == r.router_id) {
-      lane->mailbox.push(r);
-      return;
-    }
-  }
-}
+RouterService::~RouterService() { stop(); }
 
 void RouterService::refuse_if_another_router() {
   // A predecessor killed -9 stays matched until its participant lease runs out: wait that long
@@ -137,13 +111,8 @@ void RouterService::refuse_if_another_router() {
 }
 
 void RouterService::stop() {
-  {
-    // Under the lock: a thread between checking stopping_ and waiting would miss the notify.
-    std::lock_guard<std::mutex> lock(queue_mutex_);
-    stopping_ = true;
-  }
+  stopping_ = true;
   queue_cv_.notify_all();
-  stop_cv_.notify_all();
 }
 
 void RouterService::on_request(const tp::ActionRequest& r) {
@@ -186,23 +155,49 @@ void RouterService::reply_error(const tp::ActionRequest& r, tp::Status status,
 }
 
 void RouterService::run() {
-  for (auto& lane : lanes_) lane->thread = std::thread([this, &lane = *lane] { serve_lane(lane); });
+  auto next_stats = Clock::now() + options_.stats_period;
   while (!stopping_) {
+    std::vector<Pending> batch;
     {
       std::unique_lock<std::mutex> lock(queue_mutex_);
-      stop_cv_.wait_for(lock, options_.stats_period, [&] { return stopping_.load(); });
+      queue_cv_.wait_until(lock, next_stats, [&] { return stopping_ || !queue_.empty(); });
+      if (!queue_.empty() && options_.batch_window.count() > 0 && last_batch_ > 1) {
+        const size_t want = std::min<size_t>(last_batch_, options_.max_batch);
+        const auto window = std::min<Clock::duration>(options_.batch_window, last_service_ / 5);
+        queue_cv_.wait_until(lock, queue_.front().received + window,
+                             [&] { return stopping_ || queue_.size() >= want; });
+      }
+      while (!queue_.empty() && static_cast<int>(batch.size()) < options_.max_batch) {
+        batch.push_back(std::move(queue_.front()));
+        queue_.pop_front();
+      }
     }
-    if (stopping_) break;
-    // Idle lanes apply nothing: streamed versions need not wait for the next request.
-    bool waiting = false;
-    {
-      std::shared_lock<std::shared_mutex> model(model_mutex_);
-      waiting = updates_waiting();
+    if (!batch.empty()) last_batch_ = batch.size();
+    if (batch.empty() && !stopping_) {
+      // Idle: streamed versions need not wait for the next request.
+      torch::NoGradGuard no_grad;
+      apply_pending_modules();
+      try_grow();
     }
-    if (waiting) apply_updates();
-    publish_statistics();
+    if (!batch.empty() && !stopping_) {
+      try {
+        const auto start = Clock::now();
+        serve(batch);
+        last_service_ = Clock::now() - start;
+      } catch (const std::exception& e) {
+        // Never leave a request unanswered, whatever went wrong.
+        logger()->error("batch {}: {}", batch_id_, e.what());
+        for (auto& p : batch) reply_error(p.request, tp::Status::kInternal, e.what());
+        failed_ += batch.size();
+      }
+    } else {
+      for (auto& p : batch) reply_error(p.request, tp::Status::kUnavailable, id_ + " is stopping");
+    }
+    if (Clock::now() >= next_stats) {
+      publish_statistics();
+      next_stats = Clock::now() + options_.stats_period;
+    }
   }
-  for (auto& lane : lanes_) lane->thread.join();
   std::deque<Pending> rest;
   {
     std::lock_guard<std::mutex> lock(queue_mutex_);
@@ -210,48 +205,6 @@ void RouterService::run() {
   }
   for (auto& p : rest) reply_error(p.request, tp::Status::kUnavailable, id_ + " is shutting down");
   publish_statistics();
-}
-
-std::vector<RouterService::Pending> RouterService::next_batch() {
-  std::vector<Pending> batch;
-  std::unique_lock<std::mutex> lock(queue_mutex_);
-  queue_cv_.wait_for(lock, options_.stats_period, [&] { return stopping_ || !queue_.empty(); });
-  if (!queue_.empty() && options_.batch_window.count() > 0 && last_batch_ > 1) {
-    const size_t want = std::min<size_t>(last_batch_, options_.max_batch);
-    const auto window = std::min<Clock::duration>(options_.batch_window, last_service_ / 5);
-    queue_cv_.wait_until(lock, queue_.front().received + window,
-                         [&] { return stopping_ || queue_.size() >= want; });
-  }
-  while (!queue_.empty() && static_cast<int>(batch.size()) < options_.max_batch) {
-    batch.push_back(std::move(queue_.front()));
-    queue_.pop_front();
-  }
-  if (!batch.empty()) last_batch_ = batch.size();
-  // More waiting than this lane takes: another lane can start on it now.
-  if (!queue_.empty()) queue_cv_.notify_one();
-  return batch;
-}
-
-void RouterService::serve_lane(Lane& lane) {
-  while (!stopping_) {
-    auto batch = next_batch();
-    if (batch.empty()) continue;
-    if (stopping_) {
-      for (auto& p : batch) reply_error(p.request, tp::Status::kUnavailable, id_ + " is stopping");
-      break;
-    }
-    try {
-      const auto start = Clock::now();
-      serve(lane, batch);
-      std::lock_guard<std::mutex> lock(queue_mutex_);
-      last_service_ = Clock::now() - start;
-    } catch (const std::exception& e) {
-      // Never leave a request unanswered, whatever went wrong.
-      logger()->error("{}: {}", lane.id, e.what());
-      for (auto& p : batch) reply_error(p.request, tp::Status::kInternal, e.what());
-      failed_ += batch.size();
-    }
-  }
 }
 
 void RouterService::on_chunk(const tp::ParameterChunk& ch) {
@@ -324,50 +277,27 @@ void RouterService::apply_pending_modules() {
   }
 }
 
-bool RouterService::updates_waiting() {
-  {
-    std::lock_guard<std::mutex> lock(modules_mutex_);
-    if (!pending_modules_.empty()) return true;
-  }
-  return pending_growth_ && growth_ready();
-}
-
-void RouterService::apply_updates() {
-  std::unique_lock<std::shared_mutex> model(model_mutex_);
-  torch::NoGradGuard no_grad;
-  apply_pending_modules();
-  try_grow();
-}
-
-std::optional<RouterService::Growth> RouterService::growth_ready() const {
-  if (!pending_growth_) return std::nullopt;
-  const auto& m = *pending_growth_;
+void RouterService::try_grow() {
+  if (!pending_growth_) return;
+  auto& m = *pending_growth_;
   const int64_t k = policy_.num_components();
   const int64_t outputs = policy::router_outputs(m.tensors);
   const auto hashes = architecture_hashes(policy_.config());
   // Each new index needs an alive actor serving the streamed version (or a newer one) whose
   // architecture one of ours has: that component becomes the new one's architecture source.
-  Growth out;
+  std::vector<int64_t> sources;
+  std::vector<std::string> actors;
   for (int64_t j = k; j < outputs; ++j) {
     auto c = registry_.serving(j);
-    if (!c || c->parameter_version < m.param_version) return std::nullopt;
+    if (!c || c->parameter_version < m.param_version) return;
     auto src = std::find(hashes.begin(), hashes.end(), c->architecture_hash);
-    if (src == hashes.end()) return std::nullopt;  // the registry warned about the architecture
-    out.sources.push_back(src - hashes.begin());
-    out.actors.push_back(fmt::format("{} ({} version {})", j, c->actor_id, c->parameter_version));
+    if (src == hashes.end()) return;  // the registry warned about the architecture
+    sources.push_back(src - hashes.begin());
+    actors.push_back(fmt::format("{} ({} version {})", j, c->actor_id, c->parameter_version));
   }
-  return out;
-}
-
-void RouterService::try_grow() {
-  const auto growth = growth_ready();
-  if (!growth) return;
-  auto& m = *pending_growth_;
-  const int64_t k = policy_.num_components();
-  const int64_t outputs = policy::router_outputs(m.tensors);
   const std::string where = fmt::format("streamed router version {}", m.param_version);
   try {
-    policy_.grow_served(growth->sources, m.tensors, where);
+    policy_.grow_served(sources, m.tensors, where);
     registry_.set_architecture_hashes(architecture_hashes(policy_.config()));
     module_versions_["router"] = m.param_version;
     {
@@ -377,7 +307,7 @@ void RouterService::try_grow() {
     ++updates_applied_;
     ++growths_;
     logger()->info("grew from {} to {} components with {}: component {}", k, outputs, where,
-                   fmt::join(growth->actors, ", "));
+                   fmt::join(actors, ", "));
   } catch (const std::exception& e) {
     std::lock_guard<std::mutex> lock(modules_mutex_);
     ++updates_rejected_;
@@ -392,32 +322,14 @@ std::chrono::microseconds RouterService::budget_of(const Pending& p) const {
                                    : std::chrono::microseconds(options_.request_deadline);
 }
 
-void RouterService::serve(Lane& lane, std::vector<Pending>& batch) {
+void RouterService::serve(std::vector<Pending>& batch) {
   torch::NoGradGuard no_grad;
-  // The whole batch on one version of the encoder and router: updates wait for the batches in
-  // flight to end, and a batch that finds one waiting lets it in first.
-  std::shared_lock<std::shared_mutex> model(model_mutex_);
-  if (updates_waiting()) {
-    model.unlock();
-    apply_updates();
-    model.lock();
-  }
-  {
-    std::lock_guard<std::mutex> lock(samples_mutex_);
-    in_flight_max_ = std::max(in_flight_max_, ++in_flight_);
-  }
-  struct Done {
-    RouterService& r;
-    ~Done() {
-      std::lock_guard<std::mutex> lock(r.samples_mutex_);
-      --r.in_flight_;
-    }
-  } done{*this};
-  auto& score = *lane.score;
+  apply_pending_modules();
+  try_grow();
   requests_total_ += batch.size();
   const auto admitted = admit(batch);
   if (admitted.requests.empty()) return;
-  const auto available = availability(score, admitted);
+  const auto available = availability(admitted);
   if (!available) return;
 
   // One conditioning and one router evaluation for the whole batch.
@@ -443,23 +355,21 @@ void RouterService::serve(Lane& lane, std::vector<Pending>& batch) {
     deadline = std::max(deadline, deadline_of(*p));
     seeds.push_back(p->request.seed);
   }
-  const uint64_t batch_id = ++batch_id_;
-  score.wait_until_ready(available->live, std::chrono::milliseconds(1000));
-  score.begin(batch_id, plan.merged.components, deadline, available->live);
+  ++batch_id_;
+  score_->wait_until_ready(available->live, std::chrono::milliseconds(1000));
+  score_->begin(batch_id_, plan.merged.components, deadline, available->live);
   policy::SeededNoise noise(seeds, admitted.rows);
   const auto& c = policy_.config();
   const int64_t steps = options_.steps > 0 ? options_.steps : c.scheduler().inference_steps();
   const bool ddpm = options_.ddpm || c.scheduler().kind() == pb::SchedulerConfig::DDPM;
   auto x = policy::sample(policy_.schedule(),
                           ddpm ? policy::SamplerKind::kDdpm : policy::SamplerKind::kDdim, steps,
-                          score, cond, plan.merged, noise, c.horizon(), c.action_dim());
+                          *score_, cond, plan.merged, noise, c.horizon(), c.action_dim());
   const auto actions = policy_.inference_model().normaliser().action.unnormalise(x).contiguous();
-  {
-    std::lock_guard<std::mutex> lock(samples_mutex_);
-    batch_sizes_.add(static_cast<double>(admitted.requests.size()));
-    batch_max_ = std::max<uint64_t>(batch_max_, admitted.requests.size());
-  }
-  reply_all(score, admitted, plan, *available, actions);
+  batch_sizes_.add(static_cast<double>(admitted.requests.size()));
+  batch_rows_sum_ += admitted.requests.size();
+  batch_max_ = std::max<uint64_t>(batch_max_, admitted.requests.size());
+  reply_all(admitted, plan, *available, actions);
 }
 
 RouterService::Admitted RouterService::admit(std::vector<Pending>& batch) {
@@ -492,8 +402,7 @@ RouterService::Admitted RouterService::admit(std::vector<Pending>& batch) {
   return out;
 }
 
-std::optional<RouterService::Availability> RouterService::availability(RemoteScoreFunction& score,
-                                                                       const Admitted& admitted) {
+std::optional<RouterService::Availability> RouterService::availability(const Admitted& admitted) {
   const int64_t k = policy_.num_components();
   const auto live = registry_.live();
   if (live.empty()) {
@@ -507,7 +416,7 @@ std::optional<RouterService::Availability> RouterService::availability(RemoteSco
   }
   Availability out;
   // Once per batch: quarantined() also releases components a new actor now serves.
-  const auto held_out = score.quarantined();
+  const auto& held_out = score_->quarantined();
   std::set<int64_t> up;
   for (const auto& l : live) {
     up.insert(l.index);
@@ -558,17 +467,16 @@ RouterService::BatchPlan RouterService::plan_batch(const torch::Tensor& weights,
   return out;
 }
 
-void RouterService::reply_all(const RemoteScoreFunction& score, const Admitted& admitted,
-                              const BatchPlan& plan, const Availability& available,
-                              const torch::Tensor& actions) {
+void RouterService::reply_all(const Admitted& admitted, const BatchPlan& plan,
+                              const Availability& available, const torch::Tensor& actions) {
   const auto done = Clock::now();
   const auto& c = policy_.config();
   const int64_t k = policy_.num_components();
   const bool softmax = policy_.inference_model().router()->softmax_mode();
-  const auto& versions = score.versions();
-  const auto& lost = score.lost_rows();
+  const auto& versions = score_->versions();
+  const auto& lost = score_->lost_rows();
   std::string why;
-  for (const auto& e : score.events()) why += (why.empty() ? "" : "; ") + e;
+  for (const auto& e : score_->events()) why += (why.empty() ? "" : "; ") + e;
   int64_t row = 0;
   for (size_t j = 0; j < admitted.requests.size(); ++j) {
     const auto& req = admitted.requests[j]->request;
@@ -628,12 +536,9 @@ void RouterService::reply_all(const RemoteScoreFunction& score, const Admitted& 
       ++degraded_;
     }
     ++ok_;
-    {
-      std::lock_guard<std::mutex> lock(samples_mutex_);
-      latency_us_.add(
-          std::chrono::duration<double, std::micro>(Clock::now() - admitted.requests[j]->received)
-              .count());
-    }
+    latency_us_.add(
+        std::chrono::duration<double, std::micro>(Clock::now() - admitted.requests[j]->received)
+            .count());
     replies_.write(reply);
     row += rows;
   }
@@ -647,8 +552,7 @@ void RouterService::publish_statistics() {
     s.names.push_back(name);
     s.values.push_back(v);
   };
-  // Shared: a streamed version is not applied while this reads the model's state.
-  std::shared_lock<std::shared_mutex> model(model_mutex_);
+  const auto& d = score_->drops();
   size_t queued = 0;
   {
     std::lock_guard<std::mutex> lock(queue_mutex_);
@@ -663,50 +567,39 @@ void RouterService::publish_statistics() {
   add("refused_queue_full", static_cast<double>(refused_queue_full_.load()));
   add("refused_bad_id", static_cast<double>(refused_bad_id_.load()));
   add("batches", static_cast<double>(batch_id_));
-  add("lanes", static_cast<double>(lanes_.size()));
+  add("batch_size_p50", batch_sizes_.percentile(0.5));
+  add("batch_size_max", static_cast<double>(batch_max_));
   add("queue_depth", static_cast<double>(queued));
-  {
-    std::lock_guard<std::mutex> lock(samples_mutex_);
-    add("batch_size_p50", batch_sizes_.percentile(0.5));
-    add("batch_size_max", static_cast<double>(batch_max_));
-    add("batches_in_flight_max", static_cast<double>(in_flight_max_));
-    add("latency_p50_us", latency_us_.percentile(0.5));
-    add("latency_p90_us", latency_us_.percentile(0.9));
-    add("latency_p99_us", latency_us_.percentile(0.99));
-  }
+  add("latency_p50_us", latency_us_.percentile(0.5));
+  add("latency_p90_us", latency_us_.percentile(0.9));
+  add("latency_p99_us", latency_us_.percentile(0.99));
+  add("step_p50_us", score_->step_times().percentile(0.5));
+  add("step_p90_us", score_->step_times().percentile(0.9));
   add("live_components", static_cast<double>(registry_.live().size()));
   add("announcements_refused", static_cast<double>(registry_.refused()));
   add("num_components", static_cast<double>(policy_.num_components()));
   add("growths", static_cast<double>(growths_));
   add("pending_growth",
       pending_growth_ ? double(policy::router_outputs(pending_growth_->tensors)) : 0.0);
-  uint64_t overflowed = 0;
-  for (auto& lane : lanes_) overflowed += lane->mailbox.overflowed();
-  add("mailbox_overflowed", static_cast<double>(overflowed));
-  {
-    std::lock_guard<std::mutex> lock(records_->mutex);
-    const auto& d = records_->drops;
-    add("step_p50_us", records_->step_times.percentile(0.5));
-    add("step_p90_us", records_->step_times.percentile(0.9));
-    add("drops_wrong_length", static_cast<double>(d.wrong_length));
-    add("drops_non_finite", static_cast<double>(d.non_finite));
-    add("drops_unknown_component", static_cast<double>(d.unknown_component));
-    add("drops_stale_version", static_cast<double>(d.stale_version));
-    add("drops_error_status", static_cast<double>(d.error_status));
-    add("drops_late", static_cast<double>(d.late));
-    add("drops_duplicate", static_cast<double>(d.duplicate));
-    add("drops_total", static_cast<double>(d.total()));
-    add("missed_deadlines", static_cast<double>(d.missed_deadline));
-    add("quarantined", static_cast<double>(records_->quarantined.size()));
-    add("probe_replies", static_cast<double>(d.probe_replies));
-    for (auto& [comp, times] : records_->reply_times) {
-      add(fmt::format("component.{}.reply_p50_us", comp), times.percentile(0.5));
-      add(fmt::format("component.{}.reply_p90_us", comp), times.percentile(0.9));
-      add(fmt::format("component.{}.replies", comp), static_cast<double>(times.count()));
-    }
+  add("drops_wrong_length", static_cast<double>(d.wrong_length));
+  add("drops_non_finite", static_cast<double>(d.non_finite));
+  add("drops_unknown_component", static_cast<double>(d.unknown_component));
+  add("drops_stale_version", static_cast<double>(d.stale_version));
+  add("drops_error_status", static_cast<double>(d.error_status));
+  add("drops_late", static_cast<double>(d.late));
+  add("drops_duplicate", static_cast<double>(d.duplicate));
+  add("drops_total", static_cast<double>(d.total()));
+  add("mailbox_overflowed", static_cast<double>(mailbox_.overflowed()));
+  add("missed_deadlines", static_cast<double>(d.missed_deadline));
+  add("quarantined", static_cast<double>(score_->quarantined().size()));
+  add("probe_replies", static_cast<double>(d.probe_replies));
+  for (auto& [comp, times] : score_->reply_times()) {
+    add(fmt::format("component.{}.reply_p50_us", comp), times.percentile(0.5));
+    add(fmt::format("component.{}.reply_p90_us", comp), times.percentile(0.9));
+    add(fmt::format("component.{}.replies", comp), static_cast<double>(times.count()));
   }
-  add("encoder_version", static_cast<double>(module_versions_.at("encoder")));
-  add("router_version", static_cast<double>(module_versions_.at("router")));
+  add("encoder_version", static_cast<double>(module_versions_["encoder"]));
+  add("router_version", static_cast<double>(module_versions_["router"]));
   add("updates_applied", static_cast<double>(updates_applied_));
   {
     std::lock_guard<std::mutex> lock(modules_mutex_);

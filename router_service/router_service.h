@@ -9,10 +9,6 @@
 // value, requests that cannot be served a kUnavailable / kDeadlineExceeded with the reason.
 // A reply is `degraded` when the components it used differ from those the full policy would
 // have used (a dead, late or misbehaving actor).
-// Lanes: several batches in flight at once, one serving thread each with its own router id
-// (`<id>`, `<id>.1`, ...), score-request writer and reply mailbox, so a request that arrives
-// while a batch waits on the actors' messaging is served at once instead of after it. Streamed
-// encoder/router versions are applied with no batch in flight, so each batch sees one version.
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -22,9 +18,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
-#include <shared_mutex>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "common/log_limit.h"
@@ -41,9 +35,6 @@ namespace fdp::router {
 struct RouterOptions {
   std::string checkpoint;
   int max_batch = 32;  // requests per denoising loop
-  // Batches in flight at once (serving threads). 1: one batch at a time.
-  int lanes = 2;
-  static constexpr int kMaxLanes = 8;
   // Under concurrent load (the previous batch held several requests), wait for as many
   // requests as last time, for at most a fifth of the previous batch's service time and at most
   // this long: filling the batch costs a request at most ~20% latency. A lone client never
@@ -72,9 +63,8 @@ class RouterService {
   const std::string& id() const { return id_; }
   int64_t num_components() const { return policy_.num_components(); }
 
-  // Serves until stop() (the lanes' threads; the calling thread publishes statistics and
-  // applies streamed versions while idle); then answers what is still queued with kUnavailable
-  // and returns.
+  // Serves on the calling thread until stop(); then answers what is still queued with
+  // kUnavailable and returns.
   void run();
   void stop();  // thread-safe
 
@@ -84,20 +74,8 @@ class RouterService {
     transport::ActionRequest request;
     Clock::time_point received;
   };
-  // One serving thread: its own router id, score-request writer and reply mailbox.
-  struct Lane {
-    std::string id;
-    ReplyMailbox mailbox;
-    std::unique_ptr<RemoteScoreFunction> score;
-    std::thread thread;
-  };
   void on_request(const transport::ActionRequest& r);
-  void on_score_reply(const transport::ScoreReply& r);
-  void serve_lane(Lane& lane);
-  // The next batch: waits for a request (at most a statistics period; empty then) and, under
-  // concurrent load, a little to fill the batch (RouterOptions::batch_window).
-  std::vector<Pending> next_batch();
-  void serve(Lane& lane, std::vector<Pending>& batch);
+  void serve(std::vector<Pending>& batch);
   // serve()'s stages. The requests of a batch that will be computed, with their observations.
   struct Admitted {
     std::vector<Pending*> requests;
@@ -121,31 +99,20 @@ class RouterService {
   // Answers malformed requests and those whose deadline passed while queued; admits the rest.
   Admitted admit(std::vector<Pending>& batch);
   // Empty (and every admitted request answered kUnavailable) when no component is live.
-  std::optional<Availability> availability(RemoteScoreFunction& score, const Admitted& admitted);
+  std::optional<Availability> availability(const Admitted& admitted);
   BatchPlan plan_batch(const torch::Tensor& weights, const Admitted& admitted,
                        const Availability& available);
   // One reply per admitted request from the sampled actions (rows in admission order).
-  void reply_all(const RemoteScoreFunction& score, const Admitted& admitted, const BatchPlan& plan,
-                 const Availability& available, const torch::Tensor& actions);
+  void reply_all(const Admitted& admitted, const BatchPlan& plan, const Availability& available,
+                 const torch::Tensor& actions);
   void reply_error(const transport::ActionRequest& r, transport::Status status,
                    const std::string& error);
   void publish_statistics();
   void on_chunk(const transport::ParameterChunk& chunk);
-  // Streamed versions waiting (or a held grown router that can be installed now); requires
-  // model_mutex_ (shared).
-  bool updates_waiting();
-  // Applies them with no batch in flight (takes model_mutex_ exclusively).
-  void apply_updates();
-  void apply_pending_modules();  // requires model_mutex_ (exclusive)
-  // A held grown router (more outputs than components) can be installed once every new
-  // component has an actor serving that version or a newer one: then the architecture source of
-  // each new component and who serves it. Requires model_mutex_.
-  struct Growth {
-    std::vector<int64_t> sources;
-    std::vector<std::string> actors;
-  };
-  std::optional<Growth> growth_ready() const;
-  void try_grow();  // requires model_mutex_ (exclusive)
+  void apply_pending_modules();  // between batches
+  // Installs a held grown router (more outputs than components) once every new component has
+  // an actor serving that version or a newer one; between batches, so the switch is atomic.
+  void try_grow();
 
   // One router per domain and topic prefix: the other routers' action-reply writers, discovered
   // while the checkpoint loads (declared before policy_ so it exists first). A second router
@@ -158,47 +125,41 @@ class RouterService {
   policy::Policy policy_;
   std::shared_ptr<transport::Participant> participant_;
   ComponentRegistry registry_;
+  ReplyMailbox mailbox_;
   transport::Writer<transport::ActionReply> replies_;
   transport::Writer<transport::Statistics> statistics_;
-  std::shared_ptr<ScoreRecords> records_;     // shared by the lanes
-  std::vector<std::unique_ptr<Lane>> lanes_;  // fixed at construction
+  std::unique_ptr<RemoteScoreFunction> score_;
   transport::Reader<transport::ScoreReply> score_replies_;
   transport::Reader<transport::ComponentAnnouncement> announcements_;
   transport::Reader<transport::ActionRequest> requests_;
   transport::Reader<transport::ParameterChunk> parameters_;
 
   std::mutex queue_mutex_;
-  std::condition_variable queue_cv_, stop_cv_;
+  std::condition_variable queue_cv_;
   std::deque<Pending> queue_;
   std::atomic<bool> stopping_{false};
-  size_t last_batch_ = 0;           // requests in the previous batch (queue_mutex_)
-  Clock::duration last_service_{};  // its service time (queue_mutex_)
 
-  // What a batch reads of the policy (shared) and what a streamed version changes (exclusive:
-  // no batch in flight). Guards policy_, module_versions_, pending_growth_, updates_applied_,
-  // growths_.
-  std::shared_mutex model_mutex_;
   // Streamed encoder / router versions, applied between batches.
   std::mutex modules_mutex_;
   transport::ChunkAssembler assembler_;
   std::vector<policy::checkpoint::Module> pending_modules_;
   std::map<std::string, uint64_t> module_versions_;
   uint64_t updates_applied_ = 0, updates_rejected_ = 0;
-  std::optional<policy::checkpoint::Module> pending_growth_;
+  std::optional<policy::checkpoint::Module> pending_growth_;  // serving thread only
   uint64_t growths_ = 0;
 
-  // Statistics, counted by every lane.
-  std::atomic<uint64_t> batch_id_{0};
-  std::atomic<uint64_t> requests_total_{0}, ok_{0}, degraded_{0}, failed_{0}, bad_requests_{0};
+  // Serving-thread statistics.
+  uint64_t batch_id_ = 0;
+  uint64_t requests_total_ = 0, ok_ = 0, degraded_ = 0, failed_ = 0, bad_requests_ = 0;
+  uint64_t batch_rows_sum_ = 0, batch_max_ = 0;
+  size_t last_batch_ = 0;  // requests in the previous batch
+  Clock::duration last_service_{};
   // Deadline passed before serving (answered without computing); refused with the queue full
   // (middleware threads).
-  std::atomic<uint64_t> expired_{0};
+  uint64_t expired_ = 0;
   std::atomic<uint64_t> refused_queue_full_{0};
   std::atomic<uint64_t> refused_bad_id_{0};  // refused on arrival: an oversized client id
-  std::mutex samples_mutex_;                 // guards the four below
   RecentSamples latency_us_, batch_sizes_;
-  uint64_t batch_max_ = 0;
-  int in_flight_ = 0, in_flight_max_ = 0;  // batches being served (now, at most so far)
   // Warnings peers can trigger at will: malformed requests, refused streamed versions.
   log::Limit request_log_, stream_log_;
 };

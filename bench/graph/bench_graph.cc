@@ -3,8 +3,8 @@
 //   1. latency at batch 1, K=4, 10 DDIM steps: distributed vs in-process act() (target <= 1.3x);
 //   2. messaging per denoising step, router -> 4 actors -> router, with near-zero compute (a
 //      width-8 checkpoint; target <= 150 us median), beside a plain round trip to one actor;
-//   3. throughput with 8 concurrent clients: batched router (two lanes, and one) vs one request
-//      at a time (target >= 4x);
+//   3. throughput with 8 concurrent clients: batched router vs one request at a time
+//      (target >= 4x);
 //   4. peak resident memory of the router and actors while serving;
 //   and each of these for Cyclone and Fast DDS in secure mode (DDS-Security: authenticated,
 //   access-controlled, AES-GCM on every topic; PKI from deploy/security/make_pki.sh);
@@ -86,11 +86,10 @@ struct Options {
 
 struct Row {
   std::string mix;
-  double inproc = 0, dist = 0;           // latency medians, us
-  double step = 0, step90 = 0, rtt = 0;  // messaging, us
-  double compute = 0, compute_tiny = 0;  // actor compute per step (slowest actor's median), us
-  // replies/s: batched (the default lanes), batched on one lane, one request at a time
-  double tput_batched = 0, tput_one_lane = 0, tput_single = 0;
+  double inproc = 0, dist = 0;               // latency medians, us
+  double step = 0, step90 = 0, rtt = 0;      // messaging, us
+  double compute = 0, compute_tiny = 0;      // actor compute per step (slowest actor's median), us
+  double tput_batched = 0, tput_single = 0;  // replies/s
   double batch_p50 = 0;
   double router_rss = 0, actor_rss = 0;            // MB, peak
   double publish_ms = 0, apply_ms = 0;             // one full parameter version (median of repeats)
@@ -297,17 +296,11 @@ Row run_mix(const Mix& mix, int domain, const std::string& ckpt, const std::stri
         row.compute = std::max(row.compute, (*s)["compute_p50_us"]);
       }
     }
-    auto restart_router = [&](std::vector<std::string> args) {
-      g.stop_router();
-      client.forget_stats();
-      args.insert(args.begin(), {"--step-deadline-ms", "2000"});
-      g.start_router(args);
-      if (!client.wait_live(4, 60s)) throw std::runtime_error(mix.name + ": router not back");
-      std::this_thread::sleep_for(500ms);  // its reply writer matches our reader too
-    };
-    restart_router({"--lanes", "1"});
-    row.tput_one_lane = throughput(client, mix.name, o.clients, o.throughput_seconds);
-    restart_router({"--lanes", "1", "--max-batch", "1"});
+    g.stop_router();
+    client.forget_stats();
+    g.start_router({"--step-deadline-ms", "2000", "--max-batch", "1"});
+    if (!client.wait_live(4, 60s)) throw std::runtime_error(mix.name + ": router not back");
+    std::this_thread::sleep_for(500ms);  // its reply writer matches our reader too
     row.tput_single = throughput(client, mix.name, o.clients, o.throughput_seconds);
     // Cyclone: two Fast DDS participants in one process can deadlock (see throughput()).
     // Secure: not measured. The publisher would need a second, learner identity in this
@@ -349,13 +342,11 @@ struct CycloneGraph {
   Graph graph;
   std::unique_ptr<GraphClient> client;  // made once the graph has started
   CycloneGraph(const std::string& checkpoint, int domain, const std::string& tag, int deadline_ms,
-               const std::string& router_bin = FDP_ROUTER_BIN, int actors = 4,
-               std::vector<std::string> router_args = {})
+               const std::string& router_bin = FDP_ROUTER_BIN, int actors = 4)
       : place{domain, tag + std::to_string(getpid()) + "_", Vendor::kCycloneDds,
               Vendor::kCycloneDds},
         graph({router_bin, FDP_ACTOR_BIN}, place, checkpoint) {
-    router_args.insert(router_args.begin(), {"--step-deadline-ms", std::to_string(deadline_ms)});
-    graph.start(actors, router_args);
+    graph.start(actors, {"--step-deadline-ms", std::to_string(deadline_ms)});
     client = std::make_unique<GraphClient>(Vendor::kCycloneDds, place.domain, place.prefix,
                                            "bench-client");
     if (!client->wait_live(actors, 120s)) {
@@ -398,15 +389,9 @@ void unet_section(int domain, int iterations) {
 
 // Request latency of one client while 4 simulation workers (fdp_sim eval --policy router, the
 // way workers load a graph: MuJoCo stepping plus requests) evaluate through the same graph,
-// against the same client on the idle graph, for a router serving one batch at a time
-// (--lanes 1, the baseline) and the default two lanes, one graph after the other in the same run.
-struct EvalLoadCell {
-  double idle = 0, loaded = 0, batch = 0, in_flight_max = 0;
-};
-
-EvalLoadCell eval_load(const std::string& ckpt, int domain, int iterations, int lanes) {
-  CycloneGraph g(ckpt, domain, "bge" + std::to_string(lanes), 2000, FDP_ROUTER_BIN, 4,
-                 {"--lanes", std::to_string(lanes)});
+// against the same client on the idle graph in the same run.
+void eval_load_section(const std::string& ckpt, int domain, int iterations) {
+  CycloneGraph g(ckpt, domain, "bge", 2000);
   auto& client = *g.client;
   const auto& place = g.place;
   auto measure = [&](int offset) {
@@ -430,34 +415,17 @@ EvalLoadCell eval_load(const std::string& ckpt, int domain, int iterations, int 
   }
   std::this_thread::sleep_for(3s);  // the workers find the router and start stepping
   const auto loaded = measure(100000);
-  EvalLoadCell cell;
-  if (auto s = client.stats("router")) {
-    cell.batch = (*s)["batch_size_p50"];
-    cell.in_flight_max = (*s)["batches_in_flight_max"];
-  }
+  double batch = 0;
+  if (auto s = client.stats("router")) batch = (*s)["batch_size_p50"];
   for (auto& w : workers) w->kill(SIGINT);
   for (auto& w : workers) w->wait(10s);
-  cell.idle = fdp::stats::median(idle);
-  cell.loaded = fdp::stats::median(loaded);
-  return cell;
-}
-
-void eval_load_section(const std::string& ckpt, int domain, int iterations) {
+  const double a = fdp::stats::median(idle), b = fdp::stats::median(loaded);
   std::printf(
       "\n## Latency under evaluation load: K=4 mlp(w128,d3), Cyclone, one client, while 4 "
       "fdp_sim eval workers step episodes through the same graph (median µs, %d requests each)"
-      "\n\n| router | idle graph | under evaluation load | ratio | under load vs --lanes 1 | "
-      "router batch size p50 under load | batches in flight (max) |\n"
-      "|---|---|---|---|---|---|---|\n",
-      iterations);
-  double baseline = 0;
-  for (int lanes : {1, 2}) {
-    const auto c = eval_load(ckpt, domain, iterations, lanes);
-    if (lanes == 1) baseline = c.loaded;
-    std::printf("| --lanes %d | %.0f | %.0f | %.2f× | %.2f× | %.0f | %.0f |\n", lanes, c.idle,
-                c.loaded, c.loaded / c.idle, c.loaded / baseline, c.batch, c.in_flight_max);
-    std::fflush(stdout);
-  }
+      "\n\n| idle graph | under evaluation load | ratio | router batch size p50 under load "
+      "|\n|---|---|---|---|\n| %.0f | %.0f | %.2f× | %.0f |\n",
+      iterations, a, b, b / a, batch);
 }
 
 // Top-2 of K=4 against all four on the same requests, interleaved: in process (act() with
@@ -845,13 +813,11 @@ int main(int argc, char** argv) {
   }
   std::printf("\n## Throughput, %d concurrent clients (replies/s)\n\n", o.clients);
   std::printf(
-      "| vendors | batched, 2 lanes | batched, 1 lane | one at a time | 2 lanes / 1 lane | "
-      "batched / one at a time (target ≥ 4) | batch size median |\n"
-      "|---|---|---|---|---|---|---|\n");
+      "| vendors | batched | one at a time | ratio (target ≥ 4) | batch size median "
+      "|\n|---|---|---|---|---|\n");
   for (const auto& r : rows) {
-    std::printf("| %s | %.0f | %.0f | %.0f | %.2f× | %.2f× | %.0f |\n", r.mix.c_str(),
-                r.tput_batched, r.tput_one_lane, r.tput_single, r.tput_batched / r.tput_one_lane,
-                r.tput_batched / r.tput_single, r.batch_p50);
+    std::printf("| %s | %.0f | %.0f | %.2f× | %.0f |\n", r.mix.c_str(), r.tput_batched,
+                r.tput_single, r.tput_batched / r.tput_single, r.batch_p50);
   }
   std::printf("\n## Peak resident memory while serving (MB)\n\n");
   std::printf(

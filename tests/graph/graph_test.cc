@@ -1,6 +1,6 @@
 // The distributed graph over real DDS: fdp_router and fdp_actor processes, this process as the
-// client. Each test has its own domain id and topic prefix. Domains used here: 100-104, 106-108,
-// 111, 120, 123, 131, 140-141, 207, 211, 216.
+// client. Each test has its own domain id and topic prefix. Domains used here: 100-111, 140-141,
+// 207, 211.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
@@ -743,65 +743,6 @@ TEST(graph, domains_are_isolated) {
   EXPECT_EQ(served(*sa), 1);
   EXPECT_EQ(served(*sb), 1);
   EXPECT_EQ((*sb)["live_components"], 0);
-}
-
-// Lanes: with two, a request that arrives while a batch waits on a slow actor starts at once
-// (two batches in flight); with one, it waits for that batch. Either way both answers are the
-// in-process ones: each lane's score replies reach only its own steps.
-TEST(graph, a_second_lane_serves_a_request_while_a_batch_waits_on_the_actors) {
-  for (int lanes : {1, 2}) {
-    SCOPED_TRACE(fmt::format("--lanes {}", lanes));
-    GraphPlace place{216, prefix(fmt::format("lanes{}", lanes)), Vendor::kCycloneDds,
-                     Vendor::kCycloneDds};
-    Graph g(kBin, place, checkpoint_k4());
-    g.start(4, {"--step-deadline-ms", "5000", "--lanes", std::to_string(lanes)});
-    GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix);
-    ASSERT_TRUE(client.wait_live(4, 60s));
-    auto control = client.participant().create_writer<tp::ControlCommand>();
-    ASSERT_TRUE(control.wait_for_matched(4, 20s));
-    tp::ControlCommand c;
-    c.command_id = 1;
-    c.sender_id = "test";
-    c.command = tp::Command::kCustom;
-    c.component_index = 0;
-    c.argument = "inject-delay-ms=40";  // a batch of 10 steps takes >= 400 ms
-    control.write(c);
-    // Until a request shows the delay: the command arrives asynchronously.
-    bool slow = false;
-    for (int i = 0; i < 20 && !slow; ++i) {
-      const auto t0 = Clock::now();
-      auto r = client.act(random_observation(700 + i), {2, 22}, 1);
-      ASSERT_TRUE(r && r->status == tp::Status::kOk);
-      slow = Clock::now() - t0 > 300ms;
-    }
-    ASSERT_TRUE(slow) << "the injected delay never showed";
-
-    tp::ActionRequest a, b;
-    a.observation = random_observation(801);
-    a.observation_dims = {2, 22};
-    a.seed = 11;
-    b.observation = random_observation(802);
-    b.observation_dims = {2, 22};
-    b.seed = 12;
-    const uint64_t ia = client.send(a);
-    std::this_thread::sleep_for(100ms);  // a's batch is waiting on actor 0
-    const uint64_t ib = client.send(b);
-    for (auto [id, req] : {std::pair{ia, &a}, std::pair{ib, &b}}) {
-      auto reply = client.wait_reply(id, 30s);
-      ASSERT_TRUE(reply) << "request " << id << " unanswered";
-      ASSERT_EQ(reply->status, tp::Status::kOk) << reply->error;
-      EXPECT_FALSE(reply->degraded) << reply->error;
-      expect_close(reply->actions, reference(req->observation, 1, req->seed).actions, 1e-5,
-                   fmt::format("request {} actions", id));
-    }
-    auto s = client.wait_stats(
-        "router", [](const auto& m) { return m.count("replies_ok") && m.at("replies_ok") >= 3; },
-        20s);
-    ASSERT_TRUE(s) << "no router statistics";
-    EXPECT_EQ(s->at("lanes"), lanes);
-    EXPECT_EQ(s->at("batches_in_flight_max"), lanes);
-    EXPECT_EQ(s->at("missed_deadlines"), 0);
-  }
 }
 
 TEST(graph, terminated_actor_drains_without_failing_requests) {
