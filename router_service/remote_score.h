@@ -45,7 +45,9 @@ struct DropCounters {
 
 // Score replies as they arrive (filled from the middleware callback, drained by the loop).
 // Bounded: nobody drains it while the router is idle, and any peer can publish replies; beyond
-// kMaxItems the oldest are discarded (and counted).
+// kMaxItems the oldest are discarded (and counted). Replies addressed to another router id are
+// not held at all (counted): every router's replies reach every router's reader, and held they
+// would push this router's own replies out.
 class ReplyMailbox {
  public:
   struct Item {
@@ -53,6 +55,7 @@ class ReplyMailbox {
     std::chrono::steady_clock::time_point received;
   };
   static constexpr size_t kMaxItems = 4096;
+  explicit ReplyMailbox(std::string router_id) : router_id_(std::move(router_id)) {}
   void push(const transport::ScoreReply& r);
   // Waits until an item arrives, `wake()` is called, or `until`; returns what has arrived.
   std::deque<Item> wait(std::chrono::steady_clock::time_point until);
@@ -60,14 +63,16 @@ class ReplyMailbox {
   // Discards what is held (replies to batches that are over); returns how many.
   size_t clear();
   size_t size();
-  uint64_t overflowed();  // discarded because the mailbox was full
+  uint64_t overflowed();         // discarded because the mailbox was full
+  uint64_t for_other_routers();  // refused: addressed to another router id
 
  private:
+  const std::string router_id_;
   std::mutex mutex_;
   std::condition_variable cv_;
   std::deque<Item> items_;
   bool woken_ = false;
-  uint64_t overflowed_ = 0;
+  uint64_t overflowed_ = 0, for_other_routers_ = 0;
 };
 
 class RemoteScoreFunction : public policy::ScoreFunction {

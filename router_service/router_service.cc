@@ -40,7 +40,8 @@ RouterService::RouterService(const RouterOptions& options,
       other_routers_(participant->create_reader<tp::ActionReply>()),
       policy_(policy::Policy::load(options.checkpoint, {.training_state = false})),
       participant_(std::move(participant)),
-      registry_(architecture_hashes(policy_.config())) {
+      registry_(architecture_hashes(policy_.config())),
+      mailbox_(id_) {
   policy_.inference_model().train(false);
   if (options_.steps < 0 || options_.steps > policy_.schedule().train_steps()) {
     fail("--steps {}: expected 0 (config) or 1..{}", options_.steps,
@@ -590,6 +591,7 @@ void RouterService::publish_statistics() {
   add("drops_duplicate", static_cast<double>(d.duplicate));
   add("drops_total", static_cast<double>(d.total()));
   add("mailbox_overflowed", static_cast<double>(mailbox_.overflowed()));
+  add("replies_for_other_routers", static_cast<double>(mailbox_.for_other_routers()));
   add("missed_deadlines", static_cast<double>(d.missed_deadline));
   add("quarantined", static_cast<double>(score_->quarantined().size()));
   add("probe_replies", static_cast<double>(d.probe_replies));

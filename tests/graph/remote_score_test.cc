@@ -44,7 +44,7 @@ tp::ScoreReply reply(uint64_t batch, uint32_t step, uint64_t version, const torc
 
 struct Fixture {
   std::shared_ptr<tp::Participant> participant;
-  ReplyMailbox mailbox;
+  ReplyMailbox mailbox{kRouter};
   ComponentRegistry registry;
   std::unique_ptr<RemoteScoreFunction> score;
   torch::Tensor x = torch::zeros({1, 16, 4}), cond = torch::zeros({1, 8});
@@ -149,6 +149,27 @@ TEST(remote_score, the_reply_mailbox_is_bounded_and_emptied_when_a_batch_begins)
   f.registry.on_announcement(announcement(5), tp::SampleInfo{});
   f.score->begin(100, {0}, std::chrono::steady_clock::now() + 10s);
   EXPECT_EQ(f.mailbox.size(), 0u);
+}
+
+// Every router's score replies reach every router's reader, and any peer may publish replies
+// naming another router. Those are not held, so a flood of them cannot push out this router's
+// own reply to the step in flight. Before, they filled the mailbox and the oldest (the genuine
+// reply) was discarded: the component missed the step.
+TEST(remote_score, replies_to_another_router_are_not_held_and_push_out_nothing) {
+  Fixture f;
+  f.registry.on_announcement(announcement(5), tp::SampleInfo{});
+  f.score->begin(1, {0}, std::chrono::steady_clock::now() + 10s);
+  f.mailbox.push(reply(1, 0, 5, f.x, 0.25f));
+  auto foreign = reply(1, 0, 5, f.x, 9.f);
+  foreign.router_id = "router-other";
+  const size_t n = ReplyMailbox::kMaxItems + 100;
+  for (size_t i = 0; i < n; ++i) f.mailbox.push(foreign);
+  EXPECT_EQ(f.mailbox.size(), 1u);
+  EXPECT_EQ(f.mailbox.for_other_routers(), n);
+  EXPECT_EQ(f.mailbox.overflowed(), 0u);
+  auto eps = (*f.score)(f.x, 10, f.cond, {0});
+  EXPECT_FLOAT_EQ(eps.flatten()[0].item<float>(), 0.25f);
+  EXPECT_EQ(f.score->drops().missed_deadline, 0u);
 }
 
 // An actor announced but not yet reachable (its request reader not matched to our writer, or
