@@ -1,6 +1,6 @@
 // The distributed graph over real DDS: fdp_router and fdp_actor processes, this process as the
-// client. Each test has its own domain id and topic prefix. Domains used here: 100-111, 140-141,
-// 207, 211.
+// client. Each test has its own domain id and topic prefix. Domains used here: 100-104, 106-108,
+// 111, 120, 123, 131, 140-141, 207, 211.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
