@@ -20,12 +20,13 @@ void assign_values(std::vector<float>& to, const torch::Tensor& t) {
 }  // namespace
 
 void ReplyMailbox::push(const tp::ScoreReply& r) {
+  // Before the lock: a flood of other routers' replies does not contend with the serving loop.
+  if (r.router_id != router_id_) {
+    ++for_other_routers_;
+    return;
+  }
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (r.router_id != router_id_) {
-      ++for_other_routers_;
-      return;
-    }
     if (items_.size() >= kMaxItems) {
       items_.pop_front();
       ++overflowed_;
@@ -50,11 +51,6 @@ size_t ReplyMailbox::size() {
 uint64_t ReplyMailbox::overflowed() {
   std::lock_guard<std::mutex> lock(mutex_);
   return overflowed_;
-}
-
-uint64_t ReplyMailbox::for_other_routers() {
-  std::lock_guard<std::mutex> lock(mutex_);
-  return for_other_routers_;
 }
 
 void ReplyMailbox::wake() {

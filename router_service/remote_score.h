@@ -14,6 +14,7 @@
 // next batch. Each step carries its deadline, so an actor that wakes up late skips expired work.
 #include <torch/torch.h>
 
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
@@ -63,8 +64,8 @@ class ReplyMailbox {
   // Discards what is held (replies to batches that are over); returns how many.
   size_t clear();
   size_t size();
-  uint64_t overflowed();         // discarded because the mailbox was full
-  uint64_t for_other_routers();  // refused: addressed to another router id
+  uint64_t overflowed();  // discarded because the mailbox was full
+  uint64_t for_other_routers() const { return for_other_routers_; }  // refused: another router's
 
  private:
   const std::string router_id_;
@@ -72,7 +73,8 @@ class ReplyMailbox {
   std::condition_variable cv_;
   std::deque<Item> items_;
   bool woken_ = false;
-  uint64_t overflowed_ = 0, for_other_routers_ = 0;
+  uint64_t overflowed_ = 0;
+  std::atomic<uint64_t> for_other_routers_{0};
 };
 
 class RemoteScoreFunction : public policy::ScoreFunction {
