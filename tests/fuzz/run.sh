@@ -46,13 +46,17 @@ for t in "${targets[@]}"; do
   # memory actually used is still capped by -rss_limit_mb.
   # Under ASan such a 4 GiB allocation costs ~5 s (its shadow memory; 0.02 s without ASan), and
   # the reader does it twice (in the child that checks a file first, then itself), so requests
-  # above 1 GiB fail at once (null, which libhdf5 reports as an error: 5x the executions per
-  # second). Its children crash in libhdf5 on 3% of inputs and each prints an ASan report:
+  # above 64 MiB fail at once (null, which libhdf5 reports as an error). 64 MiB is the reader's
+  # largest buffer of its own (an image slab) and above what a fuzz input of ~20 KB may declare
+  # (1100 times its size); a cap of 1 GiB left libhdf5's requests between them at ~1 s each
+  # (a replay of 200 corpus inputs: 12 executions a second with 1 GiB, 46 with 64 MiB, 29 with
+  # 128 or 256).
+  # Its children crash in libhdf5 on 3% of inputs and each prints an ASan report:
   # unsymbolized (re-run a crasher to read its stack), and a small quarantine keeps the parent
   # small, as every input forks it.
   asan=$ASAN_OPTIONS extra=() timeout=10
   if [ "$t" = dataset_reader ]; then
-    asan="$asan:allocator_may_return_null=1:max_allocation_size_mb=1024:symbolize=0"
+    asan="$asan:allocator_may_return_null=1:max_allocation_size_mb=64:symbolize=0"
     asan="$asan:quarantine_size_mb=16"
     extra=(-malloc_limit_mb=1000000) timeout=120
   fi
