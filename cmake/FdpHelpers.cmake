@@ -35,18 +35,35 @@ function(fdp_test name)
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} fdp::test_main)
   fdp_warnings(${name})
+  # Its own functions by name in the watchdog's stacks (-rdynamic).
+  set_target_properties(${name} PROPERTIES ENABLE_EXPORTS ON)
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 300)
   endif()
   fdp_scaled_timeout(ARG_TIMEOUT ${ARG_TIMEOUT})
+  fdp_watchdog_seconds(watchdog ${ARG_TIMEOUT})
   # An empty value would vanish from the list and shift the properties after it.
   # (A second ENVIRONMENT entry would need an escaped ';'; FDP_LOG_LEVEL=warn was meant here
   # but never applied, and some tests read info-level output.)
-  set(props TIMEOUT ${ARG_TIMEOUT} RUN_SERIAL ${ARG_SERIAL} ENVIRONMENT "OMP_NUM_THREADS=1")
+  set(props TIMEOUT ${ARG_TIMEOUT} RUN_SERIAL ${ARG_SERIAL} ENVIRONMENT "OMP_NUM_THREADS=1"
+    ENVIRONMENT_MODIFICATION "FDP_TEST_WATCHDOG_S=set:${watchdog}")
   if(ARG_LABELS)
     list(APPEND props LABELS "${ARG_LABELS}")
   endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ${props})
+endfunction()
+
+# The test watchdog (tests/support/watchdog.h) fires a little before ctest's kill at `timeout`
+# seconds, so a hung test fails with its threads' stacks in the log rather than a bare "Timeout":
+# timeout - min(10 + timeout/20, timeout/4).
+function(fdp_watchdog_seconds out timeout)
+  math(EXPR margin "10 + ${timeout} / 20")
+  math(EXPR quarter "${timeout} / 4")
+  if(quarter LESS margin)
+    set(margin ${quarter})
+  endif()
+  math(EXPR seconds "${timeout} - ${margin}")
+  set(${out} ${seconds} PARENT_SCOPE)
 endfunction()
 
 # A sanitized build runs several times slower (tests/sanitize.sh): its test timeouts are

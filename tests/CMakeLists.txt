@@ -1,7 +1,7 @@
 # Test support first, then one folder of tests per component.
-add_library(fdp_test_main support/test_main.cc)
+add_library(fdp_test_main support/test_main.cc support/watchdog.cc)
 add_library(fdp::test_main ALIAS fdp_test_main)
-target_link_libraries(fdp_test_main PUBLIC GTest::gtest fdp::common)
+target_link_libraries(fdp_test_main PUBLIC GTest::gtest fdp::common Threads::Threads)
 target_include_directories(fdp_test_main PUBLIC ${PROJECT_SOURCE_DIR})
 
 # A folder of tests is built when the component it tests is (see FDP_ONLY, LibTorch).

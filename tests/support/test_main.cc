@@ -1,5 +1,6 @@
 // GoogleTest main for every fdp test: thread count fixed (never implicit), fdp loggers quiet
-// unless FDP_LOG_LEVEL says otherwise, and any MuJoCo warning fails the test that caused it.
+// unless FDP_LOG_LEVEL says otherwise, any MuJoCo warning fails the test that caused it, and a
+// test still running when its watchdog fires (FDP_TEST_WATCHDOG_S) prints its stacks and aborts.
 #include <gtest/gtest.h>
 #include <spdlog/sinks/base_sink.h>
 
@@ -17,6 +18,7 @@
 
 #include "common/log.h"
 #include "common/runtime_env.h"
+#include "tests/support/watchdog.h"
 
 // MuJoCo's warning hook (mujoco.h), declared weak so that binaries not linked with MuJoCo see a
 // null address instead of an undefined symbol.
@@ -78,6 +80,7 @@ int main(int argc, char** argv) {
   fail_tests_on_mujoco_warnings();
   testing::InitGoogleTest(&argc, argv);
   const auto temp_dir = make_private_temp_dir();
+  const auto watchdog = fdp::testing::Watchdog::from_environment();
   const int rc = RUN_ALL_TESTS();
   std::error_code ignored;
   std::filesystem::remove_all(temp_dir, ignored);
