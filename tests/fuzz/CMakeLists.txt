@@ -67,4 +67,13 @@ if(TARGET fdp::sim)
   target_compile_definitions(fuzz_task_spec PRIVATE FDP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
+# The ledger that sums campaigns by the code they ran (run.sh), on a small real ninja build.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND AND NOT FDP_FUZZ)
+  add_test(NAME fuzz.ledger COMMAND Python3::Interpreter
+           ${CMAKE_CURRENT_SOURCE_DIR}/ledger.py --self-test)
+  set_tests_properties(fuzz.ledger PROPERTIES PASS_REGULAR_EXPRESSION "ledger self-test ok"
+    TIMEOUT 60)
+endif()
+
 fdp_scale_test_timeouts()  # FDP_SANITIZE: cmake/FdpHelpers.cmake

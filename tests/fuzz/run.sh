@@ -8,7 +8,10 @@
 # MAX_SECONDS=S also stops each target after S seconds (libFuzzer's -max_total_time): the row
 # then shows the executions reached, fewer than RUNS. JOBS=N runs N fuzzers on the target at
 # once (libFuzzer's -jobs, sharing its corpus; RUNS/N each) and counts their executions together.
-# The corpus grows in BUILD/corpus/<target> and a later run goes on from it.
+# The corpus grows in BUILD/corpus/<target> and a later run goes on from it. Every campaign is
+# also recorded in docs/fuzz_ledger.tsv under a key naming the code it ran (tests/fuzz/ledger.py):
+# fuzz.md's last column sums the campaigns on the code as it is, so 1,000,000 executions may be
+# reached over several runs, and any change to that code starts the count again.
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 build=${BUILD:-$here/build-fuzz}
@@ -30,8 +33,10 @@ cmake -S "$here" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DFDP_ONLY="dat
 cmake --build "$build" -j "${FDP_JOBS:-$(nproc)}" --target "${targets[@]/#/fuzz_}"
 export OMP_NUM_THREADS=1 ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1
 export LSAN_OPTIONS=suppressions=$here/tests/fuzz/lsan.supp
-report=$here/docs/fuzz.md
-stamp="$(date -u +%F), $(git -C "$here" rev-parse --short HEAD)"
+report=$here/docs/fuzz.md ledger=$here/docs/fuzz_ledger.tsv
+commit=$(git -C "$here" rev-parse --short HEAD)
+stamp="$(date -u +%F), $commit"
+python3 "$here/tests/fuzz/ledger.py" --self-test > /dev/null
 rows=$build/rows.md
 : > "$rows"
 status=0
@@ -93,7 +98,17 @@ for t in "${targets[@]}"; do
     fi
     echo "$sorted" > "$build/reports_$t.txt"
   fi
-  echo "| $t | ${execs:-?} | $((SECONDS - start)) | $result | $stamp |" >> "$rows"
+  seconds=$((SECONDS - start))
+  code=$(python3 "$here/tests/fuzz/ledger.py" key "$build" "$here" "$t" "$flags")
+  options="ASAN_OPTIONS=$asan -runs=$((runs / jobs)) -timeout=$timeout -rss_limit_mb=2048"
+  for o in "${extra[@]}" "${max_time[@]}"; do options+=" $o"; done
+  if [ -n "${execs:-}" ]; then
+    python3 "$here/tests/fuzz/ledger.py" add "$ledger" "$code" "$t" "$execs" "$seconds" \
+      "$result" "$(date -u +%F)" "$commit" "$options"
+  fi
+  on_code=$(python3 "$here/tests/fuzz/ledger.py" total "$ledger" "$code" "$t") ||
+    on_code="$on_code (and a failed campaign)"
+  echo "| $t | ${execs:-?} | $seconds | $result | $stamp | $on_code (code $code) |" >> "$rows"
   echo "fuzz $t: ${execs:-?} executions, $result"
 done
 # The table keeps the latest row of every target: targets not run this time keep theirs.
@@ -104,13 +119,18 @@ done
   echo "Produced by \`tests/fuzz/run.sh\`: libFuzzer with ASan (leaks on) and UBSan (no recovery),"
   echo "RUNS executions per target (default 1,000,000), from the committed corpus and BUILD's; with"
   echo "JOBS=N, N fuzzers at once, their executions summed. A row stopped by MAX_SECONDS shows fewer."
+  echo "The last column sums every campaign on the same code (fuzz_ledger.tsv: the key hashes the"
+  echo "sources and headers the target was built from, the compiler and the sanitizer flags); a row"
+  echo "from before the ledger has none."
   echo
-  echo "| target | executions | seconds | result | date, commit |"
-  echo "|---|---|---|---|---|"
+  echo "| target | executions | seconds | result | date, commit | executions on this code |"
+  echo "|---|---|---|---|---|---|"
   if [ -f "$report" ]; then
     grep '^| [a-z_]* | ' "$report" | grep -v '^| target ' | while IFS= read -r line; do
       name=$(echo "$line" | cut -d'|' -f2 | tr -d ' ')
-      printf '%s\n' "${targets[@]}" | grep -qx "$name" || echo "$line"
+      printf '%s\n' "${targets[@]}" | grep -qx "$name" && continue
+      # A row from before the ledger has five cells.
+      if [ "$(echo "$line" | tr -cd '|' | wc -c)" -eq 6 ]; then echo "$line — |"; else echo "$line"; fi
     done
   fi
   cat "$rows"
