@@ -5,9 +5,10 @@ A target that must run 1,000,000 executions at a few dozen a second takes severa
 (several sessions) to get there. Their counts add up only while the code under test is the same,
 so each campaign is recorded in docs/fuzz_ledger.tsv under a key that names that code: a hash of
 every source and header the fuzz binary was compiled from (what ninja's records say it read,
-under the source tree), of the compiler's version and of the sanitizer flags. A change to any of
-them starts the count again; the libFuzzer and ASan options of each campaign are recorded but do
-not enter the key (they steer the search, not the code).
+under the source tree, for the object files the linker took), of the compiler's version and of
+the sanitizer flags. A change to any of them starts the count again; the libFuzzer and ASan
+options of each campaign are recorded but do not enter the key (they steer the search, not the
+code).
 
   ledger.py key BUILD SOURCE TARGET FLAGS [--commit C]   the key (C: the files as in commit C)
   ledger.py add LEDGER KEY TARGET EXECUTIONS SECONDS RESULT DATE COMMIT OPTIONS
@@ -23,15 +24,35 @@ import tempfile
 FIELDS = ["target", "code", "executions", "seconds", "result", "date", "commit", "options"]
 
 
+def defined_symbols(path, strong_only):
+    """Global symbols PATH defines (nm); strong_only leaves out weak ones (inline functions and
+    template instances, which every object that uses them defines)."""
+    out = subprocess.run(["nm", "--defined-only", "-g", path], check=True, capture_output=True,
+                         text=True).stdout.splitlines()
+    keep = set("TDBRGSC") if strong_only else None
+    return {f[2] for f in (line.split() for line in out)
+            if len(f) == 3 and (keep is None or f[1] in keep)}
+
+
 def source_files(build, source, target):
-    """Paths (relative to SOURCE) of every file under SOURCE the target's binary was built from."""
+    """Paths (relative to SOURCE) of every file under SOURCE the target's binary was built from:
+    the sources and headers of each object file the linker took (one defining a strong symbol
+    the binary has; a library's other members are left out), and every .proto input."""
     binary = f"tests/fuzz/fuzz_{target}"
     inputs = subprocess.run(["ninja", "-C", build, "-t", "inputs", binary], check=True,
                             capture_output=True, text=True).stdout.split()
-    objects = [p for p in inputs if p.endswith(".o")]
+    if not os.path.exists(os.path.join(build, binary)):
+        sys.exit(f"ledger: {binary} is not built in {build}")
+    linked_symbols = defined_symbols(os.path.join(build, binary), strong_only=False)
+    objects = []
+    for p in inputs:
+        if p.endswith(".o"):
+            mine = defined_symbols(os.path.join(build, p), strong_only=True)
+            if not mine or mine & linked_symbols:
+                objects.append(p)
     deps = subprocess.run(["ninja", "-C", build, "-t", "deps"] + objects, check=True,
                           capture_output=True, text=True).stdout.splitlines()
-    files = set(p for p in inputs if not p.endswith(".o"))
+    files = set(p for p in inputs if p.endswith(".proto"))
     files.update(line.strip() for line in deps if line.startswith("    "))
     root = os.path.realpath(source) + os.sep
     rel = set()
@@ -40,7 +61,7 @@ def source_files(build, source, target):
         if full.startswith(root):
             rel.add(full[len(root):])
     if not any(r.startswith("tests/fuzz/") for r in rel):
-        sys.exit(f"ledger: ninja in {build} records no source of fuzz_{target}: build it first")
+        sys.exit(f"ledger: ninja in {build} records no source of {binary}")
     return sorted(rel)
 
 
@@ -132,31 +153,44 @@ def self_test():
 
 
 def key_self_test(d):
-    """key() on a real ninja build: a header's change and the flags change it, nothing else."""
+    """key() on a real ninja build: a change to a header of a linked object or to the flags
+    changes it; one to a file the binary does not contain (unused.h, or the header of a library
+    member the linker left out) does not."""
     src = os.path.join(d, "src")
     os.makedirs(os.path.join(src, "tests", "fuzz"))
     os.makedirs(os.path.join(src, "build"))
-    files = {"h.h": "#define X 0\n", "unused.h": "",
-             "tests/fuzz/t_fuzz.c": '#include "../../h.h"\nint main(void) { return X; }\n',
+    files = {"h.h": "#define X 0\n", "unused.h": "", "used.h": "#define U 1\n",
+             "left.h": "#define L 1\n",
+             "used.c": '#include "used.h"\nint used(void) { return U; }\n',
+             "left.c": '#include "left.h"\nint left(void) { return L; }\n',
+             "tests/fuzz/t_fuzz.c":
+                 '#include "../../h.h"\nint used(void);\nint main(void) { return X + used(); }\n',
              "build/build.ninja": "rule cc\n  command = cc -MD -MF $out.d -c $in -o $out\n"
-             "  depfile = $out.d\n  deps = gcc\nrule link\n  command = cc $in -o $out\n"
-             "build t.o: cc ../tests/fuzz/t_fuzz.c\nbuild tests/fuzz/fuzz_t: link t.o\n"}
+             "  depfile = $out.d\n  deps = gcc\nrule ar\n  command = ar rcs $out $in\n"
+             "rule link\n  command = cc $in -o $out\n"
+             "build t.o: cc ../tests/fuzz/t_fuzz.c\nbuild used.o: cc ../used.c\n"
+             "build left.o: cc ../left.c\nbuild lib.a: ar used.o left.o\n"
+             "build tests/fuzz/fuzz_t: link t.o lib.a\n"}
     for rel, text in files.items():
         with open(os.path.join(src, rel), "w") as f:
             f.write(text)
     build = os.path.join(src, "build")
     subprocess.run(["ninja", "-C", build], check=True, capture_output=True)
-    assert source_files(build, src, "t") == ["h.h", "tests/fuzz/t_fuzz.c"], \
-        source_files(build, src, "t")
+    got = source_files(build, src, "t")
+    assert got == ["h.h", "tests/fuzz/t_fuzz.c", "used.c", "used.h"], got
     k = key(build, src, "t", "-g")
     assert key(build, src, "t", "-g") == k
     assert key(build, src, "t", "-g -O1") != k
-    with open(os.path.join(src, "unused.h"), "w") as f:
-        f.write("changed")
-    assert key(build, src, "t", "-g") == k, "a file the target does not read changed its key"
-    with open(os.path.join(src, "h.h"), "w") as f:
-        f.write("#define X 1\n")
-    assert key(build, src, "t", "-g") != k, "a header the target reads did not change its key"
+    for rel in ("unused.h", "left.h"):
+        with open(os.path.join(src, rel), "w") as f:
+            f.write("/* changed */\n")
+        assert key(build, src, "t", "-g") == k, f"{rel}, not in the binary, changed its key"
+    for rel in ("used.h", "h.h"):
+        with open(os.path.join(src, rel), "a") as f:
+            f.write("/* changed */\n")
+        k2 = key(build, src, "t", "-g")
+        assert k2 != k, f"{rel}, in the binary, did not change its key"
+        k = k2
 
 
 def main(argv):
