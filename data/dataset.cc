@@ -702,7 +702,12 @@ std::vector<std::string> DatasetReader::mask(const std::string& name) const {
     Hid space(H5Dget_space(ds.get()), H5Sclose);
     if (n) H5Dvlen_reclaim(mem.get(), space.get(), H5P_DEFAULT, ptrs.data());
   } else {
-    size_t len = H5Tget_size(type.get());
+    // The string length is the file's claim, as extents are: bounded before it sizes a buffer
+    // (found by fuzzing: a mask of 128 MiB strings in a file of kilobytes).
+    const size_t len = H5Tget_size(type.get());
+    if (len == 0 || len > kMaxStringBytes)
+      fail("dataset {}: mask/{} holds strings of {} bytes (at most {})", where, name, len,
+           kMaxStringBytes);
     std::vector<char> buf(len * n);
     if (n && H5Dread(ds.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()) < 0)
       fail("dataset {}: cannot read mask/{}: {}", where, name, hdf5_error());

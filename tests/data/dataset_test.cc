@@ -217,7 +217,7 @@ TEST(data_reader, DeclaredSizesAreCheckedBeforeReading) {
   TempDir dir;
   std::map<std::string, std::string> file;
   for (const char* kind : {"array_attr", "array_str_attr", "mask_2d", "overflow", "huge", "sparse",
-                           "text_obs", "partial", "big_chunks"}) {
+                           "text_obs", "partial", "big_chunks", "long_mask"}) {
     file[kind] = dir.file(std::string(kind) + ".hdf5");
     run_python(kind, file[kind]);
   }
@@ -231,6 +231,10 @@ TEST(data_reader, DeclaredSizesAreCheckedBeforeReading) {
       {file["array_str_attr"], "data/demo_2", "attribute task holds 3 values"});
   expect_error([&] { DatasetReader r(file["mask_2d"]); },
                {file["mask_2d"], "mask/train has rank 2"});
+  // Before, a buffer of 2 GiB was allocated (and zeroed) to read two demo names.
+  expect_error([&] { DatasetReader r(file["long_mask"]); },
+               {file["long_mask"], "group mask", "mask/train holds strings of 1073741824 bytes",
+                "at most 1048576"});
   expect_error(
       [&] { DatasetReader r(file["overflow"]); },
       {file["overflow"], "data/demo_1/obs", "object declares shape [9, 2305843009213693952, 16]"});

@@ -23,6 +23,8 @@
                                          last row never written: it would read as zeros
     write_robomimic.py big_chunks OUT    demo_1's obs/object (extendible) in chunks of
                                          [1, 2**24] float64: 128 MiB allocated per row read
+    write_robomimic.py long_mask OUT     mask/train holds 2 fixed strings of 2**30 bytes
+                                         (nothing stored): 2 GiB to read a list of demo names
 
 Values: obs/robot0_eef_pos[t, j] = 100 * i + t + j / 10, obs/object[t, j] = -(i + t * 0.5 + j),
 actions[t, j] = i + t / 100 + j / 1000 for demo_<i>.
@@ -83,7 +85,10 @@ def write(path, kind):
         train = np.array(["demo_1", "demo_10"], dtype=object)
         if kind == "mask_2d":
             train = np.array([["demo_1", "demo_10"], ["demo_1", "demo_10"]], dtype=object)
-        f.create_dataset("mask/train", data=train, dtype=strings)
+        if kind == "long_mask":
+            f.create_dataset("mask/train", shape=(2,), dtype=np.dtype("S%d" % 2**30))
+        else:
+            f.create_dataset("mask/train", data=train, dtype=strings)
         f.create_dataset("mask/valid", data=np.array(valid, dtype=object), dtype=strings)
 
 
