@@ -70,7 +70,10 @@ def classify(binary, logs):
         for mod, off in frames:
             if mod == binary:
                 name = names[off]
-                if name.startswith(RUNTIME):
+                # fdp's code is built with -g: a frame of the binary without a source line is the
+                # sanitizer runtime's (its interceptors symbolize as the libc names they replace:
+                # "strdup ??:0:0", "operator new(unsigned long) ??:0:0").
+                if name.startswith(RUNTIME) or name.rsplit(" ", 1)[-1].startswith("??"):
                     continue
                 place, findings = f"fdp: {name}", findings + 1
             elif "libhdf5" in mod:
@@ -88,8 +91,9 @@ def classify(binary, logs):
 
 
 def self_test(binary):
-    """Made-up reports with real addresses of BINARY: a fault under libhdf5 is contained, one
-    whose first frame past an interceptor is the fuzz target's entry point is a finding."""
+    """Made-up reports with real addresses of BINARY: a fault under libhdf5 is contained (also
+    through an interceptor named as libc's), one whose first frame past an interceptor is the
+    fuzz target's entry point is a finding."""
     import os
     import tempfile
 
@@ -103,6 +107,7 @@ def self_test(binary):
         sys.exit(f"child_reports: {binary} has no symbol {symbol}")
 
     entry, memcpy = address("LLVMFuzzerTestOneInput"), address("__interceptor_memcpy")
+    strdup = address("strdup")  # the interceptor under its libc name
     hdf5 = "/lib/x86_64-linux-gnu/libhdf5_serial.so.103"
 
     def log(frames, extra=""):
@@ -112,6 +117,7 @@ def self_test(binary):
 
     cases = [(log([(binary, memcpy), (hdf5, "0x190f18"), (binary, entry)]), (0, 0)),
              (log([(binary, memcpy), (binary, entry), (hdf5, "0x190f18")]), (1, 0)),
+             (log([(binary, strdup), (hdf5, "0x190f18"), (binary, entry)]), (0, 0)),
              (log([(hdf5, "0x10")], "x.cc:3:5: runtime error: signed integer overflow"), (0, 1))]
     for text, expected in cases:
         with tempfile.NamedTemporaryFile("w", suffix=".log", delete=False) as f:
