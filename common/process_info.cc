@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <fstream>
+#include <iterator>
 #include <sstream>
 
 namespace fdp::process {
@@ -29,6 +30,17 @@ int64_t peak_rss_bytes() { return status_kib("VmHWM") * 1024; }
 int64_t current_rss_bytes() { return status_kib("VmRSS") * 1024; }
 int64_t current_rss_bytes(int pid) {
   return status_kib("VmRSS", "/proc/" + std::to_string(pid) + "/status") * 1024;
+}
+
+State state_of(int pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const auto close = text.rfind(')');
+  State s;
+  if (close == std::string::npos) return s;
+  std::istringstream rest(text.substr(close + 1));
+  rest >> s.state >> s.parent;
+  return s;
 }
 
 std::string hostname() {

@@ -12,6 +12,14 @@ int64_t current_rss_bytes();
 // Current resident set of another process (VmRSS of /proc/PID/status; 0 once it is gone).
 int64_t current_rss_bytes(int pid);
 
+// Scheduler state ('R', 'S', 'Z', ...) and parent of process PID, from /proc/PID/stat (its comm
+// may hold spaces and parentheses); state '\0' once the process is gone.
+struct State {
+  char state = '\0';
+  int parent = 0;
+};
+State state_of(int pid);
+
 std::string hostname();
 uint32_t pid();
 

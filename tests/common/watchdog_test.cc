@@ -11,6 +11,8 @@
 #include <string>
 #include <thread>
 
+#include "common/process_info.h"
+
 #ifndef FDP_WATCHDOG_PROBE
 #error "FDP_WATCHDOG_PROBE must name the probe binary"
 #endif
@@ -64,14 +66,7 @@ TEST(watchdog, a_hung_test_prints_every_threads_stack_and_its_children_then_abor
       << r.output;
   EXPECT_TRUE(has(r.output, "watchdog: killed 1 child process\\(es\\); aborting")) << r.output;
   // The child was killed, not left to run out its 20 s: gone, or a zombie of whoever reaps it.
-  const std::string stat = "/proc/" + child[1].str() + "/stat";
-  auto state = [&] {  // 0: gone
-    std::ifstream in(stat);
-    std::string line;
-    std::getline(in, line);
-    const auto close = line.rfind(')');
-    return close == std::string::npos || close + 2 >= line.size() ? '\0' : line[close + 2];
-  };
+  auto state = [&] { return fdp::process::state_of(std::stoi(child[1].str())).state; };
   auto ended = [](char c) { return c == '\0' || c == 'Z' || c == 'X'; };
   for (int i = 0; i < 50 && !ended(state()); ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(100));

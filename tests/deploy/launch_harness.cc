@@ -1,5 +1,7 @@
 #include "tests/deploy/launch_harness.h"
 
+#include "common/process_info.h"
+
 #include <signal.h>
 #include <sys/prctl.h>
 #include <sys/stat.h>
@@ -48,10 +50,7 @@ void become_subreaper() { prctl(PR_SET_CHILD_SUBREAPER, 1); }
 bool process_alive(pid_t pid) {
   waitpid(pid, nullptr, WNOHANG);  // an orphan reparented to us
   if (kill(pid, 0) != 0) return false;
-  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
-  std::string text((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
-  const auto close = text.rfind(')');
-  return close == std::string::npos || close + 2 >= text.size() || text[close + 2] != 'Z';
+  return process::state_of(pid).state != 'Z';
 }
 
 Launcher::Launcher(const std::string& binary, std::vector<std::string> args)

@@ -15,9 +15,10 @@
 #include <cstring>
 #include <fstream>
 #include <iterator>
-#include <sstream>
 #include <string>
 #include <vector>
+
+#include "common/process_info.h"
 
 namespace fdp::testing {
 namespace {
@@ -86,20 +87,13 @@ std::vector<pid_t> print_children() {
   std::vector<pid_t> children;
   const pid_t self = ::getpid();
   for (pid_t pid : numeric_entries("/proc")) {
-    // /proc/<pid>/stat: "pid (comm) state ppid ...", comm may hold spaces and parentheses.
-    const std::string stat = read_line("/proc/" + std::to_string(pid) + "/stat");
-    const auto close = stat.rfind(')');
-    if (close == std::string::npos) continue;
-    std::istringstream rest(stat.substr(close + 1));
-    char state = '?';
-    pid_t ppid = 0;
-    rest >> state >> ppid;
-    if (ppid != self) continue;
+    const auto st = process::state_of(pid);
+    if (st.parent != self) continue;
     std::ifstream in("/proc/" + std::to_string(pid) + "/cmdline");
     std::string cmdline((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     for (char& c : cmdline)
       if (c == '\0') c = ' ';
-    std::fprintf(stderr, "watchdog: child %d, state %c, wait channel %s: %s\n", pid, state,
+    std::fprintf(stderr, "watchdog: child %d, state %c, wait channel %s: %s\n", pid, st.state,
                  read_line("/proc/" + std::to_string(pid) + "/wchan").c_str(), cmdline.c_str());
     children.push_back(pid);
   }
