@@ -17,6 +17,7 @@
 #include <dirent.h>
 #include <sched.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <torch/torch.h>
 #include <unistd.h>
 #include <CLI/CLI.hpp>
@@ -78,10 +79,12 @@ struct Options {
   std::string only, plot, profile, ab_router;
   double profile_seconds = 10;
   int ab_pairs = 5;
-  bool unet = false;       // the U-Net graph section
-  bool eval_load = false;  // the latency-under-evaluation-load section
-  bool topk = false;       // the top-k section
-  bool pinned = false;     // the one-core-per-process section
+  bool unet = false;                    // the U-Net graph section
+  bool eval_load = false;               // the latency-under-evaluation-load section
+  bool topk = false;                    // the top-k section
+  bool pinned = false;                  // the one-core-per-process section
+  std::vector<int> worker_nice{0, 10};  // eval-load: the workers' niceness per arm
+  int eval_blocks = 3;
 };
 
 struct Row {
@@ -389,8 +392,12 @@ void unet_section(int domain, int iterations) {
 
 // Request latency of one client while 4 simulation workers (fdp_sim eval --policy router, the
 // way workers load a graph: MuJoCo stepping plus requests) evaluate through the same graph,
-// against the same client on the idle graph in the same run.
-void eval_load_section(const std::string& ckpt, int domain, int iterations) {
+// against the same client on the idle graph in the same run. The workers run at each niceness
+// of `worker_nice` in alternating blocks (the first is the baseline; the graphs in
+// deploy/graphs give simulation workers `nice: 10`), and their own request rate is read from the
+// router's counters, so a lower latency bought with fewer episodes would show.
+void eval_load_section(const std::string& ckpt, int domain, int iterations,
+                       const std::vector<int>& worker_nice, int blocks) {
   CycloneGraph g(ckpt, domain, "bge", 2000);
   auto& client = *g.client;
   const auto& place = g.place;
@@ -401,31 +408,66 @@ void eval_load_section(const std::string& ckpt, int domain, int iterations) {
     }
     return us;
   };
+  // The router's statistics published after this call (once a second).
+  auto fresh_router_stats = [&] {
+    client.forget_stats();
+    auto s = client.wait_stats(
+        "router", [](const auto&) { return true; }, 3s);
+    if (!s) throw std::runtime_error("eval-load: the router published no statistics for 3 s");
+    return *s;
+  };
   // Untimed first: a graph's first requests pay its caches and discovery (with 20 timed requests
   // the idle figure once read slower than the loaded one).
   for (int i = 900000; i < 900020; ++i) timed_request(client, random_observation(i), i);
   const auto idle = measure(0);
-  std::vector<std::unique_ptr<ChildProcess>> workers;
   setenv("FDP_PROGRESS", "off", 1);  // the workers' progress bars are not this report's
-  for (int w = 0; w < 4; ++w) {
-    workers.push_back(std::make_unique<ChildProcess>(std::vector<std::string>{
-        FDP_SIM_BIN, "eval", "--task", "reach", "--episodes", "1000", "--policy", "router",
-        "--threads", "1", "--seed", std::to_string(2000000 + 1000 * w), "--dds", "cyclonedds",
-        "--domain", std::to_string(place.domain), "--topic-prefix", place.prefix}));
+  struct Arm {
+    std::vector<double> latency, worker_rate, batch;
+  };
+  std::vector<Arm> arms(worker_nice.size());
+  int offset = 100000;
+  for (int b = 0; b < blocks; ++b) {
+    for (size_t a = 0; a < worker_nice.size(); ++a) {
+      std::vector<std::unique_ptr<ChildProcess>> workers;
+      for (int w = 0; w < 4; ++w) {
+        workers.push_back(std::make_unique<ChildProcess>(std::vector<std::string>{
+            FDP_SIM_BIN, "eval", "--task", "reach", "--episodes", "1000", "--policy", "router",
+            "--threads", "1", "--seed", std::to_string(2000000 + 1000 * w), "--dds", "cyclonedds",
+            "--domain", std::to_string(place.domain), "--topic-prefix", place.prefix}));
+        // Set before the worker has loaded anything (as fdp_launch sets it before exec).
+        if (setpriority(PRIO_PROCESS, workers.back()->pid(), worker_nice[a]) != 0)
+          throw std::runtime_error("eval-load: setpriority failed");
+      }
+      std::this_thread::sleep_for(3s);  // the workers find the router and start stepping
+      const auto before = fresh_router_stats();
+      arms[a].latency.push_back(fdp::stats::median(measure(offset)));
+      offset += iterations;
+      const auto after = fresh_router_stats();
+      const double seconds = after.at("time_s") - before.at("time_s");
+      const double worker_requests = after.at("requests") - before.at("requests") - iterations;
+      arms[a].worker_rate.push_back(seconds > 0 ? worker_requests / seconds : 0);
+      arms[a].batch.push_back(after.at("batch_size_p50"));
+      for (auto& w : workers) w->kill(SIGINT);
+      for (auto& w : workers) w->wait(10s);
+    }
   }
-  std::this_thread::sleep_for(3s);  // the workers find the router and start stepping
-  const auto loaded = measure(100000);
-  double batch = 0;
-  if (auto s = client.stats("router")) batch = (*s)["batch_size_p50"];
-  for (auto& w : workers) w->kill(SIGINT);
-  for (auto& w : workers) w->wait(10s);
-  const double a = fdp::stats::median(idle), b = fdp::stats::median(loaded);
+  const double base = fdp::stats::median(arms[0].latency);
+  const double base_rate = fdp::stats::median(arms[0].worker_rate);
   std::printf(
       "\n## Latency under evaluation load: K=4 mlp(w128,d3), Cyclone, one client, while 4 "
-      "fdp_sim eval workers step episodes through the same graph (median µs, %d requests each)"
-      "\n\n| idle graph | under evaluation load | ratio | router batch size p50 under load "
-      "|\n|---|---|---|---|\n| %.0f | %.0f | %.2f× | %.0f |\n",
-      iterations, a, b, b / a, batch);
+      "fdp_sim eval workers step episodes through the same graph (%d requests per block, %d "
+      "blocks per worker niceness, alternating; medians of the blocks' medians)\n\n"
+      "idle graph: %.0f µs\n\n"
+      "| workers' niceness | under evaluation load (µs) | / idle | / niceness %d | workers' "
+      "requests/s | / niceness %d | router batch size p50 |\n|---|---|---|---|---|---|---|\n",
+      iterations, blocks, fdp::stats::median(idle), worker_nice[0], worker_nice[0]);
+  for (size_t a = 0; a < worker_nice.size(); ++a) {
+    const double l = fdp::stats::median(arms[a].latency);
+    const double r = fdp::stats::median(arms[a].worker_rate);
+    std::printf("| %d | %.0f | %.2f× | %.2f× | %.0f | %.2f× | %.0f |\n", worker_nice[a], l,
+                l / fdp::stats::median(idle), l / base, r, base_rate > 0 ? r / base_rate : 0,
+                fdp::stats::median(arms[a].batch));
+  }
 }
 
 // Top-2 of K=4 against all four on the same requests, interleaved: in process (act() with
@@ -727,6 +769,12 @@ int main(int argc, char** argv) {
   app.add_flag("--unet", o.unet, "also the U-Net graph section (K=4 unet1d(64,128,256))");
   app.add_flag("--eval-load", o.eval_load,
                "also the latency of one client while 4 fdp_sim eval workers use the graph");
+  app.add_option("--worker-nice", o.worker_nice,
+                 "eval-load: the workers' niceness in each arm, the first the baseline")
+      ->delimiter(',')
+      ->check(CLI::Range(0, 19));
+  app.add_option("--eval-blocks", o.eval_blocks, "eval-load: blocks per niceness")
+      ->check(CLI::Range(1, 100));
   app.add_option("--profile", o.profile,
                  "only profile the messaging cell with perf record -a into this file");
   app.add_option("--profile-seconds", o.profile_seconds, "length of the profiled run");
@@ -859,7 +907,7 @@ int main(int argc, char** argv) {
     std::printf("\nplots: %s_latency.png, %s_round_trip.png\n", o.plot.c_str(), o.plot.c_str());
   }
   if (o.unet) unet_section(147, std::max(20, o.iterations / 10));
-  if (o.eval_load) eval_load_section(ckpt, 148, o.iterations);
+  if (o.eval_load) eval_load_section(ckpt, 148, o.iterations, o.worker_nice, o.eval_blocks);
   if (o.topk) topk_section(ckpt, 150, o.iterations);
   if (o.pinned) pinned_section(153, o.iterations, 3);
   std::printf("\nload average at end: %s\n", load_average().c_str());

@@ -165,6 +165,7 @@ GraphClient::GraphClient(tp::Vendor vendor, int domain, const std::string& prefi
     if (!info.valid_data) return;
     std::map<std::string, double> m;
     for (size_t i = 0; i < s.names.size() && i < s.values.size(); ++i) m[s.names[i]] = s.values[i];
+    m["time_s"] = static_cast<double>(s.time_ns) * 1e-9;  // when the source published them
     {
       std::lock_guard<std::mutex> lock(mutex_);
       stats_[s.source_id] = std::move(m);
