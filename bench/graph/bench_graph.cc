@@ -79,11 +79,11 @@ struct Options {
   std::string only, plot, profile, ab_router;
   double profile_seconds = 10;
   int ab_pairs = 5;
-  bool unet = false;                    // the U-Net graph section
-  bool eval_load = false;               // the latency-under-evaluation-load section
-  bool topk = false;                    // the top-k section
-  bool pinned = false;                  // the one-core-per-process section
-  std::vector<int> worker_nice{0, 10};  // eval-load: the workers' niceness per arm
+  bool unet = false;                // the U-Net graph section
+  bool eval_load = false;           // the latency-under-evaluation-load section
+  bool topk = false;                // the top-k section
+  bool pinned = false;              // the one-core-per-process section
+  std::vector<int> worker_nice{0};  // eval-load: the workers' niceness per arm
   int eval_blocks = 3;
 };
 
@@ -393,9 +393,8 @@ void unet_section(int domain, int iterations) {
 // Request latency of one client while 4 simulation workers (fdp_sim eval --policy router, the
 // way workers load a graph: MuJoCo stepping plus requests) evaluate through the same graph,
 // against the same client on the idle graph in the same run. The workers run at each niceness
-// of `worker_nice` in alternating blocks (the first is the baseline; the graphs in
-// deploy/graphs give simulation workers `nice: 10`), and their own request rate is read from the
-// router's counters, so a lower latency bought with fewer episodes would show.
+// of `worker_nice` in alternating blocks (the first is the baseline), and their own request rate
+// is read from the router's counters, so a lower latency bought with fewer episodes would show.
 void eval_load_section(const std::string& ckpt, int domain, int iterations,
                        const std::vector<int>& worker_nice, int blocks) {
   CycloneGraph g(ckpt, domain, "bge", 2000);
