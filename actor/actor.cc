@@ -266,6 +266,11 @@ void Actor::on_chunk(const tp::ParameterChunk& c) {
   }
 }
 
+void Actor::reannounce() {
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  if (!draining_) announce(state_);
+}
+
 void Actor::publish_statistics() {
   tp::Statistics s;
   s.source_id = id_;

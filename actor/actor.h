@@ -57,6 +57,12 @@ class Actor {
   bool shutdown_requested() const { return shutdown_requested_; }
 
   void publish_statistics();
+  // Publishes the announcement again, unchanged (called with the statistics). A router that lost
+  // this actor's liveliness (the process paused, or its link cut, for longer than the lease)
+  // holds the announcement as not alive until a new sample arrives: Cyclone DDS does not revive
+  // it when the writer is heard again, so without this a stopped-then-continued actor was never
+  // used again.
+  void reannounce();
   void drain();
 
  private:

@@ -4,6 +4,7 @@
 #include <torch/torch.h>
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <cstdio>
 
 #include "actor/actor.h"
@@ -49,9 +50,12 @@ int main(int argc, char** argv) {
         log->info("{}: signal {}, draining", actor.id(), *sig);
         break;
       }
-      if (std::chrono::steady_clock::now() >= next_stats) {
+      const auto now = std::chrono::steady_clock::now();
+      if (now >= next_stats) {
         actor.publish_statistics();
-        next_stats += std::chrono::milliseconds(stats_ms);
+        actor.reannounce();
+        // After a pause, one publication rather than one per period missed.
+        next_stats = std::max(next_stats + std::chrono::milliseconds(stats_ms), now);
       }
     }
     actor.drain();

@@ -1,6 +1,6 @@
 // The distributed graph over real DDS: fdp_router and fdp_actor processes, this process as the
 // client. Each test has its own domain id and topic prefix. Domains used here: 100-104, 106-108,
-// 111, 120, 123, 131, 140-141, 207, 211.
+// 111, 120, 123, 131, 140-141, 207, 211, 214-215.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
@@ -329,6 +329,75 @@ TEST(graph, a_slow_actor_costs_one_missed_step_then_is_probed_and_readmitted) {
   ASSERT_TRUE(back);
   EXPECT_EQ(back->at("quarantined"), 0);
   EXPECT_EQ(back->at("missed_deadlines"), 1);
+}
+
+// Stopped (SIGSTOP) rather than slow: the actor's middleware threads stop too, so it neither
+// answers nor acknowledges nor asserts its liveliness. The router must not block on it (its
+// writers stop hearing acknowledgements from that reader), pays one missed step, and takes the
+// component back once the process continues; what the actor received meanwhile has expired.
+// `stale_steps_delivered`: Cyclone DDS hands the continued actor the steps sent while it was
+// stopped (they are then refused as expired); Fast DDS drops them (observed, not a contract).
+void stopped_actor_case(Vendor vendor, int domain, bool stale_steps_delivered) {
+  GraphPlace place{domain, prefix("stopped"), vendor, vendor};
+  Graph g(kBin, place, checkpoint_k4());
+  const auto step_deadline = 400ms;
+  g.start(4, {"--step-deadline-ms", std::to_string(step_deadline.count())});
+  GraphClient client(vendor, place.domain, place.prefix);
+  ASSERT_TRUE(client.wait_live(4, 60s));
+  RequestStream stream(client);
+  ASSERT_TRUE(stream.wait_for([](const Records& rs) { return rs.size() >= 3; }, 60s));
+
+  const auto stopped = Clock::now();
+  g.actor(2)->kill(SIGSTOP);
+  ASSERT_TRUE(stream.wait_for(
+      [&](const Records& rs) {
+        return count_of(rs, [&](const auto& r) { return r.sent > stopped + 1s; }) >= 10;
+      },
+      60s))
+      << "10 replies to requests sent 1 s after the stop";
+  auto s = client.wait_stats(
+      "router",
+      [](const auto& s) { return s.count("missed_deadlines") && s.at("missed_deadlines") > 0; },
+      10s);
+  ASSERT_TRUE(s) << "no router statistics";
+  EXPECT_EQ(s->at("missed_deadlines"), 1) << "a stopped actor cost more than one missed step";
+  size_t waited = 0;
+  for (const auto& r : stream.snapshot()) {
+    if (r.answered < stopped) continue;
+    EXPECT_TRUE(r.ok) << r.error;
+    waited += r.answered - r.sent >= step_deadline;
+    if (r.sent > stopped + 1s) {
+      EXPECT_TRUE(r.degraded);
+      EXPECT_EQ(r.used, 3u);
+    }
+  }
+  EXPECT_LE(waited, 1u) << "more than one request waited out the step deadline";
+
+  const auto continued = Clock::now();
+  g.actor(2)->kill(SIGCONT);
+  ASSERT_TRUE(stream.wait_for(
+      [&](const Records& rs) {
+        return count_of(rs, [&](const auto& r) { return r.sent > continued && r.used == 4; }) >= 3;
+      },
+      60s))
+      << "the continued actor's component was not used again";
+  stream.finish();
+  for (const auto& r : stream.snapshot()) EXPECT_TRUE(r.ok) << r.error;
+  if (!stale_steps_delivered) return;
+  auto a2 = client.wait_stats(
+      "actor2",
+      [](const auto& s) { return s.count("expired_requests") && s.at("expired_requests") > 0; },
+      10s);
+  ASSERT_TRUE(a2) << "no statistics from actor 2";
+  EXPECT_GT(a2->at("expired_requests"), 0) << "the steps the stopped actor received were computed";
+}
+
+TEST(graph, a_stopped_actor_costs_one_missed_step_then_is_taken_back_cyclone) {
+  stopped_actor_case(Vendor::kCycloneDds, 214, true);
+}
+
+TEST(graph, a_stopped_actor_costs_one_missed_step_then_is_taken_back_fastdds) {
+  stopped_actor_case(Vendor::kFastDds, 215, false);
 }
 
 TEST(graph, a_second_router_on_the_same_domain_and_prefix_refuses_to_start) {
