@@ -3,11 +3,13 @@
 #include "report/eval_report.h"
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 
 #include "common/error.h"
 
@@ -87,6 +89,46 @@ TEST(EvalReport, RoundTripsThroughAFile) {
   EXPECT_EQ(j["tasks"][0]["episodes_detail"][1]["steps"], 150);
   EXPECT_EQ(j["tasks"][1]["not_run"], 1);
   std::filesystem::remove(path);
+}
+
+// A report write that cannot finish (a file-size limit, as a full disk would) leaves the previous
+// report byte for byte and no temporary beside it, and names the report and the reason.
+// test_main ignores SIGXFSZ, so the limit is an EFBIG error rather than the end of the process.
+TEST(EvalReport, AFailedWriteLeavesTheOldReportAndNoTemporary) {
+  const auto dir = std::filesystem::path(temp("fsize"));
+  std::filesystem::create_directories(dir);
+  const auto path = (dir / "report.json").string();
+  auto small = sample();
+  small.tasks.resize(1);
+  write(path, small);
+  std::ifstream in(path, std::ios::binary);
+  const std::string before((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  auto big = sample();
+  for (int i = 0; i < 200; ++i) big.tasks.push_back(big.tasks[0]);
+  rlimit old_limit{};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old_limit), 0);
+  rlimit limit = old_limit;
+  limit.rlim_cur = before.size() + 64;  // the old report fits, the new one does not
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &limit), 0);
+  std::string err;
+  try {
+    write(path, big);
+  } catch (const Error& e) {
+    err = e.what();
+  }
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &old_limit), 0);
+  EXPECT_NE(err.find("evaluation report " + path), std::string::npos) << err;
+  EXPECT_NE(err.find("File too large"), std::string::npos) << err;
+  EXPECT_NE(err.find("the old file is untouched"), std::string::npos) << err;
+  std::ifstream again(path, std::ios::binary);
+  EXPECT_EQ(std::string((std::istreambuf_iterator<char>(again)), std::istreambuf_iterator<char>()),
+            before)
+      << "the old report changed";
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    EXPECT_EQ(e.path().filename(), "report.json") << "left behind: " << e.path();
+  write(path, big);  // without the limit the same write succeeds
+  EXPECT_EQ(read(path).tasks.size(), big.tasks.size());
+  std::filesystem::remove_all(dir);
 }
 
 TEST(EvalReport, NonFiniteNumbersAreNullAndReadBackAsNaN) {
