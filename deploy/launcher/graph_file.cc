@@ -159,10 +159,6 @@ class Builder {
            at(loc.line(p.has_count_param() ? "count_param" : "count")), who, s.count,
            kMaxInstances);
     }
-    if (p.nice() < kMinNice || p.nice() > kMaxNice) {
-      fail("{}: {}: nice must be {}..{} (a lower CPU priority), got {}", at(loc.line("nice")), who,
-           kMinNice, kMaxNice, p.nice());
-    }
     s.dds_flags = p.has_dds_flags() ? p.dds_flags() : s.role != Role::kOther;
     s.restart = restart(p.restart(), loc.nested("restart"), who);
     s.gate = gate(p.start_after(), loc.nested("start_after"), who, params);
@@ -179,7 +175,6 @@ class Builder {
       in.name = s.name;
       in.index = index;
       in.label = fmt::format("{}.{}", s.name, index);
-      in.nice = p.nice();
       in.binary = p.binary().empty() ? default_binary_name(s.role)
                                      : sub(p.binary(), loc.line("binary"), "binary");
       for (int a = 0; a < p.arg_size(); ++a)

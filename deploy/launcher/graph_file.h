@@ -72,14 +72,10 @@ struct Instance {
   std::string host;               // empty: whichever host runs the launcher
   DdsPlace dds;
   std::vector<std::pair<std::string, std::string>> env;  // the graph's, then the process's
-  int nice = 0;  // added to the launcher's CPU niceness before exec, kMinNice..kMaxNice
 };
 
 // Instances one process block may expand into (count, or its count_param's value).
 inline constexpr int kMaxInstances = 1024;
-// A graph may lower its processes' CPU priority, not raise it (that needs privileges the launcher
-// should not assume).
-inline constexpr int kMinNice = 0, kMaxNice = 19;
 
 struct ProcessSpec {
   std::string name;

@@ -58,7 +58,6 @@ double secs(Clock::duration d) {
 std::string CommandLine::text() const {
   std::string out;
   for (const auto& [k, v] : env) out += k + "=" + shell_quote(v) + " ";
-  if (instance->nice != 0) out += fmt::format("nice -n {} ", instance->nice);
   out += shell_quote(path);
   for (const auto& a : instance->args) out += " " + shell_quote(a);
   return out;
@@ -220,7 +219,6 @@ struct Supervisor::State {
     argv.push_back(nullptr);
     const pid_t parent = getpid();
     const int fd_limit = max_fd;
-    const int nice = c.command.instance->nice;
 
     const pid_t pid = fork();
     if (pid < 0) fail("{}: fork failed: {}", c.label(), std::strerror(errno));
@@ -242,12 +240,6 @@ struct Supervisor::State {
       dup2(out[1], 1);
       dup2(err[1], 2);
       for (int fd = 3; fd < fd_limit; ++fd) close(fd);  // the launcher's DDS sockets too
-      // Relative to the launcher's own niceness, as nice(1) does.
-      if (nice != 0 && setpriority(PRIO_PROCESS, 0, getpriority(PRIO_PROCESS, 0) + nice) != 0) {
-        const char msg[] = "fdp_launch: setpriority failed\n";
-        [[maybe_unused]] ssize_t w = write(2, msg, sizeof msg - 1);
-        _exit(126);
-      }
       execve(argv[0], argv.data(), envp.data());
       const char msg[] = "fdp_launch: exec failed\n";
       [[maybe_unused]] ssize_t w = write(2, msg, sizeof msg - 1);

@@ -196,8 +196,6 @@ TEST(launch_graph_file, OtherBadValues) {
       {proc("a", "dds { domain: 300 }"), "0..232, got 300"},
       {proc("a", R"(dds { profile: "wan" })"), "got 'wan'"},
       {proc("a", R"(env { name: "A=B" })"), "'A=B'"},
-      {proc("a", "nice: 20"), "nice must be 0..19 (a lower CPU priority), got 20"},
-      {proc("a", "nice: -5"), "got -5"},
       {proc("a b"), "'a b'"},
       {R"(process { name: "a" })", "role is required"},
       {R"(process { name: "a" role: OTHER })", "needs a binary"},
@@ -247,6 +245,4 @@ TEST(launch_graph_file, DryRunCommandLineIsQuoted) {
   const auto p = fl::plan(g, o, true);
   ASSERT_EQ(p.size(), 1u);
   EXPECT_EQ(p[0].text(), "X='1 2' /bin/sh -c 'echo '\\''hi'\\'' there'");
-  const auto niced = fl::GraphFile::parse(proc("a", R"(arg: "-c" arg: "true" nice: 7)"), "g.pbtxt");
-  EXPECT_EQ(fl::plan(niced, o, true)[0].text(), "nice -n 7 /bin/sh -c true");
 }

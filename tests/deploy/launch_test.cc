@@ -2,7 +2,6 @@
 // tested is the launcher (restarts, gates, shutdown, exit codes), quickly and deterministically.
 #include <gtest/gtest.h>
 #include <signal.h>
-#include <sys/resource.h>
 
 #include <algorithm>
 #include <random>
@@ -86,20 +85,6 @@ TEST_F(LaunchTest, ChildrenInheritTheBlasEnvironment) {
     setenv("OPENBLAS_NUM_THREADS", restore.c_str(), 1);
   else
     unsetenv("OPENBLAS_NUM_THREADS");
-}
-
-// `nice: N` starts the process N steps nicer than the launcher (which has this test's niceness).
-TEST_F(LaunchTest, NiceLowersTheChildsPriority) {
-  const int expected = std::min(19, getpriority(PRIO_PROCESS, 0) + 7);
-  auto l = launch(sh("p", "echo nice=$$(nice); exec sleep 30", "nice: 7") +
-                  sh("q", "echo nice=$$(nice); exec sleep 30"));
-  const auto p = l->wait_for("[p.0] nice=", seconds(20));
-  const auto q = l->wait_for("[q.0] nice=", seconds(20));
-  ASSERT_TRUE(p && q);
-  EXPECT_EQ(*p, "[p.0] nice=" + std::to_string(expected));
-  EXPECT_EQ(*q, "[q.0] nice=" + std::to_string(getpriority(PRIO_PROCESS, 0)));
-  l->signal(SIGINT);
-  EXPECT_EQ(l->wait_exit(seconds(20)), 0);
 }
 
 TEST_F(LaunchTest, NeverRestartKeepsTheOthersRunning) {
