@@ -93,6 +93,11 @@ RouterService::RouterService(const RouterOptions& options,
 RouterService::~RouterService() { stop(); }
 
 void RouterService::refuse_if_another_router() {
+  // A small checkpoint loads faster than Fast DDS matches endpoints on a busy host: without this
+  // wait a second router started beside a running one in 2 of 6 tries.
+  while (other_routers_.matched_count() == 0 && Clock::now() < looking_since_ + kDiscoveryGrace) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
   // A predecessor killed -9 stays matched until its participant lease runs out: wait that long
   // before calling it a second router.
   const auto lease = participant_->options().participant_lease + std::chrono::seconds(1);

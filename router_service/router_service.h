@@ -118,9 +118,12 @@ class RouterService {
   // while the checkpoint loads (declared before policy_ so it exists first). A second router
   // would answer every request too (duplicated work, first reply wins), so it refuses to start.
   void refuse_if_another_router();
+  // How long discovery gets, from the reader's creation, before no match means no other router.
+  static constexpr std::chrono::milliseconds kDiscoveryGrace{1000};
 
   RouterOptions options_;
   std::string id_;
+  Clock::time_point looking_since_ = Clock::now();  // other_routers_'s creation
   transport::Reader<transport::ActionReply> other_routers_;
   policy::Policy policy_;
   std::shared_ptr<transport::Participant> participant_;

@@ -1,6 +1,6 @@
 // The distributed graph over real DDS: fdp_router and fdp_actor processes, this process as the
 // client. Each test has its own domain id and topic prefix. Domains used here: 100-104, 106-108,
-// 111, 120, 123, 131, 140-141, 207, 211, 214-215.
+// 111, 120, 123, 131, 140-141, 207, 211, 214-216.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
@@ -400,24 +400,30 @@ TEST(graph, a_stopped_actor_costs_one_missed_step_then_is_taken_back_fastdds) {
   stopped_actor_case(Vendor::kFastDds, 215, false);
 }
 
-TEST(graph, a_second_router_on_the_same_domain_and_prefix_refuses_to_start) {
-  GraphPlace place{211, prefix("tworouters"), Vendor::kCycloneDds, Vendor::kCycloneDds};
+// A second router on a running graph's domain and prefix exits 2, `tries` times in a row; the
+// first keeps serving, and on another prefix a router starts as usual. Before the router gave
+// discovery a grace period, a second Fast DDS router with a small checkpoint started beside the
+// first in 2 of 6 tries (its checkpoint loaded before the endpoints matched).
+void second_router_case(Vendor vendor, int domain, int tries) {
+  GraphPlace place{domain, prefix("tworouters"), vendor, vendor};
   Graph g(kBin, place, checkpoint_k4());
   g.start(2);
-  GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix);
+  GraphClient client(vendor, place.domain, place.prefix);
   ASSERT_TRUE(client.wait_live(2, 60s));
-  ChildProcess second({FDP_ROUTER_BIN, "--checkpoint", checkpoint_k4(), "--dds", "cyclonedds",
-                       "--domain", std::to_string(place.domain), "--topic-prefix", place.prefix});
-  auto status = second.wait(30s);
-  ASSERT_TRUE(status) << "the second router did not exit";
-  EXPECT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 2) << "status " << *status;
-  // The first one keeps serving; on another prefix a router starts as usual.
+  const std::string dds = vendor == Vendor::kFastDds ? "fastdds" : "cyclonedds";
+  for (int i = 0; i < tries; ++i) {
+    ChildProcess second({FDP_ROUTER_BIN, "--checkpoint", checkpoint_k4(), "--dds", dds, "--domain",
+                         std::to_string(place.domain), "--topic-prefix", place.prefix});
+    auto status = second.wait(30s);
+    ASSERT_TRUE(status) << "try " << i << ": the second router did not exit";
+    EXPECT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 2)
+        << "try " << i << ": status " << *status;
+  }
   auto reply = client.act(random_observation(9), {2, 22}, 9);
   ASSERT_TRUE(reply);
   EXPECT_EQ(reply->status, tp::Status::kOk) << reply->error;
-  ChildProcess other({FDP_ROUTER_BIN, "--checkpoint", checkpoint_k4(), "--dds", "cyclonedds",
-                      "--domain", std::to_string(place.domain), "--topic-prefix",
-                      place.prefix + "other_"});
+  ChildProcess other({FDP_ROUTER_BIN, "--checkpoint", checkpoint_k4(), "--dds", dds, "--domain",
+                      std::to_string(place.domain), "--topic-prefix", place.prefix + "other_"});
   const auto until = Clock::now() + 60s;
   bool ready = false;
   while (!ready && Clock::now() < until) {
@@ -427,6 +433,14 @@ TEST(graph, a_second_router_on_the_same_domain_and_prefix_refuses_to_start) {
   EXPECT_TRUE(ready) << "a router on another prefix did not start";
   other.kill(SIGTERM);
   other.wait(20s);
+}
+
+TEST(graph, a_second_router_on_the_same_domain_and_prefix_refuses_to_start) {
+  second_router_case(Vendor::kCycloneDds, 211, 1);
+}
+
+TEST(graph, a_second_fastdds_router_refuses_to_start_however_fast_its_checkpoint_loads) {
+  second_router_case(Vendor::kFastDds, 216, 4);
 }
 
 TEST(graph, actor_added_while_streaming) {
