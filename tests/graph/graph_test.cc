@@ -1,6 +1,6 @@
 // The distributed graph over real DDS: fdp_router and fdp_actor processes, this process as the
 // client. Each test has its own domain id and topic prefix. Domains used here: 100-104, 106-108,
-// 111, 120, 123, 131, 140-141, 207, 211, 214-216.
+// 111, 120, 123, 131, 140-141, 207, 211, 214-217.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
@@ -398,6 +398,34 @@ TEST(graph, a_stopped_actor_costs_one_missed_step_then_is_taken_back_cyclone) {
 
 TEST(graph, a_stopped_actor_costs_one_missed_step_then_is_taken_back_fastdds) {
   stopped_actor_case(Vendor::kFastDds, 215, false);
+}
+
+// A router stopped for longer than the participant lease loses every actor's liveliness; once
+// continued it serves with all of them again (Cyclone revives their announcements only when they
+// publish them again: every actor does so with its statistics).
+TEST(graph, a_stopped_router_serves_with_every_component_once_continued) {
+  GraphPlace place{217, prefix("stoppedrouter"), Vendor::kCycloneDds, Vendor::kCycloneDds};
+  Graph g(kBin, place, checkpoint_k4());
+  g.start(4);
+  GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix);
+  ASSERT_TRUE(client.wait_live(4, 60s));
+  auto before = client.act(random_observation(1), {2, 22}, 1);
+  ASSERT_TRUE(before);
+  EXPECT_EQ(before->components_used.size(), 4u);
+  g.router()->kill(SIGSTOP);
+  std::this_thread::sleep_for(4s);  // twice the lease
+  g.router()->kill(SIGCONT);
+  const auto until = Clock::now() + 30s;
+  std::optional<tp::ActionReply> full;
+  while (!full && Clock::now() < until) {
+    auto r = client.act(random_observation(2), {2, 22}, 2, 0, 0, 5s);
+    if (r && r->status == tp::Status::kOk && r->components_used.size() == 4u)
+      full = r;
+    else
+      std::this_thread::sleep_for(200ms);
+  }
+  ASSERT_TRUE(full) << "no reply with all 4 components within 30 s of SIGCONT";
+  EXPECT_FALSE(full->degraded) << full->error;
 }
 
 // A second router on a running graph's domain and prefix exits 2, `tries` times in a row; the
