@@ -53,6 +53,26 @@ size_t count_of(const Records& rs, const std::function<bool(const RequestStream:
   return static_cast<size_t>(std::count_if(rs.begin(), rs.end(), pred));
 }
 
+// Waits until 3 replies to requests sent after `since` used all 4 components.
+bool all_four_again(RequestStream& stream, Clock::time_point since) {
+  return stream.wait_for(
+      [&](const Records& rs) {
+        return count_of(rs, [&](const auto& r) { return r.sent > since && r.used == 4; }) >= 3;
+      },
+      std::chrono::seconds(60));
+}
+
+// The actor of `source` refused some steps as expired instead of computing them.
+void expect_expired_steps(GraphClient& client, const std::string& source) {
+  auto s = client.wait_stats(
+      source,
+      [](const auto& s) { return s.count("expired_requests") && s.at("expired_requests") > 0; },
+      std::chrono::seconds(10));
+  ASSERT_TRUE(s) << "no statistics from " << source;
+  EXPECT_GT(s->at("expired_requests"), 0)
+      << "the late steps " << source << " received were computed";
+}
+
 // Requests the router served, leaving out the probes of wait_round_trip (bad requests).
 double served(const std::map<std::string, double>& s) {
   auto get = [&](const char* k) {
@@ -309,20 +329,10 @@ TEST(graph, a_slow_actor_costs_one_missed_step_then_is_probed_and_readmitted) {
   // Fast again: a probe answers in time and the component is used again.
   delay_actor_2(0, 2);
   const auto fast = Clock::now();
-  ASSERT_TRUE(stream.wait_for(
-      [&](const Records& rs) {
-        return count_of(rs, [&](const auto& r) { return r.sent > fast && r.used == 4; }) >= 3;
-      },
-      60s))
-      << "the readmitted component was not used again";
+  ASSERT_TRUE(all_four_again(stream, fast)) << "the readmitted component was not used again";
   stream.finish();
   // What it received while held was not computed: those steps had expired.
-  auto a2 = client.wait_stats(
-      "actor2",
-      [](const auto& s) { return s.count("expired_requests") && s.at("expired_requests") > 0; },
-      10s);
-  ASSERT_TRUE(a2);
-  EXPECT_GT(a2->at("expired_requests"), 0);
+  expect_expired_steps(client, "actor2");
   auto back = client.wait_stats(
       "router", [](const auto& s) { return s.count("quarantined") && s.at("quarantined") == 0; },
       10s);
@@ -375,21 +385,11 @@ void stopped_actor_case(Vendor vendor, int domain, bool stale_steps_delivered) {
 
   const auto continued = Clock::now();
   g.actor(2)->kill(SIGCONT);
-  ASSERT_TRUE(stream.wait_for(
-      [&](const Records& rs) {
-        return count_of(rs, [&](const auto& r) { return r.sent > continued && r.used == 4; }) >= 3;
-      },
-      60s))
+  ASSERT_TRUE(all_four_again(stream, continued))
       << "the continued actor's component was not used again";
   stream.finish();
   for (const auto& r : stream.snapshot()) EXPECT_TRUE(r.ok) << r.error;
-  if (!stale_steps_delivered) return;
-  auto a2 = client.wait_stats(
-      "actor2",
-      [](const auto& s) { return s.count("expired_requests") && s.at("expired_requests") > 0; },
-      10s);
-  ASSERT_TRUE(a2) << "no statistics from actor 2";
-  EXPECT_GT(a2->at("expired_requests"), 0) << "the steps the stopped actor received were computed";
+  if (stale_steps_delivered) expect_expired_steps(client, "actor2");
 }
 
 TEST(graph, a_stopped_actor_costs_one_missed_step_then_is_taken_back_cyclone) {
