@@ -15,6 +15,7 @@
 //   (bench/graph/profile.sh).
 // Domains 135-155. Prints markdown; docs/bench_graph.md holds the latest output.
 #include <dirent.h>
+#include <fmt/format.h>
 #include <sched.h>
 #include <signal.h>
 #include <sys/resource.h>
@@ -24,9 +25,11 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
@@ -433,9 +436,13 @@ void eval_load_section(const std::string& ckpt, int domain, int iterations,
             FDP_SIM_BIN, "eval", "--task", "reach", "--episodes", "1000", "--policy", "router",
             "--threads", "1", "--seed", std::to_string(2000000 + 1000 * w), "--dds", "cyclonedds",
             "--domain", std::to_string(place.domain), "--topic-prefix", place.prefix}));
-        // Set before the worker has loaded anything (as fdp_launch sets it before exec).
-        if (setpriority(PRIO_PROCESS, workers.back()->pid(), worker_nice[a]) != 0)
-          throw std::runtime_error("eval-load: setpriority failed");
+        // Set before the worker has loaded anything.
+        const pid_t pid = workers.back()->pid();
+        if (setpriority(PRIO_PROCESS, pid, worker_nice[a]) != 0) {
+          throw std::runtime_error(
+              fmt::format("eval-load: setpriority of worker {} (pid {}) to {}: {}", w, pid,
+                          worker_nice[a], std::strerror(errno)));
+        }
       }
       std::this_thread::sleep_for(3s);  // the workers find the router and start stepping
       const auto before = fresh_router_stats();
@@ -450,7 +457,7 @@ void eval_load_section(const std::string& ckpt, int domain, int iterations,
       for (auto& w : workers) w->wait(10s);
     }
   }
-  const double base = fdp::stats::median(arms[0].latency);
+  const double idle_us = fdp::stats::median(idle), base = fdp::stats::median(arms[0].latency);
   const double base_rate = fdp::stats::median(arms[0].worker_rate);
   std::printf(
       "\n## Latency under evaluation load: K=4 mlp(w128,d3), Cyclone, one client, while 4 "
@@ -459,12 +466,12 @@ void eval_load_section(const std::string& ckpt, int domain, int iterations,
       "idle graph: %.0f µs\n\n"
       "| workers' niceness | under evaluation load (µs) | / idle | / niceness %d | workers' "
       "requests/s | / niceness %d | router batch size p50 |\n|---|---|---|---|---|---|---|\n",
-      iterations, blocks, fdp::stats::median(idle), worker_nice[0], worker_nice[0]);
+      iterations, blocks, idle_us, worker_nice[0], worker_nice[0]);
   for (size_t a = 0; a < worker_nice.size(); ++a) {
     const double l = fdp::stats::median(arms[a].latency);
     const double r = fdp::stats::median(arms[a].worker_rate);
     std::printf("| %d | %.0f | %.2f× | %.2f× | %.0f | %.2f× | %.0f |\n", worker_nice[a], l,
-                l / fdp::stats::median(idle), l / base, r, base_rate > 0 ? r / base_rate : 0,
+                l / idle_us, l / base, r, base_rate > 0 ? r / base_rate : 0,
                 fdp::stats::median(arms[a].batch));
   }
 }

@@ -438,7 +438,7 @@ void second_router_case(Vendor vendor, int domain, int tries) {
   g.start(2);
   GraphClient client(vendor, place.domain, place.prefix);
   ASSERT_TRUE(client.wait_live(2, 60s));
-  const std::string dds = vendor == Vendor::kFastDds ? "fastdds" : "cyclonedds";
+  const std::string dds = tp::to_string(vendor);
   for (int i = 0; i < tries; ++i) {
     ChildProcess second({FDP_ROUTER_BIN, "--checkpoint", checkpoint_k4(), "--dds", dds, "--domain",
                          std::to_string(place.domain), "--topic-prefix", place.prefix});
