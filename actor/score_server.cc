@@ -83,6 +83,16 @@ std::string ScoreServer::validate(const tp::ScoreRequest& r) const {
     return fmt::format("timestep {} outside the schedule's [0, {})", r.timestep,
                        component_.train_steps);
   }
+  if (!r.timesteps.empty() && r.timesteps.size() != batch) {
+    return fmt::format("{} timesteps for a batch of {} rows (expected one per row, or none)",
+                       r.timesteps.size(), batch);
+  }
+  for (size_t i = 0; i < r.timesteps.size(); ++i) {
+    if (r.timesteps[i] >= component_.train_steps) {
+      return fmt::format("timesteps[{}] = {} outside the schedule's [0, {})", i, r.timesteps[i],
+                         component_.train_steps);
+    }
+  }
   auto finite = [](const std::vector<float>& v) {
     return std::all_of(v.begin(), v.end(), [](float x) { return std::isfinite(x); });
   };
@@ -145,13 +155,18 @@ std::optional<tp::ScoreReply> ScoreServer::handle(const tp::ScoreRequest& r) {
                               {b, s.horizon, s.action_dim}, torch::kFloat32);
     auto cond = torch::from_blob(const_cast<float*>(r.conditioning.data()), {b, s.cond_dim},
                                  torch::kFloat32);
-    // c is fixed for a request: prepare its cache once (and again if c differs, to be safe).
+    // c changes only when requests join or leave the router's batch: prepare its cache again then.
     if (!pin.cache || pin.cond != r.conditioning) {
       pin.cond = r.conditioning;
       pin.cache.reset();
       pin.cache = pin.stack->prepare(cond.clone());
     }
-    auto eps = pin.stack->forward_prepared(x, r.timestep, cond, pin.cache.get())[0].contiguous();
+    auto eps = r.timesteps.empty()
+                   ? pin.stack->forward_prepared(x, r.timestep, cond, pin.cache.get())
+                   : pin.stack->forward_prepared_rows(
+                         x, std::vector<int64_t>(r.timesteps.begin(), r.timesteps.end()), cond,
+                         pin.cache.get());
+    eps = eps[0].contiguous();
     reply.eps.assign(eps.data_ptr<float>(), eps.data_ptr<float>() + eps.numel());
     reply.eps_dims = r.action_dims;
   } catch (const std::exception& e) {

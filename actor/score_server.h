@@ -4,10 +4,12 @@
 // eps_i(a^k, c, k) for the whole batch and fills a ScoreReply. A malformed request gets a reply
 // with Status::kBadRequest and an error naming the offending values; it never throws.
 //
-// Versions are pinned per request: a router's request is answered, at every one of its steps,
-// by the weights that were current when its first step arrived, however late in the request a
-// new version is swapped in (a router refuses a batch whose replies change version). A router
-// runs one request at a time, so a pin lives until that router's next request; pins of routers
+// Versions are pinned per request: a router's request (its batch in flight, which requests
+// join and leave at step boundaries) is answered, at every one of its steps, by the weights
+// that were current when its first step arrived, however late in the request a new version is
+// swapped in (a router refuses a batch whose replies change version; it starts a new one when a
+// version is announced). A router runs one request at a time, each row at its own timestep, so
+// a pin lives until that router's next request; pins of routers
 // gone quiet are released after a while and there are at most kMaxPins (the router id comes
 // from the network).
 #include <chrono>

@@ -20,13 +20,16 @@ int main(int argc, char** argv) {
   fdp::router::RouterOptions options;
   int threads = 1, step_deadline_ms = 250, request_deadline_ms = 10000, stats_ms = 1000;
   app.add_option("--checkpoint", options.checkpoint, "policy checkpoint (.pb)")->required();
-  app.add_option("--max-batch", options.max_batch, "requests batched into one denoising loop")
+  app.add_option("--max-batch", options.max_batch, "requests in the batch in flight")
       ->check(CLI::PositiveNumber);
+  bool no_join = false;
+  app.add_flag("--no-join", no_join,
+               "requests wait for the batch in flight to finish instead of joining it at its "
+               "next denoising step");
   int batch_window_us = 5000;
-  app.add_option(
-         "--batch-window-us", batch_window_us,
-         "under concurrent load, wait up to this long (and a fifth of the last batch's time) to "
-         "fill a batch (0: never wait)")
+  app.add_option("--batch-window-us", batch_window_us,
+                 "with --no-join, under concurrent load, wait up to this long (and a fifth of the "
+                 "last batch's time) to fill a batch (0: never wait)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--step-deadline-ms", step_deadline_ms,
                  "per-step deadline for actors; a late actor is left out of that request")
@@ -48,6 +51,7 @@ int main(int argc, char** argv) {
   return fdp::program::run(app, argc, argv, [&] {
     options.step_deadline = std::chrono::milliseconds(step_deadline_ms);
     options.batch_window = std::chrono::microseconds(batch_window_us);
+    options.join_in_flight = !no_join;
     options.request_deadline = std::chrono::milliseconds(request_deadline_ms);
     options.stats_period = std::chrono::milliseconds(stats_ms);
 

@@ -152,10 +152,29 @@ void RemoteScoreFunction::begin(uint64_t batch_id, const std::vector<int64_t>& c
   step_sent_.clear();
   flight_.versions.clear();
   flight_.announced.clear();
+  for (auto c : live) flight_.announced[c] = registry_.announced_version(c);
   for (auto c : components) flight_.announced[c] = registry_.announced_version(c);
   flight_.dropped.clear();
   lost_rows_.clear();
   events_.clear();
+}
+
+void RemoteScoreFunction::extend(const std::vector<int64_t>& components,
+                                 Clock::time_point deadline) {
+  deadline_ = std::max(deadline_, deadline);
+  for (auto c : components) {
+    if (flight_.dropped.count(c) || !flight_.awaited.insert(c).second) continue;
+    flight_.probes.erase(c);
+    // The batch's version: announced at its start (a newer one announced since is not the one
+    // the actor pinned for this batch).
+    flight_.announced.emplace(c, registry_.announced_version(c));
+  }
+}
+
+void RemoteScoreFunction::retain(const std::set<int64_t>& components) {
+  for (auto it = flight_.awaited.begin(); it != flight_.awaited.end();) {
+    it = components.count(*it) ? std::next(it) : flight_.awaited.erase(it);
+  }
 }
 
 const std::map<int64_t, std::string>& RemoteScoreFunction::quarantined() {
@@ -181,16 +200,21 @@ void RemoteScoreFunction::drop(int64_t component, const std::string& why) {
   logger()->warn("batch {}: {}; left out for the rest of the batch", flight_.batch_id, why);
 }
 
-std::map<int64_t, std::vector<float>> RemoteScoreFunction::run_step(const torch::Tensor& x,
-                                                                    int64_t timestep,
-                                                                    const torch::Tensor& cond) {
+std::map<int64_t, std::vector<float>> RemoteScoreFunction::run_step(
+    const torch::Tensor& x, const std::vector<int64_t>& timesteps, const torch::Tensor& cond) {
+  FDP_ASSERT(!timesteps.empty() && static_cast<int64_t>(timesteps.size()) == x.size(0),
+             "{} timesteps for {} rows", timesteps.size(), x.size(0));
   // One request object for the router's life: assign() reuses its buffers, so a step
   // allocates nothing for the values it sends.
   auto& req = step_request_;
   req.router_id = flight_.router_id;
   req.request_id = flight_.batch_id;
   req.step_index = flight_.step;
-  req.timestep = static_cast<uint32_t>(timestep);
+  req.timestep = static_cast<uint32_t>(timesteps[0]);
+  // One timestep for the whole batch unless its rows are at different steps.
+  req.timesteps.clear();
+  if (std::any_of(timesteps.begin(), timesteps.end(), [&](int64_t t) { return t != timesteps[0]; }))
+    req.timesteps.assign(timesteps.begin(), timesteps.end());
   assign_values(req.noisy_actions, x);
   req.action_dims.assign(x.sizes().begin(), x.sizes().end());
   assign_values(req.conditioning, cond);
@@ -362,7 +386,15 @@ void RemoteScoreFunction::probe_reply(const tp::ScoreReply& r, Clock::time_point
 torch::Tensor RemoteScoreFunction::compose_step(const torch::Tensor& x, int64_t timestep,
                                                 const torch::Tensor& cond,
                                                 const policy::ComponentPlan& plan) {
-  auto got = run_step(x, timestep, cond);
+  return compose_rows(x, std::vector<int64_t>(x.size(0), timestep), cond, plan);
+}
+
+torch::Tensor RemoteScoreFunction::compose_rows(const torch::Tensor& x,
+                                                const std::vector<int64_t>& timesteps,
+                                                const torch::Tensor& cond,
+                                                const policy::ComponentPlan& plan) {
+  auto got = run_step(x, timesteps, cond);
+  lost_rows_.clear();
   const int64_t n = static_cast<int64_t>(plan.components.size());
   const int64_t rows = x.size(0), chunk = x.numel() / std::max<int64_t>(rows, 1);
   auto weights = plan.weights.to(torch::kFloat32).contiguous();
@@ -406,7 +438,7 @@ torch::Tensor RemoteScoreFunction::compose_step(const torch::Tensor& x, int64_t 
 torch::Tensor RemoteScoreFunction::operator()(const torch::Tensor& x, int64_t timestep,
                                               const torch::Tensor& cond,
                                               const std::vector<int64_t>& components) {
-  auto got = run_step(x, timestep, cond);
+  auto got = run_step(x, std::vector<int64_t>(x.size(0), timestep), cond);
   std::vector<int64_t> dims{static_cast<int64_t>(components.size())};
   dims.insert(dims.end(), x.sizes().begin(), x.sizes().end());
   auto out = torch::empty(dims, torch::kFloat32);

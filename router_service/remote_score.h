@@ -1,9 +1,10 @@
 #pragma once
 // RemoteScoreFunction: the sampler's ScoreFunction backed by actor processes. Each denoising
-// step publishes one ScoreRequest for the whole batch and composes the ScoreReplies that arrive
-// before the step deadline. A component that misses the deadline, dies, answers with an error
-// or sends only invalid replies is left out for the rest of the batch, and the weights of the
-// others are rescaled to keep each sample's total weight (softmax: renormalised to 1).
+// step publishes one ScoreRequest for the whole batch (each row at its own timestep when rows
+// joined at different steps) and composes the ScoreReplies that arrive before the step
+// deadline. A component that misses the deadline, dies, answers with an error or sends only
+// invalid replies is left out for the rest of the batch, and the weights of the others are
+// rescaled to keep each sample's total weight (softmax: renormalised to 1).
 // Invalid replies (wrong length, NaN/Inf, unknown component, stale parameter version) are
 // dropped and counted; they never reach the composition.
 //
@@ -91,15 +92,25 @@ class RemoteScoreFunction : public policy::ScoreFunction {
   // actor, over all batches (one that never answers is asked anyway, and may miss the step).
   void wait_until_ready(const std::vector<int64_t>& live, std::chrono::milliseconds timeout);
   // Starts a batch: ask `components` (live at its start) until `deadline` at the latest, and
-  // probe the quarantined components among `live` (sent every step, never waited for).
+  // probe the quarantined components among `live` (sent every step, never waited for). The
+  // versions announced now are the batch's: a reply older than its component's is stale.
   void begin(uint64_t batch_id, const std::vector<int64_t>& components,
              std::chrono::steady_clock::time_point deadline, const std::vector<int64_t>& live = {});
+  // Rows joined the batch: also ask `components` (but none dropped earlier in the batch) from
+  // the next step, and wait until `deadline` at least.
+  void extend(const std::vector<int64_t>& components,
+              std::chrono::steady_clock::time_point deadline);
+  // Rows left: ask only these of the components asked (not a drop: no row needs the others).
+  void retain(const std::set<int64_t>& components);
   // Components left out of batches since they missed a step deadline (until a probe answers in
   // time, or another actor serves the component: checked here), with the actor that missed it.
   const std::map<int64_t, std::string>& quarantined();
 
   torch::Tensor compose_step(const torch::Tensor& x, int64_t timestep, const torch::Tensor& cond,
                              const policy::ComponentPlan& plan) override;
+  // The same with a timestep per row of x.
+  torch::Tensor compose_rows(const torch::Tensor& x, const std::vector<int64_t>& timesteps,
+                             const torch::Tensor& cond, const policy::ComponentPlan& plan);
   // Raw eps of every component in `components` (all must answer; throws otherwise).
   torch::Tensor operator()(const torch::Tensor& x, int64_t timestep, const torch::Tensor& cond,
                            const std::vector<int64_t>& components) override;
@@ -107,7 +118,8 @@ class RemoteScoreFunction : public policy::ScoreFunction {
   // After the batch: components that answered every step, with their parameter versions.
   const std::map<int64_t, uint64_t>& versions() const { return flight_.versions; }
   const std::set<int64_t>& dropped() const { return flight_.dropped; }
-  // Samples (batch rows) that lost every component of their plan: their result is invalid.
+  // Rows of the last composed step that had none of their plan's components: a sample that
+  // loses one step's score is invalid.
   const std::set<int64_t>& lost_rows() const { return lost_rows_; }
   // Why components were dropped, for the reply's error text and the log.
   const std::vector<std::string>& events() const { return events_; }
@@ -121,7 +133,8 @@ class RemoteScoreFunction : public policy::ScoreFunction {
  private:
   // Publishes the step and collects valid eps per component until all answered or deadline.
   // (Each reply's eps as it arrived, [B, H, A] row-major.)
-  std::map<int64_t, std::vector<float>> run_step(const torch::Tensor& x, int64_t timestep,
+  std::map<int64_t, std::vector<float>> run_step(const torch::Tensor& x,
+                                                 const std::vector<int64_t>& timesteps,
                                                  const torch::Tensor& cond);
   void drop(int64_t component, const std::string& why);
   // A reply to a readiness ping: its actor is ready.

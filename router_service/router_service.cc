@@ -6,6 +6,8 @@
 #include <set>
 #include <thread>
 
+#include <ATen/CPUGeneratorImpl.h>
+
 #include "common/error.h"
 #include "common/log.h"
 #include "common/process_info.h"
@@ -161,13 +163,14 @@ void RouterService::reply_error(const tp::ActionRequest& r, tp::Status status,
 }
 
 void RouterService::run() {
-  auto next_stats = Clock::now() + options_.stats_period;
+  next_stats_ = Clock::now() + options_.stats_period;
   while (!stopping_) {
     std::vector<Pending> batch;
     {
       std::unique_lock<std::mutex> lock(queue_mutex_);
-      queue_cv_.wait_until(lock, next_stats, [&] { return stopping_ || !queue_.empty(); });
-      if (!queue_.empty() && options_.batch_window.count() > 0 && last_batch_ > 1) {
+      queue_cv_.wait_until(lock, next_stats_, [&] { return stopping_ || !queue_.empty(); });
+      if (!queue_.empty() && !options_.join_in_flight && options_.batch_window.count() > 0 &&
+          last_batch_ > 1) {
         const size_t want = std::min<size_t>(last_batch_, options_.max_batch);
         const auto window = std::min<Clock::duration>(options_.batch_window, last_service_ / 5);
         queue_cv_.wait_until(lock, queue_.front().received + window,
@@ -186,22 +189,15 @@ void RouterService::run() {
       try_grow();
     }
     if (!batch.empty() && !stopping_) {
-      try {
-        const auto start = Clock::now();
-        serve(batch);
-        last_service_ = Clock::now() - start;
-      } catch (const std::exception& e) {
-        // Never leave a request unanswered, whatever went wrong.
-        logger()->error("batch {}: {}", batch_id_, e.what());
-        for (auto& p : batch) reply_error(p.request, tp::Status::kInternal, e.what());
-        failed_ += batch.size();
-      }
+      const auto start = Clock::now();
+      serve(batch);
+      last_service_ = Clock::now() - start;
     } else {
       for (auto& p : batch) reply_error(p.request, tp::Status::kUnavailable, id_ + " is stopping");
     }
-    if (Clock::now() >= next_stats) {
+    if (Clock::now() >= next_stats_) {
       publish_statistics();
-      next_stats = Clock::now() + options_.stats_period;
+      next_stats_ = Clock::now() + options_.stats_period;
     }
   }
   std::deque<Pending> rest;
@@ -235,6 +231,11 @@ void RouterService::on_chunk(const tp::ParameterChunk& ch) {
     if (auto n = stream_log_.admit())
       logger()->warn("discarded a streamed version: {}{}", e.what(), log::left_out(*n));
   }
+}
+
+bool RouterService::modules_pending() {
+  std::lock_guard<std::mutex> lock(modules_mutex_);
+  return !pending_modules_.empty();
 }
 
 void RouterService::apply_pending_modules() {
@@ -283,27 +284,39 @@ void RouterService::apply_pending_modules() {
   }
 }
 
-void RouterService::try_grow() {
-  if (!pending_growth_) return;
-  auto& m = *pending_growth_;
+std::optional<std::vector<int64_t>> RouterService::growth_sources() const {
+  if (!pending_growth_) return std::nullopt;
+  const auto& m = *pending_growth_;
   const int64_t k = policy_.num_components();
   const int64_t outputs = policy::router_outputs(m.tensors);
   const auto hashes = architecture_hashes(policy_.config());
   // Each new index needs an alive actor serving the streamed version (or a newer one) whose
   // architecture one of ours has: that component becomes the new one's architecture source.
   std::vector<int64_t> sources;
-  std::vector<std::string> actors;
   for (int64_t j = k; j < outputs; ++j) {
     auto c = registry_.serving(j);
-    if (!c || c->parameter_version < m.param_version) return;
+    if (!c || c->parameter_version < m.param_version) return std::nullopt;
     auto src = std::find(hashes.begin(), hashes.end(), c->architecture_hash);
-    if (src == hashes.end()) return;  // the registry warned about the architecture
+    if (src == hashes.end()) return std::nullopt;  // the registry warned about the architecture
     sources.push_back(src - hashes.begin());
+  }
+  return sources;
+}
+
+void RouterService::try_grow() {
+  const auto sources = growth_sources();
+  if (!sources) return;
+  auto& m = *pending_growth_;
+  const int64_t k = policy_.num_components();
+  const int64_t outputs = policy::router_outputs(m.tensors);
+  std::vector<std::string> actors;
+  for (int64_t j = k; j < outputs; ++j) {
+    const auto c = registry_.serving(j);
     actors.push_back(fmt::format("{} ({} version {})", j, c->actor_id, c->parameter_version));
   }
   const std::string where = fmt::format("streamed router version {}", m.param_version);
   try {
-    policy_.grow_served(sources, m.tensors, where);
+    policy_.grow_served(*sources, m.tensors, where);
     registry_.set_architecture_hashes(architecture_hashes(policy_.config()));
     module_versions_["router"] = m.param_version;
     {
@@ -329,61 +342,156 @@ std::chrono::microseconds RouterService::budget_of(const Pending& p) const {
 }
 
 void RouterService::serve(std::vector<Pending>& batch) {
-  torch::NoGradGuard no_grad;
-  apply_pending_modules();
-  try_grow();
-  requests_total_ += batch.size();
-  const auto admitted = admit(batch);
-  if (admitted.requests.empty()) return;
-  const auto available = availability(admitted);
-  if (!available) return;
-
-  // One conditioning and one router evaluation for the whole batch.
-  std::vector<torch::Tensor> low_dim, task_id, image;
-  for (const auto& p : admitted.parsed) {
-    low_dim.push_back(p.obs.low_dim);
-    if (p.obs.task_id.defined()) task_id.push_back(p.obs.task_id);
-    if (p.obs.image.defined()) image.push_back(p.obs.image);
+  std::vector<Flight> flights;
+  for (auto& p : batch) flights.push_back(Flight{std::move(p)});
+  batch.clear();
+  try {
+    torch::NoGradGuard no_grad;
+    apply_pending_modules();
+    try_grow();
+    run_stream(flights);
+  } catch (const std::exception& e) {
+    // Never leave a request unanswered, whatever went wrong.
+    logger()->error("batch {}: {}", batch_id_, e.what());
+    for (auto& f : flights) reply_error(f.pending.request, tp::Status::kInternal, e.what());
+    failed_ += flights.size();
   }
-  policy::Observation obs;
-  obs.low_dim = torch::cat(low_dim);
-  if (!task_id.empty()) obs.task_id = torch::cat(task_id);
-  if (!image.empty()) obs.image = torch::cat(image);
-  const auto cond = policy_.encode(obs);
-  const auto plan = plan_batch(policy_.route(cond), admitted, *available);
+}
 
-  // The batch waits for actors until its most patient request's deadline: the most urgent
-  // one's would let one client with a tiny budget cut every step short and fail the requests
-  // batched with it. Each step still waits at most the step deadline.
-  auto deadline = Clock::time_point::min();
-  std::vector<uint64_t> seeds;
-  for (auto* p : admitted.requests) {
-    deadline = std::max(deadline, deadline_of(*p));
-    seeds.push_back(p->request.seed);
+void RouterService::run_stream(std::vector<Flight>& flights) {
+  requests_total_ += flights.size();
+  admit(flights, 0);
+  if (flights.empty()) return;
+  const auto available = availability();
+  if (!available) {
+    const auto msg = fmt::format(
+        "no live component: none of this router's {} components is announced as serving and "
+        "alive",
+        policy_.num_components());
+    for (auto& f : flights) reply_error(f.pending.request, tp::Status::kUnavailable, msg);
+    failed_ += flights.size();
+    flights.clear();
+    return;
   }
+  const auto began = basis(*available);
   ++batch_id_;
   score_->wait_until_ready(available->live, std::chrono::milliseconds(1000));
-  score_->begin(batch_id_, plan.merged.components, deadline, available->live);
-  policy::SeededNoise noise(seeds, admitted.rows);
+  score_->begin(batch_id_, {}, Clock::time_point::min(), available->live);
+  join(flights, 0, *available);
+
   const auto& c = policy_.config();
   const int64_t steps = options_.steps > 0 ? options_.steps : c.scheduler().inference_steps();
   const bool ddpm = options_.ddpm || c.scheduler().kind() == pb::SchedulerConfig::DDPM;
-  auto x = policy::sample(policy_.schedule(),
-                          ddpm ? policy::SamplerKind::kDdpm : policy::SamplerKind::kDdim, steps,
-                          *score_, cond, plan.merged, noise, c.horizon(), c.action_dim());
-  const auto actions = policy_.inference_model().normaliser().action.unnormalise(x).contiguous();
-  batch_sizes_.add(static_cast<double>(admitted.requests.size()));
-  batch_rows_sum_ += admitted.requests.size();
-  batch_max_ = std::max<uint64_t>(batch_max_, admitted.requests.size());
-  reply_all(admitted, plan, *available, actions);
+  const auto& schedule = policy_.schedule();
+  const auto ts = schedule.timesteps(steps);
+  const int64_t ratio = schedule.train_steps() / steps;
+  bool joining = options_.join_in_flight;
+  // The step's inputs, rebuilt when requests join or leave.
+  bool changed = true;
+  torch::Tensor cond;
+  policy::ComponentPlan merged;
+  std::vector<int64_t> row_of;  // first row of each flight
+  while (!flights.empty()) {
+    if (changed) {
+      std::vector<torch::Tensor> conds;
+      std::set<int64_t> all;
+      row_of.clear();
+      int64_t rows = 0;
+      for (const auto& f : flights) {
+        conds.push_back(f.cond);
+        all.insert(f.plan.components.begin(), f.plan.components.end());
+        row_of.push_back(rows);
+        rows += f.parsed.rows;
+      }
+      cond = conds.size() == 1 ? conds[0] : torch::cat(conds);
+      merged.components.assign(all.begin(), all.end());
+      std::vector<float> w(rows * merged.components.size(), 0.f);
+      const size_t n = merged.components.size();
+      for (size_t j = 0; j < flights.size(); ++j) {
+        const auto& own = flights[j].plan;
+        auto ow = own.weights.to(torch::kFloat32).contiguous();
+        const float* src = ow.data_ptr<float>();
+        for (size_t i = 0; i < own.components.size(); ++i) {
+          const size_t pos = std::lower_bound(merged.components.begin(), merged.components.end(),
+                                              own.components[i]) -
+                             merged.components.begin();
+          for (int64_t r = 0; r < flights[j].parsed.rows; ++r) {
+            w[(row_of[j] + r) * n + pos] = src[r * own.components.size() + i];
+          }
+        }
+      }
+      merged.weights = torch::from_blob(w.data(), {rows, static_cast<int64_t>(n)}).clone();
+      score_->retain(all);
+      changed = false;
+    }
+    std::vector<torch::Tensor> xs;
+    std::vector<int64_t> timesteps;
+    for (const auto& f : flights) {
+      xs.push_back(f.x);
+      timesteps.insert(timesteps.end(), f.parsed.rows, ts[f.step]);
+    }
+    const auto x = xs.size() == 1 ? xs[0] : torch::cat(xs);
+    const auto eps = score_->compose_rows(x, timesteps, cond, merged);
+    ++steps_;
+    batch_sizes_.add(static_cast<double>(flights.size()));
+    batch_max_ = std::max<uint64_t>(batch_max_, flights.size());
+    const auto& lost = score_->lost_rows();
+    for (size_t j = 0; j < flights.size(); ++j) {
+      auto& f = flights[j];
+      const int64_t rows = f.parsed.rows;
+      for (int64_t r = row_of[j]; r < row_of[j] + rows; ++r) f.lost |= lost.count(r) > 0;
+      const auto e = eps.narrow(0, row_of[j], rows);
+      const int64_t t = ts[f.step], prev = t - ratio;
+      if (!ddpm) {
+        f.x = schedule.ddim_step(f.x, e, t, prev);
+      } else {
+        auto z = t > 0 ? torch::randn({rows, c.horizon(), c.action_dim()}, f.noise, torch::kFloat32)
+                       : torch::Tensor();
+        f.x = schedule.ddpm_step(f.x, e, t, prev, z);
+      }
+      ++f.step;
+    }
+    // Requests whose steps are done are answered, in arrival order.
+    for (auto it = flights.begin(); it != flights.end();) {
+      if (it->step < ts.size()) {
+        ++it;
+        continue;
+      }
+      reply(*it, *available);
+      it = flights.erase(it);
+      changed = true;
+    }
+    if (Clock::now() >= next_stats_) {
+      publish_statistics();
+      next_stats_ = Clock::now() + options_.stats_period;
+    }
+    joining = joining && may_join(began);
+    if (!joining || static_cast<int>(flights.size()) >= options_.max_batch) continue;
+    const size_t first = flights.size();
+    {
+      std::lock_guard<std::mutex> lock(queue_mutex_);
+      while (!queue_.empty() && static_cast<int>(flights.size()) < options_.max_batch) {
+        flights.push_back(Flight{std::move(queue_.front())});
+        queue_.pop_front();
+      }
+    }
+    if (flights.size() == first) continue;
+    requests_total_ += flights.size() - first;
+    admit(flights, first);
+    if (flights.size() == first) continue;
+    joined_ += flights.size() - first;
+    join(flights, first, *available);
+    changed = true;
+  }
 }
 
-RouterService::Admitted RouterService::admit(std::vector<Pending>& batch) {
+void RouterService::admit(std::vector<Flight>& flights, size_t first) {
   // Requests whose deadline passed while they were queued are answered without computing: their
   // client has stopped waiting, and computing them would only delay the others.
   const auto now = Clock::now();
-  Admitted out;
-  for (auto& p : batch) {
+  size_t kept = first;
+  for (size_t j = first; j < flights.size(); ++j) {
+    auto& p = flights[j].pending;
     if (deadline_of(p) <= now) {
       ++expired_;
       reply_error(
@@ -394,34 +502,27 @@ RouterService::Admitted RouterService::admit(std::vector<Pending>& batch) {
       continue;
     }
     try {
-      out.parsed.push_back(parse_request(p.request, policy_.config()));
-      out.requests.push_back(&p);
-      out.rows.push_back(out.parsed.back().rows);
+      flights[j].parsed = parse_request(p.request, policy_.config());
     } catch (const InputError& e) {
       ++bad_requests_;
       if (auto n = request_log_.admit())
         logger()->warn("request {} from {}: {}{}", p.request.request_id, p.request.client_id,
                        e.what(), log::left_out(*n));
       reply_error(p.request, tp::Status::kBadRequest, e.what());
+      continue;
     }
+    if (kept != j) flights[kept] = std::move(flights[j]);
+    ++kept;
   }
-  return out;
+  flights.resize(kept);
 }
 
-std::optional<RouterService::Availability> RouterService::availability(const Admitted& admitted) {
+std::optional<RouterService::Availability> RouterService::availability() {
   const int64_t k = policy_.num_components();
   const auto live = registry_.live();
-  if (live.empty()) {
-    const auto msg = fmt::format(
-        "no live component: none of this router's {} components is announced as serving and "
-        "alive",
-        k);
-    for (auto* p : admitted.requests) reply_error(p->request, tp::Status::kUnavailable, msg);
-    failed_ += admitted.requests.size();
-    return std::nullopt;
-  }
+  if (live.empty()) return std::nullopt;
   Availability out;
-  // Once per batch: quarantined() also releases components a new actor now serves.
+  // Once per stream: quarantined() also releases components a new actor now serves.
   const auto& held_out = score_->quarantined();
   std::set<int64_t> up;
   for (const auto& l : live) {
@@ -439,115 +540,133 @@ std::optional<RouterService::Availability> RouterService::availability(const Adm
   return out;
 }
 
-RouterService::BatchPlan RouterService::plan_batch(const torch::Tensor& weights,
-                                                   const Admitted& admitted,
-                                                   const Availability& available) {
-  const bool softmax = policy_.inference_model().router()->softmax_mode();
-  BatchPlan out;
-  std::set<int64_t> all;
-  int64_t row = 0;
-  for (size_t j = 0; j < admitted.requests.size(); ++j) {
-    const auto w = weights.narrow(0, row, admitted.rows[j]);
-    const int64_t top_k = admitted.requests[j]->request.top_k;
-    out.per_request.push_back(policy::plan_components(w, top_k, available.mask, softmax));
-    out.ideal.push_back(policy::plan_components(w, top_k, {}, softmax).components);
-    all.insert(out.per_request.back().components.begin(), out.per_request.back().components.end());
-    row += admitted.rows[j];
+RouterService::StreamBasis RouterService::basis(const Availability& available) const {
+  StreamBasis out;
+  for (const auto& l : registry_.live()) {
+    out.serving.emplace_back(l.index, l.actor_id, registry_.announced_version(l.index));
   }
-  auto& merged = out.merged;
-  merged.components.assign(all.begin(), all.end());
-  merged.weights = torch::zeros({row, static_cast<int64_t>(merged.components.size())});
-  row = 0;
-  for (size_t j = 0; j < admitted.requests.size(); ++j) {
-    const auto& own = out.per_request[j];
-    for (size_t i = 0; i < own.components.size(); ++i) {
-      const auto pos =
-          std::find(merged.components.begin(), merged.components.end(), own.components[i]) -
-          merged.components.begin();
-      merged.weights.narrow(0, row, admitted.rows[j])
-          .select(1, pos)
-          .copy_(own.weights.select(1, i));
-    }
-    row += admitted.rows[j];
-  }
+  out.quarantined = available.quarantined;
   return out;
 }
 
-void RouterService::reply_all(const Admitted& admitted, const BatchPlan& plan,
-                              const Availability& available, const torch::Tensor& actions) {
+bool RouterService::may_join(const StreamBasis& began) {
+  if (stopping_ || !score_->events().empty() || modules_pending()) return false;
+  if (pending_growth_ && growth_sources()) return false;
+  // quarantined() releases components a new actor serves: the basis then differs anyway.
+  StreamBasis now;
+  for (const auto& [c, actor] : score_->quarantined()) now.quarantined.push_back(c);
+  for (const auto& l : registry_.live()) {
+    now.serving.emplace_back(l.index, l.actor_id, registry_.announced_version(l.index));
+  }
+  return now == began;
+}
+
+void RouterService::join(std::vector<Flight>& flights, size_t first,
+                         const Availability& available) {
+  // One conditioning and one router evaluation for the requests joining together.
+  std::vector<torch::Tensor> low_dim, task_id, image;
+  for (size_t j = first; j < flights.size(); ++j) {
+    const auto& p = flights[j].parsed;
+    low_dim.push_back(p.obs.low_dim);
+    if (p.obs.task_id.defined()) task_id.push_back(p.obs.task_id);
+    if (p.obs.image.defined()) image.push_back(p.obs.image);
+  }
+  policy::Observation obs;
+  obs.low_dim = torch::cat(low_dim);
+  if (!task_id.empty()) obs.task_id = torch::cat(task_id);
+  if (!image.empty()) obs.image = torch::cat(image);
+  const auto cond = policy_.encode(obs);
+  const auto weights = policy_.route(cond);
+  const bool softmax = policy_.inference_model().router()->softmax_mode();
+  const auto& c = policy_.config();
+  std::set<int64_t> asked;
+  // The stream waits for actors until its most patient request's deadline: the most urgent
+  // one's would let one client with a tiny budget cut every step short and fail the requests
+  // batched with it. Each step still waits at most the step deadline.
+  auto deadline = Clock::time_point::min();
+  int64_t row = 0;
+  for (size_t j = first; j < flights.size(); ++j) {
+    auto& f = flights[j];
+    const int64_t rows = f.parsed.rows;
+    const auto w = weights.narrow(0, row, rows);
+    const int64_t top_k = f.pending.request.top_k;
+    f.plan = policy::plan_components(w, top_k, available.mask, softmax);
+    f.ideal = policy::plan_components(w, top_k, {}, softmax).components;
+    f.cond = cond.narrow(0, row, rows);
+    f.noise = at::make_generator<at::CPUGeneratorImpl>(f.pending.request.seed);
+    f.x = torch::randn({rows, c.horizon(), c.action_dim()}, f.noise, torch::kFloat32);
+    asked.insert(f.plan.components.begin(), f.plan.components.end());
+    deadline = std::max(deadline, deadline_of(f.pending));
+    row += rows;
+  }
+  score_->extend(std::vector<int64_t>(asked.begin(), asked.end()), deadline);
+}
+
+void RouterService::reply(const Flight& f, const Availability& available) {
   const auto done = Clock::now();
   const auto& c = policy_.config();
   const int64_t k = policy_.num_components();
   const bool softmax = policy_.inference_model().router()->softmax_mode();
   const auto& versions = score_->versions();
-  const auto& lost = score_->lost_rows();
+  const auto& req = f.pending.request;
+  const auto& own = f.plan;
+  const int64_t rows = f.parsed.rows;
   std::string why;
   for (const auto& e : score_->events()) why += (why.empty() ? "" : "; ") + e;
-  int64_t row = 0;
-  for (size_t j = 0; j < admitted.requests.size(); ++j) {
-    const auto& req = admitted.requests[j]->request;
-    const auto& own = plan.per_request[j];
-    const int64_t rows = admitted.rows[j];
-    bool lost_any = false;
-    for (int64_t b = row; b < row + rows; ++b) lost_any |= lost.count(b) > 0;
-    if (lost_any) {
-      reply_error(req,
-                  done > deadline_of(*admitted.requests[j]) ? tp::Status::kDeadlineExceeded
-                                                            : tp::Status::kUnavailable,
-                  fmt::format("every component of the request's plan [{}] stopped answering: {}",
-                              fmt::join(own.components, ","), why));
-      ++failed_;
-      row += rows;
-      continue;
-    }
-    tp::ActionReply reply;
-    reply.client_id = req.client_id;
-    reply.request_id = req.request_id;
-    reply.sent_time_ns = req.sent_time_ns;
-    auto a = actions.narrow(0, row, rows).contiguous();
-    reply.actions.assign(a.data_ptr<float>(), a.data_ptr<float>() + a.numel());
-    if (admitted.parsed[j].batched) reply.action_dims.push_back(static_cast<uint32_t>(rows));
-    reply.action_dims.push_back(static_cast<uint32_t>(c.horizon()));
-    reply.action_dims.push_back(static_cast<uint32_t>(c.action_dim()));
-    reply.execute_from = static_cast<uint32_t>(c.n_obs_steps() - 1);
-    reply.execute_count = static_cast<uint32_t>(c.n_action_steps());
-    // Weights as applied at the end: the plan's, over the components that answered throughout.
-    std::vector<float> used(own.components.size(), 0.f);
-    for (size_t i = 0; i < own.components.size(); ++i) {
-      const int64_t comp = own.components[i];
-      if (versions.count(comp)) {
-        used[i] = 1.f;
-        reply.components_used.push_back(static_cast<uint32_t>(comp));
-        reply.parameter_versions.push_back(versions.at(comp));
-      }
-    }
-    auto w = own.weights * torch::tensor(used).unsqueeze(0);
-    if (softmax) w = w / w.sum(1, true);
-    auto full = torch::zeros({rows, k})
-                    .index_copy(1, torch::tensor(own.components, torch::kInt64), w)
-                    .contiguous();
-    reply.weights.assign(full.data_ptr<float>(), full.data_ptr<float>() + full.numel());
-    const std::vector<int64_t> got(reply.components_used.begin(), reply.components_used.end());
-    reply.degraded = got != plan.ideal[j];
-    if (reply.degraded) {
-      if (why.empty()) {
-        why = available.quarantined.empty()
-                  ? fmt::format("components [{}] not live", fmt::join(available.mask, ","))
-                  : fmt::format(
-                        "components [{}] not live or quarantined ([{}] missed a step deadline; "
-                        "probed every batch)",
-                        fmt::join(available.mask, ","), fmt::join(available.quarantined, ","));
-      }
-      reply.error = why;
-      ++degraded_;
-    }
-    ++ok_;
-    latency_us_.add(
-        std::chrono::duration<double, std::micro>(Clock::now() - admitted.requests[j]->received)
-            .count());
-    replies_.write(reply);
-    row += rows;
+  if (f.lost) {
+    reply_error(
+        req,
+        done > deadline_of(f.pending) ? tp::Status::kDeadlineExceeded : tp::Status::kUnavailable,
+        fmt::format("every component of the request's plan [{}] stopped answering: {}",
+                    fmt::join(own.components, ","), why));
+    ++failed_;
+    return;
   }
+  const auto actions = policy_.inference_model().normaliser().action.unnormalise(f.x).contiguous();
+  tp::ActionReply reply;
+  reply.client_id = req.client_id;
+  reply.request_id = req.request_id;
+  reply.sent_time_ns = req.sent_time_ns;
+  reply.actions.assign(actions.data_ptr<float>(), actions.data_ptr<float>() + actions.numel());
+  if (f.parsed.batched) reply.action_dims.push_back(static_cast<uint32_t>(rows));
+  reply.action_dims.push_back(static_cast<uint32_t>(c.horizon()));
+  reply.action_dims.push_back(static_cast<uint32_t>(c.action_dim()));
+  reply.execute_from = static_cast<uint32_t>(c.n_obs_steps() - 1);
+  reply.execute_count = static_cast<uint32_t>(c.n_action_steps());
+  // Weights as applied at the end: the plan's, over the components that answered throughout.
+  std::vector<float> used(own.components.size(), 0.f);
+  for (size_t i = 0; i < own.components.size(); ++i) {
+    const int64_t comp = own.components[i];
+    if (versions.count(comp)) {
+      used[i] = 1.f;
+      reply.components_used.push_back(static_cast<uint32_t>(comp));
+      reply.parameter_versions.push_back(versions.at(comp));
+    }
+  }
+  auto w = own.weights * torch::tensor(used).unsqueeze(0);
+  if (softmax) w = w / w.sum(1, true);
+  auto full = torch::zeros({rows, k})
+                  .index_copy(1, torch::tensor(own.components, torch::kInt64), w)
+                  .contiguous();
+  reply.weights.assign(full.data_ptr<float>(), full.data_ptr<float>() + full.numel());
+  const std::vector<int64_t> got(reply.components_used.begin(), reply.components_used.end());
+  reply.degraded = got != f.ideal;
+  if (reply.degraded) {
+    if (why.empty()) {
+      why = available.quarantined.empty()
+                ? fmt::format("components [{}] not live", fmt::join(available.mask, ","))
+                : fmt::format(
+                      "components [{}] not live or quarantined ([{}] missed a step deadline; "
+                      "probed every batch)",
+                      fmt::join(available.mask, ","), fmt::join(available.quarantined, ","));
+    }
+    reply.error = why;
+    ++degraded_;
+  }
+  ++ok_;
+  latency_us_.add(
+      std::chrono::duration<double, std::micro>(Clock::now() - f.pending.received).count());
+  replies_.write(reply);
 }
 
 void RouterService::publish_statistics() {
@@ -573,6 +692,8 @@ void RouterService::publish_statistics() {
   add("refused_queue_full", static_cast<double>(refused_queue_full_.load()));
   add("refused_bad_id", static_cast<double>(refused_bad_id_.load()));
   add("batches", static_cast<double>(batch_id_));
+  add("steps", static_cast<double>(steps_));
+  add("joined_in_flight", static_cast<double>(joined_));
   add("batch_size_p50", batch_sizes_.percentile(0.5));
   add("batch_size_max", static_cast<double>(batch_max_));
   add("queue_depth", static_cast<double>(queued));

@@ -80,6 +80,9 @@ struct ScoreRequest {
   // When the router stops waiting for this step (system clock, ns since the epoch; 0: no
   // deadline). An actor that receives it later skips the work.
   uint64_t deadline_ns = 0;
+  // The timestep of each batch row, when the rows are at different steps (a router admits new
+  // requests into the batch in flight at every step); empty: `timestep` for every row.
+  std::vector<uint32_t> timesteps;
 };
 
 // A ScoreRequest without data is a readiness ping: the router sends it to an actor it has just

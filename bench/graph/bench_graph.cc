@@ -82,11 +82,12 @@ struct Options {
   std::string only, plot, profile, ab_router;
   double profile_seconds = 10;
   int ab_pairs = 5;
-  bool unet = false;                // the U-Net graph section
-  bool eval_load = false;           // the latency-under-evaluation-load section
-  bool topk = false;                // the top-k section
-  bool pinned = false;              // the one-core-per-process section
-  std::vector<int> worker_nice{0};  // eval-load: the workers' niceness per arm
+  bool unet = false;                              // the U-Net graph section
+  bool eval_load = false;                         // the latency-under-evaluation-load section
+  bool topk = false;                              // the top-k section
+  bool pinned = false;                            // the one-core-per-process section
+  std::vector<int> worker_nice{0};                // eval-load: the workers' niceness per arm
+  std::vector<std::string> eval_routers{"join"};  // eval-load: router modes per arm
   int eval_blocks = 3;
 };
 
@@ -348,11 +349,13 @@ struct CycloneGraph {
   Graph graph;
   std::unique_ptr<GraphClient> client;  // made once the graph has started
   CycloneGraph(const std::string& checkpoint, int domain, const std::string& tag, int deadline_ms,
-               const std::string& router_bin = FDP_ROUTER_BIN, int actors = 4)
+               const std::string& router_bin = FDP_ROUTER_BIN, int actors = 4,
+               std::vector<std::string> router_extra = {})
       : place{domain, tag + std::to_string(getpid()) + "_", Vendor::kCycloneDds,
               Vendor::kCycloneDds},
         graph({router_bin, FDP_ACTOR_BIN}, place, checkpoint) {
-    graph.start(actors, {"--step-deadline-ms", std::to_string(deadline_ms)});
+    router_extra.insert(router_extra.begin(), {"--step-deadline-ms", std::to_string(deadline_ms)});
+    graph.start(actors, router_extra);
     client = std::make_unique<GraphClient>(Vendor::kCycloneDds, place.domain, place.prefix,
                                            "bench-client");
     if (!client->wait_live(actors, 120s)) {
@@ -395,15 +398,28 @@ void unet_section(int domain, int iterations) {
 
 // Request latency of one client while 4 simulation workers (fdp_sim eval --policy router, the
 // way workers load a graph: MuJoCo stepping plus requests) evaluate through the same graph,
-// against the same client on the idle graph in the same run. The workers run at each niceness
-// of `worker_nice` in alternating blocks (the first is the baseline), and their own request rate
-// is read from the router's counters, so a lower latency bought with fewer episodes would show.
+// against the same client on the idle graph in the same run. Each arm is a router mode (one graph
+// per mode, side by side on their own domains: "join", the default, or "no-join") and a workers'
+// niceness, run in alternating blocks (the first arm is the baseline); the workers' own request
+// rate is read from the router's counters, so a lower latency bought with fewer episodes would
+// show.
 void eval_load_section(const std::string& ckpt, int domain, int iterations,
+                       const std::vector<std::string>& router_modes,
                        const std::vector<int>& worker_nice, int blocks) {
-  CycloneGraph g(ckpt, domain, "bge", 2000);
-  auto& client = *g.client;
-  const auto& place = g.place;
-  auto measure = [&](int offset) {
+  std::vector<std::unique_ptr<CycloneGraph>> graphs;
+  for (size_t m = 0; m < router_modes.size(); ++m) {
+    const auto& mode = router_modes[m];
+    if (mode != "join" && mode != "no-join") {
+      throw std::runtime_error(
+          fmt::format("eval-load: router mode '{}': expected join or no-join", mode));
+    }
+    std::vector<std::string> extra;
+    if (mode == "no-join") extra.push_back("--no-join");
+    graphs.push_back(std::make_unique<CycloneGraph>(ckpt, domain + static_cast<int>(m),
+                                                    "bge" + std::to_string(m), 2000, FDP_ROUTER_BIN,
+                                                    4, extra));
+  }
+  auto measure = [&](GraphClient& client, int offset) {
     std::vector<double> us;
     for (int i = offset; i < offset + iterations; ++i) {
       if (auto t = timed_request(client, random_observation(i), i)) us.push_back(*t);
@@ -411,7 +427,7 @@ void eval_load_section(const std::string& ckpt, int domain, int iterations,
     return us;
   };
   // The router's statistics published after this call (once a second).
-  auto fresh_router_stats = [&] {
+  auto fresh_router_stats = [&](GraphClient& client) {
     client.forget_stats();
     auto s = client.wait_stats(
         "router", [](const auto&) { return true; }, 3s);
@@ -420,59 +436,78 @@ void eval_load_section(const std::string& ckpt, int domain, int iterations,
   };
   // Untimed first: a graph's first requests pay its caches and discovery (with 20 timed requests
   // the idle figure once read slower than the loaded one).
-  for (int i = 900000; i < 900020; ++i) timed_request(client, random_observation(i), i);
-  const auto idle = measure(0);
+  std::vector<double> idle;
+  for (auto& g : graphs) {
+    for (int i = 900000; i < 900020; ++i) timed_request(*g->client, random_observation(i), i);
+    idle.push_back(fdp::stats::median(measure(*g->client, 0)));
+  }
   setenv("FDP_PROGRESS", "off", 1);  // the workers' progress bars are not this report's
   struct Arm {
-    std::vector<double> latency, worker_rate, batch;
+    size_t mode;
+    int nice;
+    std::vector<double> latency, worker_rate, batch, joined;
   };
-  std::vector<Arm> arms(worker_nice.size());
+  std::vector<Arm> arms;
+  for (size_t m = 0; m < router_modes.size(); ++m) {
+    for (int n : worker_nice) arms.push_back({m, n});
+  }
   int offset = 100000;
   for (int b = 0; b < blocks; ++b) {
-    for (size_t a = 0; a < worker_nice.size(); ++a) {
+    for (auto& arm : arms) {
+      auto& g = *graphs[arm.mode];
       std::vector<std::unique_ptr<ChildProcess>> workers;
       for (int w = 0; w < 4; ++w) {
         workers.push_back(std::make_unique<ChildProcess>(std::vector<std::string>{
             FDP_SIM_BIN, "eval", "--task", "reach", "--episodes", "1000", "--policy", "router",
             "--threads", "1", "--seed", std::to_string(2000000 + 1000 * w), "--dds", "cyclonedds",
-            "--domain", std::to_string(place.domain), "--topic-prefix", place.prefix}));
+            "--domain", std::to_string(g.place.domain), "--topic-prefix", g.place.prefix}));
         // Set before the worker has loaded anything.
         const pid_t pid = workers.back()->pid();
-        if (setpriority(PRIO_PROCESS, pid, worker_nice[a]) != 0) {
+        if (setpriority(PRIO_PROCESS, pid, arm.nice) != 0) {
           throw std::runtime_error(
               fmt::format("eval-load: setpriority of worker {} (pid {}) to {}: {}", w, pid,
-                          worker_nice[a], std::strerror(errno)));
+                          arm.nice, std::strerror(errno)));
         }
       }
       std::this_thread::sleep_for(3s);  // the workers find the router and start stepping
-      const auto before = fresh_router_stats();
-      arms[a].latency.push_back(fdp::stats::median(measure(offset)));
+      const auto before = fresh_router_stats(*g.client);
+      arm.latency.push_back(fdp::stats::median(measure(*g.client, offset)));
       offset += iterations;
-      const auto after = fresh_router_stats();
+      const auto after = fresh_router_stats(*g.client);
       const double seconds = after.at("time_s") - before.at("time_s");
-      const double worker_requests = after.at("requests") - before.at("requests") - iterations;
-      arms[a].worker_rate.push_back(seconds > 0 ? worker_requests / seconds : 0);
-      arms[a].batch.push_back(after.at("batch_size_p50"));
+      const double requests = after.at("requests") - before.at("requests");
+      const double worker_requests = requests - iterations;
+      arm.worker_rate.push_back(seconds > 0 ? worker_requests / seconds : 0);
+      arm.batch.push_back(after.at("batch_size_p50"));
+      arm.joined.push_back(
+          requests > 0 ? (after.at("joined_in_flight") - before.at("joined_in_flight")) / requests
+                       : 0);
       for (auto& w : workers) w->kill(SIGINT);
       for (auto& w : workers) w->wait(10s);
     }
   }
-  const double idle_us = fdp::stats::median(idle), base = fdp::stats::median(arms[0].latency);
+  const double base = fdp::stats::median(arms[0].latency);
   const double base_rate = fdp::stats::median(arms[0].worker_rate);
   std::printf(
       "\n## Latency under evaluation load: K=4 mlp(w128,d3), Cyclone, one client, while 4 "
       "fdp_sim eval workers step episodes through the same graph (%d requests per block, %d "
-      "blocks per worker niceness, alternating; medians of the blocks' medians)\n\n"
-      "idle graph: %.0f µs\n\n"
-      "| workers' niceness | under evaluation load (µs) | / idle | / niceness %d | workers' "
-      "requests/s | / niceness %d | router batch size p50 |\n|---|---|---|---|---|---|---|\n",
-      iterations, blocks, idle_us, worker_nice[0], worker_nice[0]);
-  for (size_t a = 0; a < worker_nice.size(); ++a) {
-    const double l = fdp::stats::median(arms[a].latency);
-    const double r = fdp::stats::median(arms[a].worker_rate);
-    std::printf("| %d | %.0f | %.2f× | %.2f× | %.0f | %.2f× | %.0f |\n", worker_nice[a], l,
-                l / idle_us, l / base, r, base_rate > 0 ? r / base_rate : 0,
-                fdp::stats::median(arms[a].batch));
+      "blocks per arm, alternating; medians of the blocks' medians; the first arm is the "
+      "baseline)\n\n",
+      iterations, blocks);
+  for (size_t m = 0; m < router_modes.size(); ++m) {
+    std::printf("idle graph, router %s: %.0f µs\n\n", router_modes[m].c_str(), idle[m]);
+  }
+  std::printf(
+      "| router | workers' niceness | under evaluation load (µs) | / idle | / first arm | "
+      "workers' requests/s | / first arm | requests per step p50 | joined in flight |\n"
+      "|---|---|---|---|---|---|---|---|---|\n");
+  for (const auto& arm : arms) {
+    const double l = fdp::stats::median(arm.latency);
+    const double r = fdp::stats::median(arm.worker_rate);
+    std::printf("| %s | %d | %.0f | %.2f× | %.2f× | %.0f | %.2f× | %.0f | %.0f%% |\n",
+                router_modes[arm.mode].c_str(), arm.nice, l, l / idle[arm.mode], l / base, r,
+                base_rate > 0 ? r / base_rate : 0, fdp::stats::median(arm.batch),
+                100 * fdp::stats::median(arm.joined));
   }
 }
 
@@ -779,7 +814,10 @@ int main(int argc, char** argv) {
                  "eval-load: the workers' niceness in each arm, the first the baseline")
       ->delimiter(',')
       ->check(CLI::Range(0, 19));
-  app.add_option("--eval-blocks", o.eval_blocks, "eval-load: blocks per niceness")
+  app.add_option("--eval-routers", o.eval_routers,
+                 "eval-load: router modes (join, no-join), one graph each, the first the baseline")
+      ->delimiter(',');
+  app.add_option("--eval-blocks", o.eval_blocks, "eval-load: blocks per arm")
       ->check(CLI::Range(1, 100));
   app.add_option("--profile", o.profile,
                  "only profile the messaging cell with perf record -a into this file");
@@ -913,7 +951,9 @@ int main(int argc, char** argv) {
     std::printf("\nplots: %s_latency.png, %s_round_trip.png\n", o.plot.c_str(), o.plot.c_str());
   }
   if (o.unet) unet_section(147, std::max(20, o.iterations / 10));
-  if (o.eval_load) eval_load_section(ckpt, 148, o.iterations, o.worker_nice, o.eval_blocks);
+  if (o.eval_load) {
+    eval_load_section(ckpt, 148, o.iterations, o.eval_routers, o.worker_nice, o.eval_blocks);
+  }
   if (o.topk) topk_section(ckpt, 150, o.iterations);
   if (o.pinned) pinned_section(153, o.iterations, 3);
   std::printf("\nload average at end: %s\n", load_average().c_str());

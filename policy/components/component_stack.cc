@@ -1,5 +1,7 @@
 #include "policy/components/component_stack.h"
 
+#include <algorithm>
+
 #include "common/error.h"
 #include "common/hash.h"
 #include "policy/components/mlp_stack.h"
@@ -13,6 +15,19 @@ namespace fdp::policy {
 torch::Tensor ComponentStack::forward_prepared(const torch::Tensor& x, int64_t timestep,
                                                const torch::Tensor& cond, RequestCache* cache) {
   return select_rows(forward(x, torch::full({x.size(0)}, timestep, torch::kInt64), cond), cache);
+}
+
+torch::Tensor ComponentStack::forward_prepared_rows(const torch::Tensor& x,
+                                                    const std::vector<int64_t>& timesteps,
+                                                    const torch::Tensor& cond,
+                                                    RequestCache* cache) {
+  FDP_ASSERT(static_cast<int64_t>(timesteps.size()) == x.size(0), "{} timesteps for {} rows",
+             timesteps.size(), x.size(0));
+  if (std::all_of(timesteps.begin(), timesteps.end(),
+                  [&](int64_t t) { return t == timesteps[0]; })) {
+    return forward_prepared(x, timesteps[0], cond, cache);
+  }
+  return select_rows(forward(x, torch::tensor(timesteps, torch::kInt64), cond), cache);
 }
 
 std::unique_ptr<RequestCache> ComponentStack::prepare_rows(const torch::Tensor& cond,

@@ -46,6 +46,11 @@ class ComponentStack : public torch::nn::Module {
   virtual std::unique_ptr<RequestCache> prepare(const torch::Tensor& cond) { return nullptr; }
   virtual torch::Tensor forward_prepared(const torch::Tensor& x, int64_t timestep,
                                          const torch::Tensor& cond, RequestCache* cache);
+  // The same with a timestep per row of x (a router's batch holds requests at different
+  // denoising steps). The default runs forward_prepared when all are equal, forward otherwise.
+  virtual torch::Tensor forward_prepared_rows(const torch::Tensor& x,
+                                              const std::vector<int64_t>& timesteps,
+                                              const torch::Tensor& cond, RequestCache* cache);
 
   // A subset of rows (top-k, masks) without copying weights: forward_prepared then returns
   // [rows.size(), B, H, A]. Only the inference kernels skip the other rows' work

@@ -61,7 +61,7 @@ torch::Tensor MlpStack::trunk(const torch::Tensor& x, const std::vector<torch::T
 }
 
 torch::Tensor MlpStack::trunk_kernels(const torch::Tensor& x,
-                                      const std::vector<torch::Tensor>& step,
+                                      const std::vector<const StepTerms*>& step,
                                       const std::vector<torch::Tensor>& cond,
                                       const std::vector<int64_t>& rows) {
   const int64_t b = x.size(0), w = width_, chunk = shape_.horizon * shape_.action_dim;
@@ -94,9 +94,9 @@ torch::Tensor MlpStack::trunk_kernels(const torch::Tensor& x,
       for (int64_t r = 0; r < b; ++r)
         nn::layer_norm(h + r * w, row(blk.norm->weight), row(blk.norm->bias), t + r * w, w);
       nn::packed_gemm(t, b, *mat++, row(blk.fc1->bias), y);
-      // FiLM: the step term is [K, 1, 2W] (one timestep), the c term [K, B, 2W].
-      const float* s = row(step[i]);
+      // FiLM: each row's step term is [K, 1, 2W] (its timestep), the c term [K, B, 2W].
       for (int64_t r = 0; r < b; ++r) {
+        const float* s = row((*step[r])[i]);
         const float* c = row(cond[i]) + r * 2 * w;
         float* yr = y + r * w;
         for (int64_t o = 0; o < w; ++o) yr[o] = yr[o] * (1 + s[o] + c[o]) + s[w + o] + c[w + o];
@@ -129,20 +129,46 @@ std::unique_ptr<RequestCache> MlpStack::prepare(const torch::Tensor& cond) {
   return cache;
 }
 
-torch::Tensor MlpStack::forward_prepared(const torch::Tensor& x, int64_t timestep,
-                                         const torch::Tensor& cond, RequestCache* cache) {
-  auto* c = dynamic_cast<MlpRequestCache*>(cache);
-  if (!c) return ComponentStack::forward_prepared(x, timestep, cond, cache);
+void MlpStack::drop_stale() {
   if (weights_moved()) {
     step_cache_.clear();
     packed_.clear();
   }
+}
+
+const MlpStack::StepTerms& MlpStack::step_terms_at(int64_t timestep) {
   auto it = step_cache_.find(timestep);
   if (it == step_cache_.end()) {
     it = step_cache_.emplace(timestep, step_terms(torch::full({1}, timestep, torch::kInt64))).first;
   }
-  if (kernels_take(x)) return trunk_kernels(x, it->second, c->cond, rows_to_evaluate(c));
-  return select_rows(trunk(x, it->second, c->cond), c);
+  return it->second;
+}
+
+torch::Tensor MlpStack::forward_prepared(const torch::Tensor& x, int64_t timestep,
+                                         const torch::Tensor& cond, RequestCache* cache) {
+  auto* c = dynamic_cast<MlpRequestCache*>(cache);
+  if (!c) return ComponentStack::forward_prepared(x, timestep, cond, cache);
+  drop_stale();
+  const auto& step = step_terms_at(timestep);
+  if (kernels_take(x)) {
+    return trunk_kernels(x, std::vector<const StepTerms*>(x.size(0), &step), c->cond,
+                         rows_to_evaluate(c));
+  }
+  return select_rows(trunk(x, step, c->cond), c);
+}
+
+torch::Tensor MlpStack::forward_prepared_rows(const torch::Tensor& x,
+                                              const std::vector<int64_t>& timesteps,
+                                              const torch::Tensor& cond, RequestCache* cache) {
+  auto* c = dynamic_cast<MlpRequestCache*>(cache);
+  if (!c || !kernels_take(x))
+    return ComponentStack::forward_prepared_rows(x, timesteps, cond, cache);
+  FDP_ASSERT(static_cast<int64_t>(timesteps.size()) == x.size(0), "{} timesteps for {} rows",
+             timesteps.size(), x.size(0));
+  drop_stale();
+  std::vector<const StepTerms*> step;
+  for (auto t : timesteps) step.push_back(&step_terms_at(t));  // map nodes do not move
+  return trunk_kernels(x, step, c->cond, rows_to_evaluate(c));
 }
 
 }  // namespace fdp::policy

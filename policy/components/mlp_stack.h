@@ -17,6 +17,8 @@ class MlpStack : public ComponentStack {
   std::unique_ptr<RequestCache> prepare(const torch::Tensor& cond) override;
   torch::Tensor forward_prepared(const torch::Tensor& x, int64_t timestep,
                                  const torch::Tensor& cond, RequestCache* cache) override;
+  torch::Tensor forward_prepared_rows(const torch::Tensor& x, const std::vector<int64_t>& timesteps,
+                                      const torch::Tensor& cond, RequestCache* cache) override;
 
  private:
   // FiLM input is mish(cat(step embedding, c)), so each block's FiLM is a step term plus a
@@ -25,12 +27,18 @@ class MlpStack : public ComponentStack {
   std::vector<torch::Tensor> cond_terms(const torch::Tensor& cond);       // [K, B, 2W] each
   torch::Tensor trunk(const torch::Tensor& x, const std::vector<torch::Tensor>& step,
                       const std::vector<torch::Tensor>& cond);
-  // The same trunk on nn/kernels.h over the parameters' memory: inference, a few rows.
-  torch::Tensor trunk_kernels(const torch::Tensor& x, const std::vector<torch::Tensor>& step,
+  // The same trunk on nn/kernels.h over the parameters' memory: inference, a few rows; `step`
+  // holds each row's step terms ([K, 1, 2W] each).
+  using StepTerms = std::vector<torch::Tensor>;
+  torch::Tensor trunk_kernels(const torch::Tensor& x, const std::vector<const StepTerms*>& step,
                               const std::vector<torch::Tensor>& cond,
                               const std::vector<int64_t>& rows);
+  // Drops the step cache and packed_ when the weights moved (once per evaluation: the check
+  // walks every parameter).
+  void drop_stale();
+  const StepTerms& step_terms_at(int64_t timestep);  // cached
   // Step terms by timestep, valid until weights_moved().
-  std::map<int64_t, std::vector<torch::Tensor>> step_cache_;
+  std::map<int64_t, StepTerms> step_cache_;
   // The trunk's weight matrices packed for nn::packed_gemm, per component:
   // in, (fc1, fc2) per block, out. Same validity as the step cache.
   std::vector<nn::PackedMatrix> packed_;

@@ -153,7 +153,7 @@ std::unique_ptr<RequestCache> Unet1dStack::prepare(const torch::Tensor& cond) {
   return cache;
 }
 
-std::vector<torch::Tensor> Unet1dStack::step_terms(int64_t timestep) {
+Unet1dStack::StepTerms Unet1dStack::step_terms(int64_t timestep) {
   // global = mish(cat(step embedding, c)): mish is elementwise, so each part is its own term.
   auto g = nn::mish(
       nn::step_encoding(step1_, step2_, torch::full({1}, timestep, torch::kInt64), step_dim_, k_));
@@ -184,7 +184,7 @@ void Unet1dStack::pack_weights() {
 }
 
 torch::Tensor Unet1dStack::run_kernels(const torch::Tensor& x,
-                                       const std::vector<torch::Tensor>& step,
+                                       const std::vector<const StepTerms*>& step,
                                        const std::vector<torch::Tensor>& cond,
                                        const std::vector<int64_t>& rows) {
   if (packed_res_.empty()) pack_weights();
@@ -219,7 +219,7 @@ torch::Tensor Unet1dStack::run_kernels(const torch::Tensor& x,
         const PackedRes& p = packed_res_[k][j];
         Act a = conv_block(p.conv0, r.block0.norm, in);
         const int64_t c = a.channels;
-        const float* s = row_data(step[j], k);
+        const float* s = row_data((*step[b])[j], k);
         const float* f = row_data(cond[j], k) + b * 2 * c;
         for (int64_t l = 0; l < a.len; ++l) {
           for (int64_t ch = 0; ch < c; ++ch) {
@@ -275,17 +275,40 @@ torch::Tensor Unet1dStack::run_kernels(const torch::Tensor& x,
   return out;
 }
 
-torch::Tensor Unet1dStack::forward_prepared(const torch::Tensor& x, int64_t timestep,
-                                            const torch::Tensor& cond, RequestCache* cache) {
-  auto* c = dynamic_cast<UnetRequestCache*>(cache);
-  if (!c || !kernels_take(x)) return ComponentStack::forward_prepared(x, timestep, cond, cache);
+void Unet1dStack::drop_stale() {
   if (weights_moved()) {
     step_cache_.clear();
     packed_res_.clear();
   }
+}
+
+const Unet1dStack::StepTerms& Unet1dStack::step_terms_at(int64_t timestep) {
   auto it = step_cache_.find(timestep);
   if (it == step_cache_.end()) it = step_cache_.emplace(timestep, step_terms(timestep)).first;
-  return run_kernels(x, it->second, c->cond, rows_to_evaluate(c));
+  return it->second;
+}
+
+torch::Tensor Unet1dStack::forward_prepared(const torch::Tensor& x, int64_t timestep,
+                                            const torch::Tensor& cond, RequestCache* cache) {
+  auto* c = dynamic_cast<UnetRequestCache*>(cache);
+  if (!c || !kernels_take(x)) return ComponentStack::forward_prepared(x, timestep, cond, cache);
+  drop_stale();
+  return run_kernels(x, std::vector<const StepTerms*>(x.size(0), &step_terms_at(timestep)), c->cond,
+                     rows_to_evaluate(c));
+}
+
+torch::Tensor Unet1dStack::forward_prepared_rows(const torch::Tensor& x,
+                                                 const std::vector<int64_t>& timesteps,
+                                                 const torch::Tensor& cond, RequestCache* cache) {
+  auto* c = dynamic_cast<UnetRequestCache*>(cache);
+  if (!c || !kernels_take(x))
+    return ComponentStack::forward_prepared_rows(x, timesteps, cond, cache);
+  FDP_ASSERT(static_cast<int64_t>(timesteps.size()) == x.size(0), "{} timesteps for {} rows",
+             timesteps.size(), x.size(0));
+  drop_stale();
+  std::vector<const StepTerms*> step;
+  for (auto t : timesteps) step.push_back(&step_terms_at(t));  // map nodes do not move
+  return run_kernels(x, step, c->cond, rows_to_evaluate(c));
 }
 
 }  // namespace fdp::policy

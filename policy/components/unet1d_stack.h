@@ -23,6 +23,8 @@ class Unet1dStack : public ComponentStack {
   std::unique_ptr<RequestCache> prepare(const torch::Tensor& cond) override;
   torch::Tensor forward_prepared(const torch::Tensor& x, int64_t timestep,
                                  const torch::Tensor& cond, RequestCache* cache) override;
+  torch::Tensor forward_prepared_rows(const torch::Tensor& x, const std::vector<int64_t>& timesteps,
+                                      const torch::Tensor& cond, RequestCache* cache) override;
 
   // Conv1d -> GroupNorm -> Mish, stacked.
   struct ConvBlock {
@@ -43,8 +45,13 @@ class Unet1dStack : public ComponentStack {
   torch::Tensor run_res(ResBlock& r, const torch::Tensor& x, const torch::Tensor& global);
   // Every residual block in evaluation order: down (two per level), mid, up (two per level).
   std::vector<ResBlock*> res_blocks();
-  std::vector<torch::Tensor> step_terms(int64_t timestep);  // [K, 1, 2C] per residual block
-  torch::Tensor run_kernels(const torch::Tensor& x, const std::vector<torch::Tensor>& step,
+  using StepTerms = std::vector<torch::Tensor>;  // [K, 1, 2C] per residual block
+  StepTerms step_terms(int64_t timestep);
+  // Drops the step cache and the packed weights when the weights moved.
+  void drop_stale();
+  const StepTerms& step_terms_at(int64_t timestep);  // cached
+  // `step`: each row's step terms.
+  torch::Tensor run_kernels(const torch::Tensor& x, const std::vector<const StepTerms*>& step,
                             const std::vector<torch::Tensor>& cond,
                             const std::vector<int64_t>& rows);
 
@@ -57,7 +64,7 @@ class Unet1dStack : public ComponentStack {
   // empty on the last down level), the final convolutions. Valid like the step cache.
   std::vector<std::vector<nn::PackedConv1d>> packed_down_, packed_up_;
   std::vector<nn::PackedConv1d> packed_final_block_, packed_final_conv_;
-  std::map<int64_t, std::vector<torch::Tensor>> step_cache_;  // valid until weights_moved()
+  std::map<int64_t, StepTerms> step_cache_;  // valid until weights_moved()
 
   int64_t step_dim_, kernel_, groups_;
   nn::StackedLinear step1_{nullptr}, step2_{nullptr};

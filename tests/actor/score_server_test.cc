@@ -189,3 +189,59 @@ TEST(score_server, a_readiness_ping_is_answered_ok_without_computing) {
 
 }  // namespace
 }  // namespace fdp::actor
+
+namespace fdp::actor {
+namespace {
+
+// A batch whose rows are at different steps (requests that joined a router's batch in flight):
+// each row is answered at its own timestep, equal to that row asked alone; a timestep list of
+// the wrong length or out of the schedule is refused by name, computing nothing.
+TEST(score_server, rows_are_answered_at_their_own_timesteps) {
+  ScoreServer server(policy::load_component(checkpoints().a, 2));
+  const auto& c = server.component();
+  auto mixed = request(c, "router-a", 1, 0, 21);
+  const uint32_t top = static_cast<uint32_t>(c.train_steps - 1);
+  mixed.timesteps = {top, 3, 0};
+  auto reply = server.handle(mixed);
+  ASSERT_TRUE(reply && reply->status == tp::Status::kOk) << reply->error;
+  const size_t chunk = c.shape.horizon * c.shape.action_dim;
+  ASSERT_EQ(reply->eps.size(), 3 * chunk);
+  for (size_t r = 0; r < 3; ++r) {
+    tp::ScoreRequest alone = mixed;
+    alone.timesteps.clear();
+    alone.timestep = mixed.timesteps[r];
+    alone.noisy_actions.assign(mixed.noisy_actions.begin() + r * chunk,
+                               mixed.noisy_actions.begin() + (r + 1) * chunk);
+    alone.action_dims[0] = 1;
+    const size_t cd = c.shape.cond_dim;
+    alone.conditioning.assign(mixed.conditioning.begin() + r * cd,
+                              mixed.conditioning.begin() + (r + 1) * cd);
+    alone.conditioning_dims[0] = 1;
+    const auto want = eps_of(checkpoints().a, alone);
+    ASSERT_EQ(want.size(), chunk);
+    for (size_t i = 0; i < chunk; ++i) {
+      ASSERT_NEAR(reply->eps[r * chunk + i], want[i], 1e-5) << "row " << r << " value " << i;
+    }
+  }
+
+  auto short_list = mixed;
+  short_list.timesteps = {top, 3};
+  auto refused = server.handle(short_list);
+  ASSERT_TRUE(refused);
+  EXPECT_EQ(refused->status, tp::Status::kBadRequest);
+  EXPECT_NE(refused->error.find("2 timesteps for a batch of 3 rows"), std::string::npos)
+      << refused->error;
+  EXPECT_TRUE(refused->eps.empty());
+
+  auto outside = mixed;
+  outside.timesteps = {top, top + 1, 0};
+  refused = server.handle(outside);
+  ASSERT_TRUE(refused);
+  EXPECT_EQ(refused->status, tp::Status::kBadRequest);
+  EXPECT_NE(refused->error.find(fmt::format("timesteps[1] = {} outside", top + 1)),
+            std::string::npos)
+      << refused->error;
+}
+
+}  // namespace
+}  // namespace fdp::actor

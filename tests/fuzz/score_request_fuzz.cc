@@ -1,7 +1,7 @@
 // A ScoreRequest as a hostile router could send it to an actor: any dims, counts, values,
-// timesteps, targets and router ids, through ScoreServer::handle (the actor's computation, no
-// DDS). A request for this component always gets one reply: kOk with eps of the request's
-// shape, all finite, or an error status with its reason.
+// timesteps (one or one per row), targets and router ids, through ScoreServer::handle (the actor's
+// computation, no DDS). A request for this component always gets one reply: kOk with eps of the
+// request's shape, all finite, or an error status with its reason.
 #include <cmath>
 
 #include "actor/score_server.h"
@@ -69,6 +69,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   fill(r.noisy_actions, size_t{batch} * shape.horizon * shape.action_dim);
   fill(r.conditioning, size_t{batch} * shape.cond_dim);
   for (int i = in.byte() % 3; i > 0; --i) r.target_components.push_back(in.byte() % 3);
+  // A timestep per row, as a router whose batch holds requests at different steps sends them:
+  // usually none or one per row, sometimes any count, sometimes any value.
+  if (const uint8_t per_row = in.byte() % 4; per_row > 0) {
+    const size_t n = per_row == 3 ? in.byte() % 6 : batch;
+    for (size_t i = 0; i < n; ++i)
+      r.timesteps.push_back(in.byte() % 8 == 0 ? static_cast<uint32_t>(in.wide(4)) : in.byte());
+  }
 
   const auto reply = s.handle(r);
   const bool for_me = r.target_components.empty() ||

@@ -1,6 +1,6 @@
 // The distributed graph over real DDS: fdp_router and fdp_actor processes, this process as the
 // client. Each test has its own domain id and topic prefix. Domains used here: 100-104, 106-108,
-// 111, 120, 123, 131, 140-141, 207, 211, 214-217.
+// 111, 120, 123, 131, 140-141, 196, 207, 211, 214-219.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
@@ -215,6 +215,107 @@ INSTANTIATE_TEST_SUITE_P(vendors, graph_images,
                          ::testing::Values(Vendor::kFastDds, Vendor::kCycloneDds),
                          [](const ::testing::TestParamInfo<Vendor>& info) {
                            return std::string(info.param == Vendor::kFastDds ? "fast" : "cyclone");
+                         });
+
+// Iteration-level batching over real DDS: requests sent while a batch is in its denoising steps
+// join it at its next step (each row at its own timestep), and every answer is still the
+// in-process one, under DDIM and DDPM, a top-2 request among them. The actors hold each reply
+// 40 ms, so the first request is surely in flight when the others arrive. With --no-join they
+// wait for it instead, with the same answers.
+struct JoinCase {
+  bool ddpm, join;
+  int domain;
+};
+void PrintTo(const JoinCase& c, std::ostream* os) {
+  *os << (c.ddpm ? "DDPM" : "DDIM") << (c.join ? ", joins" : ", --no-join") << ", domain "
+      << c.domain;
+}
+class graph_joins : public ::testing::TestWithParam<JoinCase> {};
+
+TEST_P(graph_joins, requests_sent_during_a_batch_answer_as_in_process) {
+  const auto jc = GetParam();
+  GraphPlace place{jc.domain, prefix(fmt::format("join{}", jc.domain)), Vendor::kCycloneDds,
+                   Vendor::kCycloneDds};
+  Graph g(kBin, place, checkpoint_k4());
+  std::vector<std::string> args{"--step-deadline-ms", "5000"};
+  if (jc.ddpm) args.push_back("--ddpm");
+  if (!jc.join) args.push_back("--no-join");
+  g.start(4, args);
+  GraphClient client(Vendor::kCycloneDds, place.domain, place.prefix);
+  ASSERT_TRUE(client.wait_live(4, 60s));
+  auto control = client.participant().create_writer<tp::ControlCommand>();
+  ASSERT_TRUE(control.wait_for_matched(4, 20s));
+  for (uint32_t i = 0; i < 4; ++i) {
+    tp::ControlCommand c;
+    c.command_id = 10 + i;
+    c.sender_id = "test";
+    c.command = tp::Command::kCustom;
+    c.component_index = i;
+    c.argument = "inject-delay-ms=40";
+    control.write(c);
+  }
+  // The delay holds once a request takes its ten steps' worth of it.
+  const auto delayed_by = Clock::now() + 30s;
+  for (bool slow = false; !slow;) {
+    ASSERT_LT(Clock::now(), delayed_by) << "the actors' injected delay never showed";
+    const auto t0 = Clock::now();
+    auto r = client.act(random_observation(1), {2, 22}, 1, 0, 0, 30s);
+    ASSERT_TRUE(r && r->status == tp::Status::kOk);
+    slow = Clock::now() - t0 >= 400ms;
+  }
+  const auto before = client.stats("router");
+  const double joined_before =
+      before && before->count("joined_in_flight") ? before->at("joined_in_flight") : 0.0;
+
+  struct Sent {
+    std::vector<float> obs;
+    uint64_t seed, id;
+    uint32_t top_k;
+  };
+  std::vector<Sent> sent;
+  for (uint32_t r = 0; r < 3; ++r) {
+    tp::ActionRequest req;
+    req.observation = random_observation(500 + r);
+    req.observation_dims = {2, 22};
+    req.seed = 40 + r;
+    req.top_k = r == 1 ? 2 : 0;
+    sent.push_back({req.observation, req.seed, client.send(req), req.top_k});
+    std::this_thread::sleep_for(120ms);  // three of the first request's ten steps
+  }
+  for (const auto& s : sent) {
+    auto reply = client.wait_reply(s.id, 30s);
+    ASSERT_TRUE(reply) << "request with seed " << s.seed << " unanswered";
+    ASSERT_EQ(reply->status, tp::Status::kOk) << reply->error;
+    EXPECT_FALSE(reply->degraded) << reply->error;
+    policy::ActOptions o;
+    o.ddpm = jc.ddpm;
+    o.top_k = s.top_k;
+    auto want = reference(s.obs, 1, s.seed, o);
+    EXPECT_EQ(reply->components_used.size(), s.top_k ? 2u : 4u);
+    expect_close(reply->actions, want.actions, 1e-5, fmt::format("actions, seed {}", s.seed));
+    expect_close(reply->weights, want.weights, 1e-6, fmt::format("weights, seed {}", s.seed));
+  }
+  auto st = client.wait_stats(
+      "router",
+      [&](const auto& s) {
+        return s.count("joined_in_flight") &&
+               (!jc.join || s.at("joined_in_flight") >= joined_before + 2);
+      },
+      10s);
+  ASSERT_TRUE(st) << "no router statistics";
+  if (jc.join) {
+    EXPECT_GE(st->at("joined_in_flight") - joined_before, 2) << "the requests did not join";
+  } else {
+    EXPECT_EQ(st->at("joined_in_flight"), 0);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(cases, graph_joins,
+                         ::testing::Values(JoinCase{false, true, 218}, JoinCase{true, true, 219},
+                                           JoinCase{false, false, 196}),
+                         [](const ::testing::TestParamInfo<JoinCase>& info) {
+                           return std::string(info.param.ddpm ? "ddpm" : "ddim") +
+                                  (info.param.join ? "_joined" : "_no_join");
                          });
 
 INSTANTIATE_TEST_SUITE_P(mixes, graph_vendors,

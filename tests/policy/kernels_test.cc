@@ -178,6 +178,54 @@ TEST(Kernels, Unet1dComponentsEqualLibTorch) {
   }
 }
 
+// A router's batch holds requests at different denoising steps: each row of a prepared
+// evaluation with its own timestep equals that row evaluated alone by the training path
+// (LibTorch, one timestep per row), with the kernels and without, for all K and for a subset.
+void expect_rows_at_their_own_timesteps(const pb::ComponentConfig& config, int64_t k) {
+  const ComponentShape shape{16, 3, 10};
+  auto stack = make_component_stack(config, shape, k);
+  torch::NoGradGuard ng;
+  const std::vector<int64_t> ts = {99, 37, 37, 0};
+  const int64_t b = static_cast<int64_t>(ts.size());
+  auto x = torch::randn({b, shape.horizon, shape.action_dim});
+  auto cond = torch::randn({b, shape.cond_dim});
+  std::vector<torch::Tensor> alone;
+  for (int64_t r = 0; r < b; ++r) {
+    alone.push_back(stack->forward(x.narrow(0, r, 1), torch::tensor({ts[r]}, torch::kInt64),
+                                   cond.narrow(0, r, 1)));
+  }
+  const auto want = torch::cat(alone, 1);  // [K, B, H, A]
+  auto check = [&](const torch::Tensor& got, const std::string& what) {
+    ASSERT_EQ(got.sizes(), want.sizes()) << what;
+    EXPECT_TRUE(torch::allclose(got, want, 1e-5, 1e-5))
+        << architecture_name(config) << " K " << k << " " << what << ": max diff "
+        << (got - want).abs().max().item<float>();
+  };
+  auto cache = stack->prepare(cond);
+  check(stack->forward_prepared_rows(x, ts, cond, cache.get()), "kernels");
+  {
+    KernelsOff off;
+    auto c2 = stack->prepare(cond);
+    check(stack->forward_prepared_rows(x, ts, cond, c2.get()), "LibTorch");
+  }
+  if (k > 1) {
+    const std::vector<int64_t> rows = {k - 1, 0};
+    auto subset = stack->prepare_rows(cond, rows);
+    auto got = stack->forward_prepared_rows(x, ts, cond, subset.get());
+    auto w = want.index_select(0, torch::tensor(rows, torch::kInt64));
+    EXPECT_TRUE(torch::allclose(got, w, 1e-5, 1e-5))
+        << architecture_name(config) << " rows {" << rows[0] << "," << rows[1] << "}";
+  }
+}
+
+TEST(Kernels, PreparedRowsAtTheirOwnTimestepsEqualEachRowAlone) {
+  torch::manual_seed(13);
+  for (int64_t k : {1, 3}) {
+    expect_rows_at_their_own_timesteps(mlp_component(32), k);
+    expect_rows_at_their_own_timesteps(unet_component(3), k);
+  }
+}
+
 TEST(Kernels, ActEqualsLibTorchForEveryPlanAndSampler) {
   auto config = default_low_dim_config(9, 3, 4);
   for (auto& c : *config.mutable_components()) c.mutable_mlp()->set_width(48);

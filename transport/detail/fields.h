@@ -43,7 +43,8 @@
   F(conditioning) \
   F(conditioning_dims) \
   F(target_components) \
-  F(deadline_ns)
+  F(deadline_ns) \
+  F(timesteps)
 
 #define FDP_FIELDS_ScoreReply(F) \
   F(router_id) \
