@@ -362,6 +362,8 @@ void RouterService::run_stream(std::vector<Flight>& flights) {
   requests_total_ += flights.size();
   admit(flights, 0);
   if (flights.empty()) return;
+  // Taken first: a change while the stream is set up closes it to joins.
+  const auto began = basis();
   const auto available = availability();
   if (!available) {
     const auto msg = fmt::format(
@@ -373,7 +375,6 @@ void RouterService::run_stream(std::vector<Flight>& flights) {
     flights.clear();
     return;
   }
-  const auto began = basis(*available);
   ++batch_id_;
   score_->wait_until_ready(available->live, std::chrono::milliseconds(1000));
   score_->begin(batch_id_, {}, Clock::time_point::min(), available->live);
@@ -540,25 +541,24 @@ std::optional<RouterService::Availability> RouterService::availability() {
   return out;
 }
 
-RouterService::StreamBasis RouterService::basis(const Availability& available) const {
+RouterService::StreamBasis RouterService::basis() {
   StreamBasis out;
+  std::set<int64_t> up;
   for (const auto& l : registry_.live()) {
     out.serving.emplace_back(l.index, l.actor_id, registry_.announced_version(l.index));
+    up.insert(l.index);
   }
-  out.quarantined = available.quarantined;
+  // quarantined() also releases components a new actor serves (the actor ids differ then).
+  for (const auto& [c, actor] : score_->quarantined()) {
+    if (up.count(c)) out.quarantined.push_back(c);
+  }
   return out;
 }
 
 bool RouterService::may_join(const StreamBasis& began) {
   if (stopping_ || !score_->events().empty() || modules_pending()) return false;
   if (pending_growth_ && growth_sources()) return false;
-  // quarantined() releases components a new actor serves: the basis then differs anyway.
-  StreamBasis now;
-  for (const auto& [c, actor] : score_->quarantined()) now.quarantined.push_back(c);
-  for (const auto& l : registry_.live()) {
-    now.serving.emplace_back(l.index, l.actor_id, registry_.announced_version(l.index));
-  }
-  return now == began;
+  return basis() == began;
 }
 
 void RouterService::join(std::vector<Flight>& flights, size_t first,

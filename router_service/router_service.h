@@ -118,7 +118,7 @@ class RouterService {
   void admit(std::vector<Flight>& flights, size_t first);
   // nullopt when no component is live.
   std::optional<Availability> availability();
-  StreamBasis basis(const Availability& available) const;
+  StreamBasis basis();
   // Whether a stream begun on `basis` may take more requests.
   bool may_join(const StreamBasis& basis);
   // Starts the parsed flights from `first` on: one encoder and router evaluation for them,

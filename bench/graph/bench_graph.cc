@@ -38,6 +38,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <random>
 #include <sstream>
 #include <thread>
 
@@ -82,8 +83,11 @@ struct Options {
   std::string only, plot, profile, ab_router;
   double profile_seconds = 10;
   int ab_pairs = 5;
-  bool unet = false;                              // the U-Net graph section
-  bool eval_load = false;                         // the latency-under-evaluation-load section
+  bool unet = false;       // the U-Net graph section
+  bool eval_load = false;  // the latency-under-evaluation-load section
+  bool arrivals = false;   // the unsynchronised-arrivals section
+  int arrival_clients = 8;
+  double arrival_think_ms = 5, arrival_seconds = 5;
   bool topk = false;                              // the top-k section
   bool pinned = false;                            // the one-core-per-process section
   std::vector<int> worker_nice{0};                // eval-load: the workers' niceness per arm
@@ -511,6 +515,75 @@ void eval_load_section(const std::string& ckpt, int domain, int iterations,
   }
 }
 
+// Latency when requests arrive unsynchronised (robots on their own control clocks, not
+// evaluation workers that all wait on the same batch): `clients` threads, each sleeping an
+// exponential think time (mean `think_ms`) before every request, for `seconds` per block, on one
+// graph per router mode (as eval_load_section), modes alternating. Medians over each block's
+// requests, then of the blocks' medians.
+void arrivals_section(const std::string& ckpt, int domain, const std::vector<std::string>& modes,
+                      int clients, double think_ms, double seconds, int blocks) {
+  std::vector<std::unique_ptr<CycloneGraph>> graphs;
+  for (size_t m = 0; m < modes.size(); ++m) {
+    std::vector<std::string> extra;
+    if (modes[m] == "no-join") extra.push_back("--no-join");
+    graphs.push_back(std::make_unique<CycloneGraph>(ckpt, domain + static_cast<int>(m),
+                                                    "bga" + std::to_string(m), 2000, FDP_ROUTER_BIN,
+                                                    4, extra));
+    for (int i = 900000; i < 900020; ++i)
+      timed_request(*graphs[m]->client, random_observation(i), i);
+  }
+  struct Arm {
+    std::vector<double> p50, p90, rate, per_step;
+  };
+  std::vector<Arm> arms(modes.size());
+  std::atomic<int> next_seed{0};
+  for (int b = 0; b < blocks; ++b) {
+    for (size_t m = 0; m < modes.size(); ++m) {
+      auto& client = *graphs[m]->client;
+      std::mutex mu;
+      std::vector<double> us;
+      const auto until = Clock::now() + std::chrono::duration<double>(seconds);
+      std::vector<std::thread> threads;
+      for (int c = 0; c < clients; ++c) {
+        threads.emplace_back([&, c] {
+          std::mt19937 rng(1000 * b + 10 * static_cast<int>(m) + c);
+          std::exponential_distribution<double> think(1.0 / think_ms);
+          while (Clock::now() < until) {
+            std::this_thread::sleep_for(std::chrono::duration<double, std::milli>(think(rng)));
+            const int i = next_seed++;
+            if (auto t = timed_request(client, random_observation(i), i)) {
+              std::lock_guard<std::mutex> lock(mu);
+              us.push_back(*t);
+            }
+          }
+        });
+      }
+      for (auto& t : threads) t.join();
+      client.forget_stats();
+      auto st = client.wait_stats(
+          "router", [](const auto&) { return true; }, 3s);
+      arms[m].p50.push_back(fdp::stats::median(us));
+      arms[m].p90.push_back(fdp::stats::percentile(us, 0.9));
+      arms[m].rate.push_back(static_cast<double>(us.size()) / seconds);
+      arms[m].per_step.push_back(st ? st->at("batch_size_p50") : 0);
+    }
+  }
+  std::printf(
+      "\n## Latency of unsynchronised requests: K=4 mlp(w128,d3), Cyclone, %d clients each "
+      "waiting an exponential think time (mean %.1f ms) before every request, %.0f s per block, "
+      "%d blocks per router mode, alternating; medians of the blocks' figures\n\n"
+      "| router | latency p50 (µs) | / first | latency p90 (µs) | / first | requests/s | "
+      "requests per step p50 |\n|---|---|---|---|---|---|---|\n",
+      clients, think_ms, seconds, blocks);
+  const double base50 = fdp::stats::median(arms[0].p50), base90 = fdp::stats::median(arms[0].p90);
+  for (size_t m = 0; m < modes.size(); ++m) {
+    const double p50 = fdp::stats::median(arms[m].p50), p90 = fdp::stats::median(arms[m].p90);
+    std::printf("| %s | %.0f | %.2f× | %.0f | %.2f× | %.0f | %.0f |\n", modes[m].c_str(), p50,
+                p50 / base50, p90, p90 / base90, fdp::stats::median(arms[m].rate),
+                fdp::stats::median(arms[m].per_step));
+  }
+}
+
 // Top-2 of K=4 against all four on the same requests, interleaved: in process (act() with
 // top_k) and through a Cyclone graph of 4 actors, where the router asks only the actors of the
 // chosen components. Medians, us.
@@ -817,7 +890,16 @@ int main(int argc, char** argv) {
   app.add_option("--eval-routers", o.eval_routers,
                  "eval-load: router modes (join, no-join), one graph each, the first the baseline")
       ->delimiter(',');
-  app.add_option("--eval-blocks", o.eval_blocks, "eval-load: blocks per arm")
+  app.add_flag("--arrivals", o.arrivals,
+               "also the latency of unsynchronised clients (exponential think times) per router "
+               "mode of --eval-routers");
+  app.add_option("--arrival-clients", o.arrival_clients, "arrivals: client threads")
+      ->check(CLI::Range(1, 64));
+  app.add_option("--arrival-think-ms", o.arrival_think_ms, "arrivals: mean think time")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--arrival-seconds", o.arrival_seconds, "arrivals: seconds per block")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--eval-blocks", o.eval_blocks, "eval-load and arrivals: blocks per arm")
       ->check(CLI::Range(1, 100));
   app.add_option("--profile", o.profile,
                  "only profile the messaging cell with perf record -a into this file");
@@ -953,6 +1035,10 @@ int main(int argc, char** argv) {
   if (o.unet) unet_section(147, std::max(20, o.iterations / 10));
   if (o.eval_load) {
     eval_load_section(ckpt, 148, o.iterations, o.eval_routers, o.worker_nice, o.eval_blocks);
+  }
+  if (o.arrivals) {
+    arrivals_section(ckpt, 154, o.eval_routers, o.arrival_clients, o.arrival_think_ms,
+                     o.arrival_seconds, o.eval_blocks);
   }
   if (o.topk) topk_section(ckpt, 150, o.iterations);
   if (o.pinned) pinned_section(153, o.iterations, 3);
