@@ -387,42 +387,15 @@ void RouterService::run_stream(std::vector<Flight>& flights) {
   const auto ts = schedule.timesteps(steps);
   const int64_t ratio = schedule.train_steps() / steps;
   bool joining = options_.join_in_flight;
-  // The step's inputs, rebuilt when requests join or leave.
+  // The step's inputs that change only when requests join or leave.
   bool changed = true;
   torch::Tensor cond;
   policy::ComponentPlan merged;
   std::vector<int64_t> row_of;  // first row of each flight
   while (!flights.empty()) {
     if (changed) {
-      std::vector<torch::Tensor> conds;
-      std::set<int64_t> all;
-      row_of.clear();
-      int64_t rows = 0;
-      for (const auto& f : flights) {
-        conds.push_back(f.cond);
-        all.insert(f.plan.components.begin(), f.plan.components.end());
-        row_of.push_back(rows);
-        rows += f.parsed.rows;
-      }
-      cond = conds.size() == 1 ? conds[0] : torch::cat(conds);
-      merged.components.assign(all.begin(), all.end());
-      std::vector<float> w(rows * merged.components.size(), 0.f);
-      const size_t n = merged.components.size();
-      for (size_t j = 0; j < flights.size(); ++j) {
-        const auto& own = flights[j].plan;
-        auto ow = own.weights.to(torch::kFloat32).contiguous();
-        const float* src = ow.data_ptr<float>();
-        for (size_t i = 0; i < own.components.size(); ++i) {
-          const size_t pos = std::lower_bound(merged.components.begin(), merged.components.end(),
-                                              own.components[i]) -
-                             merged.components.begin();
-          for (int64_t r = 0; r < flights[j].parsed.rows; ++r) {
-            w[(row_of[j] + r) * n + pos] = src[r * own.components.size() + i];
-          }
-        }
-      }
-      merged.weights = torch::from_blob(w.data(), {rows, static_cast<int64_t>(n)}).clone();
-      score_->retain(all);
+      merged = merge(flights, row_of, cond);
+      score_->retain(std::set<int64_t>(merged.components.begin(), merged.components.end()));
       changed = false;
     }
     std::vector<torch::Tensor> xs;
@@ -484,6 +457,40 @@ void RouterService::run_stream(std::vector<Flight>& flights) {
     join(flights, first, *available);
     changed = true;
   }
+}
+
+policy::ComponentPlan RouterService::merge(const std::vector<Flight>& flights,
+                                           std::vector<int64_t>& row_of, torch::Tensor& cond) {
+  std::vector<torch::Tensor> conds;
+  std::set<int64_t> all;
+  row_of.clear();
+  int64_t rows = 0;
+  for (const auto& f : flights) {
+    conds.push_back(f.cond);
+    all.insert(f.plan.components.begin(), f.plan.components.end());
+    row_of.push_back(rows);
+    rows += f.parsed.rows;
+  }
+  cond = conds.size() == 1 ? conds[0] : torch::cat(conds);
+  policy::ComponentPlan merged;
+  merged.components.assign(all.begin(), all.end());
+  const size_t n = merged.components.size();
+  std::vector<float> w(rows * n, 0.f);
+  for (size_t j = 0; j < flights.size(); ++j) {
+    const auto& own = flights[j].plan;
+    const auto ow = own.weights.to(torch::kFloat32).contiguous();
+    const float* src = ow.data_ptr<float>();
+    for (size_t i = 0; i < own.components.size(); ++i) {
+      const size_t pos =
+          std::lower_bound(merged.components.begin(), merged.components.end(), own.components[i]) -
+          merged.components.begin();
+      for (int64_t r = 0; r < flights[j].parsed.rows; ++r) {
+        w[(row_of[j] + r) * n + pos] = src[r * own.components.size() + i];
+      }
+    }
+  }
+  merged.weights = torch::from_blob(w.data(), {rows, static_cast<int64_t>(n)}).clone();
+  return merged;
 }
 
 void RouterService::admit(std::vector<Flight>& flights, size_t first) {

@@ -124,6 +124,10 @@ class RouterService {
   // Starts the parsed flights from `first` on: one encoder and router evaluation for them,
   // their plans, their initial noise; asks their components from the next step.
   void join(std::vector<Flight>& flights, size_t first, const Availability& available);
+  // The flights' plans as one over the union of their components (rows in flight order), with
+  // each flight's first row and the conditioning of every row.
+  static policy::ComponentPlan merge(const std::vector<Flight>& flights,
+                                     std::vector<int64_t>& row_of, torch::Tensor& cond);
   // The reply to a flight whose steps are done.
   void reply(const Flight& f, const Availability& available);
   void reply_error(const transport::ActionRequest& r, transport::Status status,
