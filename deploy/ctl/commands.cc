@@ -148,12 +148,12 @@ void print_status(const json::Json& st, std::FILE* out) {
   for (const auto& r : st["routers"]) {
     std::fprintf(out,
                  "  %s: %ld/%ld live components, requests %.0f (ok %.0f, degraded %.0f, failed "
-                 "%.0f, bad %.0f), batch p50 %.0f max %.0f, latency p50 %.2f p90 %.2f p99 %.2f "
-                 "ms, peak RSS %.0f MB\n",
+                 "%.0f, bad %.0f), requests per step p50 %.0f max %.0f, joined in flight %.0f, "
+                 "latency p50 %.2f p90 %.2f p99 %.2f ms, peak RSS %.0f MB\n",
                  r["id"].get<std::string>().c_str(), long(stat(r, "live_components")),
                  long(stat(r, "num_components")), stat(r, "requests"), stat(r, "replies_ok"),
                  stat(r, "degraded"), stat(r, "failed"), stat(r, "bad_requests"),
-                 stat(r, "batch_size_p50"), stat(r, "batch_size_max"),
+                 stat(r, "batch_size_p50"), stat(r, "batch_size_max"), stat(r, "joined_in_flight"),
                  stat(r, "latency_p50_us") / 1000, stat(r, "latency_p90_us") / 1000,
                  stat(r, "latency_p99_us") / 1000, stat(r, "peak_rss_mb"));
   }
