@@ -5,6 +5,7 @@
 //   --topic-prefix P, --partition NAME, --dds-profile loopback|multi-interface,
 //   --dds-interface ADDR (repeatable), --dds-peer ADDR (repeatable)
 //   --secure DIR               DDS-Security with the graph's PKI (default: env FDP_DDS_SECURE)
+//   --dds-shm                  Fast DDS: also shared memory to peers on this host
 //
 //   CLI::App app{"fdp_actor"};
 //   fdp::transport::TransportFlags dds;
@@ -31,6 +32,7 @@ struct TransportFlags {
   std::vector<std::string> interfaces;
   std::vector<std::string> peers;
   std::string secure;  // empty: FDP_DDS_SECURE, else plain DDS
+  bool shared_memory = false;
 
   Vendor vendor() const { return resolve_vendor(dds); }
   int domain_id() const {
@@ -66,6 +68,12 @@ struct TransportFlags {
     }
     o.interfaces = interfaces;
     o.peers = peers;
+    if (shared_memory && vendor() != Vendor::kFastDds) {
+      // Cyclone DDS 0.10.2 as Debian builds it has no shared-memory transport (no iceoryx).
+      fail("--dds-shm: shared memory is a Fast DDS transport; this process uses {}",
+           to_string(vendor()));
+    }
+    o.fastdds_shared_memory = shared_memory;
     return o;
   }
   std::shared_ptr<Participant> make_participant(const std::string& role,
@@ -88,6 +96,9 @@ inline void add_transport_flags(CLI::App& app, TransportFlags& f) {
   app.add_option("--dds-peer", f.peers, "unicast discovery peer for the multi-interface profile");
   app.add_option("--secure", f.secure,
                  "DDS-Security folder (deploy/security/make_pki.sh; default: FDP_DDS_SECURE)");
+  app.add_flag("--dds-shm", f.shared_memory,
+               "Fast DDS only: also the shared-memory transport, used to reach Fast DDS peers on "
+               "this host (UDP still reaches the others)");
 }
 
 }  // namespace fdp::transport

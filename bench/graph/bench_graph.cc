@@ -63,6 +63,7 @@ struct Mix {
   std::string key, name;
   Vendor router, actors;
   bool secure = false;
+  bool shm = false;  // Fast DDS's shared-memory transport beside UDP (--dds-shm)
 };
 
 double us_since(Clock::time_point t) {
@@ -288,10 +289,10 @@ Row run_mix(const Mix& mix, int domain, const std::string& ckpt, const std::stri
   auto local = fdp::policy::Policy::load(ckpt);
   const std::string secure = mix.secure ? pki : "";
   {
-    GraphPlace place{domain, prefix, mix.router, mix.actors};
+    GraphPlace place{domain, prefix, mix.router, mix.actors, mix.shm};
     Graph g(bin, place, ckpt, secure);
     g.start(4, {"--step-deadline-ms", "2000"});
-    GraphClient client(mix.actors, place.domain, place.prefix, "bench-client", secure);
+    GraphClient client(mix.actors, place.domain, place.prefix, "bench-client", secure, mix.shm);
     if (!client.wait_live(4, 60s)) throw std::runtime_error(mix.name + ": graph not live");
     latency(row, client, local, o.iterations);
 
@@ -320,11 +321,11 @@ Row run_mix(const Mix& mix, int domain, const std::string& ckpt, const std::stri
     if (!mix.secure) publish_and_apply(row, client, ckpt, place, tp::Vendor::kCycloneDds, 9);
   }
   {
-    GraphPlace place{domain + 1, prefix + "tiny_", mix.router, mix.actors};
+    GraphPlace place{domain + 1, prefix + "tiny_", mix.router, mix.actors, mix.shm};
     Graph g(bin, place, tiny, secure);
     g.start(4, {"--step-deadline-ms", "2000"});
     {
-      GraphClient client(mix.actors, place.domain, place.prefix, "bench-client", secure);
+      GraphClient client(mix.actors, place.domain, place.prefix, "bench-client", secure, mix.shm);
       if (!client.wait_live(4, 60s)) throw std::runtime_error(mix.name + ": tiny graph not live");
       for (int i = 0; i < o.iterations; ++i) client.act(random_observation(i), {2, 22}, i);
       std::this_thread::sleep_for(400ms);
@@ -879,7 +880,7 @@ int main(int argc, char** argv) {
   app.add_option("--clients", o.clients, "concurrent clients for throughput");
   app.add_option("--only", o.only,
                  "run only these mixes, comma-separated: cyclone, fast, mixed-fc, mixed-cf, "
-                 "cyclone-secure, fast-secure");
+                 "cyclone-secure, fast-secure, fast-shm");
   app.add_flag("--unet", o.unet, "also the U-Net graph section (K=4 unet1d(64,128,256))");
   app.add_flag("--eval-load", o.eval_load,
                "also the latency of one client while 4 fdp_sim eval workers use the graph");
@@ -946,6 +947,7 @@ int main(int argc, char** argv) {
       {"mixed-cf", "mixed (router Cyclone, actors Fast)", Vendor::kCycloneDds, Vendor::kFastDds},
       {"cyclone-secure", "Cyclone, secure", Vendor::kCycloneDds, Vendor::kCycloneDds, true},
       {"fast-secure", "Fast DDS, secure", Vendor::kFastDds, Vendor::kFastDds, true},
+      {"fast-shm", "Fast DDS, shared memory", Vendor::kFastDds, Vendor::kFastDds, false, true},
   };
   // One PKI for the secure mixes, made by the script users run.
   const std::string pki = (dir / ("fdp_bench_graph_pki_" + std::to_string(getpid()))).string();

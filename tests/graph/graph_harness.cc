@@ -76,6 +76,7 @@ std::vector<std::string> Graph::common_args(tp::Vendor v) const {
                                    tp::to_string(v), "--domain",   std::to_string(place_.domain),
                                    "--topic-prefix", place_.prefix};
   if (!secure_dir_.empty()) args.insert(args.end(), {"--secure", secure_dir_});
+  if (place_.fastdds_shm && v == tp::Vendor::kFastDds) args.push_back("--dds-shm");
   return args;
 }
 
@@ -137,14 +138,17 @@ std::shared_ptr<tp::Participant> graph_participant(tp::Vendor vendor, const Grap
   o.topic_prefix = place.prefix;
   o.security_dir = secure_dir;
   o.security_role = role;
+  o.fastdds_shared_memory = place.fastdds_shm && vendor == tp::Vendor::kFastDds;
   return tp::make_participant(vendor, place.domain, o);
 }
 
 GraphClient::GraphClient(tp::Vendor vendor, int domain, const std::string& prefix,
-                         const std::string& client_id, const std::string& secure_dir)
+                         const std::string& client_id, const std::string& secure_dir,
+                         bool shared_memory)
     : client_id_(client_id) {
   tp::ParticipantOptions o;
   o.name = client_id;
+  o.fastdds_shared_memory = shared_memory && vendor == tp::Vendor::kFastDds;
   o.topic_prefix = prefix;
   o.security_dir = secure_dir;
   o.security_role = "sim";

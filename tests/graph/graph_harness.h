@@ -40,6 +40,7 @@ struct GraphPlace {
   std::string prefix;
   tp::Vendor router_vendor = tp::Vendor::kCycloneDds;
   tp::Vendor actor_vendor = tp::Vendor::kCycloneDds;
+  bool fastdds_shm = false;  // Fast DDS processes also get --dds-shm
 };
 
 class Graph {
@@ -80,9 +81,10 @@ std::shared_ptr<tp::Participant> graph_participant(tp::Vendor vendor, const Grap
 class GraphClient {
  public:
   // `secure_dir`: DDS-Security as the sim role (a client's grant: requests out, replies and
-  // statistics in).
+  // statistics in). `shared_memory`: Fast DDS's shared-memory transport too (--dds-shm).
   GraphClient(tp::Vendor vendor, int domain, const std::string& prefix,
-              const std::string& client_id = "test-client", const std::string& secure_dir = "");
+              const std::string& client_id = "test-client", const std::string& secure_dir = "",
+              bool shared_memory = false);
   // Deletes the endpoints (waiting out their callbacks) before the state those callbacks use.
   ~GraphClient();
   GraphClient(const GraphClient&) = delete;

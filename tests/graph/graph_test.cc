@@ -1,6 +1,6 @@
 // The distributed graph over real DDS: fdp_router and fdp_actor processes, this process as the
-// client. Each test has its own domain id and topic prefix. Domains used here: 100-104, 106-108,
-// 111, 120, 123, 131, 140-141, 196, 207, 211, 214-219.
+// client. Each test has its own domain id and topic prefix. Domains used here: 100-108, 109-110,
+// 111, 120, 123, 124, 131, 140-141, 196, 207, 211, 214-219.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
@@ -9,8 +9,10 @@
 #include <atomic>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <functional>
 #include <random>
+#include <set>
 #include <thread>
 
 #include "policy/checkpoint.h"
@@ -104,25 +106,42 @@ void expect_close(const std::vector<float>& got, const torch::Tensor& want, doub
 
 struct VendorMix {
   Vendor router, actors;
-  int index;
+  int domain;
+  bool shm = false;  // the Fast DDS processes and client with --dds-shm
 };
 void PrintTo(const VendorMix& m, std::ostream* os) {
-  *os << "router " << tp::to_string(m.router) << ", actors " << tp::to_string(m.actors);
+  *os << "router " << tp::to_string(m.router) << ", actors " << tp::to_string(m.actors)
+      << (m.shm ? ", shared memory" : "");
 }
 std::string mix_name(const ::testing::TestParamInfo<VendorMix>& info) {
   auto v = [](Vendor x) { return x == Vendor::kFastDds ? std::string("fast") : "cyclone"; };
-  return "router_" + v(info.param.router) + "_actors_" + v(info.param.actors);
+  return "router_" + v(info.param.router) + "_actors_" + v(info.param.actors) +
+         (info.param.shm ? "_shm" : "");
+}
+
+// Fast DDS shared-memory segments (/dev/shm/fastrtps_*, not the ports' fastrtps_port*) that
+// process `pid` maps: its own, and that of every peer whose samples it read through one.
+int mapped_fastdds_segments(pid_t pid) {
+  std::ifstream maps("/proc/" + std::to_string(pid) + "/maps");
+  std::set<std::string> segments;
+  for (std::string line; std::getline(maps, line);) {
+    const auto at = line.find("/dev/shm/fastrtps_");
+    if (at != std::string::npos && line.compare(at, 22, "/dev/shm/fastrtps_port") != 0) {
+      segments.insert(line.substr(at));
+    }
+  }
+  return static_cast<int>(segments.size());
 }
 
 class graph_vendors : public ::testing::TestWithParam<VendorMix> {};
 
 TEST_P(graph_vendors, distributed_equals_in_process) {
   const auto mix = GetParam();
-  GraphPlace place{100 + mix.index, prefix("eq"), mix.router, mix.actors};
+  GraphPlace place{mix.domain, prefix("eq"), mix.router, mix.actors, mix.shm};
   Graph g(kBin, place, checkpoint_k4());
   g.start(4, {"--step-deadline-ms", "5000"});
   // The client speaks the actors' vendor, so mixed graphs cross vendors twice.
-  GraphClient client(mix.actors, place.domain, place.prefix);
+  GraphClient client(mix.actors, place.domain, place.prefix, "test-client", "", mix.shm);
   ASSERT_TRUE(client.wait_live(4, 60s)) << "router never reported 4 live components";
 
   for (uint64_t r = 0; r < 3; ++r) {
@@ -168,6 +187,12 @@ TEST_P(graph_vendors, distributed_equals_in_process) {
     EXPECT_EQ(reply->action_dims, (std::vector<uint32_t>{3, 16, 4}));
     expect_close(reply->actions, reference(obs, 3, 5).actions, 1e-5, "batched actions");
   }
+  // With --dds-shm on both sides the router read the four actors' replies and the client's
+  // requests through shared memory; UDP only, or a Cyclone side, maps nothing.
+  const int peers = mix.shm && mix.router == Vendor::kFastDds && mix.actors == Vendor::kFastDds
+                        ? 1 + 4 + 1
+                        : (mix.shm && mix.router == Vendor::kFastDds ? 1 : 0);
+  EXPECT_EQ(mapped_fastdds_segments(g.router()->pid()), peers);
 }
 
 // An image policy through the graph: the request carries the RGB history, the router encodes it
@@ -319,10 +344,13 @@ INSTANTIATE_TEST_SUITE_P(cases, graph_joins,
                          });
 
 INSTANTIATE_TEST_SUITE_P(mixes, graph_vendors,
-                         ::testing::Values(VendorMix{Vendor::kFastDds, Vendor::kFastDds, 0},
-                                           VendorMix{Vendor::kCycloneDds, Vendor::kCycloneDds, 1},
-                                           VendorMix{Vendor::kFastDds, Vendor::kCycloneDds, 2},
-                                           VendorMix{Vendor::kCycloneDds, Vendor::kFastDds, 3}),
+                         ::testing::Values(VendorMix{Vendor::kFastDds, Vendor::kFastDds, 100},
+                                           VendorMix{Vendor::kCycloneDds, Vendor::kCycloneDds, 101},
+                                           VendorMix{Vendor::kFastDds, Vendor::kCycloneDds, 102},
+                                           VendorMix{Vendor::kCycloneDds, Vendor::kFastDds, 103},
+                                           VendorMix{Vendor::kFastDds, Vendor::kFastDds, 105, true},
+                                           VendorMix{Vendor::kFastDds, Vendor::kCycloneDds, 124,
+                                                     true}),
                          mix_name);
 
 TEST(graph, actor_killed_then_restarted) {

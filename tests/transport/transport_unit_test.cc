@@ -275,6 +275,29 @@ TEST(transport_unit, cli_flags) {
     const char* bad_domain[] = {"t", "--domain", "300"};
     EXPECT_THROW(app.parse(3, bad_domain), CLI::ValidationError);
   }
+  {
+    CLI::App app{"t"};
+    TransportFlags f;
+    add_transport_flags(app, f);
+    const char* argv[] = {"t", "--dds", "fastdds", "--dds-shm"};
+    app.parse(4, argv);
+    EXPECT_TRUE(f.options("actor", "a").fastdds_shared_memory);
+  }
+  {
+    // Cyclone has no shared-memory transport here: refused by name, not ignored.
+    CLI::App app{"t"};
+    TransportFlags f;
+    add_transport_flags(app, f);
+    const char* argv[] = {"t", "--dds", "cyclonedds", "--dds-shm"};
+    app.parse(4, argv);
+    try {
+      f.options("actor", "a");
+      ADD_FAILURE() << "--dds-shm on Cyclone DDS was accepted";
+    } catch (const std::exception& e) {
+      EXPECT_NE(std::string(e.what()).find("--dds-shm"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("cyclonedds"), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(transport_unit, stale_fastdds_shared_memory_is_removed_live_is_kept) {

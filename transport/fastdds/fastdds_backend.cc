@@ -364,6 +364,11 @@ void FastParticipant::init() {
     }
     pqos.transport().user_transports.push_back(
         std::make_shared<eprosima::fastdds::rtps::SharedMemTransportDescriptor>());
+    // The profile lists its UDP locator explicitly, and a participant listens only on the
+    // locators listed: it would open a segment but receive nothing through it. With the list
+    // empty every transport adds its own default (UDP's on the whitelisted interface); a
+    // shared-memory locator must carry Fast DDS's host id, which only the transport knows.
+    pqos.wire_protocol().default_unicast_locator_list.clear();
   }
   if (!options_.security_dir.empty()) {
     add_security(pqos, security_files(options_.security_dir, options_.security_role));
