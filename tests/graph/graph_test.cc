@@ -1,6 +1,6 @@
 // The distributed graph over real DDS: fdp_router and fdp_actor processes, this process as the
-// client. Each test has its own domain id and topic prefix. Domains used here: 100-108, 109-110,
-// 111, 120, 123, 124, 131, 140-141, 196, 207, 211, 214-219.
+// client. Each test has its own domain id and topic prefix. Domains used here: 100-111,
+// 120, 123, 124, 131, 140-141, 196, 207, 211, 214-219.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
