@@ -8,6 +8,8 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <regex>
 
 #include "common/json.h"
@@ -35,6 +37,12 @@ CtlRun ctl(const GraphPlace& place, std::vector<std::string> args) {
   auto st = p.wait(10s);
   r.status = st && WIFEXITED(*st) ? WEXITSTATUS(*st) : -1;
   return r;
+}
+
+// A log a failing assertion prints: the test's folder, and the log in it, is gone afterwards.
+std::string file_text(const std::string& path) {
+  std::ifstream in(path);
+  return "\n--- " + path + ":\n" + std::string(std::istreambuf_iterator<char>(in), {});
 }
 
 TEST(ctl, status_freeze_remove_and_add_a_component) {
@@ -85,11 +93,11 @@ TEST(ctl, status_freeze_remove_and_add_a_component) {
   const auto log = (dir / "actor3.log").string();
   auto add = ctl(place, {"add-component", "--checkpoint", ckpt, "--component", "3", "--actor-bin",
                          FDP_ACTOR_BIN, "--log", log});
-  EXPECT_EQ(add.status, 0) << add.out;
+  EXPECT_EQ(add.status, 0) << add.out << file_text(log);
   std::smatch m;
   ASSERT_TRUE(std::regex_search(add.out, m, std::regex(R"(\(pid (\d+), log)"))) << add.out;
   const pid_t added = std::stoi(m[1]);
-  EXPECT_TRUE(client.wait_live(4, 60s));
+  EXPECT_TRUE(client.wait_live(4, 60s)) << file_text(log);
   auto reply = client.act(random_observation(3), {2, 22}, 9);
   ASSERT_TRUE(reply);
   EXPECT_EQ(reply->status, tp::Status::kOk) << reply->error;
