@@ -91,17 +91,20 @@ Outcome run(const std::function<void()>& work, std::chrono::milliseconds timeout
   }
   ::close(fds[1]);
   // Read the child's message until it closes the pipe (it exits) or the time is up.
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  const auto started = std::chrono::steady_clock::now();
+  const auto deadline = started + timeout;
   bool timed_out = false;
   int64_t over_memory = 0;  // the resident set seen over the limit
   char buf[512];
   while (true) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-        deadline - std::chrono::steady_clock::now());
-    if (left.count() <= 0) {
+    const auto now = std::chrono::steady_clock::now();
+    if (now >= deadline) {
       timed_out = true;
       break;
     }
+    // Rounded up: cut to whole milliseconds, the last fraction of one waited for nothing and the
+    // child was killed up to 1 ms before its time.
+    const auto left = std::chrono::ceil<std::chrono::milliseconds>(deadline - now);
     pollfd p{fds[0], POLLIN, 0};
     const int64_t wait_ms =
         std::min<int64_t>(left.count(), rss_limit > 0 ? kMemoryPollMs : 1 << 30);
@@ -126,6 +129,7 @@ Outcome run(const std::function<void()>& work, std::chrono::milliseconds timeout
     }
   }
   ::close(fds[0]);
+  out.ran_for = std::chrono::steady_clock::now() - started;
   if (timed_out || over_memory > 0) ::kill(pid, SIGKILL);
   int status = 0;
   while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {

@@ -23,6 +23,8 @@ struct Outcome {
   };
   Kind kind = Kind::kOk;
   std::string message;
+  // From the fork until the child's end was seen, or until it was killed.
+  std::chrono::nanoseconds ran_for{0};
 };
 
 inline constexpr size_t kMaxMessageBytes = 4096;

@@ -74,6 +74,25 @@ TEST(isolated, a_child_that_hangs_is_killed_at_the_timeout_and_reaped) {
   EXPECT_EQ(errno, ECHILD);
 }
 
+// Never before the timeout: the wait was once cut to whole milliseconds, so the last fraction
+// of one counted as none and the child was killed up to 1 ms early (CI saw 299.8 ms of 300).
+// Short timeouts make that fraction most of the wait, so the early kill shows every time; the
+// child's time is what run() measured from the fork (the caller's clock also counts the fork
+// and the reaping, which hid it).
+TEST(isolated, a_child_is_never_killed_before_its_timeout) {
+  for (const auto timeout : {1ms, 2ms, 3ms}) {
+    for (int i = 0; i < 10; ++i) {
+      const auto t0 = std::chrono::steady_clock::now();
+      const auto o = isolated::run([] { std::this_thread::sleep_for(60s); }, timeout);
+      const auto took = std::chrono::steady_clock::now() - t0;
+      ASSERT_EQ(o.kind, Kind::kTimedOut) << o.message;
+      ASSERT_GE(o.ran_for, timeout) << "run " << i << ": killed after " << o.ran_for.count()
+                                    << " ns of a " << timeout.count() << " ms timeout";
+      ASSERT_GE(took, o.ran_for);
+    }
+  }
+}
+
 // Memory is counted from this process's resident set at the fork (the child shares it), and only
 // what the child writes counts: an allocation it never touches is not the limit's business.
 TEST(isolated, a_child_that_writes_more_memory_than_allowed_is_killed) {
