@@ -246,6 +246,12 @@ int add_component(GraphMonitor& monitor, const AddComponent& r, std::chrono::mil
   }
   const std::string log =
       r.log_file.empty() ? fmt::format("fdp_actor_{}.log", r.component) : r.log_file;
+  // Built before the fork: this process runs DDS threads, and its child may only call
+  // async-signal-safe functions until it execs (an allocation there can wait forever on a lock
+  // a thread held at the fork; once, under ASan, the actor never started).
+  std::vector<char*> args;
+  for (auto& a : argv) args.push_back(a.data());
+  args.push_back(nullptr);
   const pid_t pid = fork();
   if (pid < 0) fail("add-component: fork failed");
   if (pid == 0) {
@@ -256,9 +262,6 @@ int add_component(GraphMonitor& monitor, const AddComponent& r, std::chrono::mil
       dup2(fd, 2);
       close(fd);
     }
-    std::vector<char*> args;
-    for (auto& a : argv) args.push_back(a.data());
-    args.push_back(nullptr);
     execv(args[0], args.data());
     _exit(127);
   }

@@ -78,4 +78,12 @@ if(TARGET fdp_ctl)
     FDP_ROUTER_BIN="$<TARGET_FILE:fdp_router>" FDP_ACTOR_BIN="$<TARGET_FILE:fdp_actor>"
     FDP_CTL_BIN="$<TARGET_FILE:fdp_ctl>")
   add_dependencies(fdp_graph_ctl_test fdp_router fdp_actor fdp_ctl)
+  # Makes fdp_ctl's forked child fail if it allocates before exec (not under ASan: its runtime
+  # must come first and its allocator would not be the one replaced).
+  if(NOT FDP_SANITIZE)
+    add_library(fdp_alloc_after_fork MODULE alloc_after_fork.c)
+    add_dependencies(fdp_graph_ctl_test fdp_alloc_after_fork)
+    target_compile_definitions(fdp_graph_ctl_test PRIVATE
+      FDP_ALLOC_AFTER_FORK="$<TARGET_FILE:fdp_alloc_after_fork>")
+  endif()
 endif()

@@ -25,13 +25,15 @@ struct CtlRun {
   std::string out;
 };
 
-// Runs fdp_ctl with `args` plus the graph's transport flags; its whole stdout.
-CtlRun ctl(const GraphPlace& place, std::vector<std::string> args) {
+// Runs fdp_ctl with `args` plus the graph's transport flags (and `env` added to its
+// environment); its whole stdout.
+CtlRun ctl(const GraphPlace& place, std::vector<std::string> args,
+           const std::vector<std::string>& env = {}) {
   std::vector<std::string> argv = {FDP_CTL_BIN};
   argv.insert(argv.end(), args.begin(), args.end());
   argv.insert(argv.end(), {"--dds", "cyclonedds", "--domain", std::to_string(place.domain),
                            "--topic-prefix", place.prefix});
-  ChildProcess p(argv);
+  ChildProcess p(argv, env);
   CtlRun r;
   while (auto line = p.read_line(60s)) r.out += *line + "\n";
   auto st = p.wait(10s);
@@ -91,8 +93,16 @@ TEST(ctl, status_freeze_remove_and_add_a_component) {
   EXPECT_TRUE(WIFEXITED(*gone) && WEXITSTATUS(*gone) == 0);
 
   const auto log = (dir / "actor3.log").string();
-  auto add = ctl(place, {"add-component", "--checkpoint", ckpt, "--component", "3", "--actor-bin",
-                         FDP_ACTOR_BIN, "--log", log});
+  // Its child must not allocate between fork and exec (fdp_ctl runs DDS threads): once, under
+  // ASan, the added actor hung there and never announced.
+  std::vector<std::string> env;
+#ifdef FDP_ALLOC_AFTER_FORK
+  env.push_back("LD_PRELOAD=" FDP_ALLOC_AFTER_FORK);
+#endif
+  auto add = ctl(place,
+                 {"add-component", "--checkpoint", ckpt, "--component", "3", "--actor-bin",
+                  FDP_ACTOR_BIN, "--log", log},
+                 env);
   EXPECT_EQ(add.status, 0) << add.out << file_text(log);
   std::smatch m;
   ASSERT_TRUE(std::regex_search(add.out, m, std::regex(R"(\(pid (\d+), log)"))) << add.out;

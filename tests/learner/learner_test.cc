@@ -294,11 +294,12 @@ TEST_F(LearnerTest, ResumesAfterSigkillLosingAtMostOneCheckpointInterval) {
   const std::string args = " train --data " + data + " --out " + out + " --config " +
                            FDP_SOURCE_DIR + "/learner/configs/fdp_k4_ci.pbtxt" +
                            " --steps 400 --checkpoint-every 50 --val-every 1000 --seed 3";
+  // Built before the fork: the child of a threaded process must not allocate before exec.
+  const std::string command = std::string("exec ") + FDP_LEARNER_BIN + args + " > /dev/null 2>&1";
   pid_t pid = fork();
   ASSERT_GE(pid, 0);
   if (pid == 0) {
-    execl("/bin/sh", "sh", "-c",
-          (std::string("exec ") + FDP_LEARNER_BIN + args + " > /dev/null 2>&1").c_str(), nullptr);
+    execl("/bin/sh", "sh", "-c", command.c_str(), nullptr);
     _exit(127);
   }
   // Kill it once a checkpoint past step 100 exists.

@@ -46,6 +46,10 @@ void must(const std::vector<std::string>& argv) {
 
 int run_command(const std::vector<std::string>& argv, std::string* output) {
   if (argv.empty()) return -1;
+  // Built before the fork: the child of a threaded process must not allocate before exec.
+  std::vector<char*> args;
+  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
   int fds[2];
   if (pipe(fds) != 0) return -1;
   const pid_t pid = fork();
@@ -59,9 +63,6 @@ int run_command(const std::vector<std::string>& argv, std::string* output) {
     dup2(fds[1], 2);
     close(fds[0]);
     close(fds[1]);
-    std::vector<char*> args;
-    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
     execvp(args[0], args.data());
     _exit(127);
   }

@@ -6,15 +6,18 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <string_view>
 #include <thread>
 
 #include "common/error.h"
 
 namespace fdp::testing {
 
-ChildProcess::ChildProcess(const std::vector<std::string>& argv) {
+ChildProcess::ChildProcess(const std::vector<std::string>& argv,
+                           const std::vector<std::string>& env) {
   int in[2], out[2];
   if (pipe2(in, O_CLOEXEC) != 0 || pipe2(out, O_CLOEXEC) != 0) {
     throw Error(fmt::format("pipe failed: {}", std::strerror(errno)));
@@ -22,12 +25,23 @@ ChildProcess::ChildProcess(const std::vector<std::string>& argv) {
   std::vector<char*> args;
   for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
   args.push_back(nullptr);
+  // Built before the fork: the child of a threaded process must not allocate before exec.
+  std::vector<char*> envp;
+  for (char** e = environ; *e; ++e) {
+    const std::string_view kv(*e);
+    const auto replaced = [&](const std::string& mine) {
+      return mine.substr(0, mine.find('=') + 1) == kv.substr(0, kv.find('=') + 1);
+    };
+    if (std::none_of(env.begin(), env.end(), replaced)) envp.push_back(*e);
+  }
+  for (const auto& e : env) envp.push_back(const_cast<char*>(e.c_str()));
+  envp.push_back(nullptr);
   pid_ = fork();
   if (pid_ < 0) throw Error(fmt::format("fork failed: {}", std::strerror(errno)));
   if (pid_ == 0) {
     dup2(in[0], 0);
     dup2(out[1], 1);
-    execv(args[0], args.data());
+    execve(args[0], args.data(), envp.data());
     _exit(127);
   }
   close(in[0]);

@@ -12,8 +12,10 @@ namespace fdp::testing {
 
 class ChildProcess {
  public:
-  // argv[0] is the executable path. Throws fdp::Error if it cannot be started.
-  explicit ChildProcess(const std::vector<std::string>& argv);
+  // argv[0] is the executable path; `env` ("NAME=value") is added to this process's
+  // environment for the child. Throws fdp::Error if it cannot be started.
+  explicit ChildProcess(const std::vector<std::string>& argv,
+                        const std::vector<std::string>& env = {});
   ~ChildProcess();
   ChildProcess(const ChildProcess&) = delete;
   ChildProcess& operator=(const ChildProcess&) = delete;
