@@ -1,9 +1,9 @@
 // Preloaded (LD_PRELOAD) into a program under test: a forked child that allocates before it
 // execs exits at once with status 97 and says so on stderr. Between fork and exec the child of
 // a threaded process may call only async-signal-safe functions: an allocator lock that another
-// thread held at the fork is never released in the child, whose malloc then waits forever. With
-// glibc's malloc that is rare (its fork takes the arena locks); ASan's allocator (Debian's clang
-// 14) does not, and an actor `fdp_ctl add-component` forked once hung before exec that way.
+// thread held at the fork is never released in the child, whose malloc then waits forever.
+// glibc's malloc avoids it (its fork takes the arena locks); ASan's allocator promises nothing,
+// and an actor `fdp_ctl add-component` forked under ASan once never started.
 #define _GNU_SOURCE
 #include <pthread.h>
 #include <stddef.h>
