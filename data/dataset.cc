@@ -600,8 +600,10 @@ void DatasetReader::index_demos() {
   Hid data(H5Gopen2(file_, "data", H5P_DEFAULT), H5Gclose);
   if (!data.ok()) fail("dataset {}, group data: cannot open: {}", path_, hdf5_error());
   for (const auto& n : list_children(data.get())) {
+    // Only the type: all of the info also sizes each group's B-tree and heap, which loads them,
+    // and a file of 20 KB whose groups claim large heaps made that take 1 GiB.
     H5O_info_t oi;
-    if (H5Oget_info_by_name(data.get(), n.c_str(), &oi, H5P_DEFAULT) < 0)
+    if (H5Oget_info_by_name2(data.get(), n.c_str(), &oi, H5O_INFO_BASIC, H5P_DEFAULT) < 0)
       fail("dataset {}, group data/{}: cannot read object info (truncated file?): {}", path_, n,
            hdf5_error());
     if (oi.type == H5O_TYPE_GROUP) demo_names_.push_back(n);

@@ -12,6 +12,7 @@
 #include <map>
 
 #include "common/error.h"
+#include "common/isolated.h"
 #include "common/process_info.h"
 #include "data/dataset.h"
 
@@ -390,6 +391,27 @@ TEST(data_reader, AFileThatMakesTheHdf5LibraryUseGigabytesIsRefusedWithoutUsingT
   }
   EXPECT_LT(process::current_rss_bytes() - rss_before, int64_t(100) << 20);
   EXPECT_EQ(::waitpid(-1, nullptr, WNOHANG), -1) << "a checking child was left";
+}
+
+// Indexing asks libhdf5 only each demo's type. It asked for all of the object info, which also
+// sizes every group's B-tree and local heap by loading them: this 20 KB file (found by the
+// fuzzer) made that take 1 GiB, so the checking child was killed at its limit after seconds.
+TEST(data_reader, IndexingLoadsNoGroupsHeapToLearnItsType) {
+  const auto bytes = bytes_of(FDP_HDF5_HEAP_CLAIMS);
+  ASSERT_EQ(bytes.size(), 20800u);
+  // In a child with 256 MiB to grow by: before, it was killed there (kOverMemory).
+  const auto o = isolated::run(
+      [&] {
+        DatasetReader r("heaps.hdf5", bytes.data(), bytes.size(),
+                        DatasetReader::Isolation::kInProcess);
+        r.read_everything(true);
+      },
+      std::chrono::seconds(60), int64_t(256) << 20);
+  EXPECT_TRUE(o.kind == isolated::Outcome::Kind::kOk || o.kind == isolated::Outcome::Kind::kError)
+      << o.message;
+  if (o.kind == isolated::Outcome::Kind::kError) {
+    EXPECT_NE(o.message.find("heaps.hdf5"), std::string::npos) << o.message;
+  }
 }
 
 // The check a child runs reads what a reader can read: entire, or (above
