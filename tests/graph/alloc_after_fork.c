@@ -5,6 +5,7 @@
 // glibc's malloc avoids it (its fork takes the arena locks); ASan's allocator promises nothing,
 // and an actor `fdp_ctl add-component` forked under ASan once never started.
 #define _GNU_SOURCE
+#include <errno.h>
 #include <pthread.h>
 #include <stddef.h>
 #include <unistd.h>
@@ -45,7 +46,7 @@ void* realloc(void* p, size_t n) {
 int posix_memalign(void** out, size_t alignment, size_t n) {
   if (forked_child) refuse();
   void* p = __libc_memalign(alignment, n);
-  if (!p) return 12;  // ENOMEM
+  if (!p) return ENOMEM;
   *out = p;
   return 0;
 }
