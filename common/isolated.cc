@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -21,7 +22,8 @@ extern "C" void __sanitizer_set_death_callback(void (*)(void)) __attribute__((we
 namespace fdp::isolated {
 namespace {
 
-constexpr int kExitError = 3;  // work threw; its message is on the pipe
+constexpr int kExitError = 3;   // work threw; its message is on the pipe
+constexpr int kExitOrphan = 4;  // the parent was gone before the work began
 
 void write_all(int fd, const char* p, size_t n) {
   while (n > 0) {
@@ -33,7 +35,11 @@ void write_all(int fd, const char* p, size_t n) {
   }
 }
 
-[[noreturn]] void child(int fd, const std::function<void()>& work) {
+[[noreturn]] void child(int fd, pid_t parent, const std::function<void()>& work) {
+  // The child dies with the parent: only the parent watches its time and memory, so an orphan
+  // left by a parent killed outright (kill -9, the OOM killer) would loop in libhdf5 unbounded.
+  // The check after the prctl covers a parent that died before it.
+  if (::prctl(PR_SET_PDEATHSIG, SIGKILL) != 0 || ::getppid() != parent) ::_exit(kExitOrphan);
   // The child dies of its own crash, not through the handlers it inherited: a fuzzer's would
   // record the parent's input as a crash (it did, for every input libhdf5 crashed on), a
   // program's would run its shutdown.
@@ -77,6 +83,7 @@ Outcome run(const std::function<void()>& work, std::chrono::milliseconds timeout
     out.message = fmt::format("pipe: {}", std::strerror(errno));
     return out;
   }
+  const pid_t parent = ::getpid();
   const pid_t pid = ::fork();
   if (pid < 0) {
     out.kind = Outcome::Kind::kNotStarted;
@@ -87,7 +94,7 @@ Outcome run(const std::function<void()>& work, std::chrono::milliseconds timeout
   }
   if (pid == 0) {
     ::close(fds[0]);
-    child(fds[1], work);
+    child(fds[1], parent, work);
   }
   ::close(fds[1]);
   // Read the child's message until it closes the pipe (it exits) or the time is up.

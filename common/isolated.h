@@ -3,6 +3,8 @@
 // cannot fix (libhdf5 on a hostile file: a heap overflow in its object-header decoder, found by
 // fuzzing) costs the child and not this process. The child runs only `work` and leaves with
 // _exit: no atexit handlers, no stdio flush, nothing of the parent's open files written.
+// The child is killed when the thread that called run() ends (the parent killed outright): an
+// orphan would run unwatched.
 // Caveat: a fork copies one thread; `work` must not need a lock another thread of this process
 // may hold at the time (fdp opens datasets before other threads read from them).
 #include <chrono>

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -123,6 +124,53 @@ TEST(isolated, a_child_that_writes_more_memory_than_allowed_is_killed) {
   o = isolated::run(write(512 * kMiB), 30s);  // no limit
   EXPECT_EQ(o.kind, Kind::kOk) << o.message;
   EXPECT_EQ(::waitpid(-1, nullptr, WNOHANG), -1);
+}
+
+// A parent killed outright (kill -9) takes its child with it: only the parent watches the child's
+// time and memory, and an orphan looping in libhdf5 would take memory until the OOM killer came.
+// Here a helper (made the orphan's subreaper, so the orphan is its to reap) forks the parent,
+// the parent runs a child that would sleep a minute, and the helper kills the parent.
+TEST(isolated, a_child_dies_with_a_parent_killed_outright) {
+  int fds[2];
+  ASSERT_EQ(::pipe(fds), 0);
+  const pid_t helper = ::fork();
+  ASSERT_GE(helper, 0);
+  if (helper == 0) {
+    if (::prctl(PR_SET_CHILD_SUBREAPER, 1) != 0) ::_exit(10);
+    const pid_t parent = ::fork();
+    if (parent < 0) ::_exit(11);
+    if (parent == 0) {
+      isolated::run(
+          [&] {
+            const pid_t me = ::getpid();
+            if (::write(fds[1], &me, sizeof me) != sizeof me) ::_exit(1);
+            std::this_thread::sleep_for(60s);
+          },
+          120s);
+      ::_exit(0);
+    }
+    ::close(fds[1]);
+    pid_t orphan = 0;
+    if (::read(fds[0], &orphan, sizeof orphan) != sizeof orphan) ::_exit(12);
+    ::kill(parent, SIGKILL);
+    if (::waitpid(parent, nullptr, 0) != parent) ::_exit(13);
+    // The orphan is reparented here; it must be dead within seconds, not the minute it sleeps.
+    for (int i = 0; i < 500; ++i) {
+      int status = 0;
+      if (::waitpid(orphan, &status, WNOHANG) == orphan)
+        ::_exit(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL ? 0 : 14);
+      std::this_thread::sleep_for(10ms);
+    }
+    ::kill(orphan, SIGKILL);
+    ::_exit(15);  // still alive 5 s after its parent died
+  }
+  ::close(fds[1]);
+  int status = 0;
+  ASSERT_EQ(::waitpid(helper, &status, 0), helper);
+  ::close(fds[0]);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0) << "10–13: the helper failed; 14: the child died otherwise; "
+                                       "15: the child outlived its parent by 5 s";
 }
 
 }  // namespace
