@@ -71,6 +71,11 @@ std::string describe(int status) {
 
 }  // namespace
 
+// Out of a fuzzer's coverage (clang's): how often the watch loop turns counts time, not the
+// input, and counted as coverage it lets a fuzzer keep an input for being slow.
+#if defined(__clang__)
+__attribute__((no_sanitize("coverage")))
+#endif
 Outcome run(const std::function<void()>& work, std::chrono::milliseconds timeout,
             int64_t max_added_resident_bytes) {
   Outcome out;

@@ -511,10 +511,9 @@ namespace {
 // Runs `open_and_read` in a child process (DatasetReader::Isolation) and refuses the file,
 // naming it, unless the child read it without an error; an error the child threw is rethrown
 // as it was.
-void check_in_child(const std::string& path, const std::function<void()>& open_and_read) {
-  const auto o =
-      isolated::run(open_and_read, std::chrono::seconds(DatasetReader::kCheckTimeoutSeconds),
-                    DatasetReader::kCheckMemoryBytes);
+void check_in_child(const std::string& path, const CheckLimits& limits,
+                    const std::function<void()>& open_and_read) {
+  const auto o = isolated::run(open_and_read, limits.timeout, limits.memory_bytes);
   using Kind = isolated::Outcome::Kind;
   switch (o.kind) {
     case Kind::kOk:
@@ -530,7 +529,7 @@ void check_in_child(const std::string& path, const std::function<void()>& open_a
       fail(
           "dataset {}: the process that checks a file first did not finish within {} s ({}): "
           "the file is refused",
-          path, DatasetReader::kCheckTimeoutSeconds, o.message);
+          path, limits.timeout.count(), o.message);
     case Kind::kOverMemory:
       fail(
           "dataset {}: reading it in the process that checks a file first took more memory than "
@@ -542,12 +541,13 @@ void check_in_child(const std::string& path, const std::function<void()>& open_a
 }
 }  // namespace
 
-DatasetReader::DatasetReader(std::string path, Isolation isolation) : path_(std::move(path)) {
+DatasetReader::DatasetReader(std::string path, Isolation isolation, CheckLimits limits)
+    : path_(std::move(path)) {
   if (isolation == Isolation::kCheckInChild) {
     std::error_code ec;
     const auto bytes = std::filesystem::file_size(path_, ec);
     const bool whole = !ec && bytes <= kWholeCheckBytes;
-    check_in_child(path_,
+    check_in_child(path_, limits,
                    [&] { DatasetReader(path_, Isolation::kInProcess).read_everything(whole); });
   }
   quiet_hdf5();
@@ -561,14 +561,15 @@ DatasetReader::DatasetReader(std::string path, Isolation isolation) : path_(std:
   index();
 }
 
-DatasetReader::DatasetReader(std::string name, const void* image, size_t size, Isolation isolation)
+DatasetReader::DatasetReader(std::string name, const void* image, size_t size, Isolation isolation,
+                             CheckLimits limits)
     : path_(std::move(name)) {
   // Before any child: bytes that are not an HDF5 image cost no fork.
   static constexpr char kSignature[] = "\x89HDF\r\n\x1a\n";
   if (size < 8 || std::memcmp(image, kSignature, 8) != 0)
     fail("dataset {}: not an HDF5 file image ({} bytes, no signature at offset 0)", path_, size);
   if (isolation == Isolation::kCheckInChild) {
-    check_in_child(path_, [&] {
+    check_in_child(path_, limits, [&] {
       DatasetReader(path_, image, size, Isolation::kInProcess)
           .read_everything(size <= kWholeCheckBytes);
     });
@@ -795,7 +796,7 @@ void DatasetReader::read_everything(bool whole) const {
   for (const auto& d : demo_names_) {
     // Low-dim arrays whole. Of an image array, whole: the array entire up to kCheckSlabBytes,
     // above that every row in slabs of that size (the checking child's memory stays within
-    // kCheckMemoryBytes however long the demo); otherwise its first and last row (its chunk
+    // the check's memory limit however long the demo); otherwise its first and last row (its chunk
     // index, filter pipeline and both ends of its extent) rather than gigabytes of frames.
     std::vector<std::string> entire, images;
     for (const auto& [key, shape] : info(d).obs_shapes) {

@@ -15,6 +15,7 @@
 // commit(), so a reader never sees a half-written file. DatasetReader reads our files and
 // robomimic/LIBERO files as they are (any float type, any demo order, missing optional parts)
 // and rejects truncated or inconsistent ones with the file, the group and the reason.
+#include <chrono>
 #include <cstdint>
 #include <map>
 #include <string>
@@ -81,6 +82,13 @@ struct DemoInfo {
   std::vector<size_t> action_shape;
 };
 
+// What the child of DatasetReader::Isolation::kCheckInChild may take: past either it is killed
+// and the file refused. Its resident set is counted as growth over the parent's at the fork.
+struct CheckLimits {
+  std::chrono::seconds timeout{120};
+  int64_t memory_bytes = int64_t(1) << 30;
+};
+
 class DatasetReader {
  public:
   // How a file is opened. kCheckInChild (the default): before this process calls libhdf5 on
@@ -89,22 +97,21 @@ class DatasetReader {
   // attribute, mask and low-dim array and the first and last row of each image array); a file that
   // crashes or hangs libhdf5 there (a corrupt object header overflows its heap: found by
   // fuzzing, tests/fuzz/crashes/dataset_reader) is refused by name, and a file the child
-  // refuses gets the child's own named error; a child whose resident set grows by more than
-  // kCheckMemoryBytes (it holds one demo's low-dim arrays and at most kCheckSlabBytes of image
-  // rows at a time; a 20 KB file made libhdf5 write 3 GiB) is killed and the file refused.
+  // refuses gets the child's own named error; a child past its CheckLimits (by default 1 GiB: it
+  // holds one demo's low-dim arrays and at most kCheckSlabBytes of image rows at a time; a 20 KB
+  // file made libhdf5 write 3 GiB) is killed and the file refused.
   // kInProcess: this process only (the child's own open).
   enum class Isolation { kCheckInChild, kInProcess };
   static constexpr uint64_t kWholeCheckBytes = uint64_t(256) << 20;
-  static constexpr int kCheckTimeoutSeconds = 120;
-  static constexpr int64_t kCheckMemoryBytes = int64_t(1) << 30;
   static constexpr size_t kCheckSlabBytes = size_t(64) << 20;  // image rows read at once
 
   // Opens and validates the structure (shapes and attributes; no bulk data read).
-  explicit DatasetReader(std::string path, Isolation isolation = Isolation::kCheckInChild);
+  explicit DatasetReader(std::string path, Isolation isolation = Isolation::kCheckInChild,
+                         CheckLimits limits = {});
   // The same for a file held in memory (an HDF5 file image: received, or a fuzzer's input);
   // `name` stands for the path in errors. The bytes are copied.
   DatasetReader(std::string name, const void* image, size_t size,
-                Isolation isolation = Isolation::kCheckInChild);
+                Isolation isolation = Isolation::kCheckInChild, CheckLimits limits = {});
   ~DatasetReader();
   DatasetReader(const DatasetReader&) = delete;
   DatasetReader& operator=(const DatasetReader&) = delete;

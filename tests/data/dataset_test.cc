@@ -414,6 +414,30 @@ TEST(data_reader, IndexingLoadsNoGroupsHeapToLearnItsType) {
   }
 }
 
+// The checking child's limits are the caller's: on this 20 KB file (found by fuzzing) libhdf5
+// allocates without end while it loads a group's local heap, so the child is stopped by
+// whichever limit comes first, and the error names it.
+TEST(data_reader, TheCheckingChildStopsAtTheLimitsItWasGiven) {
+  const auto bytes = bytes_of(FDP_HDF5_ENDLESS_HEAP);
+  ASSERT_EQ(bytes.size(), 20800u);
+  const auto refusal = [&](CheckLimits limits) {
+    try {
+      DatasetReader r("endless.hdf5", bytes.data(), bytes.size(),
+                      DatasetReader::Isolation::kCheckInChild, limits);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(read)");
+  };
+  auto error = refusal({std::chrono::seconds(60), int64_t(64) << 20});
+  EXPECT_NE(error.find("endless.hdf5"), std::string::npos) << error;
+  EXPECT_NE(error.find("more than the 64 MiB allowed"), std::string::npos) << error;
+  // No memory limit it could reach in a second: the time limit stops it.
+  error = refusal({std::chrono::seconds(1), int64_t(64) << 30});
+  EXPECT_NE(error.find("did not finish within 1 s"), std::string::npos) << error;
+  EXPECT_EQ(::waitpid(-1, nullptr, WNOHANG), -1) << "a checking child was left";
+}
+
 // The check a child runs reads what a reader can read: entire, or (above
 // kWholeCheckBytes) everything but the middle rows of image arrays; a file cut short fails it by
 // name either way, and a file the child refuses gets the child's own error, as an in-process
