@@ -74,10 +74,14 @@ std::string describe(int status) {
 // Out of a fuzzer's coverage (clang's): how often the watch loop turns counts time, not the
 // input, and counted as coverage it lets a fuzzer keep an input for being slow.
 #if defined(__clang__)
-__attribute__((no_sanitize("coverage")))
+#define FDP_NO_FUZZER_COVERAGE __attribute__((no_sanitize("coverage")))
+#else
+#define FDP_NO_FUZZER_COVERAGE
 #endif
-Outcome run(const std::function<void()>& work, std::chrono::milliseconds timeout,
-            int64_t max_added_resident_bytes) {
+
+FDP_NO_FUZZER_COVERAGE Outcome run(const std::function<void()>& work,
+                                   std::chrono::milliseconds timeout,
+                                   int64_t max_added_resident_bytes) {
   Outcome out;
   // The child starts with this process's pages (shared until written): its limit is relative.
   const int64_t rss_limit =
