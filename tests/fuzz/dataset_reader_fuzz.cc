@@ -15,10 +15,11 @@
 namespace {
 // Tighter than the defaults, which are the same checks at other numbers: many mutants make
 // libhdf5 allocate without end while it loads a group's local heap, until the checking child
-// is killed, and under ASan each MiB allowed costs 2-3 ms (2-3 s an input at 1 GiB against
-// 30-100 ms for the rest). 256 MiB still admits the reader's largest buffer (an image slab,
-// kCheckSlabBytes); 60 s ends a hung child well before libFuzzer's own 120 s.
-constexpr fdp::data::CheckLimits kLimits{std::chrono::seconds(60), int64_t(256) << 20};
+// is killed, and under ASan each MiB allowed costs 2-3 ms (2-3 s an input at 1 GiB, 0.65 s at
+// 256 MiB, against ~10 ms for the rest). 64 MiB admits all the reader may read of an input this
+// size: a 20 KB file may declare ~22 MB of arrays (1100 times what it stores). 60 s ends a hung
+// child well before libFuzzer's own 120 s.
+constexpr fdp::data::CheckLimits kLimits{std::chrono::seconds(60), int64_t(64) << 20};
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

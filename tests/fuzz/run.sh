@@ -63,23 +63,10 @@ for t in "${targets[@]}"; do
   if [ "$t" = dataset_reader ]; then
     asan="$asan:allocator_may_return_null=1:max_allocation_size_mb=64:symbolize=0"
     asan="$asan:quarantine_size_mb=16"
+    # Inputs on which libhdf5 loads a local heap without end are refused at the checking
+    # child's memory limit (the harness's 64 MiB) after ~0.2 s under ASan, 20 times a common
+    # input: the fuzzer gives slow inputs less of its time.
     extra=(-malloc_limit_mb=1000000 -entropic_scale_per_exec_time=1) timeout=120
-    # Some inputs make libhdf5 allocate without end while it loads a group's local heap, until
-    # the checking child is killed at its memory limit: 1.5 s each here, 2-39 s under ASan.
-    # Refused correctly, but 44 of 282 grown inputs were such and the campaign ran at 3-5
-    # executions a second (each job replays the corpus at its start, and mutants of a slow
-    # input are slow): they are moved to BUILD/corpus-slow/<target> first (an input still
-    # running at libFuzzer's 1 s timeout, which it checks at 2 s; others take 60-100 ms with
-    # the process start), and slow inputs get less of the fuzzer's time
-    # (-entropic_scale_per_exec_time). 100-120 a second per fuzzer after.
-    mkdir -p "$build/corpus-slow/$t"
-    for f in "$work"/*; do
-      [ -f "$f" ] || continue
-      rc=0
-      ASAN_OPTIONS=$asan "$build/tests/fuzz/fuzz_$t" -timeout=1 -timeout_exitcode=70 "$f" \
-        > /dev/null 2>&1 || rc=$?
-      [ "$rc" -ne 70 ] || mv "$f" "$build/corpus-slow/$t/"
-    done
   fi
   jobs=${JOBS:-1}
   [ "$jobs" -le 1 ] || extra+=(-jobs="$jobs" -workers="$jobs")
