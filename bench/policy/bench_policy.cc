@@ -132,7 +132,10 @@ int main(int argc, char** argv) {
     std::printf("%-14s %11s %11s %9s %13s %13s\n", "components", "kernels ms", "LibTorch ms",
                 "ratio", "kernels/K=1", "LibTorch/K=1");
     double base_on = 0, base_off = 0, all_on = 0, all_off = 0;
-    for (auto [k, top_k] : {std::pair<int64_t, int64_t>{1, 0}, {4, 0}, {4, 2}}) {
+    // Plain variables, not a structured binding: C++17 lets no lambda capture one (clang
+    // refuses it; gcc allows it).
+    for (const auto& kt : {std::pair<int64_t, int64_t>{1, 0}, {4, 0}, {4, 2}}) {
+      const int64_t k = kt.first, top_k = kt.second;
       auto c = default_low_dim_config(obs_dim, action_dim, k);
       for (auto& comp : *c.mutable_components()) {
         comp.clear_mlp();
